@@ -1,0 +1,1 @@
+//! Bauer-law fitting (placeholder module being written).
