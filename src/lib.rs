@@ -1,8 +1,28 @@
 //! granudem: a 3D discrete-element simulator of granular media with the
 //! grain model of Oquendo & Muñoz (Rev. Col. Fís. 40, 2008), and the harness
 //! that validates it and calibrates its micro-parameters against Bauer's law.
+//!
+//! The core (particles → neighbours → contacts → forces → integrate → walls
+//! → observe) knows nothing of experiments, fits, tables or plots.
 
+pub mod cli;
+pub mod closed_form;
+pub mod contact;
 pub mod error;
 pub mod fit;
+pub mod forces;
+pub mod integrate;
+pub mod material;
+pub mod neighbours;
+pub mod observe;
+pub mod particles;
+pub mod rng;
+pub mod run;
+pub mod scene;
+pub mod sources;
+pub mod step;
+pub mod timestep;
+pub mod walls;
+pub mod world;
 
 pub use error::{Error, Result};

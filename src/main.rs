@@ -1,1 +1,6 @@
-fn main() {}
+fn main() {
+    if let Err(e) = granudem::cli::main() {
+        eprintln!("error: {e}");
+        std::process::exit(e.exit_code());
+    }
+}

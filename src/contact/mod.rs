@@ -1,0 +1,33 @@
+//! Contact laws. One file per term, named after what it is, with the
+//! paper's equation numbers in the doc comments; the law of the paper is
+//! composed in [`oquendo_munoz_2008`].
+
+pub mod normal_force;
+pub mod normal_torque;
+pub mod oquendo_munoz_2008;
+pub mod rolling_friction;
+pub mod sliding_friction;
+pub mod static_friction;
+
+pub use oquendo_munoz_2008::OquendoMunoz2008;
+
+/// Explicit state of a contact at the last force evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[repr(u8)]
+pub enum ContactState {
+    /// Not touching (h ≤ 0).
+    #[default]
+    Open = 0,
+    /// Holding: no slip, no roll (eq. 7).
+    Static = 1,
+    /// Rolling without sliding (eqs. 5–6).
+    Rolling = 2,
+    /// Sliding (eqs. 3–4); also a frictionless touching contact.
+    Sliding = 3,
+}
+
+/// The contact law of a scene, chosen once per run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactLaw {
+    OquendoMunoz2008(OquendoMunoz2008),
+}

@@ -1,0 +1,146 @@
+//! The `fit` command: a curve file in, `fit.json` out.
+
+use std::fmt;
+use std::io::Write;
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::bauer::{fit_checked, BauerFit};
+use super::curve::{read_curve_csv, Curve};
+use super::herle_gudehus::{estimate_checked, TwoPoint};
+use crate::{Error, Result};
+
+/// The two-point cross-check as written in `fit.json`: the estimate, or
+/// `null` values and the reason it could not be made.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TwoPointReport {
+    /// n from the two-point estimate.
+    pub n: Option<f64>,
+    /// h_s from the two-point estimate, Pa.
+    pub h_s_pa: Option<f64>,
+    /// Mean pressure of the first point, Pa.
+    pub p1_pa: Option<f64>,
+    /// Mean pressure of the second point, Pa.
+    pub p2_pa: Option<f64>,
+    /// `"ok"` or why the estimate failed.
+    pub message: String,
+}
+
+impl From<Result<TwoPoint>> for TwoPointReport {
+    fn from(estimate: Result<TwoPoint>) -> Self {
+        match estimate {
+            Ok(tp) => TwoPointReport {
+                n: Some(tp.n),
+                h_s_pa: Some(tp.h_s_pa),
+                p1_pa: Some(tp.p1_pa),
+                p2_pa: Some(tp.p2_pa),
+                message: "ok".to_string(),
+            },
+            Err(err) => TwoPointReport {
+                n: None,
+                h_s_pa: None,
+                p1_pa: None,
+                p2_pa: None,
+                message: err.to_string(),
+            },
+        }
+    }
+}
+
+/// What `granudem fit CURVE.csv` computes and writes to `fit.json`: the keys
+/// of [`BauerFit`] (`e0`, `h_s_pa`, `n`, `e0_ci95`, `h_s_pa_ci95`, `n_ci95`,
+/// `rmse`, `points`, `converged`, `message`) and `two_point`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitReport {
+    /// The least-squares Bauer fit.
+    #[serde(flatten)]
+    pub bauer: BauerFit,
+    /// The Herle & Gudehus two-point cross-check.
+    pub two_point: TwoPointReport,
+}
+
+/// Reads `curve` (CSV with header columns `p_pa,e`, other columns ignored),
+/// fits Bauer's law and the two-point estimate, and writes
+/// `out_dir/fit.json` (creating `out_dir`). The file is written to a
+/// temporary name and renamed, so it is either complete or absent; a
+/// previous `fit.json` of this command is replaced. Bad input gives
+/// [`Error::Input`] naming file, line and column, and writes nothing.
+pub fn fit_curve_file(curve: &Path, out_dir: &Path) -> Result<FitReport> {
+    let csv = read_curve_csv(curve)?;
+    let source = csv.source();
+    let checked = Curve::checked(&csv.p_pa, &csv.e, &source)?;
+    let report = FitReport {
+        bauer: fit_checked(&checked)?,
+        two_point: estimate_checked(&checked, &source).into(),
+    };
+    let json = serde_json::to_string_pretty(&report)
+        .map_err(|err| Error::Failed(format!("serialising fit.json: {err}")))?;
+    write_atomically(&out_dir.join("fit.json"), json.as_bytes())?;
+    Ok(report)
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same directory
+/// and a rename, so readers never see a partial file.
+fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path.parent().unwrap_or_else(|| Path::new("."));
+    std::fs::create_dir_all(dir).map_err(|err| Error::io(dir, err))?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".to_string());
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let written = (|| {
+        let mut file = std::fs::File::create(&tmp)?;
+        file.write_all(bytes)?;
+        file.write_all(b"\n")?;
+        file.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(err) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(Error::io(path, err));
+    }
+    Ok(())
+}
+
+fn interval(ci: Option<(f64, f64)>, scale: f64) -> String {
+    match ci {
+        Some((lo, hi)) => format!("[{:.4}, {:.4}]", lo / scale, hi / scale),
+        None => "n/a".to_string(),
+    }
+}
+
+/// The short table the command prints at the end.
+impl fmt::Display for FitReport {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        let b = &self.bauer;
+        writeln!(f, "Bauer fit e = e0 exp(-(3p/h_s)^n), {} points", b.points)?;
+        writeln!(f, "  quantity    value         95% interval")?;
+        writeln!(
+            f,
+            "  e0          {:<12.5} {}",
+            b.e0,
+            interval(b.e0_ci95, 1.0)
+        )?;
+        writeln!(
+            f,
+            "  h_s [MPa]   {:<12.5} {}",
+            b.h_s_pa / 1e6,
+            interval(b.h_s_ci95, 1e6)
+        )?;
+        writeln!(f, "  n           {:<12.5} {}", b.n, interval(b.n_ci95, 1.0))?;
+        writeln!(f, "  rmse(e)     {:<12.3e}", b.rmse)?;
+        writeln!(f, "  converged   {} ({})", b.converged, b.message)?;
+        match (self.two_point.n, self.two_point.h_s_pa) {
+            (Some(n), Some(h_s)) => write!(
+                f,
+                "Herle-Gudehus two-point: n = {n:.5}, h_s = {:.5} MPa (p1 = {:.4e} Pa, p2 = {:.4e} Pa)",
+                h_s / 1e6,
+                self.two_point.p1_pa.unwrap_or(f64::NAN),
+                self.two_point.p2_pa.unwrap_or(f64::NAN)
+            ),
+            _ => write!(f, "Herle-Gudehus two-point: {}", self.two_point.message),
+        }
+    }
+}

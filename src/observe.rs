@@ -1,0 +1,419 @@
+//! Observables (§O): energies and the ledger's closure, momenta, contacts by
+//! state, coordination number, void ratio (global and interior), pressures
+//! from the walls and from the Love–Weber stress, and the rest criterion
+//! (§G4).
+
+use serde::Serialize;
+
+use crate::contact::normal_force::{hertz_energy, hertz_stiffness};
+use crate::forces::StateCounts;
+use crate::particles::Vec3;
+use crate::step::Stepper;
+use crate::world::{Ledger, World};
+
+/// Reference point of gravitational potential energy: the container floor,
+/// or the lowest particle bottom at the start.
+pub fn potential_reference(world: &World) -> f64 {
+    match world.container {
+        Some(c) => c.floor_z,
+        None => {
+            let p = &world.particles;
+            (0..p.len())
+                .map(|i| p.position[i].z - p.radius[i])
+                .fold(f64::INFINITY, f64::min)
+                .min(0.0)
+        }
+    }
+}
+
+/// Elastic energy of all contacts at the current positions, recomputed from
+/// scratch (does not touch contact states), J.
+pub fn elastic_energy(world: &World) -> f64 {
+    let p = &world.particles;
+    let mut e = 0.0;
+    for [i, j] in world
+        .neighbours
+        .pairs
+        .iter()
+        .map(|p| [p[0] as usize, p[1] as usize])
+    {
+        let d = (p.position[i] - p.position[j]).norm();
+        let h = p.radius[i] + p.radius[j] - d;
+        if h > 0.0 {
+            let r_star = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
+            e += hertz_energy(
+                hertz_stiffness(world.e_star(p.material[i], p.material[j]), r_star),
+                h,
+            );
+        }
+    }
+    for i in 0..p.len() {
+        for wall in &world.walls {
+            if let Some(c) = wall.touch(&p.position[i], p.radius[i], 0.0) {
+                if c.overlap > 0.0 {
+                    e += hertz_energy(
+                        hertz_stiffness(world.e_star(p.material[i], wall.material), p.radius[i]),
+                        c.overlap,
+                    );
+                }
+            }
+        }
+    }
+    e
+}
+
+/// Gravitational potential energy relative to [`potential_reference`], J.
+pub fn potential_energy(world: &World) -> f64 {
+    world.potential_energy()
+        + world.gravity.z * potential_reference(world) * world.particles.mass.iter().sum::<f64>()
+}
+
+/// Kinetic + rotational + elastic + gravitational energy, J.
+pub fn total_energy(world: &World) -> f64 {
+    world.kinetic_energy()
+        + world.rotational_energy()
+        + elastic_energy(world)
+        + potential_energy(world)
+}
+
+/// Scale for relative closure errors: the initial total energy measured
+/// from the potential reference (and at least the kinetic energy), J.
+pub fn energy_scale(world: &World) -> f64 {
+    total_energy(world)
+        .abs()
+        .max(world.kinetic_energy() + world.rotational_energy())
+        .max(f64::MIN_POSITIVE)
+}
+
+/// The ledger's closure error E(t) + dissipated − wall work − E(0), J.
+pub fn closure(world: &World, stepper: &Stepper) -> f64 {
+    total_energy(world) + world.ledger.dissipated()
+        - world.ledger.wall_work
+        - stepper.initial_energy
+}
+
+/// Pressures measured on a cylindrical container.
+#[derive(Debug, Clone, Copy, Serialize, Default, PartialEq)]
+pub struct WallPressures {
+    /// Floor normal load / area, Pa.
+    pub floor_pa: f64,
+    /// Piston normal load / area, Pa (0 without a piston).
+    pub piston_pa: f64,
+    /// σ_v: mean of floor and piston (floor alone without a piston), Pa.
+    pub vertical_pa: f64,
+    /// σ_h: side-wall normal load / lateral area of the sample, Pa.
+    pub horizontal_pa: f64,
+    /// p = (σ_v + 2 σ_h)/3, Pa.
+    pub mean_pa: f64,
+}
+
+/// Everything a row of `series.csv` and the summary report.
+#[derive(Debug, Clone, Serialize)]
+pub struct Observation {
+    pub time: f64,
+    pub step: u64,
+    pub kinetic: f64,
+    pub rotational: f64,
+    pub elastic: f64,
+    pub potential: f64,
+    pub ledger: Ledger,
+    /// Closure error of the ledger, J.
+    pub closure: f64,
+    /// Closure relative to the energy scale.
+    pub closure_rel: f64,
+    pub momentum: [f64; 3],
+    pub angular_momentum: [f64; 3],
+    pub contacts: StateCounts,
+    /// (2 C_pp + C_pw)/N.
+    pub coordination: f64,
+    pub max_speed: f64,
+    /// Mean |net force| / mean |contact force| (YADE's unbalancedForce).
+    pub unbalanced_force: f64,
+    /// Bed height: highest particle top above the floor, m.
+    pub bed_height: f64,
+    pub void_ratio: Option<f64>,
+    pub void_ratio_interior: Option<f64>,
+    pub wall_pressures: Option<WallPressures>,
+    /// Love–Weber mean stress tr σ/3 over the container volume, Pa.
+    pub love_weber_pa: Option<f64>,
+}
+
+/// Observes the world now. `interior_samples` points estimate the interior
+/// void ratio (0 skips it).
+pub fn observe(world: &World, stepper: &Stepper, interior_samples: usize) -> Observation {
+    let p = &world.particles;
+    let n = p.len();
+    let f = &stepper.forces;
+    let kinetic = world.kinetic_energy();
+    let rotational = world.rotational_energy();
+    let elastic = elastic_energy(world);
+    let potential = potential_energy(world);
+    let closure = kinetic + rotational + elastic + potential + world.ledger.dissipated()
+        - world.ledger.wall_work
+        - stepper.initial_energy;
+    let pair_contacts = f.pair.iter().filter(|r| r.touching()).count();
+    let wall_contacts = f.wall.iter().filter(|r| r.touching()).count();
+    let coordination = if n > 0 {
+        (2 * pair_contacts + wall_contacts) as f64 / n as f64
+    } else {
+        0.0
+    };
+    let max_speed = p.velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let mean_net = p.force.iter().map(|x| x.norm()).sum::<f64>() / n.max(1) as f64;
+    let contact_sum: f64 = f
+        .pair
+        .iter()
+        .chain(f.wall.iter())
+        .filter(|r| r.touching())
+        .map(|r| r.force().norm())
+        .sum();
+    let contact_count = pair_contacts + wall_contacts;
+    let unbalanced_force = if contact_count > 0 {
+        mean_net / (contact_sum / contact_count as f64)
+    } else {
+        f64::INFINITY
+    };
+    let floor_z = potential_reference(world);
+    let bed_height = (0..n)
+        .map(|i| p.position[i].z + p.radius[i])
+        .fold(floor_z, f64::max)
+        - floor_z;
+    let mut obs = Observation {
+        time: world.time,
+        step: world.step,
+        kinetic,
+        rotational,
+        elastic,
+        potential,
+        ledger: world.ledger,
+        closure,
+        closure_rel: closure / stepper.energy_scale.max(f64::MIN_POSITIVE),
+        momentum: world.momentum().into(),
+        angular_momentum: world.angular_momentum().into(),
+        contacts: f.counts,
+        coordination,
+        max_speed,
+        unbalanced_force,
+        bed_height,
+        void_ratio: None,
+        void_ratio_interior: None,
+        wall_pressures: None,
+        love_weber_pa: None,
+    };
+    if let Some(c) = world.container {
+        let height = match c.piston {
+            Some(k) => world.walls[k]
+                .plane_point()
+                .map(|(x, _)| x.z - c.floor_z)
+                .unwrap_or(bed_height),
+            None => bed_height,
+        };
+        let area = std::f64::consts::PI * c.radius * c.radius;
+        let volume = area * height;
+        let solid = solid_volume(world, f);
+        obs.void_ratio = Some((volume - solid) / solid);
+        let floor_pa = world.walls[c.floor].normal_load / area;
+        let piston_pa = c
+            .piston
+            .map(|k| world.walls[k].normal_load / area)
+            .unwrap_or(0.0);
+        let vertical_pa = if c.piston.is_some() {
+            0.5 * (floor_pa + piston_pa)
+        } else {
+            floor_pa
+        };
+        let horizontal_pa =
+            world.walls[c.side].normal_load / (2.0 * std::f64::consts::PI * c.radius * height);
+        obs.wall_pressures = Some(WallPressures {
+            floor_pa,
+            piston_pa,
+            vertical_pa,
+            horizontal_pa,
+            mean_pa: (vertical_pa + 2.0 * horizontal_pa) / 3.0,
+        });
+        obs.love_weber_pa = Some(love_weber_trace(world, f) / (3.0 * volume));
+        if interior_samples > 0 {
+            obs.void_ratio_interior = interior_void_ratio(world, height, interior_samples);
+        }
+    }
+    obs
+}
+
+/// Σ solid volume minus the lenses of overlapping pairs and the caps cut by
+/// walls, m³.
+fn solid_volume(world: &World, f: &crate::forces::Forces) -> f64 {
+    let p = &world.particles;
+    let mut v = p.solid_volume();
+    let pi = std::f64::consts::PI;
+    for (k, r) in f.pair.iter().enumerate() {
+        if r.touching() {
+            let [i, j] = world.neighbours.pairs[k];
+            let (a, b) = (p.radius[i as usize], p.radius[j as usize]);
+            let d = a + b - r.overlap;
+            v -= pi * r.overlap.powi(2) * (d * d + 2.0 * d * (a + b) - 3.0 * (a - b).powi(2))
+                / (12.0 * d);
+        }
+    }
+    let nw = world.walls.len();
+    for (idx, r) in f.wall.iter().enumerate() {
+        if r.touching() {
+            let a = p.radius[idx / nw];
+            v -= pi * r.overlap.powi(2) * (3.0 * a - r.overlap) / 3.0;
+        }
+    }
+    v
+}
+
+/// tr Σ_c f^c ⊗ l^c (compression positive), N m.
+fn love_weber_trace(world: &World, f: &crate::forces::Forces) -> f64 {
+    let p = &world.particles;
+    let mut tr = 0.0;
+    for (k, r) in f.pair.iter().enumerate() {
+        if r.touching() {
+            let [i, j] = world.neighbours.pairs[k];
+            tr += r
+                .force()
+                .dot(&(p.position[i as usize] - p.position[j as usize]));
+        }
+    }
+    for r in f.wall.iter().filter(|r| r.touching()) {
+        tr += r.force().dot(&(r.lever_i * r.normal));
+    }
+    tr
+}
+
+/// Void ratio of the interior of the sample, at least two largest
+/// diameters from every wall (side, floor, and top of the sample), by
+/// quasi-random (Halton 2, 3, 5) sampling of the region. None when the
+/// region is empty.
+pub fn interior_void_ratio(world: &World, height: f64, samples: usize) -> Option<f64> {
+    let c = world.container?;
+    let p = &world.particles;
+    let margin = 4.0 * p.max_radius();
+    let (r_in, z0, z1) = (
+        c.radius - margin,
+        c.floor_z + margin,
+        c.floor_z + height - margin,
+    );
+    if r_in <= 0.0 || z1 <= z0 {
+        return None;
+    }
+    // Uniform grid of cell 2 R_max over the region for point queries.
+    let cell = 2.0 * p.max_radius();
+    let lo = Vec3::new(c.axis_x - r_in - cell, c.axis_y - r_in - cell, z0 - cell);
+    let dims = [
+        ((2.0 * (r_in + cell)) / cell).ceil() as usize + 1,
+        ((2.0 * (r_in + cell)) / cell).ceil() as usize + 1,
+        ((z1 - z0 + 2.0 * cell) / cell).ceil() as usize + 1,
+    ];
+    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); dims[0] * dims[1] * dims[2]];
+    let key = |x: &Vec3| -> Option<usize> {
+        let k = [0, 1, 2].map(|a| ((x[a] - lo[a]) / cell).floor());
+        if (0..3).any(|a| k[a] < 0.0 || k[a] >= dims[a] as f64) {
+            return None;
+        }
+        Some((k[2] as usize * dims[1] + k[1] as usize) * dims[0] + k[0] as usize)
+    };
+    for i in 0..p.len() {
+        if let Some(k) = key(&p.position[i]) {
+            grid[k].push(i as u32);
+        }
+    }
+    let mut inside = 0usize;
+    for s in 1..=samples {
+        let (u, v, w) = (halton(s, 2), halton(s, 3), halton(s, 5));
+        let rr = r_in * u.sqrt();
+        let th = 2.0 * std::f64::consts::PI * v;
+        let x = Vec3::new(
+            c.axis_x + rr * th.cos(),
+            c.axis_y + rr * th.sin(),
+            z0 + (z1 - z0) * w,
+        );
+        let k = [0, 1, 2].map(|a| ((x[a] - lo[a]) / cell).floor() as i64);
+        let mut hit = false;
+        'search: for dz in -1..=1 {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let q = [k[0] + dx, k[1] + dy, k[2] + dz];
+                    if (0..3).any(|a| q[a] < 0 || q[a] >= dims[a] as i64) {
+                        continue;
+                    }
+                    let idx = (q[2] as usize * dims[1] + q[1] as usize) * dims[0] + q[0] as usize;
+                    for &j in &grid[idx] {
+                        if (p.position[j as usize] - x).norm_squared()
+                            < p.radius[j as usize].powi(2)
+                        {
+                            hit = true;
+                            break 'search;
+                        }
+                    }
+                }
+            }
+        }
+        inside += hit as usize;
+    }
+    let solid_fraction = inside as f64 / samples as f64;
+    (solid_fraction > 0.0).then(|| (1.0 - solid_fraction) / solid_fraction)
+}
+
+/// The k-th element of the van der Corput sequence in `base`.
+fn halton(mut k: usize, base: usize) -> f64 {
+    let (mut f, mut r) = (1.0, 0.0);
+    while k > 0 {
+        f /= base as f64;
+        r += f * (k % base) as f64;
+        k /= base;
+    }
+    r
+}
+
+/// Rest criterion of §G4.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RestCriterion {
+    /// Largest (translational + rotational) kinetic energy per particle over
+    /// m̄ |g| d̄ (the work of lifting a mean grain by one diameter). Default 1e-6.
+    #[serde(default = "default_kinetic_ratio")]
+    pub kinetic_ratio: f64,
+    /// Largest particle speed over √(|g| d̄). Default 1e-3.
+    #[serde(default = "default_speed_ratio")]
+    pub speed_ratio: f64,
+    /// Largest unbalanced-force ratio (YADE's `unbalancedForce`). Default 1e-2.
+    #[serde(default = "default_unbalanced")]
+    pub unbalanced_force: f64,
+}
+
+fn default_kinetic_ratio() -> f64 {
+    1e-6
+}
+fn default_speed_ratio() -> f64 {
+    1e-3
+}
+fn default_unbalanced() -> f64 {
+    1e-2
+}
+
+impl Default for RestCriterion {
+    fn default() -> Self {
+        RestCriterion {
+            kinetic_ratio: default_kinetic_ratio(),
+            speed_ratio: default_speed_ratio(),
+            unbalanced_force: default_unbalanced(),
+        }
+    }
+}
+
+impl RestCriterion {
+    /// Whether the world is at rest by this criterion (needs gravity).
+    pub fn at_rest(&self, world: &World, obs: &Observation) -> bool {
+        let p = &world.particles;
+        let n = p.len().max(1) as f64;
+        let g = world.gravity.norm();
+        let m = p.mass.iter().sum::<f64>() / n;
+        let d = 2.0 * p.radius.iter().sum::<f64>() / n;
+        let e_ref = m * g * d;
+        (obs.kinetic + obs.rotational) / n <= self.kinetic_ratio * e_ref
+            && obs.max_speed <= self.speed_ratio * (g * d).sqrt()
+            && obs.unbalanced_force <= self.unbalanced_force
+    }
+}

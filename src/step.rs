@@ -1,0 +1,103 @@
+//! One step of the simulation, reading like the algorithm:
+//! neighbours → contacts → forces → integrate → walls → observe.
+//!
+//! Neighbours, contacts and forces are the force stage
+//! ([`crate::forces::Forces::evaluate`], called by the integrator at each of
+//! its stages); walls move inside the integrator's drifts; the stepper adds
+//! the checks of §S (non-finite state, energy growth, particles leaving).
+
+use crate::error::Result;
+use crate::forces::{instability, Forces};
+use crate::integrate::{pefrl, verlet};
+use crate::world::{Integrator, World};
+
+/// How often (in steps) the O(N) stability checks run.
+const CHECK_EVERY: u64 = 50;
+
+/// Scratch buffers and bookkeeping of a run; the state itself is the World's.
+#[derive(Debug, Default, Clone)]
+pub struct Stepper {
+    pub forces: Forces,
+    primed: bool,
+    /// Total energy at the start, J (for the ledger's closure).
+    pub initial_energy: f64,
+    /// Energy scale of the run for relative closure errors, J.
+    pub energy_scale: f64,
+}
+
+impl Stepper {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Evaluates the initial forces and records the initial energy.
+    pub fn prime(&mut self, world: &mut World) -> Result<()> {
+        self.forces.evaluate(world, world.dt)?;
+        let e = crate::observe::total_energy(world);
+        self.initial_energy = e;
+        self.energy_scale = crate::observe::energy_scale(world);
+        self.primed = true;
+        Ok(())
+    }
+
+    /// Advances the world by one step of `world.dt`.
+    pub fn step(&mut self, world: &mut World) -> Result<()> {
+        if !self.primed {
+            self.prime(world)?;
+        }
+        match world.integrator {
+            Integrator::Verlet => verlet::step(world, &mut self.forces)?,
+            Integrator::Pefrl => pefrl::step(world, &mut self.forces)?,
+        }
+        world.step += 1;
+        if world.step % CHECK_EVERY == 0 {
+            self.check(world)?;
+        }
+        Ok(())
+    }
+
+    /// §S: stop on non-finite state, energy growth beyond the ledger, or a
+    /// particle that left its container.
+    pub fn check(&self, world: &World) -> Result<()> {
+        let p = &world.particles;
+        for i in 0..p.len() {
+            if !(p.position[i].iter().all(|x| x.is_finite())
+                && p.velocity[i].iter().all(|x| x.is_finite()))
+            {
+                return Err(instability(
+                    world,
+                    i,
+                    "position or velocity is not finite".into(),
+                ));
+            }
+            for wall in &world.walls {
+                if wall.distance(&p.position[i]) < -p.radius[i] {
+                    return Err(instability(
+                        world,
+                        i,
+                        format!("the particle passed through wall `{}`", wall.name),
+                    ));
+                }
+            }
+        }
+        if world.ledger_enabled {
+            let closure = crate::observe::closure(world, self);
+            // The ledger closes to O(dt²) of the energy scale; an error of
+            // the order of the energy itself is growth, not integration error.
+            if closure > 0.5 * self.energy_scale {
+                let fastest = (0..p.len())
+                    .max_by(|&a, &b| {
+                        p.velocity[a]
+                            .norm_squared()
+                            .total_cmp(&p.velocity[b].norm_squared())
+                    })
+                    .unwrap_or(0);
+                return Err(instability(world, fastest, format!(
+                    "energy grew by {closure:.3e} J beyond what the ledger accounts for (scale {:.3e} J)",
+                    self.energy_scale
+                )));
+            }
+        }
+        Ok(())
+    }
+}

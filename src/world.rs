@@ -1,0 +1,183 @@
+//! The world: owned state of a simulation (particles, materials, walls,
+//! contact law, per-contact history, the energy ledger). Scratch buffers
+//! live in [`crate::step::Stepper`], not here.
+
+use crate::contact::{ContactLaw, ContactState};
+use crate::material::{effective_modulus, Material};
+use crate::neighbours::VerletList;
+use crate::particles::{Particles, Vec3};
+use crate::walls::Wall;
+
+/// Translation integrator (§I1). Orientation always uses Omelyan's
+/// quaternion leap-frog (§I2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Integrator {
+    /// Velocity Verlet, 2nd order.
+    Verlet,
+    /// Position-extended Forest–Ruth-like (Omelyan, Mryglod & Folk 2002), 4th order.
+    Pefrl,
+}
+
+/// The energy ledger (§O): what every dissipative mechanism and every moving
+/// wall has done since the start. All in J.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct Ledger {
+    /// Work dissipated by normal damping (eq. 1).
+    pub normal_damping: f64,
+    /// Work done by static friction (eq. 7; ideally ~0: a holding contact does not slip).
+    pub static_friction: f64,
+    /// Work dissipated while rolling (eqs. 5–6).
+    pub rolling: f64,
+    /// Work dissipated by sliding friction (eqs. 3–4).
+    pub sliding: f64,
+    /// Work dissipated by the twisting torque (eq. 2).
+    pub twist: f64,
+    /// Work done on the particles by moving walls.
+    pub wall_work: f64,
+}
+
+impl Ledger {
+    /// Total dissipated work, J.
+    pub fn dissipated(&self) -> f64 {
+        self.normal_damping + self.static_friction + self.rolling + self.sliding + self.twist
+    }
+}
+
+/// Where the particles are held, for void ratio and pressures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CylinderContainer {
+    pub axis_x: f64,
+    pub axis_y: f64,
+    pub radius: f64,
+    pub floor_z: f64,
+    /// Index of the floor wall in `World::walls`.
+    pub floor: usize,
+    /// Index of the side wall.
+    pub side: usize,
+    /// Index of the piston, if any.
+    pub piston: Option<usize>,
+}
+
+/// Everything a simulation owns.
+#[derive(Debug, Clone)]
+pub struct World {
+    pub particles: Particles,
+    /// Materials of particles and walls (indexed by `u16`).
+    pub materials: Vec<Material>,
+    /// E* for each ordered pair of materials, row-major.
+    pub effective_modulus: Vec<f64>,
+    pub walls: Vec<Wall>,
+    pub law: ContactLaw,
+    /// Gravitational acceleration g, m/s².
+    pub gravity: Vec3,
+    pub dt: f64,
+    pub integrator: Integrator,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Steps taken.
+    pub step: u64,
+    pub neighbours: VerletList,
+    /// State of each candidate pair of `neighbours.pairs`.
+    pub pair_state: Vec<ContactState>,
+    /// State of each particle–wall contact, `[particle * walls + wall]`.
+    pub wall_state: Vec<ContactState>,
+    pub ledger: Ledger,
+    /// Keep the energy ledger (costs per-particle work accumulators).
+    pub ledger_enabled: bool,
+    /// Largest overlap allowed, as a fraction of the smaller radius (§S).
+    pub max_overlap_fraction: f64,
+    pub container: Option<CylinderContainer>,
+}
+
+impl World {
+    /// A world with no particles or walls yet.
+    pub fn new(
+        materials: Vec<Material>,
+        law: ContactLaw,
+        gravity: Vec3,
+        dt: f64,
+        integrator: Integrator,
+        skin: f64,
+    ) -> Self {
+        let n = materials.len();
+        let mut table = vec![0.0; n * n];
+        for a in 0..n {
+            for b in 0..n {
+                table[a * n + b] = effective_modulus(&materials[a], &materials[b]);
+            }
+        }
+        World {
+            particles: Particles::default(),
+            materials,
+            effective_modulus: table,
+            walls: Vec::new(),
+            law,
+            gravity,
+            dt,
+            integrator,
+            time: 0.0,
+            step: 0,
+            neighbours: VerletList::new(skin),
+            pair_state: Vec::new(),
+            wall_state: Vec::new(),
+            ledger: Ledger::default(),
+            ledger_enabled: true,
+            max_overlap_fraction: 0.05,
+            container: None,
+        }
+    }
+
+    /// E* of materials `a` and `b`, Pa.
+    #[inline]
+    pub fn e_star(&self, a: u16, b: u16) -> f64 {
+        self.effective_modulus[a as usize * self.materials.len() + b as usize]
+    }
+
+    /// Translational kinetic energy Σ ½ m v², J.
+    pub fn kinetic_energy(&self) -> f64 {
+        let p = &self.particles;
+        p.velocity
+            .iter()
+            .zip(&p.mass)
+            .map(|(v, m)| 0.5 * m * v.norm_squared())
+            .sum()
+    }
+
+    /// Rotational kinetic energy Σ ½ I ω², J.
+    pub fn rotational_energy(&self) -> f64 {
+        let p = &self.particles;
+        p.angular_velocity
+            .iter()
+            .zip(&p.inertia)
+            .map(|(w, i)| 0.5 * i * w.norm_squared())
+            .sum()
+    }
+
+    /// Gravitational potential energy −Σ m g·r, J.
+    pub fn potential_energy(&self) -> f64 {
+        let p = &self.particles;
+        p.position
+            .iter()
+            .zip(&p.mass)
+            .map(|(x, m)| -m * self.gravity.dot(x))
+            .sum()
+    }
+
+    /// Linear momentum Σ m v, kg m/s.
+    pub fn momentum(&self) -> Vec3 {
+        let p = &self.particles;
+        p.velocity
+            .iter()
+            .zip(&p.mass)
+            .fold(Vec3::zeros(), |s, (v, m)| s + *m * v)
+    }
+
+    /// Angular momentum about the origin Σ (r × m v + I ω), kg m²/s.
+    pub fn angular_momentum(&self) -> Vec3 {
+        let p = &self.particles;
+        (0..p.len()).fold(Vec3::zeros(), |s, i| {
+            s + p.position[i].cross(&(p.mass[i] * p.velocity[i]))
+                + p.inertia[i] * p.angular_velocity[i]
+        })
+    }
+}
