@@ -48,11 +48,7 @@ pub enum Error {
 
 impl Error {
     /// Shorthand for [`Error::Input`].
-    pub fn input(
-        field: impl Into<String>,
-        value: impl ToString,
-        reason: impl Into<String>,
-    ) -> Self {
+    pub fn input(field: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
         Error::Input {
             field: field.into(),
             value: value.to_string(),

@@ -3,9 +3,10 @@
 //! Two passes, because the static and rolling states (eqs. 5–7) need the
 //! tangential load of each contact, i.e. every other force on its bodies:
 //!
-//! 1. normal forces (eq. 1) and twisting torques (eq. 2) of all pair and
-//!    wall contacts, plus gravity, gathered per particle ("loads");
-//! 2. tangential forces and moments (eqs. 3–7) from those loads.
+//! 1. normal forces (eq. 1) of all pair and wall contacts, plus gravity,
+//!    gathered per particle ("loads"), and each particle's contact count;
+//! 2. tangential forces and moments (eqs. 3–7) from those loads, and the
+//!    twisting torques (eq. 2), both of which use the contact counts.
 //!
 //! Every pass writes each result into its own slot (per pair, per
 //! particle–wall contact), then each particle gathers its contributions in
@@ -86,15 +87,26 @@ impl StateCounts {
     }
 }
 
+/// Per-particle scratch of the force stage.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BodyScratch {
+    /// Gravity + normal forces (pass 1), N.
+    load_force: Vec3,
+    /// Number of touching contacts.
+    count: u32,
+    /// Load plus the warm-started tangential forces of all contacts, N.
+    warm_force: Vec3,
+    /// Torque of the warm-started tangential forces and moments, N m.
+    warm_torque: Vec3,
+}
+
 /// Scratch of the force stage (reused every step).
 #[derive(Debug, Default, Clone)]
 pub struct Forces {
     pub pair: Vec<ContactResult>,
     /// `[particle * walls + wall]`.
     pub wall: Vec<ContactResult>,
-    load_force: Vec<Vec3>,
-    load_torque: Vec<Vec3>,
-    count: Vec<u32>,
+    body: Vec<BodyScratch>,
     /// Per particle, the force of each mechanism (for the ledger), N.
     pub mech_force: Vec<[Vec3; MECHANISMS]>,
     /// Per particle, the torque of each mechanism, N m.
@@ -114,6 +126,42 @@ pub struct Forces {
     pub evaluations: u64,
 }
 
+/// Runs `f(index, item)` over a slice, in parallel when asked; each call
+/// writes only its own item, so the result does not depend on threads.
+fn each<T: Send, F: Fn(usize, &mut T) + Sync + Send>(v: &mut [T], parallel: bool, f: F) {
+    if parallel {
+        v.par_iter_mut().enumerate().for_each(|(k, x)| f(k, x));
+    } else {
+        v.iter_mut().enumerate().for_each(|(k, x)| f(k, x));
+    }
+}
+
+/// As [`each`], over consecutive chunks of `size` (a particle's wall contacts).
+fn each_chunk<T: Send, F: Fn(usize, &mut [T]) + Sync + Send>(v: &mut [T], size: usize, parallel: bool, f: F) {
+    if size == 0 {
+        return;
+    }
+    if parallel {
+        v.par_chunks_mut(size).enumerate().for_each(|(k, x)| f(k, x));
+    } else {
+        v.chunks_mut(size).enumerate().for_each(|(k, x)| f(k, x));
+    }
+}
+
+/// `v` turned into the plane normal to `n`, keeping its length (history
+/// stored in the world frame follows the rotating contact; rapier's
+/// tangent warm start does the same).
+#[inline]
+fn onto_plane(v: &Vec3, n: &Vec3) -> Vec3 {
+    let t = v - v.dot(n) * n;
+    let (a, b) = (v.norm(), t.norm());
+    if b > 0.0 {
+        t * (a / b)
+    } else {
+        Vec3::zeros()
+    }
+}
+
 impl Forces {
     /// Computes forces and torques on all particles at the current
     /// positions and velocities. `kick` is the duration of the velocity
@@ -121,190 +169,144 @@ impl Forces {
     /// residual slip over it).
     pub fn evaluate(&mut self, world: &mut World, kick: f64) -> Result<()> {
         let ContactLaw::OquendoMunoz2008(law) = world.law;
-        self.has_torque = law.has_friction() || (law.normal_torque && law.gamma_n != 0.0);
+        let friction = law.has_friction();
+        self.has_torque = friction || law.has_twist();
         let n = world.particles.len();
         let nw = world.walls.len();
-        // Neighbours.
+        // Neighbours; contact state and history follow their pairs.
         if n >= 2 && world.neighbours.needs_rebuild(&world.particles.position) {
             let map = world
                 .neighbours
                 .rebuild(&world.particles.position, &world.particles.radius);
-            let old = std::mem::take(&mut world.pair_state);
+            let (old_state, old_hist) = (
+                std::mem::take(&mut world.pair_state),
+                std::mem::take(&mut world.pair_history),
+            );
             world.pair_state = map
                 .iter()
-                .map(|m| m.map_or(ContactState::Open, |k| old[k as usize]))
+                .map(|m| m.map_or(ContactState::Open, |k| old_state[k as usize]))
+                .collect();
+            world.pair_history = map
+                .iter()
+                .map(|m| m.map_or([Vec3::zeros(); 2], |k| old_hist[k as usize]))
                 .collect();
         }
         let npairs = world.neighbours.pairs.len();
         if world.wall_state.len() != n * nw {
             world.wall_state = vec![ContactState::Open; n * nw];
+            world.wall_history = vec![[Vec3::zeros(); 2]; n * nw];
         }
         self.pair.resize(npairs, ContactResult::default());
         self.wall.resize(n * nw, ContactResult::default());
-        self.load_force.resize(n, Vec3::zeros());
-        self.load_torque.resize(n, Vec3::zeros());
-        self.count.resize(n, 0);
+        self.body.resize(n, BodyScratch::default());
         let ledger = world.ledger_enabled;
         if ledger {
             self.mech_force.resize(n, [Vec3::zeros(); MECHANISMS]);
             self.mech_torque.resize(n, [Vec3::zeros(); MECHANISMS]);
         }
         let parallel = n >= PARALLEL_MIN;
-        let w: &World = world;
 
-        // Pass 1: normal forces of pairs.
-        let pass1_pair = |k: usize, out: &mut ContactResult| {
-            let [i, j] = w.neighbours.pairs[k];
-            *out = pair_normal(w, &law, i as usize, j as usize);
-        };
-        if parallel {
-            self.pair
-                .par_iter_mut()
-                .enumerate()
-                .for_each(|(k, out)| pass1_pair(k, out));
-        } else {
-            self.pair
-                .iter_mut()
-                .enumerate()
-                .for_each(|(k, out)| pass1_pair(k, out));
-        }
-        // Pass 1: wall normal forces and per-particle loads.
+        // Pass 1: normal forces (eq. 1), then loads and contact counts.
         {
-            let pair = &self.pair;
-            let pass1_particle = |i: usize,
-                                  lf: &mut Vec3,
-                                  lt: &mut Vec3,
-                                  cnt: &mut u32,
-                                  walls: &mut [ContactResult]| {
-                let p = &w.particles;
-                let mut f = p.mass[i] * w.gravity;
-                let mut t = Vec3::zeros();
+            let w: &World = world;
+            each(&mut self.pair, parallel, |k, out| {
+                let [i, j] = w.neighbours.pairs[k];
+                *out = pair_normal(w, &law, i as usize, j as usize);
+            });
+            each_chunk(&mut self.wall, nw, parallel, |i, ws| {
+                for (wi, out) in ws.iter_mut().enumerate() {
+                    *out = wall_normal(w, &law, i, wi);
+                }
+            });
+            let (pair, wall) = (&self.pair, &self.wall);
+            each(&mut self.body, parallel, |i, b| {
+                let mut f = w.particles.mass[i] * w.gravity;
                 let mut c = 0u32;
                 for (k, side) in w.neighbours.incident_or_empty(i) {
                     let r = &pair[k];
                     if r.touching() {
-                        let sign = if side == 0 { 1.0 } else { -1.0 };
-                        f += sign * (r.elastic + r.damping) * r.normal;
-                        t += sign * r.twist;
+                        f += if side == 0 { 1.0 } else { -1.0 } * (r.elastic + r.damping) * r.normal;
                         c += 1;
                     }
                 }
-                for (wi, out) in walls.iter_mut().enumerate() {
-                    *out = wall_normal(w, &law, i, wi);
-                    if out.touching() {
-                        f += (out.elastic + out.damping) * out.normal;
-                        t += out.twist;
-                        c += 1;
-                    }
+                for r in wall[i * nw..(i + 1) * nw].iter().filter(|r| r.touching()) {
+                    f += (r.elastic + r.damping) * r.normal;
+                    c += 1;
                 }
-                *lf = f;
-                *lt = t;
-                *cnt = c;
-            };
-            let walls_chunks = self.wall.chunks_mut(nw.max(1));
-            if parallel && nw > 0 {
-                self.load_force
-                    .par_iter_mut()
-                    .zip(self.load_torque.par_iter_mut())
-                    .zip(self.count.par_iter_mut())
-                    .zip(self.wall.par_chunks_mut(nw))
-                    .enumerate()
-                    .for_each(|(i, (((lf, lt), c), ws))| pass1_particle(i, lf, lt, c, ws));
-            } else if nw > 0 {
-                for (i, (((lf, lt), c), ws)) in self
-                    .load_force
-                    .iter_mut()
-                    .zip(self.load_torque.iter_mut())
-                    .zip(self.count.iter_mut())
-                    .zip(walls_chunks)
-                    .enumerate()
-                {
-                    pass1_particle(i, lf, lt, c, ws);
-                }
-            } else {
-                let mut empty: [ContactResult; 0] = [];
-                for (i, ((lf, lt), c)) in self
-                    .load_force
-                    .iter_mut()
-                    .zip(self.load_torque.iter_mut())
-                    .zip(self.count.iter_mut())
-                    .enumerate()
-                {
-                    pass1_particle(i, lf, lt, c, &mut empty);
-                }
-            }
+                *b = BodyScratch {
+                    load_force: f,
+                    count: c,
+                    warm_force: f,
+                    warm_torque: Vec3::zeros(),
+                };
+            });
         }
 
-        // Pass 2: tangential forces.
-        if law.has_friction() {
-            let (lf, lt, cnt) = (&self.load_force, &self.load_torque, &self.count);
-            let states = &world.pair_state;
-            let pass2_pair = |k: usize, out: &mut ContactResult| {
-                if out.touching() {
-                    let [i, j] = w.neighbours.pairs[k];
-                    pair_tangential(
-                        w, &law, i as usize, j as usize, out, states[k], lf, lt, cnt, kick,
-                    );
-                }
-            };
-            if parallel {
-                self.pair
-                    .par_iter_mut()
-                    .enumerate()
-                    .for_each(|(k, out)| pass2_pair(k, out));
-            } else {
-                self.pair
-                    .iter_mut()
-                    .enumerate()
-                    .for_each(|(k, out)| pass2_pair(k, out));
-            }
-            if nw > 0 {
-                let wstates = &world.wall_state;
-                let pass2_wall = |i: usize, ws: &mut [ContactResult]| {
-                    for (wi, out) in ws.iter_mut().enumerate() {
-                        if out.touching() {
-                            wall_tangential(
-                                w,
-                                &law,
-                                i,
-                                wi,
-                                out,
-                                wstates[i * nw + wi],
-                                lf,
-                                lt,
-                                cnt,
-                                kick,
-                            );
-                        }
+        // Pass 2: tangential forces and moments (eqs. 3–7), warm-started
+        // from each contact's previous ones, and twisting torques (eq. 2).
+        if friction || law.has_twist() {
+            if friction {
+                let (ph, wh) = (&world.pair_history, &world.wall_history);
+                let warm = |hist: &[Vec3; 2], out: &mut ContactResult| {
+                    if out.touching() {
+                        out.tangential = onto_plane(&hist[0], &out.normal);
+                        out.moment = onto_plane(&hist[1], &out.normal);
                     }
                 };
-                if parallel {
-                    self.wall
-                        .par_chunks_mut(nw)
-                        .enumerate()
-                        .for_each(|(i, ws)| pass2_wall(i, ws));
-                } else {
-                    self.wall
-                        .chunks_mut(nw)
-                        .enumerate()
-                        .for_each(|(i, ws)| pass2_wall(i, ws));
-                }
+                each(&mut self.pair, parallel, |k, out| warm(&ph[k], out));
+                each(&mut self.wall, parallel, |k, out| warm(&wh[k], out));
+                let w: &World = world;
+                let (pair, wall) = (&self.pair, &self.wall);
+                each(&mut self.body, parallel, |i, b| {
+                    let (f, t) = tangential_sum(w, pair, wall, i, false, None);
+                    b.warm_force = b.load_force + f;
+                    b.warm_torque = t;
+                });
             }
+            let w: &World = world;
+            let body = &self.body;
+            let states = &world.pair_state;
+            each(&mut self.pair, parallel, |k, out| {
+                if out.touching() {
+                    let [i, j] = w.neighbours.pairs[k];
+                    pair_tangential(w, &law, i as usize, j as usize, out, states[k], body, kick);
+                }
+            });
+            let wstates = &world.wall_state;
+            each_chunk(&mut self.wall, nw, parallel, |i, ws| {
+                for (wi, out) in ws.iter_mut().enumerate() {
+                    if out.touching() {
+                        wall_tangential(w, &law, i, wi, out, wstates[i * nw + wi], body, kick);
+                    }
+                }
+            });
         }
 
-        // States of this evaluation.
-        let state_of = |r: &ContactResult| -> ContactState {
+        // States and histories of this evaluation.
+        let keep = |r: &ContactResult, s: &mut ContactState, h: &mut [Vec3; 2]| {
             if r.touching() {
-                r.state
+                *s = r.state;
+                *h = [r.tangential, r.moment];
             } else {
-                ContactState::Open
+                *s = ContactState::Open;
+                *h = [Vec3::zeros(); 2];
             }
         };
-        for (s, r) in world.pair_state.iter_mut().zip(&self.pair) {
-            *s = state_of(r);
+        for ((r, s), h) in self
+            .pair
+            .iter()
+            .zip(world.pair_state.iter_mut())
+            .zip(world.pair_history.iter_mut())
+        {
+            keep(r, s, h);
         }
-        for (s, r) in world.wall_state.iter_mut().zip(&self.wall) {
-            *s = state_of(r);
+        for ((r, s), h) in self
+            .wall
+            .iter()
+            .zip(world.wall_state.iter_mut())
+            .zip(world.wall_history.iter_mut())
+        {
+            keep(r, s, h);
         }
 
         // Final gather per particle (force and torque are taken out of the
@@ -315,94 +317,27 @@ impl Forces {
         torque_out.resize(n, Vec3::zeros());
         {
             let w: &World = world;
-            let pair = &self.pair;
-            let wall = &self.wall;
-            let (lf, lt) = (&self.load_force, &self.load_torque);
-            let gather = |i: usize,
-                          force: &mut Vec3,
-                          torque: &mut Vec3,
-                          mf: Option<&mut [Vec3; MECHANISMS]>,
-                          mt: Option<&mut [Vec3; MECHANISMS]>| {
-                let mut f = lf[i];
-                let mut t = lt[i];
-                let mut mfa = [Vec3::zeros(); MECHANISMS];
-                let mut mta = [Vec3::zeros(); MECHANISMS];
-                let mut add = |r: &ContactResult, sign: f64, lever: f64, state: ContactState| {
-                    let ft = sign * r.tangential;
-                    let tq = -lever * r.normal.cross(&ft) + sign * r.moment;
-                    f += ft;
-                    t += tq;
-                    mfa[DAMPING] += sign * r.damping * r.normal;
-                    mta[TWIST] += sign * r.twist;
-                    let bucket = match state {
-                        ContactState::Static => STATIC,
-                        ContactState::Rolling => ROLLING,
-                        _ => SLIDING,
-                    };
-                    mfa[bucket] += ft;
-                    mta[bucket] += tq;
-                };
-                for (k, side) in w.neighbours.incident_or_empty(i) {
-                    let r = &pair[k];
-                    if r.touching() {
-                        let (sign, lever) = if side == 0 {
-                            (1.0, r.lever_i)
-                        } else {
-                            (-1.0, r.lever_j)
-                        };
-                        add(r, sign, lever, w.pair_state[k]);
-                    }
-                }
-                for wi in 0..nw {
-                    let r = &wall[i * nw + wi];
-                    if r.touching() {
-                        add(r, 1.0, r.lever_i, w.wall_state[i * nw + wi]);
-                    }
-                }
-                *force = f;
-                *torque = t;
-                if let (Some(mf), Some(mt)) = (mf, mt) {
-                    *mf = mfa;
-                    *mt = mta;
-                }
-            };
-            let p = (&mut force_out, &mut torque_out);
+            let (pair, wall, body) = (&self.pair, &self.wall, &self.body);
             if ledger {
-                let it = |(i, (((f, t), mf), mt)): (
-                    usize,
-                    (
-                        ((&mut Vec3, &mut Vec3), &mut [Vec3; MECHANISMS]),
-                        &mut [Vec3; MECHANISMS],
-                    ),
-                )| { gather(i, f, t, Some(mf), Some(mt)) };
-                if parallel {
-                    p.0.par_iter_mut()
-                        .zip(p.1.par_iter_mut())
-                        .zip(self.mech_force.par_iter_mut())
-                        .zip(self.mech_torque.par_iter_mut())
-                        .enumerate()
-                        .for_each(it);
-                } else {
-                    p.0.iter_mut()
-                        .zip(p.1.iter_mut())
-                        .zip(self.mech_force.iter_mut())
-                        .zip(self.mech_torque.iter_mut())
-                        .enumerate()
-                        .for_each(it);
+                let mut mech: Vec<([Vec3; MECHANISMS], [Vec3; MECHANISMS])> = vec![Default::default(); n];
+                each(&mut mech, parallel, |i, m| {
+                    let _ = tangential_sum(w, pair, wall, i, true, Some(m));
+                });
+                for (i, (mf, mt)) in mech.into_iter().enumerate() {
+                    self.mech_force[i] = mf;
+                    self.mech_torque[i] = mt;
                 }
-            } else if parallel {
-                p.0.par_iter_mut()
-                    .zip(p.1.par_iter_mut())
-                    .enumerate()
-                    .for_each(|(i, (f, t))| gather(i, f, t, None, None));
-            } else {
-                p.0.iter_mut()
-                    .zip(p.1.iter_mut())
-                    .enumerate()
-                    .for_each(|(i, (f, t))| gather(i, f, t, None, None));
+            }
+            let mut ft: Vec<(Vec3, Vec3)> = vec![Default::default(); n];
+            each(&mut ft, parallel, |i, x| {
+                let (f, t) = tangential_sum(w, pair, wall, i, true, None);
+                *x = (body[i].load_force + f, t);
+            });
+            for (i, (f, t)) in ft.into_iter().enumerate() {
+                force_out[i] = f;
+                torque_out[i] = t;
             }
         }
-
         world.particles.force = force_out;
         world.particles.torque = torque_out;
 
@@ -429,8 +364,7 @@ impl Forces {
                 energy += r.energy;
                 tally(world.pair_state[k]);
                 let [i, j] = world.neighbours.pairs[k];
-                let rmin =
-                    world.particles.radius[i as usize].min(world.particles.radius[j as usize]);
+                let rmin = world.particles.radius[i as usize].min(world.particles.radius[j as usize]);
                 if r.overlap / rmin > worst.0 {
                     worst = (r.overlap / rmin, i as usize);
                 }
@@ -449,12 +383,7 @@ impl Forces {
                     self.wall_total[wi] += f;
                     let m = &mut self.wall_mech[wi];
                     m[DAMPING] += r.damping * r.normal;
-                    let bucket = match world.wall_state[i * nw + wi] {
-                        ContactState::Static => STATIC,
-                        ContactState::Rolling => ROLLING,
-                        _ => SLIDING,
-                    };
-                    m[bucket] += r.tangential;
+                    m[bucket(world.wall_state[i * nw + wi])] += r.tangential;
                     let ov = r.overlap / world.particles.radius[i];
                     if ov > worst.0 {
                         worst = (ov, i);
@@ -467,14 +396,74 @@ impl Forces {
         self.max_overlap = worst;
         self.evaluations += 1;
         if worst.0 > world.max_overlap_fraction {
-            return Err(instability(world, worst.1, format!(
-                "overlap {:.3}% of the radius exceeds the limit {:.3}% (`limits.max_overlap_fraction`)",
-                100.0 * worst.0,
-                100.0 * world.max_overlap_fraction
-            )));
+            return Err(instability(
+                world,
+                worst.1,
+                format!(
+                    "overlap {:.3}% of the radius exceeds the limit {:.3}% (`limits.max_overlap_fraction`)",
+                    100.0 * worst.0,
+                    100.0 * world.max_overlap_fraction
+                ),
+            ));
         }
         Ok(())
     }
+}
+
+/// Ledger bucket of the tangential terms of a contact in state `s`.
+#[inline]
+fn bucket(s: ContactState) -> usize {
+    match s {
+        ContactState::Static => STATIC,
+        ContactState::Rolling => ROLLING,
+        _ => SLIDING,
+    }
+}
+
+/// Σ over particle i's contacts of the tangential forces and torques (lever
+/// torques, moments and, with `twist`, twisting torques) currently in the
+/// results; with `mech`, each mechanism's share (including damping) for the
+/// ledger instead.
+#[inline]
+fn tangential_sum(
+    w: &World,
+    pair: &[ContactResult],
+    wall: &[ContactResult],
+    i: usize,
+    twist: bool,
+    mut mech: Option<&mut ([Vec3; MECHANISMS], [Vec3; MECHANISMS])>,
+) -> (Vec3, Vec3) {
+    let nw = w.walls.len();
+    let (mut f, mut t) = (Vec3::zeros(), Vec3::zeros());
+    let mut add = |r: &ContactResult, sign: f64, lever: f64, state: ContactState| {
+        let ft = sign * r.tangential;
+        // Lever torque (contact point − centre) × force: −R'_i n̂ × F^t on i and
+        // (R'_j n̂) × (−F^t) = −R'_j n̂ × F^t on j, the same sign on both.
+        let tq = -lever * r.normal.cross(&r.tangential) + sign * r.moment;
+        let tw = if twist { sign * r.twist } else { Vec3::zeros() };
+        f += ft;
+        t += tq + tw;
+        if let Some((mf, mt)) = mech.as_deref_mut() {
+            mf[DAMPING] += sign * r.damping * r.normal;
+            mt[TWIST] += tw;
+            mf[bucket(state)] += ft;
+            mt[bucket(state)] += tq;
+        }
+    };
+    for (k, side) in w.neighbours.incident_or_empty(i) {
+        let r = &pair[k];
+        if r.touching() {
+            let (sign, lever) = if side == 0 { (1.0, r.lever_i) } else { (-1.0, r.lever_j) };
+            add(r, sign, lever, w.pair_state[k]);
+        }
+    }
+    for wi in 0..nw {
+        let r = &wall[i * nw + wi];
+        if r.touching() {
+            add(r, 1.0, r.lever_i, w.wall_state[i * nw + wi]);
+        }
+    }
+    (f, t)
 }
 
 /// The instability error of §S, with a suggested time step.
@@ -506,19 +495,14 @@ fn pair_normal(w: &World, law: &OquendoMunoz2008, i: usize, j: usize) -> Contact
     let normal = d / dist;
     let r_star = p.radius[i] * p.radius[j] / reach;
     let m_ij = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
-    let k = crate::contact::normal_force::hertz_stiffness(
-        w.e_star(p.material[i], p.material[j]),
-        r_star,
-    );
+    let k = crate::contact::normal_force::hertz_stiffness(w.e_star(p.material[i], p.material[j]), r_star);
     let vn = (p.velocity[i] - p.velocity[j]).dot(&normal);
-    let spin = p.angular_velocity[i] - p.angular_velocity[j];
-    let part = law.normal(k, h, m_ij, r_star, vn, &spin, &normal);
+    let part = law.normal(k, h, m_ij, vn);
     ContactResult {
         normal,
         overlap: h,
         elastic: part.force.elastic,
         damping: part.force.damping,
-        twist: part.twist,
         energy: part.energy,
         lever_i: p.radius[i] - h,
         lever_j: p.radius[j] - h,
@@ -544,26 +528,14 @@ fn wall_normal(w: &World, law: &OquendoMunoz2008, i: usize, wi: usize) -> Contac
             ..Default::default()
         };
     }
-    let k = crate::contact::normal_force::hertz_stiffness(
-        w.e_star(p.material[i], wall.material),
-        p.radius[i],
-    );
+    let k = crate::contact::normal_force::hertz_stiffness(w.e_star(p.material[i], wall.material), p.radius[i]);
     let vn = (p.velocity[i] - wall.velocity).dot(&c.normal);
-    let part = law.normal(
-        k,
-        c.overlap,
-        p.mass[i],
-        p.radius[i],
-        vn,
-        &p.angular_velocity[i],
-        &c.normal,
-    );
+    let part = law.normal(k, c.overlap, p.mass[i], vn);
     ContactResult {
         normal: c.normal,
         overlap: c.overlap,
         elastic: part.force.elastic,
         damping: part.force.damping,
-        twist: part.twist,
         energy: part.energy,
         lever_i: p.radius[i] - c.overlap,
         lever_j: 0.0,
@@ -577,6 +549,9 @@ fn tangent(v: Vec3, n: &Vec3) -> Vec3 {
     v - v.dot(n) * n
 }
 
+/// Eqs. 2–7 for pair (i, j): `body` holds each particle's loads including
+/// the warm-started tangential forces of all its contacts (this one's too),
+/// so the stick solution is an increment on this contact's warm start.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn pair_tangential(
@@ -586,24 +561,38 @@ fn pair_tangential(
     j: usize,
     out: &mut ContactResult,
     previous: ContactState,
-    lf: &[Vec3],
-    lt: &[Vec3],
-    cnt: &[u32],
+    body: &[BodyScratch],
     kick: f64,
 ) {
     let p = &w.particles;
     let n = out.normal;
     let (li, lj) = (out.lever_i, out.lever_j);
+    let (si, sj) = (body[i].count as f64, body[j].count as f64);
+    let m_ij = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+    let spin = p.angular_velocity[i] - p.angular_velocity[j];
+    let r_star = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
+    out.twist = law.twist(
+        m_ij,
+        out.overlap,
+        r_star,
+        &spin,
+        &n,
+        si / p.inertia[i] + sj / p.inertia[j],
+        kick,
+    );
+    if !law.has_friction() {
+        return;
+    }
     let vrel = p.velocity[i] - p.velocity[j];
-    let contact_velocity =
-        vrel - (li * p.angular_velocity[i] + lj * p.angular_velocity[j]).cross(&n);
-    let slip = tangent(contact_velocity, &n);
-    let roll = tangent(p.angular_velocity[i] - p.angular_velocity[j], &n);
-    let (ai, aj) = (lf[i] / p.mass[i], lf[j] / p.mass[j]);
-    let (alpha_i, alpha_j) = (lt[i] / p.inertia[i], lt[j] / p.inertia[j]);
-    let free_slip_rate = tangent(ai - aj - (li * alpha_i + lj * alpha_j).cross(&n), &n);
-    let free_roll_rate = tangent(alpha_i - alpha_j, &n);
-    let (si, sj) = (cnt[i] as f64, cnt[j] as f64);
+    let slip = tangent(
+        vrel - (li * p.angular_velocity[i] + lj * p.angular_velocity[j]).cross(&n),
+        &n,
+    );
+    let roll = tangent(spin, &n);
+    let (ai, aj) = (body[i].warm_force / p.mass[i], body[j].warm_force / p.mass[j]);
+    let (alpha_i, alpha_j) = (body[i].warm_torque / p.inertia[i], body[j].warm_torque / p.inertia[j]);
+    let slip_rate = tangent(ai - aj - (li * alpha_i + lj * alpha_j).cross(&n), &n);
+    let roll_rate = tangent(alpha_i - alpha_j, &n);
     let compliance = TangentialCompliance::new(
         si / p.mass[i],
         si / p.inertia[i],
@@ -616,12 +605,12 @@ fn pair_tangential(
         normal: n,
         normal_force: out.elastic + out.damping,
         slip,
-        roll,
-        free_slip_rate,
-        free_roll_rate,
+        b_slip: -slip_rate - slip / kick,
+        b_roll: -roll_rate - roll / kick,
+        warm_force: out.tangential,
+        warm_moment: out.moment,
         roll_lever: li * lj / (li + lj),
         compliance,
-        kick,
         previous,
     });
     out.tangential = t.force;
@@ -629,6 +618,7 @@ fn pair_tangential(
     out.state = t.state;
 }
 
+/// Eqs. 2–7 for particle i against wall `wi` (a body of infinite mass).
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn wall_tangential(
@@ -638,34 +628,43 @@ fn wall_tangential(
     wi: usize,
     out: &mut ContactResult,
     previous: ContactState,
-    lf: &[Vec3],
-    lt: &[Vec3],
-    cnt: &[u32],
+    body: &[BodyScratch],
     kick: f64,
 ) {
     let p = &w.particles;
     let n = out.normal;
     let li = out.lever_i;
+    let si = body[i].count as f64;
+    out.twist = law.twist(
+        p.mass[i],
+        out.overlap,
+        p.radius[i],
+        &p.angular_velocity[i],
+        &n,
+        si / p.inertia[i],
+        kick,
+    );
+    if !law.has_friction() {
+        return;
+    }
     let vrel = p.velocity[i] - w.walls[wi].velocity;
     let slip = tangent(vrel - li * p.angular_velocity[i].cross(&n), &n);
     let roll = tangent(p.angular_velocity[i], &n);
-    let ai = lf[i] / p.mass[i];
-    let alpha_i = lt[i] / p.inertia[i];
-    let free_slip_rate = tangent(ai - li * alpha_i.cross(&n), &n);
-    let free_roll_rate = tangent(alpha_i, &n);
-    let si = cnt[i] as f64;
-    let compliance =
-        TangentialCompliance::new(si / p.mass[i], si / p.inertia[i], li, 0.0, 0.0, 0.0);
+    let ai = body[i].warm_force / p.mass[i];
+    let alpha_i = body[i].warm_torque / p.inertia[i];
+    let slip_rate = tangent(ai - li * alpha_i.cross(&n), &n);
+    let roll_rate = tangent(alpha_i, &n);
+    let compliance = TangentialCompliance::new(si / p.mass[i], si / p.inertia[i], li, 0.0, 0.0, 0.0);
     let t = law.tangential(&TangentialInput {
         normal: n,
         normal_force: out.elastic + out.damping,
         slip,
-        roll,
-        free_slip_rate,
-        free_roll_rate,
+        b_slip: -slip_rate - slip / kick,
+        b_roll: -roll_rate - roll / kick,
+        warm_force: out.tangential,
+        warm_moment: out.moment,
         roll_lever: li,
         compliance,
-        kick,
         previous,
     });
     out.tangential = t.force;

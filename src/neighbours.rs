@@ -143,9 +143,7 @@ fn build_pairs(position: &[Vec3], radius: &[f64], skin: f64) -> Vec<[u32; 2]> {
         cell *= 1.5;
     }
     let dims = [0, 1, 2].map(|k| ((extent[k] / cell).floor() as usize) + 1);
-    let cell_of = |x: &Vec3| -> [usize; 3] {
-        [0, 1, 2].map(|k| (((x[k] - lo[k]) / cell) as usize).min(dims[k] - 1))
-    };
+    let cell_of = |x: &Vec3| -> [usize; 3] { [0, 1, 2].map(|k| (((x[k] - lo[k]) / cell) as usize).min(dims[k] - 1)) };
     let index = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
     let ncell = dims[0] * dims[1] * dims[2];
     // Counting sort of particles into cells.
@@ -204,13 +202,7 @@ mod tests {
         let mut rng = SplitMix64::new(3);
         let n = 500;
         let pos: Vec<Vec3> = (0..n)
-            .map(|_| {
-                Vec3::new(
-                    rng.range(0.0, 0.1),
-                    rng.range(0.0, 0.1),
-                    rng.range(0.0, 0.05),
-                )
-            })
+            .map(|_| Vec3::new(rng.range(0.0, 0.1), rng.range(0.0, 0.1), rng.range(0.0, 0.05)))
             .collect();
         let rad: Vec<f64> = (0..n).map(|_| rng.range(0.002, 0.004)).collect();
         let skin = 0.001;

@@ -31,20 +31,12 @@ pub fn potential_reference(world: &World) -> f64 {
 pub fn elastic_energy(world: &World) -> f64 {
     let p = &world.particles;
     let mut e = 0.0;
-    for [i, j] in world
-        .neighbours
-        .pairs
-        .iter()
-        .map(|p| [p[0] as usize, p[1] as usize])
-    {
+    for [i, j] in world.neighbours.pairs.iter().map(|p| [p[0] as usize, p[1] as usize]) {
         let d = (p.position[i] - p.position[j]).norm();
         let h = p.radius[i] + p.radius[j] - d;
         if h > 0.0 {
             let r_star = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
-            e += hertz_energy(
-                hertz_stiffness(world.e_star(p.material[i], p.material[j]), r_star),
-                h,
-            );
+            e += hertz_energy(hertz_stiffness(world.e_star(p.material[i], p.material[j]), r_star), h);
         }
     }
     for i in 0..p.len() {
@@ -64,16 +56,12 @@ pub fn elastic_energy(world: &World) -> f64 {
 
 /// Gravitational potential energy relative to [`potential_reference`], J.
 pub fn potential_energy(world: &World) -> f64 {
-    world.potential_energy()
-        + world.gravity.z * potential_reference(world) * world.particles.mass.iter().sum::<f64>()
+    world.potential_energy() + world.gravity.z * potential_reference(world) * world.particles.mass.iter().sum::<f64>()
 }
 
 /// Kinetic + rotational + elastic + gravitational energy, J.
 pub fn total_energy(world: &World) -> f64 {
-    world.kinetic_energy()
-        + world.rotational_energy()
-        + elastic_energy(world)
-        + potential_energy(world)
+    world.kinetic_energy() + world.rotational_energy() + elastic_energy(world) + potential_energy(world)
 }
 
 /// Scale for relative closure errors: the initial total energy measured
@@ -87,9 +75,7 @@ pub fn energy_scale(world: &World) -> f64 {
 
 /// The ledger's closure error E(t) + dissipated − wall work − E(0), J.
 pub fn closure(world: &World, stepper: &Stepper) -> f64 {
-    total_energy(world) + world.ledger.dissipated()
-        - world.ledger.wall_work
-        - stepper.initial_energy
+    total_energy(world) + world.ledger.dissipated() - world.ledger.wall_work - stepper.initial_energy
 }
 
 /// Pressures measured on a cylindrical container.
@@ -174,10 +160,7 @@ pub fn observe(world: &World, stepper: &Stepper, interior_samples: usize) -> Obs
         f64::INFINITY
     };
     let floor_z = potential_reference(world);
-    let bed_height = (0..n)
-        .map(|i| p.position[i].z + p.radius[i])
-        .fold(floor_z, f64::max)
-        - floor_z;
+    let bed_height = (0..n).map(|i| p.position[i].z + p.radius[i]).fold(floor_z, f64::max) - floor_z;
     let mut obs = Observation {
         time: world.time,
         step: world.step,
@@ -213,17 +196,13 @@ pub fn observe(world: &World, stepper: &Stepper, interior_samples: usize) -> Obs
         let solid = solid_volume(world, f);
         obs.void_ratio = Some((volume - solid) / solid);
         let floor_pa = world.walls[c.floor].normal_load / area;
-        let piston_pa = c
-            .piston
-            .map(|k| world.walls[k].normal_load / area)
-            .unwrap_or(0.0);
+        let piston_pa = c.piston.map(|k| world.walls[k].normal_load / area).unwrap_or(0.0);
         let vertical_pa = if c.piston.is_some() {
             0.5 * (floor_pa + piston_pa)
         } else {
             floor_pa
         };
-        let horizontal_pa =
-            world.walls[c.side].normal_load / (2.0 * std::f64::consts::PI * c.radius * height);
+        let horizontal_pa = world.walls[c.side].normal_load / (2.0 * std::f64::consts::PI * c.radius * height);
         obs.wall_pressures = Some(WallPressures {
             floor_pa,
             piston_pa,
@@ -250,8 +229,7 @@ fn solid_volume(world: &World, f: &crate::forces::Forces) -> f64 {
             let [i, j] = world.neighbours.pairs[k];
             let (a, b) = (p.radius[i as usize], p.radius[j as usize]);
             let d = a + b - r.overlap;
-            v -= pi * r.overlap.powi(2) * (d * d + 2.0 * d * (a + b) - 3.0 * (a - b).powi(2))
-                / (12.0 * d);
+            v -= pi * r.overlap.powi(2) * (d * d + 2.0 * d * (a + b) - 3.0 * (a - b).powi(2)) / (12.0 * d);
         }
     }
     let nw = world.walls.len();
@@ -271,9 +249,7 @@ fn love_weber_trace(world: &World, f: &crate::forces::Forces) -> f64 {
     for (k, r) in f.pair.iter().enumerate() {
         if r.touching() {
             let [i, j] = world.neighbours.pairs[k];
-            tr += r
-                .force()
-                .dot(&(p.position[i as usize] - p.position[j as usize]));
+            tr += r.force().dot(&(p.position[i as usize] - p.position[j as usize]));
         }
     }
     for r in f.wall.iter().filter(|r| r.touching()) {
@@ -290,11 +266,7 @@ pub fn interior_void_ratio(world: &World, height: f64, samples: usize) -> Option
     let c = world.container?;
     let p = &world.particles;
     let margin = 4.0 * p.max_radius();
-    let (r_in, z0, z1) = (
-        c.radius - margin,
-        c.floor_z + margin,
-        c.floor_z + height - margin,
-    );
+    let (r_in, z0, z1) = (c.radius - margin, c.floor_z + margin, c.floor_z + height - margin);
     if r_in <= 0.0 || z1 <= z0 {
         return None;
     }
@@ -324,11 +296,7 @@ pub fn interior_void_ratio(world: &World, height: f64, samples: usize) -> Option
         let (u, v, w) = (halton(s, 2), halton(s, 3), halton(s, 5));
         let rr = r_in * u.sqrt();
         let th = 2.0 * std::f64::consts::PI * v;
-        let x = Vec3::new(
-            c.axis_x + rr * th.cos(),
-            c.axis_y + rr * th.sin(),
-            z0 + (z1 - z0) * w,
-        );
+        let x = Vec3::new(c.axis_x + rr * th.cos(), c.axis_y + rr * th.sin(), z0 + (z1 - z0) * w);
         let k = [0, 1, 2].map(|a| ((x[a] - lo[a]) / cell).floor() as i64);
         let mut hit = false;
         'search: for dz in -1..=1 {
@@ -340,9 +308,7 @@ pub fn interior_void_ratio(world: &World, height: f64, samples: usize) -> Option
                     }
                     let idx = (q[2] as usize * dims[1] + q[1] as usize) * dims[0] + q[0] as usize;
                     for &j in &grid[idx] {
-                        if (p.position[j as usize] - x).norm_squared()
-                            < p.radius[j as usize].powi(2)
-                        {
+                        if (p.position[j as usize] - x).norm_squared() < p.radius[j as usize].powi(2) {
                             hit = true;
                             break 'search;
                         }

@@ -135,17 +135,10 @@ pub const MARKER: &str = ".granudem-output";
 pub fn prepare_output_dir(dir: &Path, quiet: bool) -> Result<()> {
     if dir.exists() {
         if !dir.is_dir() {
-            return Err(Error::input(
-                "--out",
-                dir.display(),
-                "exists and is not a folder",
-            ));
+            return Err(Error::input("--out", dir.display(), "exists and is not a folder"));
         }
         let marked = dir.join(MARKER).exists();
-        let empty = std::fs::read_dir(dir)
-            .map_err(|e| Error::io(dir, e))?
-            .next()
-            .is_none();
+        let empty = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?.next().is_none();
         if !marked && !empty {
             return Err(Error::input(
                 "--out",
@@ -154,10 +147,7 @@ pub fn prepare_output_dir(dir: &Path, quiet: bool) -> Result<()> {
             ));
         }
         if marked && !quiet {
-            eprintln!(
-                "note: replacing earlier granudem output in {}",
-                dir.display()
-            );
+            eprintln!("note: replacing earlier granudem output in {}", dir.display());
         }
     }
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
@@ -225,12 +215,7 @@ pub fn particles_csv(world: &World) -> String {
     let p = &world.particles;
     let mut s = String::from("id,x,y,z,vx,vy,vz,wx,wy,wz,qw,qx,qy,qz,radius,mass,material\n");
     for i in 0..p.len() {
-        let (x, v, w, q) = (
-            p.position[i],
-            p.velocity[i],
-            p.angular_velocity[i],
-            p.orientation[i],
-        );
+        let (x, v, w, q) = (p.position[i], p.velocity[i], p.angular_velocity[i], p.orientation[i]);
         s.push_str(&format!(
             "{i},{:.12e},{:.12e},{:.12e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.12},{:.12},{:.12},{:.12},{:.9e},{:.9e},{}\n",
             x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z, q.w, q.i, q.j, q.k, p.radius[i], p.mass[i], p.material[i]
@@ -245,14 +230,8 @@ pub fn command(scene_path: &Path, out: &Path, quiet: bool) -> Result<Summary> {
     prepare_output_dir(out, quiet)?;
     let outcome = run_scene(&scene, !quiet)?;
     let summary = outcome.summary.clone();
-    write_atomic(
-        &out.join("series.csv"),
-        series_csv(&outcome.series).as_bytes(),
-    )?;
-    write_atomic(
-        &out.join("particles.csv"),
-        particles_csv(&outcome.world).as_bytes(),
-    )?;
+    write_atomic(&out.join("series.csv"), series_csv(&outcome.series).as_bytes())?;
+    write_atomic(&out.join("particles.csv"), particles_csv(&outcome.world).as_bytes())?;
     let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Failed(e.to_string()))?;
     write_atomic(&out.join("summary.json"), json.as_bytes())?;
     if !quiet {
@@ -274,20 +253,13 @@ fn print_summary(s: &Summary, out: &Path) {
         "steps            {}  ({:.4e} s simulated{})",
         s.steps_taken,
         s.simulated_time,
-        if s.stopped_at_rest {
-            ", stopped at rest"
-        } else {
-            ""
-        }
+        if s.stopped_at_rest { ", stopped at rest" } else { "" }
     );
     println!(
         "wall time        {:.3} s  ({:.3e} particle-steps/s, {} threads)",
         s.wall_seconds, s.particle_steps_per_second, s.threads
     );
-    println!(
-        "energy closure   {:.3e} of {:.3e} J",
-        f.closure_rel, s.energy_scale
-    );
+    println!("energy closure   {:.3e} of {:.3e} J", f.closure_rel, s.energy_scale);
     println!(
         "contacts         static {}, rolling {}, sliding {} ({} with walls)",
         f.contacts.static_, f.contacts.rolling, f.contacts.sliding, f.contacts.wall
@@ -297,16 +269,11 @@ fn print_summary(s: &Summary, out: &Path) {
         println!(
             "void ratio       {:.4} (interior {})",
             e,
-            f.void_ratio_interior
-                .map(|x| format!("{x:.4}"))
-                .unwrap_or("-".into())
+            f.void_ratio_interior.map(|x| format!("{x:.4}")).unwrap_or("-".into())
         );
     }
     if let (Some(w), Some(lw)) = (f.wall_pressures, f.love_weber_pa) {
-        println!(
-            "pressure         walls {:.4e} Pa, Love-Weber {:.4e} Pa",
-            w.mean_pa, lw
-        );
+        println!("pressure         walls {:.4e} Pa, Love-Weber {:.4e} Pa", w.mean_pa, lw);
     }
     println!("output           {}", out.display());
 }

@@ -302,11 +302,7 @@ impl Scene {
         let de = &mut serde_json::Deserializer::from_str(text);
         let scene: Scene = serde_path_to_error(de).map_err(|(path, e)| {
             Error::input(
-                if path.is_empty() {
-                    origin.to_string()
-                } else {
-                    path
-                },
+                if path.is_empty() { origin.to_string() } else { path },
                 "(see message)",
                 e,
             )
@@ -346,9 +342,7 @@ impl Scene {
                     return Err(Error::input(
                         "contact.mu_s",
                         mu_s,
-                        format!(
-                            "static friction must be at least the sliding friction mu_k = {mu_k}"
-                        ),
+                        format!("static friction must be at least the sliding friction mu_k = {mu_k}"),
                     ));
                 }
                 Ok(ContactLaw::OquendoMunoz2008(OquendoMunoz2008 {
@@ -376,11 +370,7 @@ impl Scene {
         let mut names: Vec<&String> = self.materials.keys().collect();
         names.sort();
         if names.is_empty() {
-            return Err(Error::input(
-                "materials",
-                "{}",
-                "at least one material is needed",
-            ));
+            return Err(Error::input("materials", "{}", "at least one material is needed"));
         }
         let mut materials = Vec::new();
         for name in &names {
@@ -420,11 +410,7 @@ impl Scene {
                         name,
                         format!(
                             "no such material; known: {}",
-                            names
-                                .iter()
-                                .map(|s| s.as_str())
-                                .collect::<Vec<_>>()
-                                .join(", ")
+                            names.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
                         ),
                     )
                 })
@@ -432,21 +418,12 @@ impl Scene {
         let law = self.law()?;
         let gravity = Vec3::from(self.gravity);
         if !gravity.iter().all(|g| g.is_finite()) {
-            return Err(Error::input(
-                "gravity",
-                format!("{:?}", self.gravity),
-                "must be finite",
-            ));
+            return Err(Error::input("gravity", format!("{:?}", self.gravity), "must be finite"));
         }
         if self.particles.is_empty() {
-            return Err(Error::input(
-                "particles",
-                "[]",
-                "at least one particle group is needed",
-            ));
+            return Err(Error::input("particles", "[]", "at least one particle group is needed"));
         }
-        let default_material =
-            material_index("particles[0].material", &self.particles[0].material)?;
+        let default_material = material_index("particles[0].material", &self.particles[0].material)?;
         let integrator = match self.time.integrator {
             IntegratorSpec::Verlet => Integrator::Verlet,
             IntegratorSpec::Pefrl => Integrator::Pefrl,
@@ -569,11 +546,7 @@ impl Scene {
                     material,
                 } => {
                     if !(radius.is_finite() && *radius > 0.0) {
-                        return Err(Error::input(
-                            field("radius"),
-                            radius,
-                            "must be a positive length in m",
-                        ));
+                        return Err(Error::input(field("radius"), radius, "must be a positive length in m"));
                     }
                     let mat = match material {
                         Some(m) => material_index(&field("material"), m)?,
@@ -625,21 +598,8 @@ impl Scene {
         // Time step.
         let skin = match self.neighbour_skin {
             Some(s) if s.is_finite() && s > 0.0 => s,
-            Some(s) => {
-                return Err(Error::input(
-                    "neighbour_skin",
-                    s,
-                    "must be a positive length in m",
-                ))
-            }
-            None => {
-                0.4 * world
-                    .particles
-                    .radius
-                    .iter()
-                    .cloned()
-                    .fold(f64::INFINITY, f64::min)
-            }
+            Some(s) => return Err(Error::input("neighbour_skin", s, "must be a positive length in m")),
+            None => 0.4 * world.particles.radius.iter().cloned().fold(f64::INFINITY, f64::min),
         };
         world.neighbours = crate::neighbours::VerletList::new(skin);
         let expected = match self.time.expected_speed {
@@ -671,11 +631,7 @@ impl Scene {
             (None, f) => {
                 let f = f.unwrap_or(timestep::DEFAULT_FRACTION);
                 if !(f.is_finite() && f > 0.0) {
-                    return Err(Error::input(
-                        "time.dt_fraction",
-                        f,
-                        "must be a positive fraction",
-                    ));
+                    return Err(Error::input("time.dt_fraction", f, "must be a positive fraction"));
                 }
                 f * crit.critical()
             }

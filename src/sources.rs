@@ -144,11 +144,7 @@ impl RadiusSpec {
                 if let RadiusSpec::Lognormal { median, sigma, .. } = self {
                     pos("median", *median)?;
                     if !(sigma.is_finite() && *sigma >= 0.0) {
-                        return Err(Error::input(
-                            format!("{field}.sigma"),
-                            sigma,
-                            "must be >= 0",
-                        ));
+                        return Err(Error::input(format!("{field}.sigma"), sigma, "must be >= 0"));
                     }
                 }
                 Ok(())
@@ -166,11 +162,7 @@ impl RadiusSpec {
                 }
                 for (k, w) in weights.iter().enumerate() {
                     if !(w.is_finite() && *w >= 0.0) {
-                        return Err(Error::input(
-                            format!("{field}.weights[{k}]"),
-                            w,
-                            "weights must be >= 0",
-                        ));
+                        return Err(Error::input(format!("{field}.weights[{k}]"), w, "weights must be >= 0"));
                     }
                 }
                 if weights.iter().sum::<f64>() <= 0.0 {
@@ -238,10 +230,7 @@ impl Region {
                 }
             }
             Region::Cylinder {
-                radius,
-                z_min,
-                z_max,
-                ..
+                radius, z_min, z_max, ..
             } => {
                 if !(radius.is_finite() && *radius > 0.0) {
                     return Err(Error::input(
@@ -389,7 +378,10 @@ pub fn insert(
                         return Err(Error::input(
                             f("position"),
                             format!("{:?}", p.position),
-                            format!("the particle overlaps particle {j} at {:?}; move it or set allow_overlap", world.particles.position[j].as_slice()),
+                            format!(
+                                "the particle overlaps particle {j} at {:?}; move it or set allow_overlap",
+                                world.particles.position[j].as_slice()
+                            ),
                         ));
                     }
                 }
@@ -427,11 +419,7 @@ pub fn insert(
                 ));
             }
             if !(jitter_xy.is_finite() && *jitter_xy >= 0.0) {
-                return Err(Error::input(
-                    format!("{field}.jitter_xy"),
-                    jitter_xy,
-                    "must be >= 0",
-                ));
+                return Err(Error::input(format!("{field}.jitter_xy"), jitter_xy, "must be >= 0"));
             }
             let (lo, hi) = region.bounds();
             let (ox, oy) = match region {
@@ -439,10 +427,7 @@ pub fn insert(
                 Region::Box { min, .. } => (min[0], min[1]),
             };
             let ix = |o: f64, a: f64, b: f64| -> (i64, i64) {
-                (
-                    ((a - o) / spacing).ceil() as i64,
-                    ((b - o) / spacing).floor() as i64,
-                )
+                (((a - o) / spacing).ceil() as i64, ((b - o) / spacing).floor() as i64)
             };
             let (x0, x1) = ix(ox, lo.x, hi.x);
             let (y0, y1) = ix(oy, lo.y, hi.y);
@@ -474,14 +459,9 @@ pub fn insert(
                             0.0
                         };
                         let x = centre + Vec3::new(jx, jy, 0.0);
-                        world.particles.push(
-                            x,
-                            Vec3::from(*velocity),
-                            Vec3::zeros(),
-                            r,
-                            density,
-                            material,
-                        );
+                        world
+                            .particles
+                            .push(x, Vec3::from(*velocity), Vec3::zeros(), r, density, material);
                         placed += 1;
                     }
                 }
@@ -570,16 +550,10 @@ fn random_fill(
         let r = radius.draw(rng);
         let mut ok = false;
         for _ in 0..attempts_per {
-            let x = Vec3::new(
-                rng.range(lo.x, hi.x),
-                rng.range(lo.y, hi.y),
-                rng.range(lo.z, hi.z),
-            );
+            let x = Vec3::new(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y), rng.range(lo.z, hi.z));
             if region.holds(&x, r) && occ.overlapping(world, &x, r).is_none() {
                 let i = world.particles.len();
-                world
-                    .particles
-                    .push(x, velocity, Vec3::zeros(), r, density, material);
+                world.particles.push(x, velocity, Vec3::zeros(), r, density, material);
                 occ.add(&x, i);
                 ok = true;
                 break;

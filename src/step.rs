@@ -61,14 +61,8 @@ impl Stepper {
     pub fn check(&self, world: &World) -> Result<()> {
         let p = &world.particles;
         for i in 0..p.len() {
-            if !(p.position[i].iter().all(|x| x.is_finite())
-                && p.velocity[i].iter().all(|x| x.is_finite()))
-            {
-                return Err(instability(
-                    world,
-                    i,
-                    "position or velocity is not finite".into(),
-                ));
+            if !(p.position[i].iter().all(|x| x.is_finite()) && p.velocity[i].iter().all(|x| x.is_finite())) {
+                return Err(instability(world, i, "position or velocity is not finite".into()));
             }
             for wall in &world.walls {
                 if wall.distance(&p.position[i]) < -p.radius[i] {
@@ -86,16 +80,16 @@ impl Stepper {
             // the order of the energy itself is growth, not integration error.
             if closure > 0.5 * self.energy_scale {
                 let fastest = (0..p.len())
-                    .max_by(|&a, &b| {
-                        p.velocity[a]
-                            .norm_squared()
-                            .total_cmp(&p.velocity[b].norm_squared())
-                    })
+                    .max_by(|&a, &b| p.velocity[a].norm_squared().total_cmp(&p.velocity[b].norm_squared()))
                     .unwrap_or(0);
-                return Err(instability(world, fastest, format!(
-                    "energy grew by {closure:.3e} J beyond what the ledger accounts for (scale {:.3e} J)",
-                    self.energy_scale
-                )));
+                return Err(instability(
+                    world,
+                    fastest,
+                    format!(
+                        "energy grew by {closure:.3e} J beyond what the ledger accounts for (scale {:.3e} J)",
+                        self.energy_scale
+                    ),
+                ));
             }
         }
         Ok(())

@@ -32,14 +32,8 @@ impl CriticalTimes {
 
 /// Maximum overlap and duration of an elastic Hertz impact at speed `v`:
 /// (h_max, t_c).
-pub fn hertz_impact(
-    reduced_mass: f64,
-    reduced_radius: f64,
-    effective_modulus: f64,
-    v: f64,
-) -> (f64, f64) {
-    let h_max = (15.0 * reduced_mass * v * v / (16.0 * effective_modulus * reduced_radius.sqrt()))
-        .powf(0.4);
+pub fn hertz_impact(reduced_mass: f64, reduced_radius: f64, effective_modulus: f64, v: f64) -> (f64, f64) {
+    let h_max = (15.0 * reduced_mass * v * v / (16.0 * effective_modulus * reduced_radius.sqrt())).powf(0.4);
     (h_max, 2.9432 * h_max / v)
 }
 
@@ -54,9 +48,7 @@ pub fn expected_speed(world: &World) -> f64 {
     let g = world.gravity.norm();
     if g > 0.0 && !p.is_empty() {
         let zs = p.position.iter().map(|x| x.z);
-        let (lo, hi) = zs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| {
-            (a.min(z), b.max(z))
-        });
+        let (lo, hi) = zs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| (a.min(z), b.max(z)));
         let floor = world.container.map(|c| c.floor_z).unwrap_or(lo).min(lo);
         v = v.max((2.0 * g * (hi - floor)).sqrt());
     }
@@ -84,12 +76,7 @@ pub fn critical_times(world: &World, v: f64) -> CriticalTimes {
         let mat = &world.materials[p.material[i] as usize];
         rayleigh = rayleigh.min(mat.rayleigh_time(p.radius[i]));
         let (m, r) = (p.mass[i], p.radius[i]);
-        let (_, tc) = hertz_impact(
-            0.5 * m,
-            0.5 * r,
-            world.e_star(p.material[i], p.material[i]),
-            v,
-        );
+        let (_, tc) = hertz_impact(0.5 * m, 0.5 * r, world.e_star(p.material[i], p.material[i]), v);
         contact = contact.min(tc);
         for w in &world.walls {
             let (_, tc) = hertz_impact(m, r, world.e_star(p.material[i], w.material), v);

@@ -16,11 +16,7 @@ pub enum WallShape {
     Plane { point: Vec3, normal: Vec3 },
     /// Inner surface of the vertical cylinder of radius `radius` whose axis
     /// passes through (`axis_x`, `axis_y`); particles live inside.
-    Cylinder {
-        axis_x: f64,
-        axis_y: f64,
-        radius: f64,
-    },
+    Cylinder { axis_x: f64, axis_y: f64, radius: f64 },
 }
 
 /// A wall with its material and motion.
@@ -62,11 +58,7 @@ impl Wall {
                     normal: *normal,
                 })
             }
-            WallShape::Cylinder {
-                axis_x,
-                axis_y,
-                radius,
-            } => {
+            WallShape::Cylinder { axis_x, axis_y, radius } => {
                 let (dx, dy) = (x.x - axis_x, x.y - axis_y);
                 let rho = (dx * dx + dy * dy).sqrt();
                 let h = rho + r - radius;
@@ -89,11 +81,9 @@ impl Wall {
     pub fn distance(&self, x: &Vec3) -> f64 {
         match &self.shape {
             WallShape::Plane { point, normal } => (x - point).dot(normal),
-            WallShape::Cylinder {
-                axis_x,
-                axis_y,
-                radius,
-            } => radius - ((x.x - axis_x).powi(2) + (x.y - axis_y).powi(2)).sqrt(),
+            WallShape::Cylinder { axis_x, axis_y, radius } => {
+                radius - ((x.x - axis_x).powi(2) + (x.y - axis_y).powi(2)).sqrt()
+            }
         }
     }
 

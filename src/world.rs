@@ -79,8 +79,13 @@ pub struct World {
     pub neighbours: VerletList,
     /// State of each candidate pair of `neighbours.pairs`.
     pub pair_state: Vec<ContactState>,
+    /// Tangential force and moment on i of each candidate pair at the last
+    /// evaluation (world frame): the warm start of the next.
+    pub pair_history: Vec<[Vec3; 2]>,
     /// State of each particle–wall contact, `[particle * walls + wall]`.
     pub wall_state: Vec<ContactState>,
+    /// Tangential force and moment of each particle–wall contact.
+    pub wall_history: Vec<[Vec3; 2]>,
     pub ledger: Ledger,
     /// Keep the energy ledger (costs per-particle work accumulators).
     pub ledger_enabled: bool,
@@ -119,7 +124,9 @@ impl World {
             step: 0,
             neighbours: VerletList::new(skin),
             pair_state: Vec::new(),
+            pair_history: Vec::new(),
             wall_state: Vec::new(),
+            wall_history: Vec::new(),
             ledger: Ledger::default(),
             ledger_enabled: true,
             max_overlap_fraction: 0.05,
@@ -176,8 +183,7 @@ impl World {
     pub fn angular_momentum(&self) -> Vec3 {
         let p = &self.particles;
         (0..p.len()).fold(Vec3::zeros(), |s, i| {
-            s + p.position[i].cross(&(p.mass[i] * p.velocity[i]))
-                + p.inertia[i] * p.angular_velocity[i]
+            s + p.position[i].cross(&(p.mass[i] * p.velocity[i])) + p.inertia[i] * p.angular_velocity[i]
         })
     }
 }

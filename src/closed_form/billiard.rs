@@ -61,17 +61,12 @@ impl DrawShot {
         let t1 = self.t1();
         if t < t1 {
             let v = self.v0 - s * self.mu_k * self.g * t;
-            let w =
-                self.omega0 + s * self.mu_k * self.mass * self.g * self.lever * t / self.inertia;
+            let w = self.omega0 + s * self.mu_k * self.mass * self.g * self.lever * t / self.inertia;
             return (v, w);
         }
         let v1 = self.v1();
         let dv = self.rolling_deceleration() * (t - t1);
-        let v = if dv >= v1.abs() {
-            0.0
-        } else {
-            v1 - v1.signum() * dv
-        };
+        let v = if dv >= v1.abs() { 0.0 } else { v1 - v1.signum() * dv };
         (v, v / self.lever)
     }
 }

@@ -38,13 +38,7 @@ pub fn pade_restitution(gamma_n: f64, reduced_mass: f64, stiffness: f64, v0: f64
 /// separation (h = 0 again, or zero force when `clamp`). Dimensionless form:
 /// h = h0 x, t = (h0/v0) τ with h0 = (m* v0²/k)^{2/5}, so that
 /// x'' = −x^{3/2} − b √x x', b = γn √h0 h0/v0 … = β v0^{1/5}.
-pub fn ode_restitution(
-    gamma_n: f64,
-    reduced_mass: f64,
-    stiffness: f64,
-    v0: f64,
-    clamp: bool,
-) -> f64 {
+pub fn ode_restitution(gamma_n: f64, reduced_mass: f64, stiffness: f64, v0: f64, clamp: bool) -> f64 {
     let b = beta(gamma_n, reduced_mass, stiffness) * v0.powf(0.2);
     // State (x, y = x'), y(0) = 1.
     let f = |x: f64, y: f64| -> f64 {
@@ -125,10 +119,7 @@ mod tests {
             let gamma = vs * vs;
             let e_ode = ode_restitution(gamma, 1.0, 1.0, 1.0, true);
             let e_pade = pade(vs);
-            assert!(
-                (e_ode - e_pade).abs() < 5e-3,
-                "v* = {vs}: ODE {e_ode} vs Padé {e_pade}"
-            );
+            assert!((e_ode - e_pade).abs() < 5e-3, "v* = {vs}: ODE {e_ode} vs Padé {e_pade}");
         }
     }
 }

@@ -23,7 +23,7 @@
 //! kinetic hysteresis without any extra parameter.
 
 use super::normal_force::{hertz_energy, oquendo_munoz_normal, NormalForce};
-use super::normal_torque::twisting_torque;
+use super::normal_torque::capped_twisting_torque;
 use super::rolling_friction::rolling_moment_cap;
 use super::sliding_friction::kinetic_friction;
 use super::static_friction::TangentialCompliance;
@@ -47,12 +47,10 @@ pub struct OquendoMunoz2008 {
     pub clamp: bool,
 }
 
-/// What eq. 1 (and 2) give for one contact.
+/// What eq. 1 gives for one contact.
 #[derive(Debug, Clone, Copy)]
 pub struct NormalPart {
     pub force: NormalForce,
-    /// Twisting torque on i, N m.
-    pub twist: Vec3,
     /// Elastic energy (2/5) k h^{5/2}, J.
     pub energy: f64,
 }
@@ -68,6 +66,15 @@ pub struct TangentialPart {
 }
 
 /// The tangential kinematics and loads of one contact at one evaluation.
+///
+/// The contact's tangential force and moment are solved incrementally from
+/// their values at the previous evaluation (warm start): `b_slip` and
+/// `b_roll` are the slip and roll rates still to be removed, −(ṡ + s/τ)
+/// and −(ṙ + r/τ), computed with every contact's warm-started force in
+/// place (this one's included). A single contact is solved exactly in one
+/// evaluation; in a packing, the per-step increments form a Jacobi
+/// iteration (with mass splitting) that converges over steps to forces
+/// that hold the packing, as the warm start carries them from step to step.
 #[derive(Debug, Clone, Copy)]
 pub struct TangentialInput {
     pub normal: Vec3,
@@ -75,33 +82,24 @@ pub struct TangentialInput {
     pub normal_force: f64,
     /// Contact-point relative velocity in the tangent plane, m/s.
     pub slip: Vec3,
-    /// Relative angular velocity in the tangent plane, rad/s.
-    pub roll: Vec3,
-    /// Slip acceleration without this contact's tangential force, m/s².
-    pub free_slip_rate: Vec3,
-    /// Roll acceleration without this contact's moment, rad/s².
-    pub free_roll_rate: Vec3,
+    /// Slip rate to add, m/s².
+    pub b_slip: Vec3,
+    /// Roll rate to add, rad/s².
+    pub b_roll: Vec3,
+    /// Tangential force on i at the previous evaluation (in this tangent plane), N.
+    pub warm_force: Vec3,
+    /// Moment on i at the previous evaluation, N m.
+    pub warm_moment: Vec3,
     /// Lever of the rolling moment, R'* (R' for a wall), m.
     pub roll_lever: f64,
     pub compliance: TangentialCompliance,
-    /// Duration of the velocity kick that follows this evaluation, s.
-    pub kick: f64,
     pub previous: ContactState,
 }
 
 impl OquendoMunoz2008 {
-    /// Eqs. 1 and 2.
+    /// Eq. 1 (the twisting torque of eq. 2 is [`Self::twist`]).
     #[inline]
-    pub fn normal(
-        &self,
-        stiffness: f64,
-        overlap: f64,
-        reduced_mass: f64,
-        reduced_radius: f64,
-        normal_velocity: f64,
-        spin: &Vec3,
-        normal: &Vec3,
-    ) -> NormalPart {
+    pub fn normal(&self, stiffness: f64, overlap: f64, reduced_mass: f64, normal_velocity: f64) -> NormalPart {
         let force = oquendo_munoz_normal(
             stiffness,
             overlap,
@@ -110,23 +108,44 @@ impl OquendoMunoz2008 {
             normal_velocity,
             self.clamp,
         );
-        let twist = if self.normal_torque && self.gamma_n != 0.0 {
-            twisting_torque(
-                self.gamma_n,
-                reduced_mass,
-                overlap,
-                reduced_radius,
-                spin,
-                normal,
-            )
-        } else {
-            Vec3::zeros()
-        };
         NormalPart {
             force,
-            twist,
             energy: hertz_energy(stiffness, overlap),
         }
+    }
+
+    /// Whether eq. 2 is active.
+    pub fn has_twist(&self) -> bool {
+        self.normal_torque && self.gamma_n != 0.0
+    }
+
+    /// Eq. 2 on i, capped so that it never reverses the relative spin
+    /// (see [`super::normal_torque`]).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn twist(
+        &self,
+        reduced_mass: f64,
+        overlap: f64,
+        reduced_radius: f64,
+        spin: &Vec3,
+        normal: &Vec3,
+        split_inverse_inertia: f64,
+        kick: f64,
+    ) -> Vec3 {
+        if !self.has_twist() {
+            return Vec3::zeros();
+        }
+        capped_twisting_torque(
+            self.gamma_n,
+            reduced_mass,
+            overlap,
+            reduced_radius,
+            spin,
+            normal,
+            split_inverse_inertia,
+            kick,
+        )
     }
 
     /// Whether the law has any tangential term at all.
@@ -145,13 +164,11 @@ impl OquendoMunoz2008 {
                 state: ContactState::Sliding,
             };
         }
-        let inv_kick = 1.0 / t.kick;
-        let b_slip = -t.free_slip_rate - t.slip * inv_kick;
-        let b_roll = -t.free_roll_rate - t.roll * inv_kick;
         let holding = t.previous != ContactState::Sliding;
         let force_cap = if holding { self.mu_s } else { self.mu_k } * fnorm;
         let moment_cap = rolling_moment_cap(self.tan_theta_r, t.roll_lever, fnorm);
-        let (f_stick, m_stick) = t.compliance.stick(&t.normal, &b_slip, &b_roll);
+        let (df, dm) = t.compliance.stick(&t.normal, &t.b_slip, &t.b_roll);
+        let (f_stick, m_stick) = (t.warm_force + df, t.warm_moment + dm);
         let m_stick_norm = m_stick.norm();
         if f_stick.norm() <= force_cap && m_stick_norm <= moment_cap {
             return TangentialPart {
@@ -166,9 +183,9 @@ impl OquendoMunoz2008 {
         } else {
             Vec3::zeros()
         };
-        let f_roll = t
-            .compliance
-            .stick_force_given_moment(&t.normal, &b_slip, &moment);
+        let f_roll = t.warm_force
+            + t.compliance
+                .stick_force_given_moment(&t.normal, &t.b_slip, &(moment - t.warm_moment));
         if f_roll.norm() <= force_cap {
             return TangentialPart {
                 force: f_roll,

@@ -32,24 +32,12 @@ pub fn rolling_moment_cap(tan_theta_r: f64, lever: f64, normal_force: f64) -> f6
 
 /// Eq. 5: magnitude of the rolling-friction force on a sphere (mass m,
 /// inertia I, lever R') rolling on a plane, N.
-pub fn paper_rolling_force(
-    tan_theta_r: f64,
-    normal_force: f64,
-    mass: f64,
-    inertia: f64,
-    lever: f64,
-) -> f64 {
+pub fn paper_rolling_force(tan_theta_r: f64, normal_force: f64, mass: f64, inertia: f64, lever: f64) -> f64 {
     normal_force * tan_theta_r / (1.0 + inertia / (mass * lever * lever))
 }
 
 /// Eq. 6: magnitude of the torque on a sphere rolling on a plane, N m.
-pub fn paper_rolling_torque(
-    tan_theta_r: f64,
-    normal_force: f64,
-    mass: f64,
-    inertia: f64,
-    lever: f64,
-) -> f64 {
+pub fn paper_rolling_torque(tan_theta_r: f64, normal_force: f64, mass: f64, inertia: f64, lever: f64) -> f64 {
     inertia * lever * normal_force * tan_theta_r / (inertia + mass * lever * lever)
 }
 

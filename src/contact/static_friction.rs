@@ -44,14 +44,7 @@ impl TangentialCompliance {
     /// From the (split) inverse masses and inertias of i and j and their lever
     /// arms R'_i, R'_j. Pass 0 for the inverse masses of a wall.
     #[inline]
-    pub fn new(
-        inv_m_i: f64,
-        inv_i_i: f64,
-        lever_i: f64,
-        inv_m_j: f64,
-        inv_i_j: f64,
-        lever_j: f64,
-    ) -> Self {
+    pub fn new(inv_m_i: f64, inv_i_i: f64, lever_i: f64, inv_m_j: f64, inv_i_j: f64, lever_j: f64) -> Self {
         TangentialCompliance {
             k_force: inv_m_i + inv_m_j + lever_i * lever_i * inv_i_i + lever_j * lever_j * inv_i_j,
             k_moment: inv_i_i + inv_i_j,

@@ -335,10 +335,7 @@ fn nelder_mead(problem: Problem, theta0: Vector3<f64>) -> (Vector3<f64>, String)
             } else {
                 theta0
             };
-            (
-                best,
-                format!("Nelder–Mead {why} after {} iterations", state.get_iter()),
-            )
+            (best, format!("Nelder–Mead {why} after {} iterations", state.get_iter()))
         }
         Err(err) => (theta0, format!("Nelder–Mead failed ({err})")),
     }
@@ -472,9 +469,7 @@ mod tests {
     use super::*;
 
     fn log_spaced(n: usize, lo: f64, hi: f64) -> Vec<f64> {
-        (0..n)
-            .map(|i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64))
-            .collect()
+        (0..n).map(|i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64)).collect()
     }
 
     #[test]
@@ -491,10 +486,7 @@ mod tests {
     fn jacobian_matches_finite_differences() {
         let p = log_spaced(8, 1e4, 1e7);
         let x: Vec<f64> = p.iter().map(|p| (3.0 * p).ln()).collect();
-        let e: Vec<f64> = p
-            .iter()
-            .map(|&p| bauer_void_ratio(p, 0.9, 2e9, 0.3))
-            .collect();
+        let e: Vec<f64> = p.iter().map(|&p| bauer_void_ratio(p, 0.9, 2e9, 0.3)).collect();
         let problem = Problem {
             x: &x,
             e: &e,
@@ -523,10 +515,7 @@ mod tests {
     #[test]
     fn cost_is_finite_everywhere() {
         let p = log_spaced(6, 1e4, 1e7);
-        let e: Vec<f64> = p
-            .iter()
-            .map(|&p| bauer_void_ratio(p, 0.8, 1e9, 0.5))
-            .collect();
+        let e: Vec<f64> = p.iter().map(|&p| bauer_void_ratio(p, 0.8, 1e9, 0.5)).collect();
         let x: Vec<f64> = p.iter().map(|p| (3.0 * p).ln()).collect();
         let problem = Problem {
             x: &x,
@@ -553,9 +542,7 @@ mod tests {
         let e: Vec<f64> = p
             .iter()
             .enumerate()
-            .map(|(i, &p)| {
-                bauer_void_ratio(p, 0.7, 1e8, 0.6) * (1.0 + 0.003 * ((i * 7 % 5) as f64 - 2.0))
-            })
+            .map(|(i, &p)| bauer_void_ratio(p, 0.7, 1e8, 0.6) * (1.0 + 0.003 * ((i * 7 % 5) as f64 - 2.0)))
             .collect();
         let a = fit_bauer(&p, &e).unwrap();
         let (mut pr, mut er) = (p.clone(), e.clone());

@@ -118,7 +118,7 @@ impl Curve {
             ));
         }
         let slope = slope_against_ln_p(&p_sorted, &e_sorted);
-        if !(slope < 0.0) {
+        if slope.is_nan() || slope >= 0.0 {
             return Err(Error::input(
                 source.column("e"),
                 format!("slope de/d(ln p) = {slope:+.3e}"),
@@ -139,11 +139,7 @@ fn slope_against_ln_p(p_pa: &[f64], e: &[f64]) -> f64 {
     let x: Vec<f64> = p_pa.iter().map(|p| p.ln()).collect();
     let x_mean = x.iter().sum::<f64>() / n;
     let e_mean = e.iter().sum::<f64>() / n;
-    let sxy: f64 = x
-        .iter()
-        .zip(e)
-        .map(|(x, e)| (x - x_mean) * (e - e_mean))
-        .sum();
+    let sxy: f64 = x.iter().zip(e).map(|(x, e)| (x - x_mean) * (e - e_mean)).sum();
     let sxx: f64 = x.iter().map(|x| (x - x_mean).powi(2)).sum();
     sxy / sxx
 }
@@ -263,12 +259,7 @@ mod tests {
 
     #[test]
     fn sorts_by_pressure_and_keeps_pairs() {
-        let c = Curve::checked(
-            &[3.0, 1.0, 4.0, 2.0],
-            &[0.7, 0.9, 0.6, 0.8],
-            &Source::Slices,
-        )
-        .unwrap();
+        let c = Curve::checked(&[3.0, 1.0, 4.0, 2.0], &[0.7, 0.9, 0.6, 0.8], &Source::Slices).unwrap();
         assert_eq!(c.p_pa, vec![1.0, 2.0, 3.0, 4.0]);
         assert_eq!(c.e, vec![0.9, 0.8, 0.7, 0.6]);
     }

@@ -107,14 +107,12 @@ pub(crate) fn estimate_checked(curve: &Curve, source: &Source) -> Result<TwoPoin
 
     let cc = |i: usize| -> f64 {
         let (h1, h2) = (s[i] - s[i - 1], s[i + 1] - s[i]);
-        let de_ds = -h2 / (h1 * (h1 + h2)) * e[i - 1]
-            + (h2 - h1) / (h1 * h2) * e[i]
-            + h1 / (h2 * (h1 + h2)) * e[i + 1];
+        let de_ds = -h2 / (h1 * (h1 + h2)) * e[i - 1] + (h2 - h1) / (h1 * h2) * e[i] + h1 / (h2 * (h1 + h2)) * e[i + 1];
         -de_ds
     };
     let (cc1, cc2) = (cc(i1), cc(i2));
     for (cc_i, i) in [(cc1, i1), (cc2, i2)] {
-        if !(cc_i > 0.0) {
+        if cc_i.is_nan() || cc_i <= 0.0 {
             return Err(Error::input(
                 source.column("e"),
                 format!("C_c = {cc_i:.4e} at p = {:.4e} Pa", p[i]),
@@ -177,10 +175,7 @@ mod tests {
             bauer_void_ratio(p, e0, h_s, n) * n * t
         };
         let (p1, p2) = (1e5, 3e6);
-        let (e1, e2) = (
-            bauer_void_ratio(p1, e0, h_s, n),
-            bauer_void_ratio(p2, e0, h_s, n),
-        );
+        let (e1, e2) = (bauer_void_ratio(p1, e0, h_s, n), bauer_void_ratio(p2, e0, h_s, n));
         let n_est = (e1 * cc(p2) / (e2 * cc(p1))).ln() / (p2 / p1).ln();
         let h_est = 3.0 * p1 * (n_est * e1 / cc(p1)).powf(1.0 / n_est);
         assert!((n_est - n).abs() < 1e-12, "{n_est}");

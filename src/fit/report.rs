@@ -74,8 +74,8 @@ pub fn fit_curve_file(curve: &Path, out_dir: &Path) -> Result<FitReport> {
         bauer: fit_checked(&checked)?,
         two_point: estimate_checked(&checked, &source).into(),
     };
-    let json = serde_json::to_string_pretty(&report)
-        .map_err(|err| Error::Failed(format!("serialising fit.json: {err}")))?;
+    let json =
+        serde_json::to_string_pretty(&report).map_err(|err| Error::Failed(format!("serialising fit.json: {err}")))?;
     write_atomically(&out_dir.join("fit.json"), json.as_bytes())?;
     Ok(report)
 }
@@ -117,12 +117,7 @@ impl fmt::Display for FitReport {
         let b = &self.bauer;
         writeln!(f, "Bauer fit e = e0 exp(-(3p/h_s)^n), {} points", b.points)?;
         writeln!(f, "  quantity    value         95% interval")?;
-        writeln!(
-            f,
-            "  e0          {:<12.5} {}",
-            b.e0,
-            interval(b.e0_ci95, 1.0)
-        )?;
+        writeln!(f, "  e0          {:<12.5} {}", b.e0, interval(b.e0_ci95, 1.0))?;
         writeln!(
             f,
             "  h_s [MPa]   {:<12.5} {}",

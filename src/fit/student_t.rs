@@ -47,7 +47,7 @@ pub fn student_t_quantile(p: f64, dof: f64) -> Option<f64> {
 
 /// The CDF of Student's t with `dof` degrees of freedom.
 pub fn student_t_cdf(t: f64, dof: f64) -> f64 {
-    if t.is_nan() || !(dof > 0.0) {
+    if t.is_nan() || dof.is_nan() || dof <= 0.0 {
         return f64::NAN;
     }
     if t.is_infinite() {
@@ -168,10 +168,7 @@ mod tests {
             // Γ(k+1) = k!
             fact *= k as f64;
             let got = ln_gamma(k as f64 + 1.0);
-            assert!(
-                (got - fact.ln()).abs() < 1e-12 * fact.ln().max(1.0),
-                "k = {k}"
-            );
+            assert!((got - fact.ln()).abs() < 1e-12 * fact.ln().max(1.0), "k = {k}");
         }
         // Γ(1/2) = √π
         let sqrt_pi_ln = 0.5 * std::f64::consts::PI.ln();
@@ -186,10 +183,7 @@ mod tests {
             // ν = 1 is Cauchy: t = tan(π(p − ½)).
             let cauchy = (std::f64::consts::PI * (p - 0.5)).tan();
             let got = student_t_quantile(p, 1.0).unwrap();
-            assert!(
-                (got - cauchy).abs() < 1e-10 * cauchy,
-                "ν=1 p={p}: {got} vs {cauchy}"
-            );
+            assert!((got - cauchy).abs() < 1e-10 * cauchy, "ν=1 p={p}: {got} vs {cauchy}");
             // ν = 2: t = (2p − 1)/√(2p(1 − p)).
             let two = (2.0 * p - 1.0) / (2.0 * p * (1.0 - p)).sqrt();
             let got = student_t_quantile(p, 2.0).unwrap();

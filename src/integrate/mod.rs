@@ -73,13 +73,12 @@ pub fn kick(world: &mut World, forces: &Forces, tau: f64) {
         l.wall_work += wall_work;
         return;
     }
-    let body =
-        |(((v, w), (f, t)), (m, i)): (((&mut Vec3, &mut Vec3), (&Vec3, &Vec3)), (&f64, &f64))| {
-            *v += f * (tau / m);
-            if rotate {
-                *w += t * (tau / i);
-            }
-        };
+    let body = |(((v, w), (f, t)), (m, i)): (((&mut Vec3, &mut Vec3), (&Vec3, &Vec3)), (&f64, &f64))| {
+        *v += f * (tau / m);
+        if rotate {
+            *w += t * (tau / i);
+        }
+    };
     if p.len() >= PARALLEL_MIN {
         p.velocity
             .par_iter_mut()
