@@ -466,10 +466,11 @@ fn tangential_sum(
     (f, t)
 }
 
-/// The instability error of §S, with a suggested time step.
+/// The instability error of §S, with a suggested time step, raised while
+/// computing step `world.step + 1`.
 pub fn instability(world: &World, particle: usize, reason: String) -> Error {
     Error::Instability {
-        step: world.step,
+        step: world.step + 1,
         time: world.time,
         particle,
         reason,

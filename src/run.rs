@@ -128,11 +128,8 @@ pub fn run_scene(scene: &Scene, progress: bool) -> Result<RunOutcome> {
 /// Name of the marker file that says a folder holds granudem's own output.
 pub const MARKER: &str = ".granudem-output";
 
-/// Makes `dir` ready for output. A folder that exists, is not empty and
-/// does not hold granudem's marker is refused (the user's files are never
-/// overwritten); one that holds earlier output of granudem is reused, and
-/// the overwrite is announced.
-pub fn prepare_output_dir(dir: &Path, quiet: bool) -> Result<()> {
+/// Refuses, before any work, a folder `prepare_output_dir` would refuse.
+pub fn check_output_dir(dir: &Path) -> Result<()> {
     if dir.exists() {
         if !dir.is_dir() {
             return Err(Error::input("--out", dir.display(), "exists and is not a folder"));
@@ -146,9 +143,18 @@ pub fn prepare_output_dir(dir: &Path, quiet: bool) -> Result<()> {
                 "the folder exists, is not empty and was not written by granudem; choose another --out or empty it",
             ));
         }
-        if marked && !quiet {
-            eprintln!("note: replacing earlier granudem output in {}", dir.display());
-        }
+    }
+    Ok(())
+}
+
+/// Makes `dir` ready for output. A folder that exists, is not empty and
+/// does not hold granudem's marker is refused (the user's files are never
+/// overwritten); one that holds earlier output of granudem is reused, and
+/// the overwrite is announced.
+pub fn prepare_output_dir(dir: &Path, quiet: bool) -> Result<()> {
+    check_output_dir(dir)?;
+    if dir.join(MARKER).exists() && !quiet {
+        eprintln!("note: replacing earlier granudem output in {}", dir.display());
     }
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     write_atomic(&dir.join(MARKER), b"granudem output folder\n")
@@ -227,8 +233,9 @@ pub fn particles_csv(world: &World) -> String {
 /// The `run` command.
 pub fn command(scene_path: &Path, out: &Path, quiet: bool) -> Result<Summary> {
     let scene = Scene::load(scene_path)?;
-    prepare_output_dir(out, quiet)?;
+    check_output_dir(out)?;
     let outcome = run_scene(&scene, !quiet)?;
+    prepare_output_dir(out, quiet)?;
     let summary = outcome.summary.clone();
     write_atomic(&out.join("series.csv"), series_csv(&outcome.series).as_bytes())?;
     write_atomic(&out.join("particles.csv"), particles_csv(&outcome.world).as_bytes())?;

@@ -297,17 +297,14 @@ pub struct Built {
 
 impl Scene {
     /// Parses a scene from JSON text; unknown fields and type errors name
-    /// the field (serde's path) in an input error.
+    /// the field by its path (e.g. `materials.grain.youngs_modulus`).
     pub fn from_json(text: &str, origin: &str) -> Result<Scene> {
         let de = &mut serde_json::Deserializer::from_str(text);
-        let scene: Scene = serde_path_to_error(de).map_err(|(path, e)| {
-            Error::input(
-                if path.is_empty() { origin.to_string() } else { path },
-                "(see message)",
-                e,
-            )
-        })?;
-        Ok(scene)
+        serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let field = if path.is_empty() || path == "." { origin.to_string() } else { path };
+            Error::input(field, "(as written)", e.into_inner().to_string())
+        })
     }
 
     /// Reads and parses a scene file.
@@ -710,30 +707,6 @@ pub(crate) fn finite_nonneg(field: &str, v: f64) -> Result<()> {
     } else {
         Err(Error::input(field, v, "must be a finite number >= 0"))
     }
-}
-
-/// Deserialises, tracking the path of the field being read so that errors
-/// name it (a tiny version of the `serde_path_to_error` crate).
-fn serde_path_to_error<'de, T: Deserialize<'de>>(
-    de: &mut serde_json::Deserializer<serde_json::de::StrRead<'de>>,
-) -> std::result::Result<T, (String, String)> {
-    // serde_json reports line and column; unknown fields are named in the
-    // message itself ("unknown field `x`, expected one of ..."). We turn
-    // the message into the field name where serde gives one.
-    T::deserialize(de).map_err(|e| {
-        let msg = e.to_string();
-        let field = msg
-            .split('`')
-            .nth(1)
-            .filter(|_| {
-                msg.starts_with("unknown field")
-                    || msg.starts_with("missing field")
-                    || msg.starts_with("unknown variant")
-            })
-            .map(|s| s.to_string())
-            .unwrap_or_default();
-        (field, msg)
-    })
 }
 
 /// The JSON Schema of scene files.
