@@ -341,7 +341,9 @@ pub struct RestCriterion {
     /// m̄ |g| d̄ (the work of lifting a mean grain by one diameter). Default 1e-6.
     #[serde(default = "default_kinetic_ratio")]
     pub kinetic_ratio: f64,
-    /// Largest particle speed over √(|g| d̄). Default 1e-3.
+    /// Largest particle speed over √(|g| d̄). Default 1e-2 (1.4 mm/s for
+    /// 2 mm grains: a grain creeping off a saddle at the rolling threshold
+    /// can keep a stricter bound from ever holding).
     #[serde(default = "default_speed_ratio")]
     pub speed_ratio: f64,
     /// Largest unbalanced-force ratio (YADE's `unbalancedForce`). Default 1e-2.
@@ -353,7 +355,7 @@ fn default_kinetic_ratio() -> f64 {
     1e-6
 }
 fn default_speed_ratio() -> f64 {
-    1e-3
+    1e-2
 }
 fn default_unbalanced() -> f64 {
     1e-2

@@ -302,7 +302,11 @@ impl Scene {
         let de = &mut serde_json::Deserializer::from_str(text);
         serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
-            let field = if path.is_empty() || path == "." { origin.to_string() } else { path };
+            let field = if path.is_empty() || path == "." {
+                origin.to_string()
+            } else {
+                path
+            };
             Error::input(field, "(as written)", e.into_inner().to_string())
         })
     }

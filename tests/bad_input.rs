@@ -4,8 +4,14 @@
 use std::process::Command;
 
 fn granudem(args: &[&str]) -> (i32, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_granudem")).args(args).output().expect("runs");
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+    let out = Command::new(env!("CARGO_BIN_EXE_granudem"))
+        .args(args)
+        .output()
+        .expect("runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 #[test]
@@ -19,7 +25,11 @@ fn bad_input_names_the_field_and_exits_2() {
         .filter(|f| f.ends_with(".json") && f != "expected.json")
         .collect();
     files.sort();
-    assert_eq!(files.len(), expected.len(), "every fixture needs an expected message: {files:?}");
+    assert_eq!(
+        files.len(),
+        expected.len(),
+        "every fixture needs an expected message: {files:?}"
+    );
     let out = std::env::temp_dir().join(format!("granudem-bad-input-{}", std::process::id()));
     for f in &files {
         let (code, stderr) = granudem(&["run", &format!("{dir}/{f}"), "--out", out.to_str().unwrap(), "--quiet"]);
@@ -28,7 +38,10 @@ fn bad_input_names_the_field_and_exits_2() {
         assert_eq!(code, 2, "{f}: exit code {code}, stderr: {stderr}");
         assert!(stderr.contains(want), "{f}: message should name `{want}`: {stderr}");
         assert!(!stderr.contains("panicked"), "{f}: panicked: {stderr}");
-        assert!(!out.join("summary.json").exists(), "{f}: wrote a summary for a refused scene");
+        assert!(
+            !out.join("summary.json").exists(),
+            "{f}: wrote a summary for a refused scene"
+        );
     }
 }
 
@@ -50,7 +63,10 @@ fn forced_huge_dt_stops_with_exit_3_and_a_suggestion() {
     for word in ["step", "particle 0", "try dt <="] {
         assert!(stderr.contains(word), "the message should contain `{word}`: {stderr}");
     }
-    assert!(!out.join("summary.json").exists(), "an unstable run must not write a summary");
+    assert!(
+        !out.join("summary.json").exists(),
+        "an unstable run must not write a summary"
+    );
 }
 
 #[test]

@@ -15,12 +15,17 @@ fn every_example_scene_parses_and_runs() {
         .filter_map(|p| {
             let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
             // Experiment files (sweeps) are not scenes; they carry `experiment`.
-            v.get("experiment").is_none().then(|| p.file_stem().unwrap().to_string_lossy().into_owned())
+            v.get("experiment")
+                .is_none()
+                .then(|| p.file_stem().unwrap().to_string_lossy().into_owned())
         })
         .collect();
     names.sort();
     for required in ["billiard", "hertz_impact", "incline", "pour_cylinder"] {
-        assert!(names.iter().any(|n| n == required), "missing example {required}: {names:?}");
+        assert!(
+            names.iter().any(|n| n == required),
+            "missing example {required}: {names:?}"
+        );
     }
     for name in &names {
         let scene = common::example(name);
@@ -32,18 +37,35 @@ fn every_example_scene_parses_and_runs() {
             stepper.step(&mut world).unwrap_or_else(|e| panic!("{name}: {e}"));
         }
         let obs = granudem::observe::observe(&world, &stepper, 1000);
-        assert!(obs.kinetic.is_finite() && obs.closure.is_finite(), "{name}: non-finite observables");
-        println!("{name}: {} particles, dt {:.3e} s, closure {:.2e}", world.particles.len(), world.dt, obs.closure_rel);
+        assert!(
+            obs.kinetic.is_finite() && obs.closure.is_finite(),
+            "{name}: non-finite observables"
+        );
+        println!(
+            "{name}: {} particles, dt {:.3e} s, closure {:.2e}",
+            world.particles.len(),
+            world.dt,
+            obs.closure_rel
+        );
     }
 }
 
 #[test]
 fn schema_is_json_and_documents_the_fields() {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_granudem")).arg("schema").output().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_granudem"))
+        .arg("schema")
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let schema: serde_json::Value = serde_json::from_slice(&out.stdout).expect("schema is JSON");
     let text = schema.to_string();
-    for needle in ["oquendo_munoz_2008", "gamma_n", "tan_theta_r", "Young's modulus E, Pa", "dt_fraction"] {
+    for needle in [
+        "oquendo_munoz_2008",
+        "gamma_n",
+        "tan_theta_r",
+        "Young's modulus E, Pa",
+        "dt_fraction",
+    ] {
         assert!(text.contains(needle), "schema lacks `{needle}`");
     }
 }

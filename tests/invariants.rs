@@ -18,12 +18,17 @@ fn cloud(n: usize, seed: u64) -> serde_json::Value {
     while particles.len() < n {
         let x = [rng.range(0.0, side), rng.range(0.0, side), rng.range(0.0, side)];
         let r = rng.range(0.0008, 0.0012);
-        if placed.iter().any(|y| ((x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2)).sqrt() < 0.0025) {
+        if placed
+            .iter()
+            .any(|y| ((x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2)).sqrt() < 0.0025)
+        {
             continue;
         }
         placed.push(x);
         // Implosion towards the centre plus noise: many collisions.
-        let v: Vec<f64> = (0..3).map(|k| -60.0 * (x[k] - 0.5 * side) + rng.range(-0.2, 0.2)).collect();
+        let v: Vec<f64> = (0..3)
+            .map(|k| -60.0 * (x[k] - 0.5 * side) + rng.range(-0.2, 0.2))
+            .collect();
         let w: Vec<f64> = (0..3).map(|_| rng.range(-200.0, 200.0)).collect();
         particles.push(json!({"position": x, "radius": r, "velocity": v, "angular_velocity": w}));
     }
@@ -43,7 +48,9 @@ fn linear_momentum_is_conserved_in_a_free_collision() {
     let built = common::build(&cloud(300, 11));
     let mut world = built.world;
     let p0 = world.momentum();
-    let scale: f64 = (0..world.particles.len()).map(|i| world.particles.mass[i] * world.particles.velocity[i].norm()).sum();
+    let scale: f64 = (0..world.particles.len())
+        .map(|i| world.particles.mass[i] * world.particles.velocity[i].norm())
+        .sum();
     let mut stepper = Stepper::new();
     stepper.prime(&mut world).unwrap();
     let mut collisions = 0;
@@ -54,7 +61,10 @@ fn linear_momentum_is_conserved_in_a_free_collision() {
     let drift = (world.momentum() - p0).norm() / scale;
     println!("momentum drift {drift:.3e} of Σ m|v| = {scale:.3e}; up to {collisions} contacts at once");
     assert!(collisions > 50, "the cloud must collide ({collisions} contacts)");
-    assert!(drift < 1e-12, "linear momentum drifted by {drift:.3e} (relative) > 1e-12");
+    assert!(
+        drift < 1e-12,
+        "linear momentum drifted by {drift:.3e} (relative) > 1e-12"
+    );
 }
 
 #[test]
@@ -71,7 +81,10 @@ fn results_are_bit_identical_for_any_thread_count() {
             for _ in 0..300 {
                 stepper.step(&mut world).unwrap();
             }
-            (world.particles.position.clone(), world.particles.angular_velocity.clone())
+            (
+                world.particles.position.clone(),
+                world.particles.angular_velocity.clone(),
+            )
         })
     };
     let (x1, w1) = run(1);

@@ -71,7 +71,7 @@ mod tests {
         let n = Vec3::z();
         let spin = Vec3::new(0.3, 0.0, 5.0);
         let (inertia, kick) = (1e-9, 1e-5);
-        let t = capped_twisting_torque(1e7, 1e-5, 1e-5, 1e-3, &spin, &n, 1.0 / inertia, kick);
+        let t = capped_twisting_torque(1e9, 1e-5, 1e-5, 1e-3, &spin, &n, 1.0 / inertia, kick);
         let after = spin.z + t.z / inertia * kick;
         assert!(after.abs() < 1e-9 && after >= -1e-12, "spin after one kick {after}");
         // Resolved case: the printed law unchanged.
