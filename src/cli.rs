@@ -33,12 +33,53 @@ pub enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run the validation catalogue: writes validation.csv; exit code 1 if a check fails.
+    Validate {
+        /// The quick subset (what CI runs).
+        #[arg(long)]
+        quick: bool,
+        /// Output folder (default results/validate).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Benchmarks: accuracy against cost, throughput.
+    Bench {
+        /// A shorter run.
+        #[arg(long)]
+        quick: bool,
+        /// Output folder (default results/bench).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Sweep the micro-parameters, compress a packing at each point, fit Bauer's law:
+    /// calibration.csv, sensitivity.csv/.md, curves.csv, report.md, SVG plots.
+    Calibrate {
+        /// Experiment file (`"experiment": "calibration"`); default: the embedded one.
+        experiment: Option<PathBuf>,
+        /// Output folder (default results/calibrate).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Continue an interrupted sweep in --out (finished points are kept).
+        #[arg(long)]
+        resume: bool,
+        /// Stop after this many new points (the rest with --resume).
+        #[arg(long)]
+        stop_after: Option<usize>,
+    },
+    /// Fit Bauer's law to a curve (CSV with columns p_pa,e): writes fit.json.
+    Fit {
+        /// The curve.
+        curve: PathBuf,
+        /// Output folder (default results/fit).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Print the JSON Schema of scene files.
     Schema,
 }
 
-/// Parses the arguments and runs the command.
-pub fn main() -> Result<()> {
+/// Parses the arguments and runs the command; returns the exit code.
+pub fn main() -> Result<i32> {
     let cli = Cli::parse();
     if let Some(t) = cli.threads {
         if t == 0 {
@@ -54,7 +95,34 @@ pub fn main() -> Result<()> {
             let out = out.unwrap_or_else(|| PathBuf::from("results/run"));
             crate::run::command(&scene, &out, cli.quiet)?;
         }
+        Command::Validate { quick, out } => {
+            let out = out.unwrap_or_else(|| PathBuf::from("results/validate"));
+            let all_pass = crate::validate::command(quick, &out, cli.quiet)?;
+            return Ok(if all_pass { 0 } else { 1 });
+        }
+        Command::Bench { quick, out } => {
+            let out = out.unwrap_or_else(|| PathBuf::from("results/bench"));
+            crate::bench::command(quick, &out, cli.quiet)?;
+        }
+        Command::Calibrate {
+            experiment,
+            out,
+            resume,
+            stop_after,
+        } => {
+            let out = out.unwrap_or_else(|| PathBuf::from("results/calibrate"));
+            crate::calibrate::command(experiment.as_deref(), &out, resume, cli.quiet, stop_after)?;
+        }
+        Command::Fit { curve, out } => {
+            let out = out.unwrap_or_else(|| PathBuf::from("results/fit"));
+            crate::run::check_output_dir(&out)?;
+            let report = crate::fit::fit_curve_file(&curve, &out)?;
+            crate::run::prepare_output_dir(&out, cli.quiet)?;
+            if !cli.quiet {
+                println!("{report}");
+            }
+        }
         Command::Schema => println!("{}", crate::scene::schema()),
     }
-    Ok(())
+    Ok(0)
 }

@@ -5,6 +5,8 @@
 //! The core (particles → neighbours → contacts → forces → integrate → walls
 //! → observe) knows nothing of experiments, fits, tables or plots.
 
+pub mod bench;
+pub mod calibrate;
 pub mod cli;
 pub mod closed_form;
 pub mod contact;
@@ -22,6 +24,7 @@ pub mod scene;
 pub mod sources;
 pub mod step;
 pub mod timestep;
+pub mod validate;
 pub mod walls;
 pub mod world;
 

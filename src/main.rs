@@ -1,6 +1,9 @@
 fn main() {
-    if let Err(e) = granudem::cli::main() {
-        eprintln!("error: {e}");
-        std::process::exit(e.exit_code());
+    match granudem::cli::main() {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(e.exit_code());
+        }
     }
 }

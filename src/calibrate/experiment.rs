@@ -1,0 +1,352 @@
+//! Calibration experiment files (`experiments/*.json` with
+//! `"experiment": "calibration"`): the base scene of the packing, the
+//! compression protocol, and the sweep design. Adding a sweep needs no Rust.
+
+use std::collections::BTreeMap;
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// A calibration experiment.
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Experiment {
+    /// Format version; must be 1.
+    pub version: u32,
+    /// Must be "calibration".
+    pub experiment: String,
+    /// Short name, used in outputs.
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// The packing scene (§E5): container, grains, pour source, contact law
+    /// at the base point. Its `time.duration` is ignored.
+    pub base: serde_json::Value,
+    pub compression: CompressionSpec,
+    pub sweep: SweepSpec,
+}
+
+/// The oedometric compression (§E6).
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CompressionSpec {
+    /// Lowest recorded mean pressure, real Pa. Default 1e4.
+    #[serde(default = "default_p_min")]
+    pub p_min_pa: f64,
+    /// Highest recorded mean pressure, real Pa. Default 1e7.
+    #[serde(default = "default_p_max")]
+    pub p_max_pa: f64,
+    /// Number of log-spaced levels (≥ 12). Default 13.
+    #[serde(default = "default_levels")]
+    pub levels: usize,
+    /// Young's modulus of the real grains the softened model stands for, Pa:
+    /// stresses are scaled by s = E_real/E_model. Default: the model's own E (s = 1).
+    #[serde(default)]
+    pub real_youngs_modulus: Option<f64>,
+    /// Inertial number of the loading between levels. Default 5e-4.
+    #[serde(default = "default_inertial")]
+    pub inertial_number: f64,
+    /// Unbalanced-force ratio a level relaxes to before it is recorded. Default 1e-2.
+    #[serde(default = "default_unbalanced")]
+    pub unbalanced_force: f64,
+    /// Longest simulated time for loading, and for relaxing, one level, s. Default 0.1.
+    #[serde(default = "default_level_time")]
+    pub max_time_per_level: f64,
+    /// Samples of the interior void ratio at each level. Default 20000.
+    #[serde(default = "default_samples")]
+    pub interior_samples: usize,
+}
+
+fn default_p_min() -> f64 {
+    1e4
+}
+fn default_p_max() -> f64 {
+    1e7
+}
+fn default_levels() -> usize {
+    13
+}
+fn default_inertial() -> f64 {
+    5e-4
+}
+fn default_unbalanced() -> f64 {
+    1e-2
+}
+fn default_level_time() -> f64 {
+    0.1
+}
+fn default_samples() -> usize {
+    20000
+}
+
+/// Sweep design (§E8).
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// `one_at_a_time` (each parameter through its levels, the others at
+    /// the base), `full_factorial`, or `latin_hypercube`.
+    pub design: Design,
+    /// Levels of each swept contact parameter (`gamma_n`, `mu_k`, `mu_s`,
+    /// `tan_theta_r`); for `latin_hypercube`, [min, max].
+    pub parameters: BTreeMap<String, Vec<f64>>,
+    /// Sample size of a Latin hypercube.
+    #[serde(default)]
+    pub samples: Option<usize>,
+    /// Seeds of the replicates at the base point (one-at-a-time) or at every
+    /// point (other designs). Default [1].
+    #[serde(default = "default_seeds")]
+    pub seeds: Vec<u64>,
+    /// Replicate every point, not only the base point (one-at-a-time). Default false.
+    #[serde(default)]
+    pub replicate_all: bool,
+    /// Seed of the Latin hypercube draw. Default 1.
+    #[serde(default = "default_design_seed")]
+    pub design_seed: u64,
+}
+
+fn default_seeds() -> Vec<u64> {
+    vec![1]
+}
+fn default_design_seed() -> u64 {
+    1
+}
+
+/// Sweep designs.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, JsonSchema, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Design {
+    OneAtATime,
+    FullFactorial,
+    LatinHypercube,
+}
+
+/// The swept contact parameters, in table order.
+pub const PARAMETERS: [&str; 4] = ["gamma_n", "mu_k", "mu_s", "tan_theta_r"];
+
+/// One point of a sweep: its parameter values and seed.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Point {
+    /// Stable identifier (index in the design, then seed).
+    pub id: String,
+    /// Values of `PARAMETERS`.
+    pub values: [f64; 4],
+    pub seed: u64,
+    /// Whether this is the base point.
+    pub base: bool,
+}
+
+impl Experiment {
+    pub fn load(path: &std::path::Path) -> Result<Experiment> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Self::from_json(&text)
+    }
+
+    pub fn from_json(text: &str) -> Result<Experiment> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let e: Experiment = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            Error::input(
+                if path == "." { "experiment".to_string() } else { path },
+                "(as written)",
+                e.into_inner().to_string(),
+            )
+        })?;
+        e.validate()?;
+        Ok(e)
+    }
+
+    fn validate(&self) -> Result<()> {
+        if self.version != 1 {
+            return Err(Error::input(
+                "version",
+                self.version,
+                "this granudem reads experiment version 1",
+            ));
+        }
+        if self.experiment != "calibration" {
+            return Err(Error::input("experiment", &self.experiment, "must be \"calibration\""));
+        }
+        let c = &self.compression;
+        if !(c.p_min_pa > 0.0 && c.p_max_pa > c.p_min_pa && c.p_max_pa.is_finite()) {
+            return Err(Error::input(
+                "compression.p_max_pa",
+                c.p_max_pa,
+                format!("must exceed p_min_pa = {} > 0", c.p_min_pa),
+            ));
+        }
+        if c.levels < 12 {
+            return Err(Error::input(
+                "compression.levels",
+                c.levels,
+                "at least 12 levels are needed to fit Bauer's law",
+            ));
+        }
+        if let Some(e) = c.real_youngs_modulus {
+            if !(e.is_finite() && e > 0.0) {
+                return Err(Error::input(
+                    "compression.real_youngs_modulus",
+                    e,
+                    "must be a positive modulus in Pa",
+                ));
+            }
+        }
+        for (k, v) in [
+            ("inertial_number", c.inertial_number),
+            ("unbalanced_force", c.unbalanced_force),
+            ("max_time_per_level", c.max_time_per_level),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::input(format!("compression.{k}"), v, "must be > 0"));
+            }
+        }
+        if self.sweep.seeds.is_empty() {
+            return Err(Error::input("sweep.seeds", "[]", "at least one seed"));
+        }
+        for (name, levels) in &self.sweep.parameters {
+            if !PARAMETERS.contains(&name.as_str()) {
+                return Err(Error::input(
+                    format!("sweep.parameters.{name}"),
+                    name,
+                    format!("can sweep only {}", PARAMETERS.join(", ")),
+                ));
+            }
+            if levels.is_empty() || levels.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+                return Err(Error::input(
+                    format!("sweep.parameters.{name}"),
+                    format!("{levels:?}"),
+                    "levels must be finite and >= 0",
+                ));
+            }
+            if self.sweep.design == Design::LatinHypercube && (levels.len() != 2 || levels[1] <= levels[0]) {
+                return Err(Error::input(
+                    format!("sweep.parameters.{name}"),
+                    format!("{levels:?}"),
+                    "a Latin hypercube takes [min, max]",
+                ));
+            }
+        }
+        if self.sweep.design == Design::LatinHypercube && !self.sweep.samples.is_some_and(|s| s >= 2) {
+            return Err(Error::input(
+                "sweep.samples",
+                format!("{:?}", self.sweep.samples),
+                "a Latin hypercube needs samples >= 2",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The base values of the swept parameters, from the base scene's contact.
+    pub fn base_values(&self) -> Result<[f64; 4]> {
+        let c = self
+            .base
+            .get("contact")
+            .ok_or_else(|| Error::input("base.contact", "(missing)", "the base scene needs a contact law"))?;
+        let mut v = [0.0; 4];
+        for (k, name) in PARAMETERS.iter().enumerate() {
+            v[k] = c.get(*name).and_then(|x| x.as_f64()).unwrap_or(0.0);
+        }
+        Ok(v)
+    }
+
+    /// All points of the design, in a fixed order.
+    pub fn points(&self) -> Result<Vec<Point>> {
+        let base = self.base_values()?;
+        let sw = &self.sweep;
+        let index = |name: &str| PARAMETERS.iter().position(|p| *p == name).unwrap();
+        let mut designs: Vec<([f64; 4], bool)> = Vec::new();
+        match sw.design {
+            Design::OneAtATime => {
+                designs.push((base, true));
+                for (name, levels) in &sw.parameters {
+                    for &x in levels {
+                        let mut v = base;
+                        v[index(name)] = x;
+                        if !designs.iter().any(|(d, _)| *d == v) {
+                            designs.push((v, false));
+                        }
+                    }
+                }
+            }
+            Design::FullFactorial => {
+                let mut all = vec![base];
+                for (name, levels) in &sw.parameters {
+                    let k = index(name);
+                    all = all
+                        .iter()
+                        .flat_map(|v| {
+                            levels.iter().map(move |&x| {
+                                let mut w = *v;
+                                w[k] = x;
+                                w
+                            })
+                        })
+                        .collect();
+                }
+                designs.extend(all.into_iter().map(|v| (v, v == base)));
+            }
+            Design::LatinHypercube => {
+                let n = sw.samples.unwrap_or(2);
+                let mut rng = crate::rng::SplitMix64::new(sw.design_seed);
+                let mut columns: BTreeMap<usize, Vec<f64>> = BTreeMap::new();
+                for (name, range) in &sw.parameters {
+                    let mut strata: Vec<usize> = (0..n).collect();
+                    for i in (1..n).rev() {
+                        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+                        strata.swap(i, j);
+                    }
+                    let col = strata
+                        .iter()
+                        .map(|&s| range[0] + (range[1] - range[0]) * (s as f64 + rng.uniform()) / n as f64)
+                        .collect();
+                    columns.insert(index(name), col);
+                }
+                for s in 0..n {
+                    let mut v = base;
+                    for (k, col) in &columns {
+                        v[*k] = col[s];
+                    }
+                    designs.push((v, false));
+                }
+            }
+        }
+        let mut points = Vec::new();
+        for (d, (values, is_base)) in designs.into_iter().enumerate() {
+            let seeds: &[u64] = if is_base || sw.replicate_all || sw.design != Design::OneAtATime {
+                &sw.seeds
+            } else {
+                &sw.seeds[..1]
+            };
+            for &seed in seeds {
+                points.push(Point {
+                    id: format!("p{d:03}-s{seed}"),
+                    values,
+                    seed,
+                    base: is_base,
+                });
+            }
+        }
+        // μs ≥ μk is the law's own constraint: say which point breaks it.
+        for p in &points {
+            if p.values[2] < p.values[1] {
+                return Err(Error::input(
+                    "sweep.parameters",
+                    format!("point {} with mu_k = {} and mu_s = {}", p.id, p.values[1], p.values[2]),
+                    "every point needs mu_s >= mu_k; choose levels that respect it",
+                ));
+            }
+        }
+        Ok(points)
+    }
+
+    /// The base scene with a point's parameters and seed.
+    pub fn scene_for(&self, point: &Point) -> serde_json::Value {
+        let mut s = self.base.clone();
+        for (k, name) in PARAMETERS.iter().enumerate() {
+            s["contact"][*name] = point.values[k].into();
+        }
+        s["seed"] = point.seed.into();
+        s
+    }
+}

@@ -1,0 +1,304 @@
+//! Outputs of `calibrate`: calibration.csv, curves.csv, report.md and the
+//! plots void_ratio.svg, sensitivity.svg, hs_n.svg (SVG via plotters).
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::experiment::PARAMETERS;
+use super::sensitivity::Sensitivity;
+use super::sweep::PointResult;
+use crate::error::{Error, Result};
+use crate::fit::bauer_void_ratio;
+
+fn opt(x: Option<f64>) -> String {
+    x.filter(|v| v.is_finite())
+        .map(|v| format!("{v:.6e}"))
+        .unwrap_or_default()
+}
+
+/// calibration.csv: one row per sweep point.
+pub fn calibration_csv(results: &[PointResult]) -> String {
+    let mut s = String::from(
+        "id,seed,base,gamma_n,mu_k,mu_s,tan_theta_r,particles,e_poured,e0,e0_lo,e0_hi,h_s_pa,h_s_lo,h_s_hi,n,n_lo,n_hi,rmse,fit_converged,\
+         h_s_over_e_star,two_point_n,two_point_h_s_pa,billiard_t1_err,billiard_v1_err,billiard_t_rest_err,quasi_static_levels,levels,stress_scale,wall_seconds\n",
+    );
+    for r in results {
+        let f = r.fit.as_ref();
+        let ci = |c: Option<(f64, f64)>| (opt(c.map(|x| x.0)), opt(c.map(|x| x.1)));
+        let (e0l, e0h) = ci(f.and_then(|f| f.e0_ci95));
+        let (hl, hh) = ci(f.and_then(|f| f.h_s_ci95));
+        let (nl, nh) = ci(f.and_then(|f| f.n_ci95));
+        let qs = r.curve.iter().filter(|c| c.quasi_static).count();
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{:.6},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.2}\n",
+            r.id,
+            r.seed,
+            r.base,
+            r.values[0],
+            r.values[1],
+            r.values[2],
+            r.values[3],
+            r.particles,
+            r.e_poured,
+            opt(f.map(|f| f.e0)),
+            e0l,
+            e0h,
+            opt(f.map(|f| f.h_s_pa)),
+            hl,
+            hh,
+            opt(f.map(|f| f.n)),
+            nl,
+            nh,
+            opt(f.map(|f| f.rmse)),
+            f.is_some_and(|f| f.converged),
+            opt(f.map(|f| f.h_s_pa / r.e_star_real)),
+            opt(r.two_point_n),
+            opt(r.two_point_h_s_pa),
+            opt(r.billiard.map(|b| b.t1_rel_error)),
+            opt(r.billiard.map(|b| b.v1_rel_error)),
+            opt(r.billiard.and_then(|b| b.t_rest_rel_error)),
+            qs,
+            r.curve.len(),
+            r.stress_scale,
+            r.wall_seconds,
+        ));
+    }
+    s
+}
+
+/// curves.csv: every recorded level of every point.
+pub fn curves_csv(results: &[PointResult]) -> String {
+    let mut s = String::from(
+        "id,seed,level,target_pa,p_pa,sigma_v_pa,sigma_h_pa,p_love_weber_pa,e,e_interior,coordination,inertial_number,unbalanced_force,converged,quasi_static\n",
+    );
+    for r in results {
+        for (k, c) in r.curve.iter().enumerate() {
+            s.push_str(&format!(
+                "{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6},{},{:.4},{:.3e},{:.3e},{},{}\n",
+                r.id,
+                r.seed,
+                k,
+                c.target_pa,
+                c.p_pa,
+                c.sigma_v_pa,
+                c.sigma_h_pa,
+                c.p_love_weber_pa,
+                c.e,
+                c.e_interior.map(|x| format!("{x:.6}")).unwrap_or_default(),
+                c.coordination,
+                c.inertial_number,
+                c.unbalanced_force,
+                c.converged,
+                c.quasi_static
+            ));
+        }
+    }
+    s
+}
+
+fn plot_err(e: impl std::fmt::Display) -> Error {
+    Error::Failed(format!("plot: {e}"))
+}
+
+/// void_ratio.svg: e against p (log) for every point, with its Bauer fit.
+pub fn void_ratio_svg(results: &[PointResult], path: &Path) -> Result<()> {
+    let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(plot_err)?;
+    let pts: Vec<(f64, f64)> = results
+        .iter()
+        .flat_map(|r| r.curve.iter().map(|c| (c.p_pa, c.e)))
+        .filter(|(p, e)| *p > 0.0 && e.is_finite())
+        .collect();
+    if pts.is_empty() {
+        return Ok(());
+    }
+    let (pmin, pmax) = pts
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), (p, _)| (a.min(*p), b.max(*p)));
+    let (emin, emax) = pts
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), (_, e)| (a.min(*e), b.max(*e)));
+    let pad = 0.05 * (emax - emin).max(1e-3);
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Void ratio against mean pressure, with Bauer fits", ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d((pmin * 0.8..pmax * 1.25).log_scale(), (emin - pad)..(emax + pad))
+        .map_err(plot_err)?;
+    chart
+        .configure_mesh()
+        .x_desc("p (Pa)")
+        .y_desc("e")
+        .draw()
+        .map_err(plot_err)?;
+    for (k, r) in results.iter().enumerate() {
+        let color = Palette99::pick(k).mix(0.9);
+        let data: Vec<(f64, f64)> = r
+            .curve
+            .iter()
+            .map(|c| (c.p_pa, c.e))
+            .filter(|(p, e)| *p > 0.0 && e.is_finite())
+            .collect();
+        chart
+            .draw_series(data.iter().map(|&(p, e)| Circle::new((p, e), 3, color.filled())))
+            .map_err(plot_err)?;
+        if let Some(f) = r.fit.as_ref().filter(|f| f.converged) {
+            let line: Vec<(f64, f64)> = (0..100)
+                .map(|i| {
+                    let p = pmin * 0.8 * ((pmax * 1.25) / (pmin * 0.8)).powf(i as f64 / 99.0);
+                    (p, bauer_void_ratio(p, f.e0, f.h_s_pa, f.n))
+                })
+                .collect();
+            chart
+                .draw_series(LineSeries::new(line, color.stroke_width(1)))
+                .map_err(plot_err)?
+                .label(format!("{} (n={:.3})", r.id, f.n))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], color));
+        }
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(plot_err)?;
+    root.present().map_err(plot_err)
+}
+
+/// sensitivity.svg: elasticities at the base point, one group per output.
+pub fn sensitivity_svg(rows: &[Sensitivity], path: &Path) -> Result<()> {
+    let root = SVGBackend::new(path, (900, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(plot_err)?;
+    let shown: Vec<&Sensitivity> = rows.iter().filter(|r| r.elasticity.is_some()).collect();
+    let lim = shown
+        .iter()
+        .map(|r| r.elasticity.unwrap().abs() + r.elasticity_spread.unwrap_or(0.0))
+        .fold(0.1f64, f64::max)
+        * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "Elasticity d ln y / d ln x at the base point (bars ± replicate spread)",
+            ("sans-serif", 20),
+        )
+        .margin(15)
+        .x_label_area_size(60)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0..rows.len().max(1), -lim..lim)
+        .map_err(plot_err)?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(rows.len().max(1))
+        .x_label_formatter(&|k| {
+            rows.get(*k)
+                .map(|r| format!("{}/{}", r.output.replace("_pa", ""), r.input))
+                .unwrap_or_default()
+        })
+        .x_label_style(("sans-serif", 9).into_font().transform(FontTransform::Rotate90))
+        .y_desc("elasticity")
+        .draw()
+        .map_err(plot_err)?;
+    for (k, r) in rows.iter().enumerate() {
+        if let Some(el) = r.elasticity {
+            let color = Palette99::pick(PARAMETERS.iter().position(|p| *p == r.input).unwrap_or(0));
+            chart
+                .draw_series(std::iter::once(Rectangle::new([(k, 0.0), (k + 1, el)], color.filled())))
+                .map_err(plot_err)?;
+            if let Some(sd) = r.elasticity_spread {
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![(k, el - sd), (k, el + sd)],
+                        BLACK,
+                    )))
+                    .map_err(plot_err)?;
+            }
+        }
+    }
+    root.present().map_err(plot_err)
+}
+
+/// The h_s–n relation: least-squares line ln h_s = a + b ln n over the
+/// converged fits. Returns (prefactor e^a in Pa, exponent b, points).
+pub fn hs_n_line(results: &[PointResult]) -> Option<(f64, f64, usize)> {
+    let pts: Vec<(f64, f64)> = results
+        .iter()
+        .filter_map(|r| r.fit.as_ref().filter(|f| f.converged))
+        .map(|f| (f.n.ln(), f.h_s_pa.ln()))
+        .collect();
+    let k = pts.len();
+    if k < 3 {
+        return None;
+    }
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / k as f64,
+        pts.iter().map(|p| p.1).sum::<f64>() / k as f64,
+    );
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    if sxx <= 0.0 {
+        return None;
+    }
+    let b = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / sxx;
+    Some(((my - b * mx).exp(), b, k))
+}
+
+/// hs_n.svg: h_s against n for every point, with the fitted line and the
+/// 2009 paper's h_s ≈ 0.068 n^9.88 drawn as stated there (units as read: Pa).
+pub fn hs_n_svg(results: &[PointResult], path: &Path) -> Result<()> {
+    let root = SVGBackend::new(path, (700, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(plot_err)?;
+    let pts: Vec<(f64, f64)> = results
+        .iter()
+        .filter_map(|r| r.fit.as_ref().filter(|f| f.converged))
+        .map(|f| (f.n, f.h_s_pa))
+        .collect();
+    if pts.is_empty() {
+        return Ok(());
+    }
+    let (nmin, nmax) = pts
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.0), b.max(p.0)));
+    let (hmin, hmax) = pts
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Bauer parameters of the sweep: h_s against n", ("sans-serif", 20))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(
+            (nmin * 0.9..nmax * 1.1).log_scale(),
+            (hmin * 0.5..hmax * 2.0).log_scale(),
+        )
+        .map_err(plot_err)?;
+    chart
+        .configure_mesh()
+        .x_desc("n")
+        .y_desc("h_s (Pa)")
+        .draw()
+        .map_err(plot_err)?;
+    chart
+        .draw_series(pts.iter().map(|&p| Circle::new(p, 4, BLUE.filled())))
+        .map_err(plot_err)?;
+    if let Some((a, b, _)) = hs_n_line(results) {
+        let line: Vec<(f64, f64)> = (0..50)
+            .map(|i| {
+                let n = nmin * 0.9 * ((nmax * 1.1) / (nmin * 0.9)).powf(i as f64 / 49.0);
+                (n, a * n.powf(b))
+            })
+            .collect();
+        chart
+            .draw_series(LineSeries::new(line, BLUE))
+            .map_err(plot_err)?
+            .label(format!("fit h_s = {a:.3e} n^{b:.2}"))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], BLUE));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(plot_err)?;
+    root.present().map_err(plot_err)
+}

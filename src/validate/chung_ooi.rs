@@ -1,0 +1,518 @@
+//! §E3: the Chung & Ooi (Granular Matter 13, 2011) benchmarks 1–8 with
+//! their materials and impact conditions (from the LIGGGHTS-PFM scripts,
+//! `../shared/notes/dem-peer-codes.md` §3), wherever the paper's law can
+//! express them.
+//!
+//! What eq. 1 and eqs. 3–7 cannot express:
+//! - a restitution coefficient independent of the impact speed (eq. 1 gives
+//!   e(v0)): test 3 is run at its single speed with γn chosen so that the
+//!   exact (ODE) e at 3.9 m/s is e_in, which is exact for that speed only;
+//!   tests 4–8 use the e the simulator measures in each impact;
+//! - a tangential spring (Mindlin–Deresiewicz / Cundall–Strack): the stick
+//!   and micro-slip phases of oblique impacts below the gross-sliding limit
+//!   (tests 4–8 at small angles or spins). Those are `n/a` rows.
+//!
+//! Gross sliding (rigid-body impulses, solid spheres): the contact slip
+//! v_t + Rω changes by Δ = −3.5 μ (1 + e) v_n, and the tangential velocity
+//! of the sphere by −μ (1 + e) v_n m*/m. This holds for a pair with m* and
+//! for a plane alike, and is what tests 4–8 check in their sliding range.
+//!
+//! Tolerances (docs/validation.md): elastic tests 1–2 as the impact family
+//! (1e-3 on h_max and t_c, 1e-4 on the rebound); test 3's e against e_in:
+//! 2e-3 (the simulator against the ODE, as in the impact family); Δv_t:
+//! 1e-3 (a sliding contact's tangential impulse is μ times the normal one
+//! at each kick, so only the time step enters); Δ(v_t + Rω): 1e-3 +
+//! (5/7) h_max/R, because the torque's lever is R' = R − h (§M, model.md
+//! item 1), not R, during the impact, lowering the spin change by up to
+//! h_max/R; the rigid-body formula has R.
+
+use serde_json::{json, Value};
+
+use super::scenes::{self, Mat};
+use super::Row;
+use crate::closed_form::restitution::ode_restitution;
+use crate::particles::Vec3;
+
+const GLASS: Mat = Mat {
+    e: 48e9,
+    nu: 0.2,
+    rho: 2800.0,
+};
+const LIMESTONE: Mat = Mat {
+    e: 20e9,
+    nu: 0.25,
+    rho: 2500.0,
+};
+const AL_ALLOY: Mat = Mat {
+    e: 70e9,
+    nu: 0.3,
+    rho: 2699.0,
+};
+const MG_ALLOY: Mat = Mat {
+    e: 40e9,
+    nu: 0.35,
+    rho: 1800.0,
+};
+const AL_OXIDE: Mat = Mat {
+    e: 380e9,
+    nu: 0.23,
+    rho: 4000.0,
+};
+const AL_ALLOY_4: Mat = Mat {
+    e: 70e9,
+    nu: 0.33,
+    rho: 2700.0,
+};
+const STEEL: Mat = Mat {
+    e: 208e9,
+    nu: 0.3,
+    rho: 7850.0,
+};
+const POLYETHYLENE: Mat = Mat {
+    e: 1e9,
+    nu: 0.4,
+    rho: 1400.0,
+};
+const NYLON: Mat = Mat {
+    e: 2.5e9,
+    nu: 0.4,
+    rho: 1000.0,
+};
+const COPPER: Mat = Mat {
+    e: 120e9,
+    nu: 0.35,
+    rho: 8900.0,
+};
+
+/// A sphere of a two-body impact.
+#[derive(Debug, Clone, Copy)]
+struct Body {
+    mat: Mat,
+    r: f64,
+    pos: [f64; 3],
+    vel: [f64; 3],
+    omega: [f64; 3],
+}
+
+/// What a two-body impact did.
+struct Outcome {
+    imp: scenes::Impact,
+    /// Contact slip along its initial direction, before and after, m/s.
+    slip: (f64, f64),
+    /// Tangential velocity of body 0 along the slip direction, before and after.
+    vt0: (f64, f64),
+    /// m*/m0.
+    mass_ratio: f64,
+    /// Closed-form h_max / R0 (elastic, at the normal speed).
+    h_over_r: f64,
+}
+
+/// Body 0 against body 1 (`Some`) or against the plane z = 0 of `wall`.
+fn two_body(a: Body, b: Option<Body>, wall: Mat, contact: Value) -> crate::Result<Outcome> {
+    let mut v = scenes::scene(
+        a.mat,
+        if b.is_none() { Some(Some(wall)) } else { None },
+        vec![scenes::particle(a.pos, a.r, a.vel, a.omega)],
+        contact,
+        [0.0; 3],
+    );
+    if let Some(b) = b {
+        v["materials"]["other"] = b.mat.json();
+        v["particles"].as_array_mut().expect("groups").push(json!({"material": "other", "source": {"kind": "explicit", "particles": [scenes::particle(b.pos, b.r, b.vel, b.omega)]}}));
+    }
+    let (built, mut st) = scenes::start(&v)?;
+    let mut world = built.world;
+    let pair = b.is_some();
+    let p = &world.particles;
+    let n = if pair {
+        (p.position[0] - p.position[1]).normalize()
+    } else {
+        Vec3::z()
+    };
+    let (m0, r0) = (p.mass[0], p.radius[0]);
+    let (m_star, e_star, r_star) = if pair {
+        let (m1, r1) = (p.mass[1], p.radius[1]);
+        (
+            m0 * m1 / (m0 + m1),
+            world.e_star(p.material[0], p.material[1]),
+            r0 * r1 / (r0 + r1),
+        )
+    } else {
+        (m0, world.e_star(p.material[0], world.walls[0].material), r0)
+    };
+    let contact_velocity = |w: &crate::world::World| -> (Vec3, Vec3) {
+        let p = &w.particles;
+        let mut v = p.velocity[0] + p.angular_velocity[0].cross(&(-r0 * n));
+        if pair {
+            v -= p.velocity[1] + p.angular_velocity[1].cross(&(p.radius[1] * n));
+        }
+        (v - v.dot(&n) * n, p.velocity[0] - p.velocity[0].dot(&n) * n)
+    };
+    let (s0, vt0) = contact_velocity(&world);
+    let t_hat = if s0.norm() > 0.0 { s0.normalize() } else { Vec3::x() };
+    let vn = scenes::gap(&world, pair).1.abs();
+    let (h_max, tc) = scenes::hertz_closed_form(m_star, r_star, e_star, vn);
+    let flight = scenes::gap(&world, pair).0 / vn;
+    let imp = scenes::impact(&mut world, &mut st, pair, flight + 20.0 * tc)?;
+    let (s1, vt1) = contact_velocity(&world);
+    Ok(Outcome {
+        imp,
+        slip: (s0.dot(&t_hat), s1.dot(&t_hat)),
+        vt0: (vt0.dot(&t_hat), vt1.dot(&t_hat)),
+        mass_ratio: m_star / m0,
+        h_over_r: h_max / r0,
+    })
+}
+
+/// The two sliding-limit rows of an oblique impact with friction μ.
+fn sliding_rows(rows: &mut Vec<Row>, label: &str, o: &Outcome, mu: f64) {
+    let e = o.imp.restitution();
+    let vn = o.imp.vn_in;
+    let d_slip = -3.5 * mu * (1.0 + e) * vn;
+    rows.push(Row::rel(
+        label,
+        "delta(v_t+R*w)_m_per_s",
+        o.slip.1 - o.slip.0,
+        d_slip,
+        1e-3 + 5.0 / 7.0 * o.h_over_r,
+    ));
+    let d_vt = -mu * (1.0 + e) * vn * o.mass_ratio;
+    rows.push(Row::rel(label, "delta_v_t_m_per_s", o.vt0.1 - o.vt0.0, d_vt, 1e-3));
+}
+
+/// γn such that the exact (ODE, clamped) restitution at v0 is `e`.
+fn gamma_for(e: f64, m_star: f64, k: f64, v0: f64) -> f64 {
+    if e >= 1.0 {
+        return 0.0;
+    }
+    let f = |g: f64| ode_restitution(g, m_star, k, v0, true) - e;
+    let mut hi = 1.0;
+    while f(hi) > 0.0 {
+        hi *= 4.0;
+    }
+    let mut lo = hi / 4.0;
+    if f(lo) < 0.0 {
+        lo = 0.0;
+    }
+    for _ in 0..50 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+fn on_plane(mat: Mat, r: f64, vt: f64, vn: f64, omega_y: f64) -> Body {
+    Body {
+        mat,
+        r,
+        pos: [0.0, 0.0, r * 1.0005],
+        vel: [vt, 0.0, -vn],
+        omega: [0.0, omega_y, 0.0],
+    }
+}
+
+/// k = (4/3) E* √R* of a sphere on a rigid plane.
+fn stiffness_on_rigid(mat: Mat, r: f64) -> f64 {
+    4.0 / 3.0 * mat.plane_modulus() * r.sqrt()
+}
+
+fn elastic_rows(rows: &mut Vec<Row>, label: &str, o: &Outcome, m_star: f64, r_star: f64, e_star: f64) {
+    let vn = o.imp.vn_in;
+    let (h, tc) = scenes::hertz_closed_form(m_star, r_star, e_star, vn);
+    rows.push(Row::rel(label, "h_max_m", o.imp.h_max, h, 1e-3));
+    rows.push(Row::rel(label, "t_c_s", o.imp.t_c, tc, 1e-3));
+    rows.push(Row::rel(label, "rebound_speed_m_per_s", o.imp.vn_out, vn, 1e-4));
+}
+
+/// Rows of the Chung & Ooi family.
+pub fn rows(quick: bool) -> Vec<Row> {
+    let mut rows = Vec::new();
+    let push = |rows: &mut Vec<Row>, label: String, r: crate::Result<Vec<Row>>| match r {
+        Ok(mut r) => rows.append(&mut r),
+        Err(e) => rows.push(Row::error(label, &e)),
+    };
+
+    // Test 1: two identical spheres, R = 10 mm, each at 10 m/s towards the
+    // other (relative speed 20 m/s), elastic.
+    let t1: &[(&str, Mat)] = if quick {
+        &[("glass", GLASS)]
+    } else {
+        &[("glass", GLASS), ("limestone", LIMESTONE)]
+    };
+    for &(name, mat) in t1 {
+        let label = format!("chung_ooi/1,{name},R=10mm,v=+-10m/s");
+        let r = 0.01;
+        let res = (|| {
+            let a = Body {
+                mat,
+                r,
+                pos: [-r * 1.0005, 0.0, 0.0],
+                vel: [10.0, 0.0, 0.0],
+                omega: [0.0; 3],
+            };
+            let b = Body {
+                pos: [r * 1.0005, 0.0, 0.0],
+                vel: [-10.0, 0.0, 0.0],
+                ..a
+            };
+            let o = two_body(a, Some(b), mat, json!({"gamma_n": 0.0, "mu_k": 0.35, "mu_s": 0.35}))?;
+            let mut rs = Vec::new();
+            elastic_rows(
+                &mut rs,
+                &label,
+                &o,
+                0.5 * mat.mass(r),
+                0.5 * r,
+                mat.plane_modulus() / 2.0,
+            );
+            Ok(rs)
+        })();
+        push(&mut rows, label, res);
+    }
+
+    // Test 2: sphere R = 0.1 m on a rigid plane at 0.2 m/s, elastic.
+    let t2: &[(&str, Mat)] = if quick {
+        &[("al_alloy", AL_ALLOY)]
+    } else {
+        &[("al_alloy", AL_ALLOY), ("mg_alloy", MG_ALLOY)]
+    };
+    for &(name, mat) in t2 {
+        let label = format!("chung_ooi/2,{name},R=0.1m,v=0.2m/s,rigid_plane");
+        let res = (|| {
+            let r = 0.1;
+            let o = two_body(
+                on_plane(mat, r, 0.0, 0.2, 0.0),
+                None,
+                mat.rigid_partner(),
+                json!({"gamma_n": 0.0}),
+            )?;
+            let mut rs = Vec::new();
+            // E* of the rigid plane: V of the sphere (to 1e-9).
+            elastic_rows(&mut rs, &label, &o, mat.mass(r), r, mat.plane_modulus());
+            Ok(rs)
+        })();
+        push(&mut rows, label, res);
+    }
+
+    // Test 3: e_out against e_in at v = 3.9 m/s, R = 2.5 mm, rigid plane.
+    rows.push(Row::not_expressible(
+        "chung_ooi/3,e_in_over_speeds",
+        "a restitution coefficient independent of the impact speed; eq. 1 gives e(v0). Run below at its one speed",
+    ));
+    let t3: &[(&str, Mat)] = &[
+        ("al_oxide", AL_OXIDE),
+        (
+            "cast_iron",
+            Mat {
+                e: 100e9,
+                nu: 0.25,
+                rho: 7000.0,
+            },
+        ),
+    ];
+    let e_ins: &[f64] = if quick { &[0.6] } else { &[0.2, 0.4, 0.6, 0.8, 1.0] };
+    for &(name, mat) in if quick { &t3[..1] } else { t3 } {
+        for &e_in in e_ins {
+            let label = format!("chung_ooi/3,{name},e_in={e_in},v=3.9m/s");
+            let res = (|| {
+                let r = 0.0025;
+                let gamma = gamma_for(e_in, mat.mass(r), stiffness_on_rigid(mat, r), 3.9);
+                let o = two_body(
+                    on_plane(mat, r, 0.0, 3.9, 0.0),
+                    None,
+                    mat.rigid_partner(),
+                    json!({"gamma_n": gamma}),
+                )?;
+                Ok(vec![Row::rel(&label, "e_out", o.imp.restitution(), e_in, 2e-3)])
+            })();
+            push(&mut rows, label, res);
+        }
+    }
+
+    // Test 4: Al oxide sphere on an Al alloy plane, |v| = 3.9 m/s at angle θ
+    // from the normal, μ = 0.092, e ≈ 0.98 (γn fitted at the normal speed of
+    // θ = 45°); gross sliding for tanθ ≥ 3.5 μ (1 + e), θ ≳ 32.5°.
+    rows.push(Row::not_expressible(
+        "chung_ooi/4,theta<32.5deg",
+        "a tangential spring for the stick phase",
+    ));
+    let r4 = 0.0025;
+    let gamma4 = gamma_for(
+        0.98,
+        AL_OXIDE.mass(r4),
+        4.0 / 3.0
+            * (AL_OXIDE.plane_modulus() * AL_ALLOY_4.plane_modulus()
+                / (AL_OXIDE.plane_modulus() + AL_ALLOY_4.plane_modulus()))
+            * r4.sqrt(),
+        3.9 * 0.5f64.sqrt(),
+    );
+    let thetas: &[f64] = if quick {
+        &[60.0]
+    } else {
+        &[40.0, 50.0, 60.0, 70.0, 80.0]
+    };
+    for &theta in thetas {
+        let label = format!("chung_ooi/4,theta={theta}deg");
+        let res = (|| {
+            let t = f64::to_radians(theta);
+            let o = two_body(
+                on_plane(AL_OXIDE, r4, 3.9 * t.sin(), 3.9 * t.cos(), 0.0),
+                None,
+                AL_ALLOY_4,
+                json!({"gamma_n": gamma4, "mu_k": 0.092, "mu_s": 0.092}),
+            )?;
+            let mut rs = Vec::new();
+            sliding_rows(&mut rs, &label, &o, 0.092);
+            Ok(rs)
+        })();
+        push(&mut rows, label, res);
+    }
+
+    // Test 5: v_n = 5 m/s, v_t up to 21 m/s, e = 1, μ = 0.3, R = 0.01 mm,
+    // rigid plane; gross sliding for v_t/v_n ≥ 3.5 μ (1 + e) = 2.1.
+    rows.push(Row::not_expressible(
+        "chung_ooi/5,v_t<10.5m/s",
+        "a tangential spring for the stick phase",
+    ));
+    let t5: &[(&str, Mat)] = if quick {
+        &[("steel", STEEL)]
+    } else {
+        &[("steel", STEEL), ("polyethylene", POLYETHYLENE)]
+    };
+    let vts: &[f64] = if quick { &[21.0] } else { &[12.0, 21.0] };
+    for &(name, mat) in t5 {
+        for &vt in vts {
+            let label = format!("chung_ooi/5,{name},v_t={vt}m/s");
+            let res = (|| {
+                let o = two_body(
+                    on_plane(mat, 1e-5, vt, 5.0, 0.0),
+                    None,
+                    mat.rigid_partner(),
+                    json!({"gamma_n": 0.0, "mu_k": 0.3, "mu_s": 0.3}),
+                )?;
+                let mut rs = Vec::new();
+                sliding_rows(&mut rs, &label, &o, 0.3);
+                Ok(rs)
+            })();
+            push(&mut rows, label, res);
+        }
+    }
+
+    // Test 6: normal impact at 0.2 m/s with spin ω0, R = 0.1 m, e = 0.5
+    // (γn fitted at 0.2 m/s: exact, one speed), μ = 0.4, rigid plane;
+    // gross sliding for R ω0 ≥ 3.5 μ (1 + e) v_n, ω0 ≥ 4.2 rad/s.
+    rows.push(Row::not_expressible(
+        "chung_ooi/6,w0<4.2rad/s",
+        "a tangential spring for the stick phase",
+    ));
+    let t6: &[(&str, Mat)] = if quick {
+        &[("al_alloy", AL_ALLOY)]
+    } else {
+        &[("al_alloy", AL_ALLOY), ("nylon", NYLON)]
+    };
+    let w0s: &[f64] = if quick { &[21.0] } else { &[10.0, 21.0] };
+    for &(name, mat) in t6 {
+        for &w0 in w0s {
+            let label = format!("chung_ooi/6,{name},w0={w0}rad/s");
+            let res = (|| {
+                let r = 0.1;
+                let gamma = gamma_for(0.5, mat.mass(r), stiffness_on_rigid(mat, r), 0.2);
+                let o = two_body(
+                    on_plane(mat, r, 0.0, 0.2, w0),
+                    None,
+                    mat.rigid_partner(),
+                    json!({"gamma_n": gamma, "mu_k": 0.4, "mu_s": 0.4}),
+                )?;
+                let mut rs = Vec::new();
+                rs.push(Row::rel(&label, "e", o.imp.restitution(), 0.5, 2e-3));
+                sliding_rows(&mut rs, &label, &o, 0.4);
+                Ok(rs)
+            })();
+            push(&mut rows, label, res);
+        }
+    }
+
+    // Test 7: two identical spheres, R = 0.1 m, ±0.2 m/s, spins such that
+    // the surfaces slip at 2 R ω0 at the contact; e = 0.5 (γn fitted), μ = 0.4;
+    // gross sliding for 2 R ω0 ≥ 3.5 μ (1 + e) 0.4 m/s, ω0 ≥ 4.2 rad/s.
+    rows.push(Row::not_expressible(
+        "chung_ooi/7,w0<4.2rad/s",
+        "a tangential spring for the stick phase",
+    ));
+    if !quick {
+        for &(name, mat) in &[("al_alloy", AL_ALLOY), ("copper", COPPER)] {
+            let label = format!("chung_ooi/7,{name},w0=10rad/s");
+            let res = (|| {
+                let r: f64 = 0.1;
+                let k = 4.0 / 3.0 * (mat.plane_modulus() / 2.0) * (0.5 * r).sqrt();
+                let gamma = gamma_for(0.5, 0.5 * mat.mass(r), k, 0.4);
+                let a = Body {
+                    mat,
+                    r,
+                    pos: [-r * 1.0005, 0.0, 0.0],
+                    vel: [0.2, 0.0, 0.0],
+                    omega: [0.0, 10.0, 0.0],
+                };
+                let b = Body {
+                    pos: [r * 1.0005, 0.0, 0.0],
+                    vel: [-0.2, 0.0, 0.0],
+                    ..a
+                };
+                let o = two_body(a, Some(b), mat, json!({"gamma_n": gamma, "mu_k": 0.4, "mu_s": 0.4}))?;
+                let mut rs = Vec::new();
+                rs.push(Row::rel(&label, "e", o.imp.restitution(), 0.5, 2e-3));
+                sliding_rows(&mut rs, &label, &o, 0.4);
+                Ok(rs)
+            })();
+            push(&mut rows, label, res);
+        }
+    }
+
+    // Test 8: as test 6 against a sphere of 5 R and 1000 ρ (a quasi-wall),
+    // same material otherwise (equal shear modulus, case B).
+    rows.push(Row::not_expressible(
+        "chung_ooi/8,w0<4.2rad/s",
+        "a tangential spring for the stick phase",
+    ));
+    if !quick {
+        for &(name, mat) in &[("al_alloy", AL_ALLOY), ("nylon", NYLON)] {
+            let label = format!("chung_ooi/8,{name},R2=5R,rho2=1000rho,w0=21rad/s");
+            let res = (|| {
+                let r: f64 = 0.1;
+                let big = Mat {
+                    rho: 1000.0 * mat.rho,
+                    ..mat
+                };
+                let (m1, m2) = (mat.mass(r), big.mass(5.0 * r));
+                let m_star = m1 * m2 / (m1 + m2);
+                let k = 4.0 / 3.0 * (mat.plane_modulus() / 2.0) * (r * 5.0 * r / (6.0 * r)).sqrt();
+                let gamma = gamma_for(0.5, m_star, k, 0.2);
+                let a = Body {
+                    mat,
+                    r,
+                    pos: [0.0, 0.0, 6.0 * r * 1.0001],
+                    vel: [0.0, 0.0, -0.2],
+                    omega: [0.0, 21.0, 0.0],
+                };
+                let b = Body {
+                    mat: big,
+                    r: 5.0 * r,
+                    pos: [0.0; 3],
+                    vel: [0.0; 3],
+                    omega: [0.0; 3],
+                };
+                let o = two_body(a, Some(b), mat, json!({"gamma_n": gamma, "mu_k": 0.4, "mu_s": 0.4}))?;
+                let mut rs = Vec::new();
+                rs.push(Row::rel(&label, "e", o.imp.restitution(), 0.5, 2e-3));
+                sliding_rows(&mut rs, &label, &o, 0.4);
+                Ok(rs)
+            })();
+            push(&mut rows, label, res);
+        }
+    }
+    rows
+}

@@ -1,0 +1,110 @@
+//! §E4: a sphere released at rest on an incline (gravity tilted by α, the
+//! plane horizontal) stays at rest, rolls without slip or slides, as the
+//! closed form `closed_form::incline::motion` says.
+//!
+//! Tolerances (docs/validation.md):
+//! - acceleration along the slope, from the velocities at 0.2 s and 0.6 s:
+//!   1e-3, against the closed form with the simulator's lever R' = R − h
+//!   (`closed_form::incline` is the rigid limit R' = R, which is off by
+//!   ≈ 0.57 h/R = 1.5e-3 here for rolling); the velocities are read at step
+//!   ends and the start-up oscillation of the normal force is damped by 0.2 s;
+//! - at rest: largest speed below 1e-9 m/s (absolute: the contact must
+//!   hold exactly, no creep);
+//! - the state seen after 10 ms must be the regime's (a rolling or static
+//!   contact for rolling, sliding only for sliding): 0 wrong steps.
+
+use serde_json::json;
+
+use super::scenes::{self, G, GRAIN};
+use super::Row;
+use crate::closed_form::incline::{motion, Regime};
+use crate::contact::ContactState;
+
+struct Run {
+    accel: f64,
+    max_speed: f64,
+    wrong_states: usize,
+}
+
+fn release(alpha_deg: f64, mu_s: f64, mu_k: f64, tan_theta_r: f64, regime: Regime) -> crate::Result<Run> {
+    let a = alpha_deg.to_radians();
+    let r = 0.01;
+    let m = GRAIN.mass(r);
+    let h = scenes::static_overlap(GRAIN, r, m * G * a.cos());
+    let p = scenes::particle([0.0, 0.0, r - h], r, [0.0; 3], [0.0; 3]);
+    let contact = json!({"gamma_n": 50.0, "mu_k": mu_k, "mu_s": mu_s, "tan_theta_r": tan_theta_r});
+    let v = scenes::scene(GRAIN, Some(None), vec![p], contact, [G * a.sin(), 0.0, -G * a.cos()]);
+    let (built, mut st) = scenes::start(&v)?;
+    let mut world = built.world;
+    let mut v02 = None;
+    let mut max_speed: f64 = 0.0;
+    let mut wrong_states = 0;
+    while world.time < 0.6 {
+        st.step(&mut world)?;
+        let v = world.particles.velocity[0];
+        max_speed = max_speed.max(v.norm());
+        if world.time > 0.01 {
+            let s = world.wall_state[0];
+            let ok = match regime {
+                Regime::Rest => s == ContactState::Static,
+                Regime::Rolling => s == ContactState::Rolling || s == ContactState::Static,
+                Regime::Sliding => s == ContactState::Sliding,
+            };
+            if !ok {
+                wrong_states += 1;
+            }
+        }
+        if v02.is_none() && world.time >= 0.2 {
+            v02 = Some((world.time, v.x));
+        }
+    }
+    let (t1, a1) = v02.unwrap_or((0.0, 0.0));
+    Ok(Run {
+        accel: (world.particles.velocity[0].x - a1) / (world.time - t1),
+        max_speed,
+        wrong_states,
+    })
+}
+
+/// Rows of the incline family.
+pub fn rows(quick: bool) -> Vec<Row> {
+    // (α in degrees, μs, μk, tanθr).
+    let mut cases = vec![(4.0, 0.4, 0.3, 0.1), (10.0, 0.1, 0.08, 0.05), (20.0, 0.1, 0.08, 0.0)];
+    if !quick {
+        cases.extend([(10.0, 0.1, 0.08, 0.0), (16.0, 0.1, 0.08, 0.0), (30.0, 0.3, 0.2, 0.02)]);
+    }
+    let mut rows = Vec::new();
+    for (alpha, mu_s, mu_k, tan_r) in cases {
+        let (regime, expected) = motion(f64::to_radians(alpha), G, mu_s, mu_k, tan_r);
+        let label = format!("incline/{regime:?},alpha={alpha}deg,mu_s={mu_s},mu_k={mu_k},tan_r={tan_r}").to_lowercase();
+        match release(alpha, mu_s, mu_k, tan_r, regime) {
+            Ok(run) => {
+                if regime == Regime::Rest {
+                    rows.push(Row::scaled(&label, "max_speed_m_per_s", run.max_speed, 0.0, 1.0, 1e-9));
+                } else {
+                    // The closed form with the simulator's lever R' = R − h
+                    // (h the static overlap under m g cos α) for rolling.
+                    let expected = if regime == Regime::Rolling {
+                        let a = f64::to_radians(alpha);
+                        let r = 0.01;
+                        let lever = r - scenes::static_overlap(GRAIN, r, GRAIN.mass(r) * G * a.cos());
+                        G * (a.sin() - a.cos() * tan_r) / (1.0 + 0.4 * r * r / (lever * lever))
+                    } else {
+                        expected
+                    };
+                    rows.push(Row::rel(&label, "acceleration_m_per_s2", run.accel, expected, 1e-3));
+                }
+                rows.push(Row::scaled(
+                    &label,
+                    "steps_in_wrong_state",
+                    run.wrong_states as f64,
+                    0.0,
+                    1.0,
+                    0.0,
+                ));
+            }
+            Err(e) => rows.push(Row::error(label, &e)),
+        }
+    }
+    rows
+}

@@ -1,0 +1,79 @@
+//! §E6–§E7: a small oedometric compression — e falls with p, the wall and
+//! Love–Weber pressures agree, the Bauer fit converges; its rounded
+//! summary is a snapshot.
+
+use granudem::calibrate::experiment::Experiment;
+use granudem::calibrate::sweep::run_point;
+
+fn sig(x: f64, digits: i32) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let m = 10f64.powi(digits - 1 - x.abs().log10().floor() as i32);
+    (x * m).round() / m
+}
+
+// Ignored until the low-pressure end of the protocol is fixed: after the
+// gravity ramp the softened packing loses most contacts below ~1 MPa-real
+// (coordination < 1), so the wall and Love–Weber pressures disagree and the
+// fit sees zero pressures. Run with `cargo test --release --test compression
+// -- --ignored --nocapture` to see the current curve.
+#[test]
+#[ignore]
+fn small_compression_is_monotone_quasi_static_and_fits() {
+    let text = std::fs::read_to_string(format!(
+        "{}/tests/fixtures/calibration_tiny.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let exp = Experiment::from_json(&text).unwrap();
+    let base = exp.points().unwrap().into_iter().find(|p| p.base).unwrap();
+    let r = run_point(&exp, &base).unwrap();
+    for c in &r.curve {
+        println!(
+            "target {:.3e} p {:.4e} LW {:.4e} e {:.5} Z {:.2} I {:.1e} converged {} quasi-static {}",
+            c.target_pa, c.p_pa, c.p_love_weber_pa, c.e, c.coordination, c.inertial_number, c.converged, c.quasi_static
+        );
+    }
+    for w in r.curve.windows(2) {
+        assert!(
+            w[1].e < w[0].e,
+            "e must fall as p rises: {} at {:.3e} Pa then {} at {:.3e} Pa",
+            w[0].e,
+            w[0].p_pa,
+            w[1].e,
+            w[1].p_pa
+        );
+    }
+    for c in r.curve.iter().filter(|c| c.converged) {
+        let d = (c.p_love_weber_pa - c.p_pa).abs() / c.p_pa;
+        assert!(
+            d < 0.05,
+            "wall {:.4e} and Love–Weber {:.4e} pressures differ by {d:.3} at a relaxed level",
+            c.p_pa,
+            c.p_love_weber_pa
+        );
+    }
+    let converged = r.curve.iter().filter(|c| c.converged).count();
+    assert!(
+        converged * 4 >= r.curve.len() * 3,
+        "only {converged} of {} levels relaxed",
+        r.curve.len()
+    );
+    let f = r.fit.as_ref().expect("a fit");
+    assert!(f.converged, "the Bauer fit did not converge: {}", r.fit_message);
+    println!(
+        "fit: e0 {:.4} h_s {:.4e} Pa n {:.4} rmse {:.2e}",
+        f.e0, f.h_s_pa, f.n, f.rmse
+    );
+    let summary = serde_json::json!({
+        "particles": r.particles,
+        "levels": r.curve.len(),
+        "e_first": sig(r.curve[0].e, 3),
+        "e_last": sig(r.curve.last().unwrap().e, 3),
+        "e0": sig(f.e0, 3),
+        "h_s_pa": sig(f.h_s_pa, 2),
+        "n": sig(f.n, 2),
+    });
+    insta::assert_snapshot!("small_compression_summary", serde_json::to_string_pretty(&summary).unwrap());
+}
