@@ -11,9 +11,28 @@
 //! Every pass writes each result into its own slot (per pair, per
 //! particle–wall contact), then each particle gathers its contributions in
 //! a fixed order: the result is bit-identical for any number of threads.
+//!
+//! The contact law is matched once per evaluation ([`Forces::evaluate`]);
+//! the passes are generic over it ([`StageLaw`]), so each law gets its own
+//! monomorphised routine and no pair pays for a dynamic dispatch. The
+//! peer-compatible law (`hertz_history`, SPEC §M9) is explicit: its second
+//! pass needs no loads, only each contact's spring history, which is kept
+//! in `World::pair_history` / `wall_history` (`[ξ, 0]`, world frame) and
+//! advanced by ξ += v_t dt once per step (not at the priming evaluation,
+//! as LIGGGHTS does not at set-up).
+//!
+//! Ledger of `hertz_history`: normal and tangential damping are booked as
+//! `normal_damping`, the cdt torque as `rolling`, the spring force as
+//! `static_friction` while it sticks and as `sliding` at the Coulomb cap.
+//! The spring's stored energy ½k_t|ξ|² is not part of the elastic energy
+//! (which is the Hertz energy of the normal force only): it sits in
+//! `static_friction`, which is therefore not a dissipation but the net
+//! work absorbed by the springs (stored + lost when they slip or when k_t
+//! changes with h). Every force is booked, so the closure is unchanged.
 
 use rayon::prelude::*;
 
+use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory, HistoryInput};
 use crate::contact::oquendo_munoz_2008::{OquendoMunoz2008, TangentialInput};
 use crate::contact::static_friction::TangentialCompliance;
 use crate::contact::{ContactLaw, ContactState};
@@ -49,6 +68,10 @@ pub struct ContactResult {
     pub lever_j: f64,
     /// State chosen by the tangential pass (Sliding for a frictionless touch).
     pub state: ContactState,
+    /// Part of `tangential` that is tangential damping (`hertz_history`), N.
+    pub tangential_damping: Vec3,
+    /// Spring displacement ξ of the tangential history (`hertz_history`), m.
+    pub history: Vec3,
 }
 
 impl ContactResult {
@@ -168,9 +191,16 @@ impl Forces {
     /// update that will use these forces (the stick constraints aim to stop
     /// residual slip over it).
     pub fn evaluate(&mut self, world: &mut World, kick: f64) -> Result<()> {
-        let ContactLaw::OquendoMunoz2008(law) = world.law;
+        match world.law {
+            ContactLaw::OquendoMunoz2008(law) => self.evaluate_with(world, kick, law),
+            ContactLaw::HertzHistory(law) => self.evaluate_with(world, kick, law),
+        }
+    }
+
+    /// [`Self::evaluate`] for one law, monomorphised.
+    fn evaluate_with<L: StageLaw>(&mut self, world: &mut World, kick: f64, law: L) -> Result<()> {
         let friction = law.has_friction();
-        self.has_torque = friction || law.has_twist();
+        self.has_torque = law.has_torque();
         let n = world.particles.len();
         let nw = world.walls.len();
         // Neighbours; contact state and history follow their pairs.
@@ -211,11 +241,11 @@ impl Forces {
             let w: &World = world;
             each(&mut self.pair, parallel, |k, out| {
                 let [i, j] = w.neighbours.pairs[k];
-                *out = pair_normal(w, &law, i as usize, j as usize);
+                *out = law.pair_normal(w, i as usize, j as usize);
             });
             each_chunk(&mut self.wall, nw, parallel, |i, ws| {
                 for (wi, out) in ws.iter_mut().enumerate() {
-                    *out = wall_normal(w, &law, i, wi);
+                    *out = law.wall_normal(w, i, wi);
                 }
             });
             let (pair, wall) = (&self.pair, &self.wall);
@@ -244,8 +274,8 @@ impl Forces {
 
         // Pass 2: tangential forces and moments (eqs. 3–7), warm-started
         // from each contact's previous ones, and twisting torques (eq. 2).
-        if friction || law.has_twist() {
-            if friction {
+        if law.has_tangential_pass() {
+            if L::WARM_START && friction {
                 let (ph, wh) = (&world.pair_history, &world.wall_history);
                 let warm = |hist: &[Vec3; 2], out: &mut ContactResult| {
                     if out.touching() {
@@ -258,7 +288,7 @@ impl Forces {
                 let w: &World = world;
                 let (pair, wall) = (&self.pair, &self.wall);
                 each(&mut self.body, parallel, |i, b| {
-                    let (f, t) = tangential_sum(w, pair, wall, i, false, None);
+                    let (f, t) = tangential_sum::<L>(w, pair, wall, i, false, None);
                     b.warm_force = b.load_force + f;
                     b.warm_torque = t;
                 });
@@ -266,17 +296,23 @@ impl Forces {
             let w: &World = world;
             let body = &self.body;
             let states = &world.pair_state;
+            let (ph, wh) = (&world.pair_history, &world.wall_history);
+            // Time since the last evaluation, for history laws; 0 at the
+            // priming evaluation.
+            let advance = if self.evaluations > 0 { w.dt } else { 0.0 };
+            let cx = Tangential { body, kick, advance };
             each(&mut self.pair, parallel, |k, out| {
                 if out.touching() {
                     let [i, j] = w.neighbours.pairs[k];
-                    pair_tangential(w, &law, i as usize, j as usize, out, states[k], body, kick);
+                    law.pair_tangential(w, i as usize, j as usize, out, states[k], &ph[k], &cx);
                 }
             });
             let wstates = &world.wall_state;
             each_chunk(&mut self.wall, nw, parallel, |i, ws| {
                 for (wi, out) in ws.iter_mut().enumerate() {
                     if out.touching() {
-                        wall_tangential(w, &law, i, wi, out, wstates[i * nw + wi], body, kick);
+                        let c = i * nw + wi;
+                        law.wall_tangential(w, i, wi, out, wstates[c], &wh[c], &cx);
                     }
                 }
             });
@@ -286,7 +322,7 @@ impl Forces {
         let keep = |r: &ContactResult, s: &mut ContactState, h: &mut [Vec3; 2]| {
             if r.touching() {
                 *s = r.state;
-                *h = [r.tangential, r.moment];
+                *h = L::history(r);
             } else {
                 *s = ContactState::Open;
                 *h = [Vec3::zeros(); 2];
@@ -321,7 +357,7 @@ impl Forces {
             if ledger {
                 let mut mech: Vec<([Vec3; MECHANISMS], [Vec3; MECHANISMS])> = vec![Default::default(); n];
                 each(&mut mech, parallel, |i, m| {
-                    let _ = tangential_sum(w, pair, wall, i, true, Some(m));
+                    let _ = tangential_sum::<L>(w, pair, wall, i, true, Some(m));
                 });
                 for (i, (mf, mt)) in mech.into_iter().enumerate() {
                     self.mech_force[i] = mf;
@@ -330,7 +366,7 @@ impl Forces {
             }
             let mut ft: Vec<(Vec3, Vec3)> = vec![Default::default(); n];
             each(&mut ft, parallel, |i, x| {
-                let (f, t) = tangential_sum(w, pair, wall, i, true, None);
+                let (f, t) = tangential_sum::<L>(w, pair, wall, i, true, None);
                 *x = (body[i].load_force + f, t);
             });
             for (i, (f, t)) in ft.into_iter().enumerate() {
@@ -383,7 +419,12 @@ impl Forces {
                     self.wall_total[wi] += f;
                     let m = &mut self.wall_mech[wi];
                     m[DAMPING] += r.damping * r.normal;
-                    m[bucket(world.wall_state[i * nw + wi])] += r.tangential;
+                    if L::HISTORY {
+                        m[DAMPING] += r.tangential_damping;
+                        m[bucket(world.wall_state[i * nw + wi])] += r.tangential - r.tangential_damping;
+                    } else {
+                        m[bucket(world.wall_state[i * nw + wi])] += r.tangential;
+                    }
                     let ov = r.overlap / world.particles.radius[i];
                     if ov > worst.0 {
                         worst = (ov, i);
@@ -425,7 +466,7 @@ fn bucket(s: ContactState) -> usize {
 /// results; with `mech`, each mechanism's share (including damping) for the
 /// ledger instead.
 #[inline]
-fn tangential_sum(
+fn tangential_sum<L: StageLaw>(
     w: &World,
     pair: &[ContactResult],
     wall: &[ContactResult],
@@ -446,8 +487,18 @@ fn tangential_sum(
         if let Some((mf, mt)) = mech.as_deref_mut() {
             mf[DAMPING] += sign * r.damping * r.normal;
             mt[TWIST] += tw;
-            mf[bucket(state)] += ft;
-            mt[bucket(state)] += tq;
+            if L::HISTORY {
+                // Tangential damping apart; the moment is the cdt torque.
+                let fd = sign * r.tangential_damping;
+                mf[DAMPING] += fd;
+                mt[DAMPING] += -lever * r.normal.cross(&r.tangential_damping);
+                mf[bucket(state)] += ft - fd;
+                mt[bucket(state)] += -lever * r.normal.cross(&(r.tangential - r.tangential_damping));
+                mt[ROLLING] += sign * r.moment;
+            } else {
+                mf[bucket(state)] += ft;
+                mt[bucket(state)] += tq;
+            }
         }
     };
     for (k, side) in w.neighbours.incident_or_empty(i) {
@@ -464,6 +515,288 @@ fn tangential_sum(
         }
     }
     (f, t)
+}
+
+/// Per-evaluation context of the tangential pass.
+struct Tangential<'a> {
+    /// Loads of each body (warm-started laws).
+    body: &'a [BodyScratch],
+    /// Duration of the kick that will use these forces, s.
+    kick: f64,
+    /// Time since the last evaluation (history laws), s.
+    advance: f64,
+}
+
+/// What the force stage needs of a contact law. Implemented per law so
+/// that [`Forces::evaluate`] matches once and runs a routine monomorphised
+/// for it.
+trait StageLaw: Copy + Send + Sync {
+    /// The tangential pass needs each body's warm-started loads (eq. 7).
+    const WARM_START: bool;
+    /// The law keeps a spring history: tangential damping and the rolling
+    /// moment are booked apart in the ledger.
+    const HISTORY: bool;
+    fn has_friction(&self) -> bool;
+    /// Whether the second pass has anything to do.
+    fn has_tangential_pass(&self) -> bool;
+    /// Whether any torque can arise (otherwise rotation is skipped, §P3).
+    fn has_torque(&self) -> bool;
+    fn pair_normal(&self, w: &World, i: usize, j: usize) -> ContactResult;
+    fn wall_normal(&self, w: &World, i: usize, wi: usize) -> ContactResult;
+    #[allow(clippy::too_many_arguments)]
+    fn pair_tangential(
+        &self,
+        w: &World,
+        i: usize,
+        j: usize,
+        out: &mut ContactResult,
+        previous: ContactState,
+        hist: &[Vec3; 2],
+        cx: &Tangential,
+    );
+    #[allow(clippy::too_many_arguments)]
+    fn wall_tangential(
+        &self,
+        w: &World,
+        i: usize,
+        wi: usize,
+        out: &mut ContactResult,
+        previous: ContactState,
+        hist: &[Vec3; 2],
+        cx: &Tangential,
+    );
+    /// What the world keeps of a touching contact for the next evaluation.
+    fn history(r: &ContactResult) -> [Vec3; 2];
+}
+
+impl StageLaw for OquendoMunoz2008 {
+    const WARM_START: bool = true;
+    const HISTORY: bool = false;
+    #[inline]
+    fn has_friction(&self) -> bool {
+        OquendoMunoz2008::has_friction(self)
+    }
+    #[inline]
+    fn has_tangential_pass(&self) -> bool {
+        OquendoMunoz2008::has_friction(self) || self.has_twist()
+    }
+    #[inline]
+    fn has_torque(&self) -> bool {
+        OquendoMunoz2008::has_friction(self) || self.has_twist()
+    }
+    #[inline]
+    fn pair_normal(&self, w: &World, i: usize, j: usize) -> ContactResult {
+        pair_normal(w, self, i, j)
+    }
+    #[inline]
+    fn wall_normal(&self, w: &World, i: usize, wi: usize) -> ContactResult {
+        wall_normal(w, self, i, wi)
+    }
+    #[inline]
+    fn pair_tangential(
+        &self,
+        w: &World,
+        i: usize,
+        j: usize,
+        out: &mut ContactResult,
+        previous: ContactState,
+        _hist: &[Vec3; 2],
+        cx: &Tangential,
+    ) {
+        pair_tangential(w, self, i, j, out, previous, cx.body, cx.kick)
+    }
+    #[inline]
+    fn wall_tangential(
+        &self,
+        w: &World,
+        i: usize,
+        wi: usize,
+        out: &mut ContactResult,
+        previous: ContactState,
+        _hist: &[Vec3; 2],
+        cx: &Tangential,
+    ) {
+        wall_tangential(w, self, i, wi, out, previous, cx.body, cx.kick)
+    }
+    #[inline]
+    fn history(r: &ContactResult) -> [Vec3; 2] {
+        [r.tangential, r.moment]
+    }
+}
+
+impl StageLaw for HertzHistory {
+    const WARM_START: bool = false;
+    const HISTORY: bool = true;
+    #[inline]
+    fn has_friction(&self) -> bool {
+        HertzHistory::has_friction(self)
+    }
+    #[inline]
+    fn has_tangential_pass(&self) -> bool {
+        HertzHistory::has_friction(self) || self.has_rolling()
+    }
+    #[inline]
+    fn has_torque(&self) -> bool {
+        HertzHistory::has_friction(self) || self.has_rolling()
+    }
+    #[inline]
+    fn pair_normal(&self, w: &World, i: usize, j: usize) -> ContactResult {
+        let p = &w.particles;
+        let d = p.position[i] - p.position[j];
+        let reach = p.radius[i] + p.radius[j];
+        let dist2 = d.norm_squared();
+        if dist2 >= reach * reach {
+            return ContactResult {
+                overlap: -1.0,
+                ..Default::default()
+            };
+        }
+        let dist = dist2.sqrt();
+        let h = reach - dist;
+        let normal = d / dist;
+        let r_star = p.radius[i] * p.radius[j] / reach;
+        let m_ij = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+        let vn = (p.velocity[i] - p.velocity[j]).dot(&normal);
+        let (f, energy) = self.normal(w.e_star(p.material[i], p.material[j]), r_star, m_ij, h, vn);
+        ContactResult {
+            normal,
+            overlap: h,
+            elastic: f.elastic,
+            damping: f.damping,
+            energy,
+            // LIGGGHTS' contact-point lever arms (`cri`, `crj`).
+            lever_i: p.radius[i] - 0.5 * h,
+            lever_j: p.radius[j] - 0.5 * h,
+            state: ContactState::Sliding,
+            ..Default::default()
+        }
+    }
+    #[inline]
+    fn wall_normal(&self, w: &World, i: usize, wi: usize) -> ContactResult {
+        let p = &w.particles;
+        let wall = &w.walls[wi];
+        let Some(c) = wall.touch(&p.position[i], p.radius[i], 0.0) else {
+            return ContactResult {
+                overlap: -1.0,
+                ..Default::default()
+            };
+        };
+        if c.overlap <= 0.0 {
+            return ContactResult {
+                overlap: -1.0,
+                ..Default::default()
+            };
+        }
+        let vn = (p.velocity[i] - wall.velocity).dot(&c.normal);
+        let (f, energy) = self.normal(
+            w.e_star(p.material[i], wall.material),
+            p.radius[i],
+            p.mass[i],
+            c.overlap,
+            vn,
+        );
+        ContactResult {
+            normal: c.normal,
+            overlap: c.overlap,
+            elastic: f.elastic,
+            damping: f.damping,
+            energy,
+            lever_i: p.radius[i] - 0.5 * c.overlap,
+            lever_j: 0.0,
+            state: ContactState::Sliding,
+            ..Default::default()
+        }
+    }
+    #[inline]
+    fn pair_tangential(
+        &self,
+        w: &World,
+        i: usize,
+        j: usize,
+        out: &mut ContactResult,
+        _previous: ContactState,
+        hist: &[Vec3; 2],
+        cx: &Tangential,
+    ) {
+        let p = &w.particles;
+        let n = out.normal;
+        let (li, lj) = (out.lever_i, out.lever_j);
+        let vrel = p.velocity[i] - p.velocity[j];
+        let slip = tangent(
+            vrel - (li * p.angular_velocity[i] + lj * p.angular_velocity[j]).cross(&n),
+            &n,
+        );
+        let (a, b) = (
+            &w.materials[p.material[i] as usize],
+            &w.materials[p.material[j] as usize],
+        );
+        let g = liggghts_shear_modulus(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio);
+        let r_star = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
+        let t = self.tangential(&HistoryInput {
+            normal: n,
+            normal_force: out.elastic + out.damping,
+            elastic_force: out.elastic,
+            history: hist[0],
+            slip,
+            spin: p.angular_velocity[i] - p.angular_velocity[j],
+            advance: cx.advance,
+            tangential_stiffness: 8.0 * g * (r_star * out.overlap).sqrt(),
+            reduced_mass: p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]),
+            reduced_radius: r_star,
+            mu: self.mu,
+            mu_r: self.mu_r,
+        });
+        out.tangential = t.force;
+        out.tangential_damping = t.damping;
+        out.history = t.history;
+        out.moment = t.rolling_torque;
+        out.state = t.state;
+    }
+    #[inline]
+    fn wall_tangential(
+        &self,
+        w: &World,
+        i: usize,
+        wi: usize,
+        out: &mut ContactResult,
+        _previous: ContactState,
+        hist: &[Vec3; 2],
+        cx: &Tangential,
+    ) {
+        let p = &w.particles;
+        let wall = &w.walls[wi];
+        let n = out.normal;
+        let li = out.lever_i;
+        let slip = tangent(p.velocity[i] - wall.velocity - li * p.angular_velocity[i].cross(&n), &n);
+        let (a, b) = (
+            &w.materials[p.material[i] as usize],
+            &w.materials[wall.material as usize],
+        );
+        let g = liggghts_shear_modulus(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio);
+        let t = self.tangential(&HistoryInput {
+            normal: n,
+            normal_force: out.elastic + out.damping,
+            elastic_force: out.elastic,
+            history: hist[0],
+            slip,
+            spin: p.angular_velocity[i],
+            advance: cx.advance,
+            tangential_stiffness: 8.0 * g * (p.radius[i] * out.overlap).sqrt(),
+            reduced_mass: p.mass[i],
+            reduced_radius: p.radius[i],
+            mu: self.mu_wall,
+            mu_r: self.mu_r_wall,
+        });
+        out.tangential = t.force;
+        out.tangential_damping = t.damping;
+        out.history = t.history;
+        out.moment = t.rolling_torque;
+        out.state = t.state;
+    }
+    #[inline]
+    fn history(r: &ContactResult) -> [Vec3; 2] {
+        [r.history, Vec3::zeros()]
+    }
 }
 
 /// The instability error of §S, with a suggested time step, raised while

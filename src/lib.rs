@@ -18,6 +18,7 @@ pub mod material;
 pub mod neighbours;
 pub mod observe;
 pub mod particles;
+pub mod reference;
 pub mod rng;
 pub mod run;
 pub mod scene;

@@ -12,7 +12,8 @@ use std::collections::BTreeMap;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::contact::{ContactLaw, OquendoMunoz2008};
+use crate::contact::hertz_mindlin_liggghts::beta_from_restitution;
+use crate::contact::{ContactLaw, HertzHistory, OquendoMunoz2008};
 use crate::error::{Error, Result};
 use crate::material::Material;
 use crate::observe::RestCriterion;
@@ -104,8 +105,45 @@ pub enum ContactSpec {
         #[serde(default = "default_true")]
         normal_torque: bool,
         /// Clamp the total normal force at zero (no attraction). Default true.
+        /// LAMMPS `limit_damping` ⇔ true; LAMMPS default ⇔ false.
         #[serde(default = "default_true")]
         clamp: bool,
+    },
+    /// Peer-compatible law (SPEC §M9), as LIGGGHTS-PUBLIC 3.8.0 `model hertz
+    /// tangential history rolling_friction cdt`: Hertz k_n = 4/3 E*√(R*h) with
+    /// damping γ_n = −2√(5/6)β√(2E*√(R*h) m*), β = ln e/√(ln²e+π²);
+    /// Cundall–Strack spring k_t = 8G*√(R*h) with history and Coulomb cap
+    /// μ|F^n|, G* = 1/(2(2−ν_i)(1+ν_i)/E_i + 2(2−ν_j)(1+ν_j)/E_j); tangential
+    /// damping γ_t = −2√(5/6)β√(8G*√(R*h) m*) while sticking; cdt rolling
+    /// torque μr R* k_n h opposing ω_i − ω_j. Walls enter E* and G* with their
+    /// own material and R* = R, m* = m, like LIGGGHTS primitive walls.
+    /// Velocity Verlet only (the history advances once per step).
+    #[serde(rename = "hertz_history")]
+    HertzHistory {
+        /// Coefficient of normal restitution e, dimensionless, in (0, 1]
+        /// (LIGGGHTS `coefficientRestitution`; 1: no normal damping).
+        restitution: f64,
+        /// Coulomb friction coefficient μ of particle–particle contacts (≥ 0;
+        /// 0: no tangential force). Default 0.
+        #[serde(default)]
+        mu: f64,
+        /// μ of particle–wall contacts (≥ 0). Default: `mu`.
+        #[serde(default)]
+        mu_wall: Option<f64>,
+        /// cdt rolling friction coefficient μr of particle–particle contacts,
+        /// dimensionless (≥ 0; 0: off). Default 0.
+        #[serde(default)]
+        mu_r: f64,
+        /// μr of particle–wall contacts (≥ 0). Default: `mu_r`.
+        #[serde(default)]
+        mu_r_wall: Option<f64>,
+        /// Tangential damping −γ_t v_t while the spring sticks, outside the
+        /// Coulomb check (LIGGGHTS `tangential_damping`). Default true.
+        #[serde(default = "default_true")]
+        tangential_damping: bool,
+        /// Clamp the total normal force at zero (LIGGGHTS `limitForce`). Default false.
+        #[serde(default)]
+        limit_force: bool,
     },
 }
 
@@ -353,6 +391,46 @@ impl Scene {
                     tan_theta_r,
                     normal_torque,
                     clamp,
+                }))
+            }
+            ContactSpec::HertzHistory {
+                restitution,
+                mu,
+                mu_wall,
+                mu_r,
+                mu_r_wall,
+                tangential_damping,
+                limit_force,
+            } => {
+                if !(restitution.is_finite() && restitution > 0.0 && restitution <= 1.0) {
+                    return Err(Error::input(
+                        "contact.restitution",
+                        restitution,
+                        "the coefficient of restitution must lie in (0, 1]",
+                    ));
+                }
+                finite_nonneg("contact.mu", mu)?;
+                finite_nonneg("contact.mu_r", mu_r)?;
+                let mu_wall = mu_wall.unwrap_or(mu);
+                let mu_r_wall = mu_r_wall.unwrap_or(mu_r);
+                finite_nonneg("contact.mu_wall", mu_wall)?;
+                finite_nonneg("contact.mu_r_wall", mu_r_wall)?;
+                if self.time.integrator != IntegratorSpec::Verlet {
+                    return Err(Error::input(
+                        "time.integrator",
+                        "pefrl",
+                        "the hertz_history law advances its tangential history once per step; use `verlet`",
+                    ));
+                }
+                Ok(ContactLaw::HertzHistory(HertzHistory {
+                    restitution,
+                    beta: beta_from_restitution(restitution),
+                    mu,
+                    mu_wall,
+                    mu_r,
+                    mu_r_wall,
+                    tangential_damping,
+                    limit_force,
                 }))
             }
         }

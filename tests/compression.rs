@@ -75,5 +75,8 @@ fn small_compression_is_monotone_quasi_static_and_fits() {
         "h_s_pa": sig(f.h_s_pa, 2),
         "n": sig(f.n, 2),
     });
-    insta::assert_snapshot!("small_compression_summary", serde_json::to_string_pretty(&summary).unwrap());
+    insta::assert_snapshot!(
+        "small_compression_summary",
+        serde_json::to_string_pretty(&summary).unwrap()
+    );
 }

@@ -1,0 +1,104 @@
+//! Tangential spring with history and Coulomb cap: Cundall & Strack,
+//! Géotechnique 29 (1979) 47, in the form of LIGGGHTS-PUBLIC 3.8.0
+//! `tangential history` (`src/tangential_model_history.h`), with Mindlin's
+//! stiffness k_t = 8 G* √(R* h) supplied by the caller.
+//!
+//! Each evaluation, with the contact-point relative tangential velocity
+//! v_t and the time Δt since the last one:
+//!
+//! ξ ← ξ + v_t Δt,   ξ ← ξ − (ξ·n̂) n̂        (history kept in the world frame and
+//!                                          projected onto the current tangent plane,
+//!                                          without rescaling, as LIGGGHTS)
+//! F^t = −k_t ξ;  if |F^t| > μ|F^n|:  F^t ← μ|F^n| F^t/|F^t|,  ξ ← −F^t/k_t  (sliding)
+//!                else F^t ← F^t − γ_t v_t  (damping only while sticking, and
+//!                outside the Coulomb check, as LIGGGHTS).
+//!
+//! A fresh contact with a large slip and γ_t > 0 therefore gets |F^t| = γ_t|v_t| ≫ μ|F^n|
+//! on its first evaluation (`reference/billiard/README.md`).
+
+use crate::particles::Vec3;
+
+/// Result of one spring update.
+#[derive(Debug, Clone, Copy)]
+pub struct Spring {
+    /// Tangential force on i, N.
+    pub force: Vec3,
+    /// Damping part of `force` (−γ_t v_t while sticking, else 0), N.
+    pub damping: Vec3,
+    /// New spring displacement ξ, m.
+    pub history: Vec3,
+    /// Whether the Coulomb cap was reached.
+    pub sliding: bool,
+}
+
+/// One update of the Cundall–Strack spring; `cap` = μ|F^n|, N.
+#[inline]
+pub fn tangential_spring(
+    history: &Vec3,
+    normal: &Vec3,
+    slip: &Vec3,
+    advance: f64,
+    stiffness: f64,
+    damping: f64,
+    cap: f64,
+) -> Spring {
+    let mut xi = history + slip * advance;
+    xi -= xi.dot(normal) * normal;
+    let mut force = -stiffness * xi;
+    let magnitude = force.norm();
+    if magnitude > cap {
+        if xi.norm() != 0.0 {
+            let ratio = cap / magnitude;
+            xi *= ratio;
+            force *= ratio;
+        } else {
+            force = Vec3::zeros();
+        }
+        return Spring {
+            force,
+            damping: Vec3::zeros(),
+            history: xi,
+            sliding: true,
+        };
+    }
+    let d = -damping * slip;
+    Spring {
+        force: force + d,
+        damping: d,
+        history: xi,
+        sliding: false,
+    }
+}
+
+/// Elastic energy of the spring ½ k_t |ξ|², J (k_t at the current overlap;
+/// the spring is not conservative when k_t changes with h).
+#[inline]
+pub fn spring_energy(stiffness: f64, history: &Vec3) -> f64 {
+    0.5 * stiffness * history.norm_squared()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn force_never_exceeds_the_cap_when_sliding() {
+        let n = Vec3::z();
+        let s = tangential_spring(&Vec3::zeros(), &n, &Vec3::new(3.0, 1.0, 0.5), 1e-3, 1e4, 0.0, 2.0);
+        assert!(s.sliding);
+        assert!((s.force.norm() - 2.0).abs() < 1e-12);
+        assert!((s.force + 1e4 * s.history).norm() < 1e-12, "history is -F/k_t");
+        assert!(s.history.dot(&n).abs() < 1e-15, "history lies in the tangent plane");
+    }
+
+    #[test]
+    fn sticking_spring_is_linear_with_damping_outside_the_cap() {
+        let n = Vec3::z();
+        let v = Vec3::new(1e-3, 0.0, 0.0);
+        let s = tangential_spring(&Vec3::new(1e-6, 0.0, 1e-7), &n, &v, 1e-3, 1e3, 5.0, 1.0);
+        assert!(!s.sliding);
+        assert!((s.history - Vec3::new(2e-6, 0.0, 0.0)).norm() < 1e-18);
+        assert!((s.force - Vec3::new(-2e-3 - 5e-3, 0.0, 0.0)).norm() < 1e-15);
+        assert!((spring_energy(1e3, &s.history) - 0.5 * 1e3 * 4e-12).abs() < 1e-24);
+    }
+}
