@@ -14,6 +14,7 @@ pub mod chung_ooi;
 pub mod impacts;
 pub mod incline;
 pub mod invariants;
+pub mod peers;
 pub mod scenes;
 pub mod stability;
 
@@ -298,6 +299,7 @@ pub fn catalogue(quick: bool, mut log: impl FnMut(&str)) -> Vec<Row> {
         ("incline", incline::rows),
         ("chung_ooi", chung_ooi::rows),
         ("invariant", invariants::rows),
+        ("reference", peers::rows),
     ];
     if !quick {
         families.push(("stability", stability::rows));
