@@ -100,13 +100,10 @@ fn rolls_without_slip_above_the_rolling_angle() {
             run.accel,
             expected
         );
-        let want = if tan_r > 0.0 {
-            ContactState::Rolling
-        } else {
-            ContactState::Rolling
-        };
         assert!(
-            run.states.iter().all(|s| *s == want || *s == ContactState::Static),
+            run.states
+                .iter()
+                .all(|s| *s == ContactState::Rolling || *s == ContactState::Static),
             "must not slide: states {:?}",
             run.states
         );
