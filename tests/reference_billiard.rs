@@ -2,18 +2,12 @@
 //! and LAMMPS (reference/billiard). Metrics: RMS of the x, v_x, ω_y curve differences over their scales and the
 //! summary quantities; tolerances in `granudem::reference::billiard`.
 
+mod common;
+
 #[test]
 fn reference_billiard() {
     let rows = granudem::reference::billiard().expect("comparison runs");
-    let table = granudem::reference::table(&rows);
-    println!("{table}");
-    for r in &rows {
-        assert!(
-            r.pass,
-            "{} {} vs {}: granudem {:.6e}, peer {:.6e}, difference ({}) {:.3e} beyond tolerance {:.1e}",
-            r.scene, r.quantity, r.peer, r.granudem, r.peer_value, r.metric, r.difference, r.tolerance
-        );
-    }
+    let table = common::check_comparisons(&rows);
     insta::assert_snapshot!("reference_billiard", table);
 }
 

@@ -21,3 +21,19 @@ pub fn build(v: &Value) -> Built {
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
+
+/// Prints a peer-comparison table, asserts every row passes (the message
+/// names the row, both values and the metric), and returns the rounded
+/// table for the snapshot.
+pub fn check_comparisons(rows: &[granudem::reference::ComparisonRow]) -> String {
+    let table = granudem::reference::table(rows);
+    println!("{table}");
+    for r in rows {
+        assert!(
+            r.pass,
+            "{} {} vs {}: granudem {:.6e}, peer {:.6e}, difference ({}) {:.3e} beyond tolerance {:.1e}",
+            r.scene, r.quantity, r.peer, r.granudem, r.peer_value, r.metric, r.difference, r.tolerance
+        );
+    }
+    table
+}
