@@ -12,18 +12,24 @@ use crate::step::Stepper;
 use crate::world::{Ledger, World};
 
 /// Reference point of gravitational potential energy: the container floor,
-/// or the lowest particle bottom at the start.
+/// or the lowest particle bottom at the start (fixed by
+/// [`crate::step::Stepper::prime`] in `World::potential_zero_z`; before
+/// that, the current lowest bottom).
 pub fn potential_reference(world: &World) -> f64 {
-    match world.container {
-        Some(c) => c.floor_z,
-        None => {
-            let p = &world.particles;
-            (0..p.len())
-                .map(|i| p.position[i].z - p.radius[i])
-                .fold(f64::INFINITY, f64::min)
-                .min(0.0)
-        }
+    match (world.container, world.potential_zero_z) {
+        (Some(c), _) => c.floor_z,
+        (None, Some(z)) => z,
+        (None, None) => lowest_bottom(world),
     }
+}
+
+/// Lowest particle bottom z − R, or 0 if higher, m.
+pub fn lowest_bottom(world: &World) -> f64 {
+    let p = &world.particles;
+    (0..p.len())
+        .map(|i| p.position[i].z - p.radius[i])
+        .fold(f64::INFINITY, f64::min)
+        .min(0.0)
 }
 
 /// Elastic energy of all contacts at the current positions, recomputed from

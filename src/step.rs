@@ -33,6 +33,9 @@ impl Stepper {
     /// Evaluates the initial forces and records the initial energy.
     pub fn prime(&mut self, world: &mut World) -> Result<()> {
         self.forces.evaluate(world, world.dt)?;
+        if world.container.is_none() && world.potential_zero_z.is_none() {
+            world.potential_zero_z = Some(crate::observe::lowest_bottom(world));
+        }
         let e = crate::observe::total_energy(world);
         self.initial_energy = e;
         self.energy_scale = crate::observe::energy_scale(world);

@@ -92,6 +92,11 @@ pub struct World {
     /// Largest overlap allowed, as a fraction of the smaller radius (§S).
     pub max_overlap_fraction: f64,
     pub container: Option<CylinderContainer>,
+    /// Height of zero gravitational potential without a container, m: the
+    /// lowest particle bottom when the run is primed, then fixed (a
+    /// reference that followed the particles would move the potential
+    /// energy by M g h whenever a grain dips into the floor).
+    pub potential_zero_z: Option<f64>,
 }
 
 impl World {
@@ -131,6 +136,7 @@ impl World {
             ledger_enabled: true,
             max_overlap_fraction: 0.05,
             container: None,
+            potential_zero_z: None,
         }
     }
 
