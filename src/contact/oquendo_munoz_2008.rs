@@ -177,11 +177,14 @@ impl OquendoMunoz2008 {
                 state: ContactState::Static,
             };
         }
-        // Rolling: the moment saturates along the one that would stop the roll.
-        let moment = if m_stick_norm > 0.0 {
+        // Rolling: the moment saturates (at the cap, along the one that
+        // would stop the roll) while the no-slip force still holds. A
+        // moment within its cap is kept as it is: the contact fails by its
+        // force alone, and f_roll = f_stick below sends it to sliding.
+        let moment = if m_stick_norm > moment_cap {
             m_stick * (moment_cap / m_stick_norm)
         } else {
-            Vec3::zeros()
+            m_stick
         };
         let f_roll = t.warm_force
             + t.compliance
@@ -193,18 +196,124 @@ impl OquendoMunoz2008 {
                 state: ContactState::Rolling,
             };
         }
-        // Sliding: oppose the slip if it is already sliding; a contact that
-        // was holding breaks along the force it could not supply.
+        // Sliding, with no rolling moment. A contact that was sliding keeps
+        // opposing its slip (eq. 3). A contact that was holding breaks along
+        // the force it could not supply in the state it goes to: the no-slip
+        // force with the moment removed (implicit Coulomb friction, the
+        // projection of that force onto the disc μ|F^n|). Not along f_stick,
+        // which for a rolling contact is dominated by the moment-coupled part
+        // that would stop the roll and can point along the slip: friction
+        // would then push the slip it should resist (negative dissipation,
+        // docs/validation.md).
         let slip_speed = t.slip.norm();
         let direction = if !holding && slip_speed > 0.0 {
             t.slip / slip_speed
         } else {
-            -f_stick / f_stick.norm()
+            let f_free = t.warm_force
+                + t.compliance
+                    .stick_force_given_moment(&t.normal, &t.b_slip, &(-t.warm_moment));
+            let f_free_norm = f_free.norm();
+            if f_free_norm > 0.0 {
+                -f_free / f_free_norm
+            } else if slip_speed > 0.0 {
+                t.slip / slip_speed
+            } else {
+                Vec3::zeros()
+            }
         };
         TangentialPart {
             force: kinetic_friction(self.mu_k, fnorm, &direction),
             moment: Vec3::zeros(),
             state: ContactState::Sliding,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sphere spinning about a tangent axis touches a plane (contact
+    /// opened at the previous evaluation): the slip is all roll, so the
+    /// static solution f_stick (stop the slip *and* the roll) is a
+    /// cancellation of two large terms, zero or round-off. The contact must
+    /// still break into kinetic friction opposing the slip, finite
+    /// (chung_ooi/6: f_stick was exactly 0 for the Al alloy, giving 0/0 = NaN,
+    /// and 3e-11 N along the slip for nylon, a first kick of friction the
+    /// wrong way).
+    #[test]
+    fn spinning_onset_breaks_against_the_slip() {
+        let (m, r, tau) = (11.3, 0.1, 1e-6);
+        let inertia = 0.4 * m * r * r;
+        let n = Vec3::z();
+        let omega = Vec3::new(0.0, 10.0, 0.0);
+        let slip = -r * omega.cross(&n);
+        let law = OquendoMunoz2008 {
+            gamma_n: 0.0,
+            mu_k: 0.4,
+            mu_s: 0.4,
+            tan_theta_r: 0.0,
+            normal_torque: false,
+            clamp: true,
+        };
+        let t = law.tangential(&TangentialInput {
+            normal: n,
+            normal_force: 50.0,
+            slip,
+            b_slip: -slip / tau,
+            b_roll: -omega / tau,
+            warm_force: Vec3::zeros(),
+            warm_moment: Vec3::zeros(),
+            roll_lever: r,
+            compliance: TangentialCompliance::new(1.0 / m, 1.0 / inertia, r, 0.0, 0.0, 0.0),
+            previous: ContactState::Open,
+        });
+        assert_eq!(t.state, ContactState::Sliding);
+        let expected = -0.4 * 50.0 * slip / slip.norm();
+        assert!((t.force - expected).norm() < 1e-12 * expected.norm(), "{:?}", t.force);
+    }
+
+    /// A rolling contact whose slip is not yet removed breaks into sliding
+    /// opposing that slip when the load grows past μs|F^n|: friction never
+    /// pushes the slip it resists (the negative sliding dissipation of
+    /// invariant/floor_cloud came from breaking along f_stick instead).
+    #[test]
+    fn rolling_contact_breaks_against_the_needed_force() {
+        let (m, r, tau) = (1e-5, 1e-3, 1e-6);
+        let inertia = 0.4 * m * r * r;
+        let n = Vec3::z();
+        // Rolls towards −x while its contact point slips towards +x: the
+        // static solution's moment-coupled part (stop the roll) points along
+        // +x, the slip, and dominates f_stick.
+        let omega = Vec3::new(0.0, -300.0, 0.0);
+        let slip = Vec3::new(1e-4, 0.0, 0.0);
+        let load = Vec3::new(-50.0, 0.0, 0.0); // decelerates the centre hard
+        let law = OquendoMunoz2008 {
+            gamma_n: 0.0,
+            mu_k: 0.3,
+            mu_s: 0.4,
+            tan_theta_r: 0.05,
+            normal_torque: false,
+            clamp: true,
+        };
+        let c = TangentialCompliance::new(1.0 / m, 1.0 / inertia, r, 0.0, 0.0, 0.0);
+        let t = law.tangential(&TangentialInput {
+            normal: n,
+            normal_force: m * 9.81,
+            slip,
+            b_slip: -load - slip / tau,
+            b_roll: -omega / tau,
+            warm_force: Vec3::zeros(),
+            warm_moment: Vec3::zeros(),
+            roll_lever: r,
+            compliance: c,
+            previous: ContactState::Rolling,
+        });
+        assert_eq!(t.state, ContactState::Sliding);
+        let (f_stick, _) = c.stick(&n, &(-load - slip / tau), &(-omega / tau));
+        assert!(f_stick.dot(&slip) > 0.0, "the case must discriminate: {f_stick:?}");
+        // The force that would stop the slip with no moment points along −x.
+        assert!(t.force.x < 0.0 && t.force.y == 0.0, "{:?}", t.force);
+        assert!(t.force.dot(&slip) < 0.0);
     }
 }
