@@ -18,8 +18,9 @@
 //! peer-compatible law (`hertz_history`, SPEC §M9) is explicit: its second
 //! pass needs no loads, only each contact's spring history, which is kept
 //! in `World::pair_history` / `wall_history` (`[ξ, 0]`, world frame) and
-//! advanced by ξ += v_t dt once per step (not at the priming evaluation,
-//! as LIGGGHTS does not at set-up).
+//! advanced by ξ += v_t τ with τ the time drifted since the previous
+//! evaluation (dt per Verlet step; not at the priming evaluation, as
+//! LIGGGHTS does not at set-up).
 //!
 //! Ledger of `hertz_history`: normal and tangential damping are booked as
 //! `normal_damping`, the cdt torque as `rolling`, the spring force as
@@ -147,6 +148,9 @@ pub struct Forces {
     pub has_torque: bool,
     /// Evaluations so far.
     pub evaluations: u64,
+    /// Time drifted since the last evaluation, s (set by
+    /// [`crate::integrate::drift`]): history springs advance by it.
+    pub drifted: f64,
 }
 
 /// Runs `f(index, item)` over a slice, in parallel when asked; each call
@@ -297,9 +301,12 @@ impl Forces {
             let body = &self.body;
             let states = &world.pair_state;
             let (ph, wh) = (&world.pair_history, &world.wall_history);
-            // Time since the last evaluation, for history laws; 0 at the
-            // priming evaluation.
-            let advance = if self.evaluations > 0 { w.dt } else { 0.0 };
+            // Time drifted since the last evaluation, for history laws (ξ is
+            // advanced like a position, by the drifts: dt per Verlet step,
+            // the drifts between stages for PEFRL, whose stages would
+            // otherwise each add v_t dt, four per step); 0 at the priming
+            // evaluation.
+            let advance = if self.evaluations > 0 { self.drifted } else { 0.0 };
             let cx = Tangential { body, kick, advance };
             each(&mut self.pair, parallel, |k, out| {
                 if out.touching() {
@@ -436,6 +443,7 @@ impl Forces {
         self.counts = counts;
         self.max_overlap = worst;
         self.evaluations += 1;
+        self.drifted = 0.0;
         if worst.0 > world.max_overlap_fraction {
             return Err(instability(
                 world,

@@ -415,13 +415,6 @@ impl Scene {
                 let mu_r_wall = mu_r_wall.unwrap_or(mu_r);
                 finite_nonneg("contact.mu_wall", mu_wall)?;
                 finite_nonneg("contact.mu_r_wall", mu_r_wall)?;
-                if self.time.integrator != IntegratorSpec::Verlet {
-                    return Err(Error::input(
-                        "time.integrator",
-                        "pefrl",
-                        "the hertz_history law advances its tangential history once per step; use `verlet`",
-                    ));
-                }
                 Ok(ContactLaw::HertzHistory(HertzHistory {
                     restitution,
                     beta: beta_from_restitution(restitution),

@@ -42,3 +42,48 @@ fn hertz_history_ledger_closes() {
         "ledger closure {closure:.3e} J beyond 1e-6 of E0 = {e0:.3e} J"
     );
 }
+
+/// `hertz_history` under PEFRL: the spring ξ is advanced by the time
+/// drifted since the previous evaluation, so PEFRL's four stages add
+/// v_t h per step in all, as Verlet's one (before, each stage added v_t dt:
+/// a spring four times too stiff, which the scene parser refused). A
+/// sphere on a plane launched at 1 mm/s with μ = 1 sticks and its contact
+/// slip oscillates on the spring: same crossing times with both.
+#[test]
+fn hertz_history_spring_is_the_same_under_pefrl_and_verlet() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/reference/billiard/scene.json");
+    let base: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let crossings = |integrator: &str| {
+        let mut sc = base.clone();
+        sc["contact"]["mu"] = serde_json::json!(1.0);
+        sc["contact"]["mu_r"] = serde_json::json!(0.0);
+        sc["contact"]["restitution"] = serde_json::json!(1.0);
+        let p = &mut sc["particles"][0]["source"]["particles"][0];
+        p["velocity"] = serde_json::json!([1e-3, 0.0, 0.0]);
+        p["angular_velocity"] = serde_json::json!([0.0, 0.0, 0.0]);
+        sc["time"]["integrator"] = serde_json::json!(integrator);
+        sc["time"]["dt"] = serde_json::json!(2e-6);
+        let s = granudem::scene::Scene::from_json(&sc.to_string(), "spring").unwrap();
+        let mut world = s.build().unwrap().world;
+        let mut stepper = granudem::step::Stepper::new();
+        stepper.prime(&mut world).unwrap();
+        let slip = |w: &granudem::world::World| w.particles.velocity[0].x - 0.005 * w.particles.angular_velocity[0].y;
+        let mut prev = slip(&world);
+        let mut out = Vec::new();
+        while out.len() < 4 {
+            stepper.step(&mut world).unwrap();
+            let s = slip(&world);
+            if (prev > 0.0) != (s > 0.0) {
+                out.push(world.time);
+            }
+            prev = s;
+            assert!(world.time < 0.02, "no slip oscillation with {integrator}");
+        }
+        out
+    };
+    let (v, p) = (crossings("verlet"), crossings("pefrl"));
+    println!("slip sign changes, verlet {v:?}, pefrl {p:?}");
+    for (a, b) in v.iter().zip(&p) {
+        assert!((a - b).abs() < 1.5 * 2e-6, "verlet {v:?} vs pefrl {p:?}");
+    }
+}

@@ -96,8 +96,12 @@ pub fn kick(world: &mut World, forces: &Forces, tau: f64) {
     }
 }
 
-/// r += v τ, orientations advanced, walls moved, time advanced.
-pub fn drift(world: &mut World, forces: &Forces, tau: f64) {
+/// r += v τ, orientations advanced, walls moved, time advanced (and the
+/// time drifted since the last force evaluation, by which history laws
+/// advance their springs: dt for Verlet, the sum of the drifts between two
+/// stages for PEFRL).
+pub fn drift(world: &mut World, forces: &mut Forces, tau: f64) {
+    forces.drifted += tau;
     let p = &mut world.particles;
     let rotate = forces.has_torque || p.angular_velocity.iter().any(|w| *w != Vec3::zeros());
     let body = |((x, q), (v, w)): ((&mut Vec3, &mut nalgebra::Quaternion<f64>), (&Vec3, &Vec3))| {
