@@ -14,8 +14,12 @@ use crate::world::World;
 pub const DEFAULT_FRACTION: f64 = 0.05;
 /// A dt above this fraction of T_R is refused unless forced.
 pub const SAFE_RAYLEIGH_FRACTION: f64 = 0.5;
-/// A dt above this fraction of t_c is refused unless forced.
-pub const SAFE_CONTACT_FRACTION: f64 = 0.2;
+/// A dt above this fraction of t_c is refused unless forced. Measured
+/// (docs/stability.md, stability.csv of `validate`): the elastic impact
+/// error is 4e-3–9e-3 at 0.1 t_c for E = 1e6–1e12 Pa and both integrators,
+/// 1.1e-2–2.1e-2 at 0.2 t_c and ~5e-2 at 0.3 t_c; 0.2 admitted runs with
+/// errors of a few percent, stable but not trustworthy.
+pub const SAFE_CONTACT_FRACTION: f64 = 0.1;
 
 /// The two critical times of a scene, s.
 #[derive(Debug, Clone, Copy)]
