@@ -514,5 +514,240 @@ pub fn rows(quick: bool) -> Vec<Row> {
             push(&mut rows, label, res);
         }
     }
+    history_rows(&mut rows, quick);
     rows
+}
+
+/// A two-body impact of the `hertz_history` law integrated directly: the
+/// normal Hertz force with LIGGGHTS' restitution damping and the
+/// Cundall–Strack spring k_t = 8 G* √(R* h) with its Coulomb cap μ|F^n|,
+/// contact-point lever arms R − h/2 (as the law), no tangential damping, in
+/// the plane of the impact (normal overlap h, slip u along its initial
+/// direction). Symplectic Euler at t_c/200000 per step: the error of this
+/// reference is O(1e-5), far below the tolerances, so a row compares the
+/// simulator's own time-step error (as `e_vs_ode` does for the normal).
+#[derive(Debug, Clone, Copy)]
+struct HistoryImpact {
+    m_star: f64,
+    e_star: f64,
+    r_star: f64,
+    g_star: f64,
+    beta: f64,
+    mu: f64,
+    /// 1/m, 1/I and R of body 0, and of body 1 (zeros for a wall but R).
+    bodies: [(f64, f64, f64); 2],
+}
+
+/// What the reference impact gives: (e, Δslip, Δv_t of body 0), from the
+/// normal speed, the relative tangential velocity `v_rel` = (v_0 − v_1)·t̂
+/// and `spin` Ω_b = (ω_b × n̂)·t̂ of each body (slip u = v_rel − Σ R'_b Ω_b,
+/// so that the lever R' = R − h/2 changing with h is followed exactly).
+fn history_reference(c: &HistoryImpact, vn: f64, v_rel: f64, spin: [f64; 2]) -> (f64, f64, f64) {
+    use crate::contact::hertz_mindlin_liggghts::liggghts_hertz_normal;
+    let (_, tc) = scenes::hertz_closed_form(c.m_star, c.r_star, c.e_star, vn);
+    let dt = tc / 200_000.0;
+    let slip = |v_rel: f64, spin: &[f64; 2], h: f64| -> f64 {
+        v_rel - (0..2).map(|b| (c.bodies[b].2 - 0.5 * h) * spin[b]).sum::<f64>()
+    };
+    let u0 = slip(v_rel, &spin, 0.0);
+    // h overlap, w = dh/dt, xi spring; v_rel, v0 (body 0) and spins evolve.
+    let (mut h, mut w, mut xi, mut vr, mut v0) = (0.0f64, vn, 0.0f64, v_rel, 0.0f64);
+    let mut om = spin;
+    let mut touched = false;
+    for _ in 0..10_000_000u64 {
+        if h > 0.0 {
+            touched = true;
+        } else if touched {
+            break;
+        }
+        let hp = h.max(0.0);
+        let f = liggghts_hertz_normal(c.e_star, c.r_star, c.m_star, c.beta, hp, -w, false);
+        let fn_total = if hp > 0.0 { f.elastic + f.damping } else { 0.0 };
+        let kt = 8.0 * c.g_star * (c.r_star * hp).sqrt();
+        let ft = if hp > 0.0 {
+            let trial = -kt * xi;
+            let cap = c.mu * fn_total.abs();
+            if trial.abs() > cap {
+                xi = -cap * trial.signum() / kt;
+                cap * trial.signum()
+            } else {
+                trial
+            }
+        } else {
+            0.0
+        };
+        w -= fn_total / c.m_star * dt;
+        vr += ft * (c.bodies[0].0 + c.bodies[1].0) * dt;
+        v0 += ft * c.bodies[0].0 * dt;
+        for b in 0..2 {
+            om[b] -= (c.bodies[b].2 - 0.5 * hp) * ft * c.bodies[b].1 * dt;
+        }
+        h += w * dt;
+        if h > 0.0 {
+            xi += slip(vr, &om, h) * dt;
+        }
+    }
+    (-w / vn, slip(vr, &om, 0.0) - u0, v0)
+}
+
+/// Rows of one impact with `hertz_history` against [`history_reference`].
+fn history_case_rows(
+    label: &str,
+    a: Body,
+    b: Option<Body>,
+    wall: Mat,
+    restitution: f64,
+    mu: f64,
+) -> crate::Result<Vec<Row>> {
+    use crate::contact::hertz_mindlin_liggghts::{beta_from_restitution, liggghts_shear_modulus};
+    let contact = json!({"law": "hertz_history", "restitution": restitution, "mu": mu, "tangential_damping": false});
+    let o = two_body(a, b, wall, contact)?;
+    let other = b.map(|b| b.mat).unwrap_or(wall);
+    let (va, vb) = (a.mat.plane_modulus(), other.plane_modulus());
+    let m0 = a.mat.mass(a.r);
+    let body = |m: Mat, r: f64| (1.0 / m.mass(r), 1.0 / (0.4 * m.mass(r) * r * r), r);
+    let (m_star, r_star, b1) = match b {
+        Some(b) => {
+            let m1 = b.mat.mass(b.r);
+            (m0 * m1 / (m0 + m1), a.r * b.r / (a.r + b.r), body(b.mat, b.r))
+        }
+        None => (m0, a.r, (0.0, 0.0, 0.0)),
+    };
+    let c = HistoryImpact {
+        m_star,
+        e_star: va * vb / (va + vb),
+        r_star,
+        g_star: liggghts_shear_modulus(a.mat.e, a.mat.nu, other.e, other.nu),
+        beta: beta_from_restitution(restitution),
+        mu,
+        bodies: [body(a.mat, a.r), b1],
+    };
+    let vn = o.imp.vn_in;
+    // Tangent t̂ of the initial slip and each body's Ω = (ω × n̂)·t̂.
+    let v3 = |x: [f64; 3]| Vec3::new(x[0], x[1], x[2]);
+    let n = match b {
+        Some(b) => (v3(a.pos) - v3(b.pos)).normalize(),
+        None => Vec3::z(),
+    };
+    let (v1, w1, r1) = b.map(|b| (v3(b.vel), v3(b.omega), b.r)).unwrap_or((Vec3::zeros(), Vec3::zeros(), 0.0));
+    let dv = v3(a.vel) - v1;
+    let s0 = dv - (a.r * v3(a.omega) + r1 * w1).cross(&n);
+    let s0 = s0 - s0.dot(&n) * n;
+    let t_hat = if s0.norm() > 0.0 { s0.normalize() } else { Vec3::x() };
+    let spin = [v3(a.omega).cross(&n).dot(&t_hat), w1.cross(&n).dot(&t_hat)];
+    let (e, d_slip, d_vt) = history_reference(&c, vn, dv.dot(&t_hat), spin);
+    // Scales: the gross-sliding changes 3.5 μ(1+e) v_n and μ(1+e) v_n m*/m0,
+    // so that a row in the stick range (small changes) is not divided by ~0.
+    let slip_scale = (3.5 * mu * (1.0 + e) * vn).max(d_slip.abs());
+    let vt_scale = (mu * (1.0 + e) * vn * o.mass_ratio).max(d_vt.abs());
+    let measured_slip = o.slip.1 - o.slip.0;
+    let measured_vt = o.vt0.1 - o.vt0.0;
+    Ok(vec![
+        Row::rel(label, "e_vs_history_ode", o.imp.restitution(), e, 2e-3),
+        Row::new(
+            label,
+            "delta(v_t+R*w)_vs_history_ode/(3.5mu(1+e)v_n)",
+            measured_slip,
+            d_slip,
+            (measured_slip - d_slip).abs() / slip_scale,
+            2e-3,
+        ),
+        Row::new(
+            label,
+            "delta_v_t_vs_history_ode/(mu(1+e)v_n m*/m)",
+            measured_vt,
+            d_vt,
+            (measured_vt - d_vt).abs() / vt_scale,
+            2e-3,
+        ),
+    ])
+}
+
+/// Tests 4–8 over their whole range, stick phase included, with the
+/// peer-compatible law `hertz_history` (a tangential spring, SPEC §M9),
+/// against the same law's impact integrated directly. The paper's law's
+/// `n/a` rows above stay: its law has no spring.
+fn history_rows(rows: &mut Vec<Row>, quick: bool) {
+    let push = |rows: &mut Vec<Row>, label: String, r: crate::Result<Vec<Row>>| match r {
+        Ok(mut r) => rows.append(&mut r),
+        Err(e) => rows.push(Row::error(label, &e)),
+    };
+    // Test 4: |v| = 3.9 m/s at θ, Al oxide on Al alloy, e = 0.98, μ = 0.092.
+    let thetas: &[f64] = if quick { &[20.0] } else { &[5.0, 15.0, 25.0, 35.0, 45.0, 60.0, 80.0] };
+    for &theta in thetas {
+        let label = format!("chung_ooi/4,hertz_history,theta={theta}deg");
+        let t = f64::to_radians(theta);
+        let a = on_plane(AL_OXIDE, 0.0025, 3.9 * t.sin(), 3.9 * t.cos(), 0.0);
+        let res = history_case_rows(&label, a, None, AL_ALLOY_4, 0.98, 0.092);
+        push(rows, label, res);
+    }
+    if quick {
+        return;
+    }
+    // Test 5: v_n = 5 m/s, v_t from stick to sliding, R = 0.01 mm, e = 1, μ = 0.3.
+    for &(name, mat) in &[("steel", STEEL), ("polyethylene", POLYETHYLENE)] {
+        for &vt in &[1.0, 4.0, 8.0, 12.0, 21.0] {
+            let label = format!("chung_ooi/5,hertz_history,{name},v_t={vt}m/s");
+            let a = on_plane(mat, 1e-5, vt, 5.0, 0.0);
+            let res = history_case_rows(&label, a, None, mat.rigid_partner(), 1.0, 0.3);
+            push(rows, label, res);
+        }
+    }
+    // Test 6: v_n = 0.2 m/s with spin ω0, R = 0.1 m, e = 0.5, μ = 0.4.
+    for &(name, mat) in &[("al_alloy", AL_ALLOY), ("nylon", NYLON)] {
+        for &w0 in &[0.175, 1.0, 2.0, 4.0, 10.0, 21.0] {
+            let label = format!("chung_ooi/6,hertz_history,{name},w0={w0}rad/s");
+            let a = on_plane(mat, 0.1, 0.0, 0.2, w0);
+            let res = history_case_rows(&label, a, None, mat.rigid_partner(), 0.5, 0.4);
+            push(rows, label, res);
+        }
+    }
+    // Test 7: two identical spheres, ±0.2 m/s, equal spins ω0, e = 0.5, μ = 0.4.
+    for &(name, mat) in &[("al_alloy", AL_ALLOY), ("copper", COPPER)] {
+        for &w0 in &[1.0, 4.0, 10.0] {
+            let label = format!("chung_ooi/7,hertz_history,{name},w0={w0}rad/s");
+            let r = 0.1;
+            let a = Body {
+                mat,
+                r,
+                pos: [-r * 1.0005, 0.0, 0.0],
+                vel: [0.2, 0.0, 0.0],
+                omega: [0.0, w0, 0.0],
+            };
+            let b = Body {
+                pos: [r * 1.0005, 0.0, 0.0],
+                vel: [-0.2, 0.0, 0.0],
+                ..a
+            };
+            let res = history_case_rows(&label, a, Some(b), mat, 0.5, 0.4);
+            push(rows, label, res);
+        }
+    }
+    // Test 8: against a sphere of 5 R and 1000 ρ, e = 0.5, μ = 0.4.
+    for &(name, mat) in &[("al_alloy", AL_ALLOY), ("nylon", NYLON)] {
+        for &w0 in &[1.0, 4.0, 21.0] {
+            let label = format!("chung_ooi/8,hertz_history,{name},R2=5R,rho2=1000rho,w0={w0}rad/s");
+            let r: f64 = 0.1;
+            let big = Mat {
+                rho: 1000.0 * mat.rho,
+                ..mat
+            };
+            let a = Body {
+                mat,
+                r,
+                pos: [0.0, 0.0, 6.0 * r * 1.0001],
+                vel: [0.0, 0.0, -0.2],
+                omega: [0.0, w0, 0.0],
+            };
+            let b = Body {
+                mat: big,
+                r: 5.0 * r,
+                pos: [0.0; 3],
+                vel: [0.0; 3],
+                omega: [0.0; 3],
+            };
+            let res = history_case_rows(&label, a, Some(b), mat, 0.5, 0.4);
+            push(rows, label, res);
+        }
+    }
 }
