@@ -629,7 +629,9 @@ fn history_case_rows(
         Some(b) => (v3(a.pos) - v3(b.pos)).normalize(),
         None => Vec3::z(),
     };
-    let (v1, w1, r1) = b.map(|b| (v3(b.vel), v3(b.omega), b.r)).unwrap_or((Vec3::zeros(), Vec3::zeros(), 0.0));
+    let (v1, w1, r1) = b
+        .map(|b| (v3(b.vel), v3(b.omega), b.r))
+        .unwrap_or((Vec3::zeros(), Vec3::zeros(), 0.0));
     let dv = v3(a.vel) - v1;
     let s0 = dv - (a.r * v3(a.omega) + r1 * w1).cross(&n);
     let s0 = s0 - s0.dot(&n) * n;
@@ -673,7 +675,11 @@ fn history_rows(rows: &mut Vec<Row>, quick: bool) {
         Err(e) => rows.push(Row::error(label, &e)),
     };
     // Test 4: |v| = 3.9 m/s at θ, Al oxide on Al alloy, e = 0.98, μ = 0.092.
-    let thetas: &[f64] = if quick { &[20.0] } else { &[5.0, 15.0, 25.0, 35.0, 45.0, 60.0, 80.0] };
+    let thetas: &[f64] = if quick {
+        &[20.0]
+    } else {
+        &[5.0, 15.0, 25.0, 35.0, 45.0, 60.0, 80.0]
+    };
     for &theta in thetas {
         let label = format!("chung_ooi/4,hertz_history,theta={theta}deg");
         let t = f64::to_radians(theta);
