@@ -147,6 +147,8 @@ pub struct Forces {
     pub has_torque: bool,
     /// Evaluations so far.
     pub evaluations: u64,
+    /// Scratch of the fused `hertz_history` stage ([`crate::fused`]).
+    pub fused: crate::fused::Scratch,
 }
 
 /// Runs `f(index, item)` over a slice, in parallel when asked; each call
@@ -193,6 +195,9 @@ impl Forces {
     pub fn evaluate(&mut self, world: &mut World, kick: f64) -> Result<()> {
         match world.law {
             ContactLaw::OquendoMunoz2008(law) => self.evaluate_with(world, kick, law),
+            ContactLaw::HertzHistory(law) if crate::fused::applies(self, world, &law) => {
+                crate::fused::evaluate(self, world, &law)
+            }
             ContactLaw::HertzHistory(law) => self.evaluate_with(world, kick, law),
         }
     }

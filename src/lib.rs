@@ -13,6 +13,7 @@ pub mod contact;
 pub mod error;
 pub mod fit;
 pub mod forces;
+pub mod fused;
 pub mod integrate;
 pub mod material;
 pub mod neighbours;

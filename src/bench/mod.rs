@@ -10,6 +10,8 @@
 //!   [`command`] after it (see the marked place below).
 
 pub mod accuracy_cost;
+pub mod python_random;
+pub mod throughput;
 
 use std::path::Path;
 
