@@ -62,6 +62,8 @@ pub struct Scratch {
     row: Vec<u32>,
     /// Neighbour builds the `row` index was made for.
     row_builds: u64,
+    /// Neighbour builds whose pairs [`check_pairs`] has checked.
+    checked_builds: u64,
     /// Per pair (parallel pass): the contribution of a touching pair.
     slot: Vec<Slot>,
     /// Per pair (parallel pass): elastic energy, J (0 when open).
@@ -82,6 +84,7 @@ impl Default for Scratch {
             torque: Vec::new(),
             row: Vec::new(),
             row_builds: u64::MAX,
+            checked_builds: u64::MAX,
             slot: Vec::new(),
             energy: Vec::new(),
             wall: Vec::new(),
@@ -127,10 +130,32 @@ pub fn applies(forces: &Forces, world: &World, law: &HertzHistory) -> bool {
     forces.fused.enabled && law.mu_r == 0.0 && law.mu_r_wall == 0.0 && !world.ledger_enabled
 }
 
+/// The particle fields the contacts read, as plain slices (their base
+/// pointers stay in registers across the loop).
+struct Bodies<'a> {
+    position: &'a [Vec3],
+    velocity: &'a [Vec3],
+    angular_velocity: &'a [Vec3],
+    radius: &'a [f64],
+    mass: &'a [f64],
+    material: &'a [u16],
+}
+
+/// Unchecked element access: every index the passes use is below the
+/// common length of the slices (checked once per neighbour build, see
+/// [`check_pairs`]).
+macro_rules! at {
+    ($s:expr, $i:expr) => {
+        // SAFETY: see the macro's doc: indices are checked against the length.
+        unsafe { *$s.get_unchecked($i) }
+    };
+}
+
 /// Per-evaluation constants.
 struct Cx<'a> {
     law: &'a HertzHistory,
     world: &'a World,
+    p: Bodies<'a>,
     shear_modulus: &'a [f64],
     nm: usize,
     advance: f64,
@@ -144,16 +169,15 @@ struct PairOut {
     state: ContactState,
     history: Vec3,
     overlap_ratio: f64,
-    record: ContactResult,
 }
 
 impl Cx<'_> {
     /// The reference's `pair_normal` then `pair_tangential` of `HertzHistory`.
     #[inline(always)]
-    fn pair<const FULL: bool>(&self, i: usize, j: usize, hist: &Vec3) -> Option<PairOut> {
-        let p = &self.world.particles;
-        let d = p.position[i] - p.position[j];
-        let reach = p.radius[i] + p.radius[j];
+    fn pair<const FULL: bool>(&self, i: usize, j: usize, hist: &Vec3, rec: &mut ContactResult) -> Option<PairOut> {
+        let p = &self.p;
+        let d = at!(p.position, i) - at!(p.position, j);
+        let reach = at!(p.radius, i) + at!(p.radius, j);
         let dist2 = d.norm_squared();
         if dist2 >= reach * reach {
             return None;
@@ -161,20 +185,20 @@ impl Cx<'_> {
         let dist = dist2.sqrt();
         let h = reach - dist;
         let normal = d / dist;
-        let r_star = p.radius[i] * p.radius[j] / reach;
-        let m_ij = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
-        let vrel = p.velocity[i] - p.velocity[j];
+        let r_star = at!(p.radius, i) * at!(p.radius, j) / reach;
+        let m_ij = at!(p.mass, i) * at!(p.mass, j) / (at!(p.mass, i) + at!(p.mass, j));
+        let vrel = at!(p.velocity, i) - at!(p.velocity, j);
         let vn = vrel.dot(&normal);
-        let (mi, mj) = (p.material[i] as usize, p.material[j] as usize);
+        let (mi, mj) = (at!(p.material, i) as usize, at!(p.material, j) as usize);
         let (f, energy) = self
             .law
             .normal(self.world.effective_modulus[mi * self.nm + mj], r_star, m_ij, h, vn);
-        let (li, lj) = (p.radius[i] - 0.5 * h, p.radius[j] - 0.5 * h);
+        let (li, lj) = (at!(p.radius, i) - 0.5 * h, at!(p.radius, j) - 0.5 * h);
         let (mut tangential, mut tdamp, mut history, mut state) =
             (Vec3::zeros(), Vec3::zeros(), Vec3::zeros(), ContactState::Sliding);
         if self.friction {
             let slip = tangent(
-                vrel - (li * p.angular_velocity[i] + lj * p.angular_velocity[j]).cross(&normal),
+                vrel - (li * at!(p.angular_velocity, i) + lj * at!(p.angular_velocity, j)).cross(&normal),
                 &normal,
             );
             let g = self.shear_modulus[mi * self.nm + mj];
@@ -184,7 +208,7 @@ impl Cx<'_> {
                 elastic_force: f.elastic,
                 history: *hist,
                 slip,
-                spin: p.angular_velocity[i] - p.angular_velocity[j],
+                spin: at!(p.angular_velocity, i) - at!(p.angular_velocity, j),
                 advance: self.advance,
                 tangential_stiffness: 8.0 * g * (r_star * h).sqrt(),
                 reduced_mass: m_ij,
@@ -197,7 +221,23 @@ impl Cx<'_> {
             history = t.history;
             state = t.state;
         }
-        let rmin = p.radius[i].min(p.radius[j]);
+        if FULL {
+            *rec = ContactResult {
+                normal,
+                overlap: h,
+                elastic: f.elastic,
+                damping: f.damping,
+                energy,
+                tangential,
+                lever_i: li,
+                lever_j: lj,
+                state,
+                tangential_damping: tdamp,
+                history,
+                ..Default::default()
+            };
+        }
+        let rmin = at!(p.radius, i).min(at!(p.radius, j));
         Some(PairOut {
             slot: Slot {
                 normal: (f.elastic + f.damping) * normal,
@@ -210,24 +250,6 @@ impl Cx<'_> {
             state,
             history,
             overlap_ratio: h / rmin,
-            record: if FULL {
-                ContactResult {
-                    normal,
-                    overlap: h,
-                    elastic: f.elastic,
-                    damping: f.damping,
-                    energy,
-                    tangential,
-                    lever_i: li,
-                    lever_j: lj,
-                    state,
-                    tangential_damping: tdamp,
-                    history,
-                    ..Default::default()
-                }
-            } else {
-                ContactResult::default()
-            },
         })
     }
 
@@ -238,29 +260,30 @@ impl Cx<'_> {
         i: usize,
         wi: usize,
         hist: &Vec3,
-    ) -> Option<(WallSlot, Vec3, ContactState, ContactResult)> {
-        let p = &self.world.particles;
+        rec: &mut ContactResult,
+    ) -> Option<(WallSlot, Vec3, ContactState)> {
+        let p = &self.p;
         let wall = &self.world.walls[wi];
-        let c = wall.touch(&p.position[i], p.radius[i], 0.0)?;
+        let c = wall.touch(&at!(p.position, i), at!(p.radius, i), 0.0)?;
         if c.overlap <= 0.0 {
             return None;
         }
-        let (mi, mw) = (p.material[i] as usize, wall.material as usize);
-        let vrel = p.velocity[i] - wall.velocity;
+        let (mi, mw) = (at!(p.material, i) as usize, wall.material as usize);
+        let vrel = at!(p.velocity, i) - wall.velocity;
         let vn = vrel.dot(&c.normal);
         let (f, energy) = self.law.normal(
             self.world.effective_modulus[mi * self.nm + mw],
-            p.radius[i],
-            p.mass[i],
+            at!(p.radius, i),
+            at!(p.mass, i),
             c.overlap,
             vn,
         );
         let n = c.normal;
-        let li = p.radius[i] - 0.5 * c.overlap;
+        let li = at!(p.radius, i) - 0.5 * c.overlap;
         let (mut tangential, mut tdamp, mut history, mut state) =
             (Vec3::zeros(), Vec3::zeros(), Vec3::zeros(), ContactState::Sliding);
         if self.friction {
-            let slip = tangent(vrel - li * p.angular_velocity[i].cross(&n), &n);
+            let slip = tangent(vrel - li * at!(p.angular_velocity, i).cross(&n), &n);
             let g = self.shear_modulus[mi * self.nm + mw];
             let t = self.law.tangential(&HistoryInput {
                 normal: n,
@@ -268,11 +291,11 @@ impl Cx<'_> {
                 elastic_force: f.elastic,
                 history: *hist,
                 slip,
-                spin: p.angular_velocity[i],
+                spin: at!(p.angular_velocity, i),
                 advance: self.advance,
-                tangential_stiffness: 8.0 * g * (p.radius[i] * c.overlap).sqrt(),
-                reduced_mass: p.mass[i],
-                reduced_radius: p.radius[i],
+                tangential_stiffness: 8.0 * g * (at!(p.radius, i) * c.overlap).sqrt(),
+                reduced_mass: at!(p.mass, i),
+                reduced_radius: at!(p.radius, i),
                 mu: self.law.mu_wall,
                 mu_r: 0.0,
             });
@@ -291,10 +314,10 @@ impl Cx<'_> {
             tangential_damping: tdamp,
             normal_load: f.elastic + f.damping,
             energy,
-            overlap_ratio: c.overlap / p.radius[i],
+            overlap_ratio: c.overlap / at!(p.radius, i),
         };
-        let record = if FULL {
-            ContactResult {
+        if FULL {
+            *rec = ContactResult {
                 normal: n,
                 overlap: c.overlap,
                 elastic: f.elastic,
@@ -307,11 +330,9 @@ impl Cx<'_> {
                 tangential_damping: tdamp,
                 history,
                 ..Default::default()
-            }
-        } else {
-            ContactResult::default()
-        };
-        Some((slot, history, state, record))
+            };
+        }
+        Some((slot, history, state))
     }
 }
 
@@ -359,6 +380,40 @@ fn refresh_neighbours(world: &mut World) {
     }
 }
 
+/// The unchecked accesses of the passes rely on this: every pair is (i, j)
+/// with i < j < N, and the per-pair state and history have one entry a pair.
+fn check_pairs(world: &World) {
+    let n = world.particles.len();
+    let p = &world.particles;
+    assert!(
+        [
+            p.velocity.len(),
+            p.angular_velocity.len(),
+            p.radius.len(),
+            p.mass.len(),
+            p.material.len()
+        ]
+        .iter()
+        .all(|&l| l == n),
+        "particle fields of unequal lengths"
+    );
+    assert!(
+        world
+            .neighbours
+            .pairs
+            .iter()
+            .all(|q| q[0] < q[1] && (q[1] as usize) < n),
+        "pair index out of range"
+    );
+    assert_eq!(world.pair_state.len(), world.neighbours.pairs.len());
+    assert_eq!(world.pair_history.len(), world.neighbours.pairs.len());
+    let nm = world.materials.len();
+    assert!(
+        p.material.iter().all(|&m| (m as usize) < nm),
+        "material index out of range"
+    );
+}
+
 /// Running reductions of the pair pass, combined in pair order.
 #[derive(Clone, Copy)]
 struct Tally {
@@ -402,6 +457,10 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     let nw = world.walls.len();
     refresh_neighbours(world);
     let npairs = world.neighbours.pairs.len();
+    if forces.fused.checked_builds != world.neighbours.builds {
+        check_pairs(world);
+        forces.fused.checked_builds = world.neighbours.builds;
+    }
     if world.wall_state.len() != n * nw {
         world.wall_state = vec![ContactState::Open; n * nw];
         world.wall_history = vec![[Vec3::zeros(); 2]; n * nw];
@@ -437,6 +496,14 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     let cx = Cx {
         law,
         world: w,
+        p: Bodies {
+            position: &w.particles.position,
+            velocity: &w.particles.velocity,
+            angular_velocity: &w.particles.angular_velocity,
+            radius: &w.particles.radius,
+            mass: &w.particles.mass,
+            material: &w.particles.material,
+        },
         shear_modulus: &s.shear_modulus,
         nm,
         advance: if forces.evaluations > 0 { w.dt } else { 0.0 },
@@ -447,85 +514,38 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     let mut tally = Tally::new();
     s.wall.resize(n * nw, WallSlot::default());
 
+    // First pair of each particle as i.
+    if s.row_builds != w.neighbours.builds || s.row.len() != n + 1 {
+        s.row.clear();
+        s.row.resize(n + 1, 0);
+        for p in pairs {
+            s.row[p[0] as usize + 1] += 1;
+        }
+        for a in 0..n {
+            s.row[a + 1] += s.row[a];
+        }
+        s.row_builds = w.neighbours.builds;
+    }
     if !parallel {
-        // Scatter in pair order: each body receives its contributions in
-        // pair order (the reference's incidence order).
-        let (fnorm, ftang, torq) = (&mut s.normal, &mut s.tangential, &mut s.torque);
-        fnorm.clear();
-        fnorm.extend(w.particles.mass.iter().map(|m| *m * w.gravity));
-        ftang.clear();
-        ftang.resize(n, Vec3::zeros());
-        torq.clear();
-        torq.resize(n, Vec3::zeros());
-        for k in 0..npairs {
-            let [i, j] = pairs[k];
-            let (i, j) = (i as usize, j as usize);
-            match cx.pair::<FULL>(i, j, &ph[k][0]) {
-                Some(o) => {
-                    let c = &o.slot;
-                    fnorm[i] += c.normal;
-                    fnorm[j] -= c.normal;
-                    ftang[i] += c.tangential;
-                    ftang[j] -= c.tangential;
-                    torq[i] += -c.lever_i * c.cross;
-                    torq[j] += -c.lever_j * c.cross;
-                    energy += o.energy;
-                    tally.add(o.state, o.overlap_ratio, i);
-                    ps[k] = o.state;
-                    ph[k] = [o.history, Vec3::zeros()];
-                    if FULL {
-                        pair_records[k] = o.record;
-                    }
-                }
-                None => {
-                    ps[k] = ContactState::Open;
-                    ph[k] = [Vec3::zeros(); 2];
-                    if FULL {
-                        pair_records[k] = open();
-                    }
-                }
-            }
-        }
-        for i in 0..n {
-            for wi in 0..nw {
-                let c = i * nw + wi;
-                match cx.wall::<FULL>(i, wi, &wh[c][0]) {
-                    Some((slot, hist, state, record)) => {
-                        fnorm[i] += slot.normal;
-                        ftang[i] += slot.tangential;
-                        torq[i] += -slot.lever * slot.cross;
-                        s.wall[c] = slot;
-                        ws[c] = state;
-                        wh[c] = [hist, Vec3::zeros()];
-                        if FULL {
-                            wall_records[c] = record;
-                        }
-                    }
-                    None => {
-                        ws[c] = ContactState::Open;
-                        wh[c] = [Vec3::zeros(); 2];
-                        if FULL {
-                            wall_records[c] = open();
-                        }
-                    }
-                }
-            }
-            force[i] = fnorm[i] + ftang[i];
-            torque[i] = torq[i];
-        }
+        let mut out = SerialOut {
+            normal: &mut s.normal,
+            tangential: &mut s.tangential,
+            torque: &mut s.torque,
+            row: &s.row,
+            ps: &mut ps,
+            ph: &mut ph,
+            ws: &mut ws,
+            wh: &mut wh,
+            wall: &mut s.wall,
+            pair_records: &mut pair_records,
+            wall_records: &mut wall_records,
+            force: &mut force,
+            torque_out: &mut torque,
+        };
+        let (e, t) = serial::<FULL>(&cx, &mut out);
+        energy = e;
+        tally = t;
     } else {
-        // First pair of each particle as i.
-        if s.row_builds != w.neighbours.builds || s.row.len() != n + 1 {
-            s.row.clear();
-            s.row.resize(n + 1, 0);
-            for p in pairs {
-                s.row[p[0] as usize + 1] += 1;
-            }
-            for a in 0..n {
-                s.row[a + 1] += s.row[a];
-            }
-            s.row_builds = w.neighbours.builds;
-        }
         s.slot.resize(npairs, Slot::default());
         s.energy.resize(npairs, 0.0);
         // Pass 1, by chunks of particles i: each pair writes its own slot.
@@ -560,26 +580,27 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
             .into_par_iter()
             .map(|(k0, ps, ph, slot, en, rec)| {
                 let mut t = Tally::new();
+                let mut spare = ContactResult::default();
                 for q in 0..ps.len() {
                     let [i, j] = pairs[k0 + q];
                     let (i, j) = (i as usize, j as usize);
-                    match cx.pair::<FULL>(i, j, &ph[q][0]) {
+                    let r = if FULL { &mut rec[q] } else { &mut spare };
+                    match cx.pair::<FULL>(i, j, &ph[q][0], r) {
                         Some(o) => {
                             slot[q] = o.slot;
                             en[q] = o.energy;
                             t.add(o.state, o.overlap_ratio, i);
                             ps[q] = o.state;
                             ph[q] = [o.history, Vec3::zeros()];
-                            if FULL {
-                                rec[q] = o.record;
-                            }
                         }
                         None => {
                             en[q] = 0.0;
-                            ps[q] = ContactState::Open;
-                            ph[q] = [Vec3::zeros(); 2];
+                            if ps[q] != ContactState::Open {
+                                ps[q] = ContactState::Open;
+                                ph[q] = [Vec3::zeros(); 2];
+                            }
                             if FULL {
-                                rec[q] = open();
+                                *r = open();
                             }
                         }
                     }
@@ -625,6 +646,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
             .zip(wsl.into_par_iter().zip(wst).zip(wht).zip(wrec_chunks))
             .enumerate()
             .for_each(|(c, ((fo, to), (((wsl, wst), wht), wrec)))| {
+                let mut spare = ContactResult::default();
                 for q in 0..fo.len() {
                     let a = c * CHUNK + q;
                     let mut fnorm = w.particles.mass[a] * w.gravity;
@@ -646,23 +668,23 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
                     }
                     for wi in 0..nw {
                         let l = q * nw + wi;
-                        match cx.wall::<FULL>(a, wi, &wht[l][0]) {
-                            Some((slot, hist, state, record)) => {
+                        let r = if FULL { &mut wrec[l] } else { &mut spare };
+                        match cx.wall::<FULL>(a, wi, &wht[l][0], r) {
+                            Some((slot, hist, state)) => {
                                 fnorm += slot.normal;
                                 ftang += slot.tangential;
                                 t += -slot.lever * slot.cross;
                                 wsl[l] = slot;
                                 wst[l] = state;
                                 wht[l] = [hist, Vec3::zeros()];
-                                if FULL {
-                                    wrec[l] = record;
-                                }
                             }
                             None => {
-                                wst[l] = ContactState::Open;
-                                wht[l] = [Vec3::zeros(); 2];
+                                if wst[l] != ContactState::Open {
+                                    wst[l] = ContactState::Open;
+                                    wht[l] = [Vec3::zeros(); 2];
+                                }
                                 if FULL {
-                                    wrec[l] = open();
+                                    *r = open();
                                 }
                             }
                         }
@@ -740,6 +762,118 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         ));
     }
     Ok(())
+}
+
+/// What the one-thread pass writes.
+struct SerialOut<'a> {
+    normal: &'a mut Vec<Vec3>,
+    tangential: &'a mut Vec<Vec3>,
+    torque: &'a mut Vec<Vec3>,
+    row: &'a [u32],
+    ps: &'a mut [ContactState],
+    ph: &'a mut [[Vec3; 2]],
+    ws: &'a mut [ContactState],
+    wh: &'a mut [[Vec3; 2]],
+    wall: &'a mut [WallSlot],
+    pair_records: &'a mut [ContactResult],
+    wall_records: &'a mut [ContactResult],
+    force: &'a mut [Vec3],
+    torque_out: &'a mut [Vec3],
+}
+
+/// The one-thread pass: particle by particle, its pairs as i (scattering
+/// the j side; the pairs where it is j came earlier, so its pair sums are
+/// complete after its own row, in pair order), then its walls, then its
+/// total. Returns the pairs' energy and tally, in pair order.
+fn serial<const FULL: bool>(cx: &Cx, o: &mut SerialOut) -> (f64, Tally) {
+    // (An AVX2 build of this loop measured no faster: it is bound by the
+    // latency of each contact's sqrt/div chain, not by issue width.)
+    serial_body::<FULL>(cx, o)
+}
+
+#[inline(always)]
+fn serial_body<const FULL: bool>(cx: &Cx, o: &mut SerialOut) -> (f64, Tally) {
+    let w = cx.world;
+    let n = w.particles.len();
+    let nw = w.walls.len();
+    let pairs = &w.neighbours.pairs[..];
+    let (fnorm, ftang, torq) = (&mut *o.normal, &mut *o.tangential, &mut *o.torque);
+    fnorm.clear();
+    fnorm.extend(w.particles.mass.iter().map(|m| *m * w.gravity));
+    ftang.clear();
+    ftang.resize(n, Vec3::zeros());
+    torq.clear();
+    torq.resize(n, Vec3::zeros());
+    let npairs = pairs.len();
+    let (ps, ph) = (&mut o.ps[..npairs], &mut o.ph[..npairs]);
+    let (ws, wh, wslot) = (&mut o.ws[..n * nw], &mut o.wh[..n * nw], &mut o.wall[..n * nw]);
+    let (force, torque) = (&mut o.force[..n], &mut o.torque_out[..n]);
+    let row = &o.row[..n + 1];
+    // Written instead of a record when records are off (never, in fact: FULL is false then).
+    let mut spare = ContactResult::default();
+    let mut energy = 0.0;
+    let mut tally = Tally::new();
+    for i in 0..n {
+        let (mut fn_i, mut ft_i, mut t_i) = (fnorm[i], ftang[i], torq[i]);
+        for k in row[i] as usize..row[i + 1] as usize {
+            let j = pairs[k][1] as usize;
+            let rec = if FULL { &mut o.pair_records[k] } else { &mut spare };
+            match cx.pair::<FULL>(i, j, &ph[k][0], rec) {
+                Some(c) => {
+                    let sl = &c.slot;
+                    fn_i += sl.normal;
+                    ft_i += sl.tangential;
+                    t_i += -sl.lever_i * sl.cross;
+                    // SAFETY: i < j < n (check_pairs) and the three arrays have n entries.
+                    unsafe {
+                        *fnorm.get_unchecked_mut(j) -= sl.normal;
+                        *ftang.get_unchecked_mut(j) -= sl.tangential;
+                        *torq.get_unchecked_mut(j) += -sl.lever_j * sl.cross;
+                    }
+                    energy += c.energy;
+                    tally.add(c.state, c.overlap_ratio, i);
+                    ps[k] = c.state;
+                    ph[k] = [c.history, Vec3::zeros()];
+                }
+                None => {
+                    // An open pair's history is already zero.
+                    if ps[k] != ContactState::Open {
+                        ps[k] = ContactState::Open;
+                        ph[k] = [Vec3::zeros(); 2];
+                    }
+                    if FULL {
+                        *rec = open();
+                    }
+                }
+            }
+        }
+        for wi in 0..nw {
+            let c = i * nw + wi;
+            let rec = if FULL { &mut o.wall_records[c] } else { &mut spare };
+            match cx.wall::<FULL>(i, wi, &wh[c][0], rec) {
+                Some((slot, hist, state)) => {
+                    fn_i += slot.normal;
+                    ft_i += slot.tangential;
+                    t_i += -slot.lever * slot.cross;
+                    wslot[c] = slot;
+                    ws[c] = state;
+                    wh[c] = [hist, Vec3::zeros()];
+                }
+                None => {
+                    if ws[c] != ContactState::Open {
+                        ws[c] = ContactState::Open;
+                        wh[c] = [Vec3::zeros(); 2];
+                    }
+                    if FULL {
+                        *rec = open();
+                    }
+                }
+            }
+        }
+        force[i] = fn_i + ft_i;
+        torque[i] = t_i;
+    }
+    (energy, tally)
 }
 
 /// Ledger bucket of the tangential terms of a contact in state `s`.

@@ -32,7 +32,7 @@ pub struct Spring {
 }
 
 /// One update of the Cundall–Strack spring; `cap` = μ|F^n|, N.
-#[inline]
+#[inline(always)]
 pub fn tangential_spring(
     history: &Vec3,
     normal: &Vec3,

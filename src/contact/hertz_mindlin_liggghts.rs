@@ -44,7 +44,7 @@ pub fn beta_from_restitution(restitution: f64) -> f64 {
 
 /// LIGGGHTS damping coefficient −2√(5/6) β √(S m*) for a stiffness S
 /// (S_n = 2E*√(R*h) normal, S_t = 8G*√(R*h) tangential), kg/s.
-#[inline]
+#[inline(always)]
 pub fn liggghts_damping(beta: f64, stiffness: f64, reduced_mass: f64) -> f64 {
     -2.0 * SQRT_FIVE_OVER_SIX * beta * (stiffness * reduced_mass).sqrt()
 }
@@ -52,7 +52,7 @@ pub fn liggghts_damping(beta: f64, stiffness: f64, reduced_mass: f64) -> f64 {
 /// The LIGGGHTS Hertz normal force for overlap h > 0 and normal velocity
 /// v_n (negative approaching). With `limit_force` the total is kept ≥ 0
 /// (the damping part absorbs the clamp).
-#[inline]
+#[inline(always)]
 pub fn liggghts_hertz_normal(
     effective_modulus: f64,
     reduced_radius: f64,
@@ -159,7 +159,7 @@ impl HertzHistory {
     }
 
     /// The normal force and elastic energy (2/5) k_n h² of a contact.
-    #[inline]
+    #[inline(always)]
     pub fn normal(
         &self,
         effective_modulus: f64,
@@ -192,7 +192,7 @@ impl HertzHistory {
 
     /// Tangential spring with history and Coulomb cap, tangential damping,
     /// and the cdt rolling torque.
-    #[inline]
+    #[inline(always)]
     pub fn tangential(&self, t: &HistoryInput) -> HistoryPart {
         let (force, damping, history, state) = if t.mu > 0.0 {
             let gamma_t = if self.tangential_damping {
