@@ -4,10 +4,11 @@
 //!   on the closed-form scenes → `accuracy_cost.csv`, `accuracy_cost.svg`,
 //!   `accuracy_cost_orders.csv` (measured convergence orders and each
 //!   scene's cheapest dt fraction meeting its tolerance).
-//! - Throughput (§P1, `throughput.csv`: scene, N, threads, steps,
-//!   particle-steps/s, peak RSS) is not part of this module yet: it is to be
-//!   added as `pub mod throughput;` next to `accuracy_cost` and called from
-//!   [`command`] after it (see the marked place below).
+//! - [`throughput`] (§P1, §P3, §P4): particle-steps/s on the settle-cylinder
+//!   scene against LIGGGHTS and LAMMPS run on the same N and steps in the
+//!   same session (stored peer figures, labelled `stored`, when they are not
+//!   installed), 2-thread speed-up, scaling in N, peak RSS, and the §P3
+//!   variants → `throughput.csv` (peer decks and logs under `peers/`).
 
 pub mod accuracy_cost;
 pub mod python_random;
@@ -35,7 +36,21 @@ pub fn command(quick: bool, out: &Path, quiet: bool) -> crate::Result<()> {
         &out.join("accuracy_cost.svg"),
         accuracy_cost::figure(&records)?.as_bytes(),
     )?;
-    // Throughput benchmark (§P1): add its call here, writing throughput.csv.
+    // Throughput benchmark (§P1).
+    let rows = throughput::measure(quick, &out.join("peers"), |line| {
+        if !quiet {
+            eprintln!("bench: {line}");
+        }
+    })?;
+    crate::run::write_atomic(&out.join("throughput.csv"), throughput::csv(&rows).as_bytes())?;
+    if !quiet {
+        println!("{}", throughput::table(&rows));
+        if let Some(b) = throughput::scaling_exponent(&rows) {
+            println!("wall time per step ∝ N^{b:.3} (settle_cylinder/tall, scaling rows)");
+        }
+        println!("(* = stored peer figure, reference/settle_cylinder/throughput.csv)");
+        println!("wrote throughput.csv in {}", out.display());
+    }
     if !quiet {
         println!("{}", accuracy_cost::table(&orders));
         println!(

@@ -9,11 +9,16 @@
 //! reimplemented bit for bit, checked against the stored
 //! `positions_N4893_seed1.csv`.
 
+use std::path::Path;
+use std::process::Command;
+use std::time::Instant;
+
 use serde_json::{json, Value};
 
 use super::python_random::PythonRandom;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::scene::Scene;
+use crate::step::Stepper;
 use crate::world::World;
 
 /// The scene file of the peers' settle runs (law, materials, walls, dt, skin).
@@ -65,6 +70,11 @@ pub fn layers_for(n: usize) -> usize {
 /// The settle scene with these particles, `steps` long, with or without the
 /// energy ledger.
 pub fn scene(particles: &[[f64; 4]], steps: u64, ledger: bool) -> Result<Scene> {
+    scene_with(particles, steps, ledger, |_| {})
+}
+
+/// [`scene`] with the scene's JSON edited by `edit` (for the §P3 variants).
+pub fn scene_with(particles: &[[f64; 4]], steps: u64, ledger: bool, edit: impl FnOnce(&mut Value)) -> Result<Scene> {
     let mut s: Value = serde_json::from_str(SCENE_JSON).expect("the embedded scene.json is JSON");
     let list: Vec<Value> = particles
         .iter()
@@ -74,12 +84,618 @@ pub fn scene(particles: &[[f64; 4]], steps: u64, ledger: bool) -> Result<Scene> 
         json!([{"material": "grain", "source": {"kind": "explicit", "particles": list, "allow_overlap": true}}]);
     s["time"]["duration"] = json!(steps as f64 * 1e-5);
     s["output"]["ledger"] = json!(ledger);
+    edit(&mut s);
     Scene::from_json(&s.to_string(), "settle_cylinder/scene.json")
 }
 
 /// The world of [`scene`], built.
 pub fn world(particles: &[[f64; 4]], steps: u64, ledger: bool) -> Result<World> {
     Ok(scene(particles, steps, ledger)?.build()?.world)
+}
+
+/// One line of `throughput.csv`.
+#[derive(Debug, Clone)]
+pub struct Row {
+    /// `settle_cylinder`, or a §P3 variant (`settle_cylinder/no_friction`, …).
+    pub scene: String,
+    /// `granudem`, `liggghts`, `lammps`.
+    pub code: String,
+    pub n: usize,
+    pub threads: usize,
+    /// `falling` (steps 1–F), `settled` (the S steps after), `scaling` (first steps).
+    pub phase: String,
+    pub steps: u64,
+    pub wall_seconds: f64,
+    pub particle_steps_per_s: f64,
+    /// Peak resident memory of the process during the run, bytes (0: unknown).
+    pub peak_rss: u64,
+    /// Touching contacts (pairs and walls) per particle at the end of the phase (NaN for peers).
+    pub contacts_per_particle: f64,
+    /// Candidate pairs of the neighbour list per particle (half list, skin included).
+    pub neighbours_per_particle: f64,
+    /// `measured` (this run) or `stored` (reference/settle_cylinder/throughput.csv).
+    pub source: String,
+    /// granudem rows: our particle-steps/s over LIGGGHTS's / LAMMPS's on the same N and phase.
+    pub ratio_liggghts: f64,
+    pub ratio_lammps: f64,
+    /// Which peer figures the ratios use (`measured`, `stored`, or empty).
+    pub ratio_source: String,
+    /// Free-form: what the row shows.
+    pub note: String,
+}
+
+impl Row {
+    fn new(scene: &str, code: &str, n: usize, threads: usize, phase: &str, steps: u64, wall: f64) -> Row {
+        Row {
+            scene: scene.into(),
+            code: code.into(),
+            n,
+            threads,
+            phase: phase.into(),
+            steps,
+            wall_seconds: wall,
+            particle_steps_per_s: n as f64 * steps as f64 / wall,
+            peak_rss: 0,
+            contacts_per_particle: f64::NAN,
+            neighbours_per_particle: f64::NAN,
+            source: "measured".into(),
+            ratio_liggghts: f64::NAN,
+            ratio_lammps: f64::NAN,
+            ratio_source: String::new(),
+            note: String::new(),
+        }
+    }
+}
+
+/// `throughput.csv`.
+pub fn csv(rows: &[Row]) -> String {
+    let mut s = String::from(
+        "scene,code,N,threads,phase,steps,wall_s,particle_steps_per_s,peak_rss,contacts_per_particle,neighbours_per_particle,source,ratio_liggghts,ratio_lammps,ratio_source,note\n",
+    );
+    for r in rows {
+        s += &format!(
+            "{},{},{},{},{},{},{:.4},{:.4e},{},{:.4},{:.4},{},{:.3},{:.3},{},\"{}\"\n",
+            r.scene,
+            r.code,
+            r.n,
+            r.threads,
+            r.phase,
+            r.steps,
+            r.wall_seconds,
+            r.particle_steps_per_s,
+            r.peak_rss,
+            r.contacts_per_particle,
+            r.neighbours_per_particle,
+            r.source,
+            r.ratio_liggghts,
+            r.ratio_lammps,
+            r.ratio_source,
+            r.note.replace('"', "'")
+        );
+    }
+    s
+}
+
+/// Peak resident set of this process since the last [`reset_peak_rss`], bytes.
+pub fn peak_rss() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse::<u64>().ok()))
+        })
+        .map_or(0, |kb| kb * 1024)
+}
+
+/// Resets the peak resident set (Linux: `5` into `/proc/self/clear_refs`).
+pub fn reset_peak_rss() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+/// granudem on the settle scene: `phases` = [(name, steps)], one after the
+/// other from the peers' initial positions. Runs in a pool of `threads`.
+/// Returns one row per phase and the final world.
+pub fn run_ours(
+    scene_name: &str,
+    particles: &[[f64; 4]],
+    phases: &[(&str, u64)],
+    threads: usize,
+    ledger: bool,
+    edit: impl FnOnce(&mut Value),
+) -> Result<(Vec<Row>, World)> {
+    let total: u64 = phases.iter().map(|p| p.1).sum();
+    let scene = scene_with(particles, total, ledger, edit)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::Failed(format!("thread pool: {e}")))?;
+    pool.install(|| {
+        reset_peak_rss();
+        let mut world = scene.build()?.world;
+        let mut stepper = Stepper::new();
+        // Observers read the per-contact records only at the end.
+        stepper.forces.fused.full_results = false;
+        stepper.prime(&mut world)?;
+        let mut rows = Vec::new();
+        let n = world.particles.len();
+        for &(name, steps) in phases {
+            let t = Instant::now();
+            for _ in 0..steps {
+                stepper.step(&mut world)?;
+            }
+            let wall = t.elapsed().as_secs_f64();
+            let mut r = Row::new(scene_name, "granudem", n, threads, name, steps, wall);
+            r.peak_rss = peak_rss();
+            r.contacts_per_particle = stepper.forces.counts.total() as f64 / n as f64;
+            r.neighbours_per_particle = world.neighbours.pairs.len() as f64 / n as f64;
+            rows.push(r);
+        }
+        Ok((rows, world))
+    })
+}
+
+/// A peer code installed on this machine.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Peer {
+    Liggghts,
+    Lammps,
+}
+
+impl Peer {
+    pub fn name(self) -> &'static str {
+        match self {
+            Peer::Liggghts => "liggghts",
+            Peer::Lammps => "lammps",
+        }
+    }
+    fn binary(self) -> &'static str {
+        match self {
+            Peer::Liggghts => "liggghts",
+            Peer::Lammps => "lmp",
+        }
+    }
+    fn deck(self) -> &'static str {
+        match self {
+            Peer::Liggghts => include_str!("../../reference/settle_cylinder/liggghts.in"),
+            Peer::Lammps => include_str!("../../reference/settle_cylinder/lammps.in"),
+        }
+    }
+    /// Whether the binary is on the PATH.
+    pub fn installed(self) -> bool {
+        Command::new("sh")
+            .arg("-c")
+            .arg(format!("command -v {} >/dev/null", self.binary()))
+            .status()
+            .map(|s| s.success())
+            .unwrap_or(false)
+    }
+}
+
+/// The peers' data file (`gen_positions.py` OUT.data) for these particles.
+pub fn data_file(particles: &[[f64; 4]]) -> String {
+    let ztop = 0.01 + particles.iter().map(|p| p[2]).fold(f64::MIN, f64::max);
+    let mut s = format!(
+        "granudem settle_cylinder\n\n{} atoms\n1 atom types\n\n-0.021 0.021 xlo xhi\n-0.021 0.021 ylo yhi\n-0.001 {ztop:.6} zlo zhi\n\nAtoms\n\n",
+        particles.len()
+    );
+    for (k, p) in particles.iter().enumerate() {
+        s += &format!("{} 1 {:e} 2500 {:e} {:e} {:e}\n", k + 1, 2.0 * p[3], p[0], p[1], p[2]);
+    }
+    s
+}
+
+/// Runs a peer serially (one process, OMP_NUM_THREADS=1) on the deck of
+/// `reference/settle_cylinder` with its run lengths set to `falling` and
+/// `settled` (0: that phase is skipped), in `dir`. Rows from the peer's own
+/// "Loop time" of each `run` (set-up excluded) and "Ave neighs/atom".
+pub fn run_peer(peer: Peer, particles: &[[f64; 4]], falling: u64, settled: u64, dir: &Path) -> Result<Vec<Row>> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let data = dir.join("pos.data");
+    std::fs::write(&data, data_file(particles)).map_err(|e| Error::io(&data, e))?;
+    let deck: String = peer
+        .deck()
+        .lines()
+        .map(|l| match l.trim() {
+            "run 40000" => format!("run {falling}"),
+            "run 20000" => format!("run {settled}"),
+            t if t.starts_with("dump") => String::new(),
+            _ => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let input = dir.join(format!("{}.in", peer.name()));
+    std::fs::write(&input, deck).map_err(|e| Error::io(&input, e))?;
+    let log = dir.join(format!("log_{}.txt", peer.name()));
+    let mut cmd = Command::new("/usr/bin/time");
+    cmd.current_dir(dir)
+        .env("OMP_NUM_THREADS", "1")
+        .arg("-f")
+        .arg("granudem-max-rss-kb %M")
+        .arg(peer.binary());
+    if peer == Peer::Liggghts {
+        cmd.args(["-echo", "none"]);
+    }
+    cmd.args([
+        "-log",
+        log.to_str().unwrap_or("log.txt"),
+        "-var",
+        "DATA",
+        "pos.data",
+        "-var",
+        "TAG",
+        "bench",
+    ])
+    .args(["-in", input.to_str().unwrap_or("peer.in")]);
+    let out = cmd
+        .output()
+        .map_err(|e| Error::Failed(format!("{}: {e}", peer.binary())))?;
+    let text = std::fs::read_to_string(&log).map_err(|e| Error::io(&log, e))?;
+    if !out.status.success() {
+        return Err(Error::Failed(format!(
+            "{} failed ({}); see {}",
+            peer.binary(),
+            out.status,
+            log.display()
+        )));
+    }
+    let rss_kb: u64 = String::from_utf8_lossy(&out.stderr)
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("granudem-max-rss-kb ")
+                .and_then(|v| v.trim().parse().ok())
+        })
+        .unwrap_or(0);
+    let loops: Vec<f64> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("Loop time of "))
+        .filter_map(|l| l.split_whitespace().next().and_then(|v| v.parse().ok()))
+        .collect();
+    let neighs: Vec<f64> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("Ave neighs/atom = "))
+        .filter_map(|v| v.trim().parse().ok())
+        .collect();
+    let n = particles.len();
+    let mut rows = Vec::new();
+    for (k, (phase, steps)) in [("falling", falling), ("settled", settled)].into_iter().enumerate() {
+        if steps == 0 {
+            continue;
+        }
+        let wall = *loops.get(k).ok_or_else(|| {
+            Error::Failed(format!(
+                "{}: no loop time for run {} in {}",
+                peer.name(),
+                k + 1,
+                log.display()
+            ))
+        })?;
+        let mut r = Row::new("settle_cylinder", peer.name(), n, 1, phase, steps, wall);
+        r.peak_rss = rss_kb * 1024;
+        r.neighbours_per_particle = neighs.get(k).copied().unwrap_or(f64::NAN);
+        rows.push(r);
+    }
+    Ok(rows)
+}
+
+/// The stored peer figures (`reference/settle_cylinder/throughput.csv`):
+/// for each (peer, N, phase) the best (largest) particle-steps/s of its runs.
+pub fn stored_peers() -> Vec<Row> {
+    let text = include_str!("../../reference/settle_cylinder/throughput.csv");
+    let mut best: Vec<Row> = Vec::new();
+    for l in text.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        if f.len() < 8 {
+            continue;
+        }
+        // peer,version,N,phase,steps,wall_s,particle_steps_per_s,neighbours_per_particle,...
+        let (peer, n, phase) = (f[0], f[2].parse().unwrap_or(0usize), f[3]);
+        let (steps, wall) = (f[4].parse().unwrap_or(0u64), f[5].parse().unwrap_or(f64::NAN));
+        let mut r = Row::new("settle_cylinder", peer, n, 1, phase, steps, wall);
+        r.neighbours_per_particle = f[7].parse().unwrap_or(f64::NAN);
+        r.source = "stored".into();
+        r.note = "best of the stored runs (reference/settle_cylinder/throughput.csv)".into();
+        match best
+            .iter_mut()
+            .find(|b| b.code == r.code && b.n == r.n && b.phase == r.phase)
+        {
+            Some(b) if b.particle_steps_per_s < r.particle_steps_per_s => *b = r,
+            Some(_) => {}
+            None => best.push(r),
+        }
+    }
+    best
+}
+
+/// Fills each granudem settle row's ratios from the peer rows of the same N,
+/// phase and steps (measured in this run when there are any, else stored).
+pub fn fill_ratios(rows: &mut [Row]) {
+    let peers: Vec<Row> = rows.iter().filter(|r| r.code != "granudem").cloned().collect();
+    for r in rows
+        .iter_mut()
+        .filter(|r| r.code == "granudem" && r.scene == "settle_cylinder")
+    {
+        let mut sources = Vec::new();
+        for (peer, slot) in [("liggghts", &mut r.ratio_liggghts), ("lammps", &mut r.ratio_lammps)] {
+            let m = |src: &str| {
+                peers.iter().find(|p| {
+                    p.code == peer && p.n == r.n && p.phase == r.phase && p.steps == r.steps && p.source == src
+                })
+            };
+            if let Some(p) = m("measured").or_else(|| m("stored")) {
+                *slot = r.particle_steps_per_s / p.particle_steps_per_s;
+                sources.push(p.source.clone());
+            }
+        }
+        sources.dedup();
+        r.ratio_source = sources.join("+");
+    }
+}
+
+/// Short table for the terminal.
+pub fn table(rows: &[Row]) -> String {
+    let mut s = format!(
+        "{:<34} {:>9} {:>7} {:>3} {:>8} {:>6} {:>11} {:>8} {:>6} {:>9} {:>8}\n",
+        "scene", "code", "N", "thr", "phase", "steps", "p-steps/s", "RSS MB", "Z", "x LIGGGHTS", "x LAMMPS"
+    );
+    for r in rows {
+        s += &format!(
+            "{:<34} {:>9} {:>7} {:>3} {:>8} {:>6} {:>11.3e} {:>8.1} {:>6.2} {:>9.2} {:>8.2}{}\n",
+            r.scene,
+            if r.source == "stored" {
+                format!("{}*", r.code)
+            } else {
+                r.code.clone()
+            },
+            r.n,
+            r.threads,
+            r.phase,
+            r.steps,
+            r.particle_steps_per_s,
+            r.peak_rss as f64 / 1e6,
+            r.contacts_per_particle,
+            r.ratio_liggghts,
+            r.ratio_lammps,
+            if r.note.is_empty() {
+                String::new()
+            } else {
+                format!("  {}", r.note)
+            }
+        );
+    }
+    s
+}
+
+/// Fitted exponent b of wall time ∝ N^b over the `scaling` rows (least squares in log–log).
+pub fn scaling_exponent(rows: &[Row]) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.phase == "scaling" && r.code == "granudem")
+        .map(|r| ((r.n as f64).ln(), (r.wall_seconds / r.steps as f64).ln()))
+        .collect();
+    if pts.len() < 2 {
+        return None;
+    }
+    let m = pts.len() as f64;
+    let (sx, sy) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
+    let (mx, my) = (sx / m, sy / m);
+    let (sxy, sxx) = pts.iter().fold((0.0, 0.0), |a, p| {
+        (a.0 + (p.0 - mx) * (p.1 - my), a.1 + (p.0 - mx).powi(2))
+    });
+    Some(sxy / sxx)
+}
+
+/// Bit-exact fingerprint of a world's positions and velocities.
+pub fn fingerprint(w: &World) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for v in w.particles.position.iter().chain(&w.particles.velocity) {
+        for x in v.iter() {
+            h = (h ^ x.to_bits()).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
+/// The whole benchmark. `quick`: N = 4893 only, first 2000 steps (peers run
+/// the same 2000 steps when installed: a few seconds), a short §P3 table,
+/// scaling up to 1e5. Full: N = 4893 and 20038, 40000 falling + 20000 settled
+/// steps, 1 and 2 threads at N = 20038 (with a bit-identity check), peers on
+/// the same N and steps, §P3 table, scaling 1e3–1e6.
+pub fn measure(quick: bool, work: &Path, log: impl Fn(&str)) -> Result<Vec<Row>> {
+    let mut rows = Vec::new();
+    let peers: Vec<Peer> = [Peer::Liggghts, Peer::Lammps]
+        .into_iter()
+        .filter(|p| p.installed())
+        .collect();
+    for p in [Peer::Liggghts, Peer::Lammps] {
+        if !peers.contains(&p) {
+            log(&format!(
+                "{} is not installed: its ratios use the stored figures of reference/settle_cylinder/throughput.csv (labelled `stored`)",
+                p.binary()
+            ));
+        }
+    }
+    let (falling, settled) = if quick { (2000, 0) } else { (40000, 20000) };
+    let sizes: &[(usize, &[usize])] = if quick {
+        &[(21, &[1])]
+    } else {
+        &[(21, &[1]), (86, &[1, 2])]
+    };
+    for &(layers, threads) in sizes {
+        let particles = positions(1, layers);
+        let n = particles.len();
+        let mut phases = vec![("falling", falling)];
+        if settled > 0 {
+            phases.push(("settled", settled));
+        }
+        let mut prints = Vec::new();
+        for &t in threads {
+            log(&format!("granudem N = {n}, {t} thread(s), {falling} + {settled} steps"));
+            let (r, w) = run_ours("settle_cylinder", &particles, &phases, t, false, |_| {})?;
+            prints.push((t, fingerprint(&w)));
+            rows.extend(r);
+        }
+        if prints.len() > 1 {
+            let same = prints.iter().all(|p| p.1 == prints[0].1);
+            for r in rows
+                .iter_mut()
+                .filter(|r| r.code == "granudem" && r.n == n && r.threads > 1)
+            {
+                r.note = format!(
+                    "{} to 1 thread after {} steps",
+                    if same { "bit-identical" } else { "DIFFERENT" },
+                    falling + settled
+                );
+            }
+        }
+        for &p in &peers {
+            log(&format!("{} N = {n}, {falling} + {settled} steps", p.name()));
+            match run_peer(
+                p,
+                &particles,
+                falling,
+                settled,
+                &work.join(format!("{}_N{n}", p.name())),
+            ) {
+                Ok(r) => rows.extend(r),
+                Err(e) => log(&format!("{} failed: {e}", p.name())),
+            }
+        }
+    }
+    if peers.len() < 2 || quick {
+        let stored: Vec<Row> = stored_peers()
+            .into_iter()
+            .filter(|s| {
+                !rows
+                    .iter()
+                    .any(|r| r.code == s.code && r.n == s.n && r.phase == s.phase && r.steps == s.steps)
+            })
+            .collect();
+        rows.extend(stored);
+    }
+    fill_ratios(&mut rows);
+    rows.extend(p3_rows(quick, &log)?);
+    // Scaling in N: the first steps of taller lattices (O(N) neighbour
+    // search, contacts, integration).
+    let layers: &[usize] = if quick { &[4, 43, 429] } else { &[4, 43, 429, 4292] };
+    for &l in layers {
+        let particles = positions(1, l);
+        let steps = if quick { 100 } else { 200 };
+        log(&format!("scaling N = {}, {steps} steps", particles.len()));
+        let (mut r, _) = run_ours(
+            "settle_cylinder/tall",
+            &particles,
+            &[("scaling", steps)],
+            1,
+            false,
+            |_| {},
+        )?;
+        rows.append(&mut r);
+    }
+    Ok(rows)
+}
+
+/// §P3: what each term costs, as ratios to the peer-compatible scene on the
+/// same particles and steps (first steps of the fall, 1 thread).
+fn p3_rows(quick: bool, log: &impl Fn(&str)) -> Result<Vec<Row>> {
+    let particles = positions(1, 21);
+    let steps = if quick { 1000 } else { 4000 };
+    let ph = [("falling", steps)];
+    let mut out = Vec::new();
+    log(&format!("§P3 variants, N = {}, {steps} steps each", particles.len()));
+    let (base, _) = run_ours("settle_cylinder", &particles, &ph, 1, false, |_| {})?;
+    let base = base[0].clone();
+    let variants: [(&str, bool, &str, Box<dyn Fn(&mut Value)>); 4] = [
+        (
+            "p3/reference_stage",
+            false,
+            "same scene, reference force stage (fused stage off): the fused stage's gain is the inverse",
+            Box::new(|_| {}),
+        ),
+        (
+            "p3/ledger_on",
+            true,
+            "energy ledger kept (per-mechanism work; reference stage)",
+            Box::new(|_| {}),
+        ),
+        (
+            "p3/rolling_cdt",
+            false,
+            "with rolling resistance mu_r = 0.1 (cdt torque; reference stage)",
+            Box::new(|s| s["contact"]["mu_r"] = json!(0.1)),
+        ),
+        (
+            "p3/frictionless",
+            false,
+            "mu = 0: no tangential terms, no history, no torque, no rotation",
+            Box::new(|s| s["contact"]["mu"] = json!(0.0)),
+        ),
+    ];
+    let mut base_row = base.clone();
+    base_row.scene = "p3/base".into();
+    base_row.note = "settle scene as benchmarked (hertz_history, no rolling, no ledger)".into();
+    out.push(base_row);
+    for (name, ledger, note, edit) in variants {
+        let (r, _) = if name == "p3/reference_stage" {
+            run_reference_stage(&particles, steps)?
+        } else {
+            run_ours(name, &particles, &ph, 1, ledger, |s| edit(s))?
+        };
+        let mut r = r[0].clone();
+        r.scene = name.into();
+        r.note = format!(
+            "{note}; cost x{:.2} of base",
+            base.particle_steps_per_s / r.particle_steps_per_s
+        );
+        out.push(r);
+    }
+    // A lone particle: no neighbour search at all.
+    let lone = [[0.0, 0.0, 0.01, 1e-3]];
+    let lone_steps = if quick { 20000 } else { 200000 };
+    let (r, w) = run_ours("p3/lone_particle", &lone, &[("falling", lone_steps)], 1, false, |_| {})?;
+    let mut r = r[0].clone();
+    r.note = format!(
+        "{} neighbour builds; {:.0} ns a step vs {:.0} ns a particle-step in base",
+        w.neighbours.builds,
+        1e9 / r.particle_steps_per_s,
+        1e9 / base.particle_steps_per_s
+    );
+    out.push(r);
+    Ok(out)
+}
+
+/// The settle scene with the fused stage switched off (reference stage).
+fn run_reference_stage(particles: &[[f64; 4]], steps: u64) -> Result<(Vec<Row>, World)> {
+    let scene = scene(particles, steps, false)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .map_err(|e| Error::Failed(format!("thread pool: {e}")))?;
+    pool.install(|| {
+        reset_peak_rss();
+        let mut world = scene.build()?.world;
+        let mut stepper = Stepper::new();
+        stepper.forces.fused.enabled = false;
+        stepper.prime(&mut world)?;
+        let t = Instant::now();
+        for _ in 0..steps {
+            stepper.step(&mut world)?;
+        }
+        let n = world.particles.len();
+        let mut r = Row::new(
+            "p3/reference_stage",
+            "granudem",
+            n,
+            1,
+            "falling",
+            steps,
+            t.elapsed().as_secs_f64(),
+        );
+        r.peak_rss = peak_rss();
+        r.contacts_per_particle = stepper.forces.counts.total() as f64 / n as f64;
+        r.neighbours_per_particle = world.neighbours.pairs.len() as f64 / n as f64;
+        Ok((vec![r], world))
+    })
 }
 
 #[cfg(test)]
