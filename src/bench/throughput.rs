@@ -219,7 +219,7 @@ pub fn run_ours(
         stepper.prime(&mut world)?;
         let mut rows = Vec::new();
         let n = world.particles.len();
-        for &(name, steps) in phases {
+        for &(name, steps) in phases.iter().filter(|p| p.1 > 0) {
             let t = Instant::now();
             for _ in 0..steps {
                 stepper.step(&mut world)?;
