@@ -1,6 +1,14 @@
 //! The billiard closed-form check at a sweep point's μk and θr (§E8): the
 //! retro draw shot of the paper's Fig. 1 with the point's contact law, its
 //! slide-end time and time of rest against the closed form with R' = R − h.
+//!
+//! The closed form does not depend on γn (the ball rests on the table in the
+//! normal direction), and a sweep's γn is chosen for its grains (d = 2 mm,
+//! softened E), not for the billiard ball (R = 10 mm, E = 10 MPa): with the
+//! grains' γn = 5e5 the ball's normal contact is overdamped on a time scale
+//! m/(γn √h) ≈ 4 µs, 200× below its Rayleigh time, which forced the time step
+//! (and the cost: a minute per point) down for nothing. So the check keeps
+//! the scene's own γn and takes μk, μs and tanθr from the point.
 
 use serde::Serialize;
 
@@ -21,10 +29,9 @@ pub struct BilliardErrors {
 
 /// Runs the draw shot of `experiments/billiard.json` (embedded) with the
 /// given contact parameters.
-pub fn check(gamma_n: f64, mu_k: f64, mu_s: f64, tan_theta_r: f64) -> Result<BilliardErrors> {
+pub fn check(mu_k: f64, mu_s: f64, tan_theta_r: f64) -> Result<BilliardErrors> {
     let mut scene: serde_json::Value =
         serde_json::from_str(include_str!("../../experiments/billiard.json")).expect("embedded billiard scene");
-    scene["contact"]["gamma_n"] = gamma_n.into();
     scene["contact"]["mu_k"] = mu_k.into();
     scene["contact"]["mu_s"] = mu_s.into();
     scene["contact"]["tan_theta_r"] = tan_theta_r.into();

@@ -57,6 +57,11 @@ pub struct CompressionSpec {
     /// Samples of the interior void ratio at each level. Default 20000.
     #[serde(default = "default_samples")]
     pub interior_samples: usize,
+    /// Relaxation time τ of the background drag on the grains' velocities
+    /// during compression, s (see `calibrate::oedometer::compress`). Default:
+    /// 10 Rayleigh times of the grains.
+    #[serde(default)]
+    pub drag_time: Option<f64>,
 }
 
 fn default_p_min() -> f64 {
@@ -199,6 +204,11 @@ impl Experiment {
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(Error::input(format!("compression.{k}"), v, "must be > 0"));
+            }
+        }
+        if let Some(t) = c.drag_time {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(Error::input("compression.drag_time", t, "must be > 0 (seconds)"));
             }
         }
         if self.sweep.seeds.is_empty() {

@@ -187,7 +187,7 @@ fn report_md(
         .sum();
     let levels: usize = results.iter().map(|r| r.curve.len()).sum();
     s.push_str(&format!(
-        "\nQuasi-static levels (I < 1e-3 and wall and Love–Weber pressures within 5%): {qs} of {levels}; per level in curves.csv.\n\n"
+        "\nQuasi-static levels (I < 1e-3, wall and Love–Weber pressures within 5%, background drag below 1% of p; only these are fitted): {qs} of {levels}; per level in curves.csv.\n\n"
     ));
     s.push_str("## Sensitivity\n\n");
     s.push_str(md);

@@ -21,7 +21,7 @@ fn opt(x: Option<f64>) -> String {
 pub fn calibration_csv(results: &[PointResult]) -> String {
     let mut s = String::from(
         "id,seed,base,gamma_n,mu_k,mu_s,tan_theta_r,particles,e_poured,e0,e0_lo,e0_hi,h_s_pa,h_s_lo,h_s_hi,n,n_lo,n_hi,rmse,fit_converged,\
-         h_s_over_e_star,two_point_n,two_point_h_s_pa,billiard_t1_err,billiard_v1_err,billiard_t_rest_err,quasi_static_levels,levels,stress_scale,wall_seconds\n",
+         h_s_over_e_star,two_point_n,two_point_h_s_pa,billiard_t1_err,billiard_v1_err,billiard_t_rest_err,quasi_static_levels,levels,stress_scale,preparation_stress_pa,wall_seconds\n",
     );
     for r in results {
         let f = r.fit.as_ref();
@@ -31,7 +31,7 @@ pub fn calibration_csv(results: &[PointResult]) -> String {
         let (nl, nh) = ci(f.and_then(|f| f.n_ci95));
         let qs = r.curve.iter().filter(|c| c.quasi_static).count();
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{:.6},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.2}\n",
+            "{},{},{},{},{},{},{},{},{:.6},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.4e},{:.2}\n",
             r.id,
             r.seed,
             r.base,
@@ -61,6 +61,7 @@ pub fn calibration_csv(results: &[PointResult]) -> String {
             qs,
             r.curve.len(),
             r.stress_scale,
+            r.preparation_stress_pa,
             r.wall_seconds,
         ));
     }
@@ -70,12 +71,12 @@ pub fn calibration_csv(results: &[PointResult]) -> String {
 /// curves.csv: every recorded level of every point.
 pub fn curves_csv(results: &[PointResult]) -> String {
     let mut s = String::from(
-        "id,seed,level,target_pa,p_pa,sigma_v_pa,sigma_h_pa,p_love_weber_pa,e,e_interior,coordination,inertial_number,unbalanced_force,converged,quasi_static\n",
+        "id,seed,level,target_pa,p_pa,sigma_v_pa,sigma_h_pa,p_love_weber_pa,e,e_interior,coordination,inertial_number,unbalanced_force,drag_stress_pa,converged,quasi_static\n",
     );
     for r in results {
         for (k, c) in r.curve.iter().enumerate() {
             s.push_str(&format!(
-                "{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6},{},{:.4},{:.3e},{:.3e},{},{}\n",
+                "{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6},{},{:.4},{:.3e},{:.3e},{:.3e},{},{}\n",
                 r.id,
                 r.seed,
                 k,
@@ -89,6 +90,7 @@ pub fn curves_csv(results: &[PointResult]) -> String {
                 c.coordination,
                 c.inertial_number,
                 c.unbalanced_force,
+                c.drag_stress_pa,
                 c.converged,
                 c.quasi_static
             ));

@@ -32,6 +32,10 @@ pub struct PointResult {
     /// Global void ratio of the packing after the pour.
     #[serde(with = "nan_as_null")]
     pub e_poured: f64,
+    /// Weight per area of the poured packing, real Pa (levels below it
+    /// reload a sample that carried it at its bottom).
+    #[serde(default)]
+    pub preparation_stress_pa: f64,
     pub curve: Vec<CurveRow>,
     /// Bauer fit of e(p) (global void ratio), if it could be made.
     pub fit: Option<FitSummary>,
@@ -84,6 +88,8 @@ pub struct CurvePointSer {
     pub inertial_number: f64,
     #[serde(with = "nan_as_null")]
     pub unbalanced_force: f64,
+    #[serde(default)]
+    pub drag_stress_pa: f64,
     pub converged: bool,
     pub quasi_static: bool,
 }
@@ -101,6 +107,7 @@ impl From<&CurvePoint> for CurvePointSer {
             coordination: c.coordination,
             inertial_number: c.inertial_number,
             unbalanced_force: c.unbalanced_force,
+            drag_stress_pa: c.drag_stress_pa,
             converged: c.converged,
             quasi_static: c.quasi_static,
         }
@@ -162,10 +169,14 @@ pub fn run_point(exp: &Experiment, point: &Point) -> Result<PointResult> {
         unbalanced_force: c.unbalanced_force,
         max_time_per_level: c.max_time_per_level,
         interior_samples: c.interior_samples,
+        drag_time: c.drag_time,
     };
-    let curve = compress(&mut world, &protocol)?;
-    let p: Vec<f64> = curve.iter().map(|c| c.p_pa).collect();
-    let e: Vec<f64> = curve.iter().map(|c| c.e).collect();
+    let compression = compress(&mut world, &protocol)?;
+    let curve = compression.curve;
+    // The fit takes the quasi-static records only (I < 1e-3, wall and
+    // Love–Weber pressures agreeing, drag negligible): the others are not
+    // points of e(p).
+    let (p, e): (Vec<f64>, Vec<f64>) = curve.iter().filter(|c| c.quasi_static).map(|c| (c.p_pa, c.e)).unzip();
     let (fit, fit_message) = match fit_bauer(&p, &e) {
         Ok(f) => (Some(FitSummary::from(&f)), f.message.clone()),
         Err(err) => (None, err.to_string()),
@@ -174,8 +185,8 @@ pub fn run_point(exp: &Experiment, point: &Point) -> Result<PointResult> {
         Ok(t) => (Some(t.n), Some(t.h_s_pa)),
         Err(_) => (None, None),
     };
-    let [gamma_n, mu_k, mu_s, tan_theta_r] = point.values;
-    let billiard = billiard_check::check(gamma_n, mu_k, mu_s, tan_theta_r).ok();
+    let [_, mu_k, mu_s, tan_theta_r] = point.values;
+    let billiard = billiard_check::check(mu_k, mu_s, tan_theta_r).ok();
     Ok(PointResult {
         id: point.id.clone(),
         values: point.values,
@@ -185,6 +196,7 @@ pub fn run_point(exp: &Experiment, point: &Point) -> Result<PointResult> {
         stress_scale: s,
         particles: world.particles.len(),
         e_poured,
+        preparation_stress_pa: compression.preparation_stress_pa,
         curve: curve.iter().map(CurvePointSer::from).collect(),
         fit,
         fit_message,
