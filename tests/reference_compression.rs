@@ -1,4 +1,4 @@
-//! reference/compression: the LIGGGHTS servo-piston compression e(p) of 555 grains (hertz/tangential history,
+//! reference/compression (see its README, "granudem comparison"): the LIGGGHTS servo-piston compression e(p) of 555 grains (hertz/tangential history,
 //! μ = 0.5 between grains, μ = 0 on the walls, e = 0.5, E = 1e8 Pa, real gravity, dt = 1e-6 s).
 //!
 //! - `pour_scene_is_the_peers_packing`: `scene.json` builds the peer's initial packing exactly.
