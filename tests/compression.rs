@@ -25,8 +25,8 @@ fn small_compression_is_monotone_holds_together_and_fits() {
     let r = run_point(&exp, &base).unwrap();
     for c in &r.curve {
         println!(
-            "target {:.3e} p {:.4e} LW {:.4e} e {:.5} Z {:.2} I {:.1e} converged {} quasi-static {}",
-            c.target_pa, c.p_pa, c.p_love_weber_pa, c.e, c.coordination, c.inertial_number, c.converged, c.quasi_static
+            "target {:.3e} p {:.4e} LW {:.4e} e {:.5} Z {:.2} I {:.1e} drag {:.2}% converged {} quasi-static {}",
+            c.target_pa, c.p_pa, c.p_love_weber_pa, c.e, c.coordination, c.inertial_number, 100.0 * c.drag_stress_pa / c.p_pa, c.converged, c.quasi_static
         );
     }
     for w in r.curve.windows(2) {
@@ -60,12 +60,14 @@ fn small_compression_is_monotone_holds_together_and_fits() {
             c.p_love_weber_pa
         );
     }
-    // Half the levels at least are quasi-static records (the fit's points);
-    // below ~0.4 MPa-real the grains of this softened sample still creep
-    // (docs/calibration.md).
+    // Two thirds of the levels at least are quasi-static records (the fit's
+    // points): 6 of 12 when the levels relaxed with the piston held and a
+    // drag of 10 Rayleigh times, under which the loose packing kept
+    // creeping below ~0.4 MPa-real (docs/calibration.md); 8 of 12 (from 65
+    // kPa-real) with the relaxation at the target stress and the drag at 30.
     let qs = r.curve.iter().filter(|c| c.quasi_static).count();
     assert!(
-        qs * 2 >= r.curve.len(),
+        qs * 3 >= r.curve.len() * 2,
         "only {qs} of {} levels are quasi-static",
         r.curve.len()
     );

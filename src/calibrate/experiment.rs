@@ -59,7 +59,7 @@ pub struct CompressionSpec {
     pub interior_samples: usize,
     /// Relaxation time τ of the background drag on the grains' velocities
     /// during compression, s (see `calibrate::oedometer::compress`). Default:
-    /// 10 Rayleigh times of the grains.
+    /// 30 Rayleigh times of the grains (`oedometer::DRAG_RAYLEIGH_TIMES`).
     #[serde(default)]
     pub drag_time: Option<f64>,
 }

@@ -38,7 +38,7 @@ pub struct Protocol {
     pub max_time_per_level: f64,
     /// Interior void-ratio samples per record.
     pub interior_samples: usize,
-    /// τ of the background drag, s; None: 10 Rayleigh times.
+    /// τ of the background drag, s; None: [`DRAG_RAYLEIGH_TIMES`] Rayleigh times.
     pub drag_time: Option<f64>,
 }
 
@@ -119,6 +119,14 @@ const SERVO_GAIN: f64 = 0.5;
 /// packing before it carries half the holding stress (nothing is recorded then).
 const PLACEMENT_INERTIAL_NUMBER: f64 = 1e-2;
 
+/// Default τ of the background drag, in Rayleigh times. At 10 the drag
+/// carried 1–6 kPa-real of a held low level after relaxation (it resists the
+/// packing's own slow rearrangements, which then never finish within a
+/// level); at 30 the levels from ~65 kPa-real up relax below 1% of p on the
+/// 150-grain sample (docs/calibration.md). Much weaker drags (≥ 300) let the
+/// released packing come apart again.
+pub const DRAG_RAYLEIGH_TIMES: f64 = 30.0;
+
 /// Steps between two servo updates.
 const CHECK: u64 = 10;
 
@@ -149,9 +157,12 @@ fn apply_drag(world: &mut World, factor: f64) {
 ///    piston speed limited to the strain rate of `protocol.inertial_number`
 ///    at the pressure the level starts from, then held until the pressure is
 ///    within tolerance and the unbalanced force below its bound for three
-///    checks in a row; then the piston stops and the packing relaxes until
-///    the drag carries less than 0.2% of p (at most half a level's time),
-///    and the level is recorded.
+///    checks in a row; then the packing relaxes, the servo still holding
+///    the target, until the drag carries less than 0.2% of p and the
+///    pressure is within tolerance (at most half a level's time), and the
+///    level is recorded. (With the piston held instead, a loose packing
+///    at low p kept compacting and lost up to half its stress in 0.2 s: a
+///    record at neither the target nor rest.)
 ///
 /// The servo moves the piston per check by Δz = α (p_target − p) A / k_p,
 /// k_p the stiffness of the piston's contacts and α = 1/2 (k_p bounds the
@@ -160,7 +171,7 @@ fn apply_drag(world: &mut World, factor: f64) {
 /// packing that yields; never faster than the speed limit.
 ///
 /// Background drag. Every step multiplies every grain's velocity and spin by
-/// e^{−dt/τ}, τ = `protocol.drag_time` (default 10 Rayleigh times). Without
+/// e^{−dt/τ}, τ = `protocol.drag_time` (default 30 Rayleigh times). Without
 /// it the softened packing, released from its weight, comes apart: its
 /// contacts give back their elastic energy as motion and the slow impacts of
 /// eq. 1 are nearly elastic (e → 1 as v → 0), so the grains fly as a gas the
@@ -226,7 +237,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
     };
     let tau = protocol
         .drag_time
-        .unwrap_or(10.0 * crate::timestep::critical_times(world, 0.0).rayleigh);
+        .unwrap_or(DRAG_RAYLEIGH_TIMES * crate::timestep::critical_times(world, 0.0).rayleigh);
     let factor = (-world.dt / tau).exp();
     let advance = |w: &mut World, stepper: &mut Stepper| -> Result<()> {
         for _ in 0..CHECK {
@@ -326,20 +337,27 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
                 calm = 0;
             }
         }
-        // Relaxation with the piston held: the record waits until the drag
-        // no longer carries stress (the grains are at rest), at most half a
-        // level's time.
-        world.walls[piston].velocity = Vec3::zeros();
+        // Relaxation at the target stress: the servo keeps the pressure
+        // while the packing creeps, and the record waits until the drag no
+        // longer carries stress (the grains are at rest), at most half a
+        // level's time. A held piston would let the stress relax instead.
         let h1 = height(world);
         let strain_rate = ((h0 - h1) / h0).abs() / (world.time - t0).max(f64::MIN_POSITIVE);
         let t_relax = world.time;
         while world.time - t_relax < 0.5 * protocol.max_time_per_level {
             let (pm, _, _) = wall_pressure(world, piston);
-            if drag_stress(world) < 0.002 * pm {
+            if drag_stress(world) < 0.002 * pm && ((target - pm) / target).abs() < protocol.pressure_tolerance {
                 break;
             }
+            servo(
+                world,
+                target - pm,
+                target,
+                rate(protocol.inertial_number, p_ref) * height(world),
+            );
             advance(world, &mut stepper)?;
         }
+        world.walls[piston].velocity = Vec3::zeros();
         let obs = observe(world, &stepper, protocol.interior_samples);
         let (pm, sv, sh) = wall_pressure(world, piston);
         let lw = obs.love_weber_pa.unwrap_or(f64::NAN);
