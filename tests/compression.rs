@@ -26,7 +26,15 @@ fn small_compression_is_monotone_holds_together_and_fits() {
     for c in &r.curve {
         println!(
             "target {:.3e} p {:.4e} LW {:.4e} e {:.5} Z {:.2} I {:.1e} drag {:.2}% converged {} quasi-static {}",
-            c.target_pa, c.p_pa, c.p_love_weber_pa, c.e, c.coordination, c.inertial_number, 100.0 * c.drag_stress_pa / c.p_pa, c.converged, c.quasi_static
+            c.target_pa,
+            c.p_pa,
+            c.p_love_weber_pa,
+            c.e,
+            c.coordination,
+            c.inertial_number,
+            100.0 * c.drag_stress_pa / c.p_pa,
+            c.converged,
+            c.quasi_static
         );
     }
     for w in r.curve.windows(2) {

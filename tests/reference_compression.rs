@@ -6,12 +6,14 @@
 //!   (`reference/compression/granudem_e_p_r{0..3}.csv`, `granudem_pour_r{0..3}.csv`: r0 `scene.json`, r1..r3 one
 //!   grain moved by 1e-9 m — other trajectories of the same preparation) with the peer's `e_p.csv`, prints and
 //!   snapshots the rounded table.
+//! - `stored_run_r0_is_reproduced` (CI, ≈ 45 s): reruns r0 into the target's tmp dir and checks it is the stored
+//!   `granudem_*_r0.csv` to the written digits, so the table is of the current code.
 //! - `reference_compression_run` (`#[ignore]`, minutes): reruns granudem — the pour of `scene.json` (0.2 s), then
 //!   `calibrate::oedometer::compress` at stress scale 1 (gravity not ramped) with a schedule equal to the peer's
 //!   measured p = (σ_v,piston + 2σ_h)/3 converted to granudem's p (whose σ_v is the mean of piston and floor: + W/(6A))
 //!   — and rewrites those CSVs:
 //!   `cargo test --release --test reference_compression -- --ignored --nocapture`
-//!   (`GRANUDEM_COMPRESSION_DRAG=none` disables the oedometer's background drag; `GRANUDEM_COMPRESSION_OUT=DIR`
+//!   (`GRANUDEM_COMPRESSION_DRAG=none` disables the oedometer's background drag, as for the stored runs; `GRANUDEM_COMPRESSION_OUT=DIR`
 //!   writes elsewhere than `reference/compression/`).
 //!
 //! Conventions (reference/compression/README.md, "granudem comparison"): the side wall is frictionless, so at rest
@@ -30,7 +32,10 @@ fn dir() -> PathBuf {
 
 #[test]
 fn pour_scene_is_the_peers_packing() {
-    let built = granudem::scene::Scene::load(&dir().join("scene.json")).unwrap().build().unwrap();
+    let built = granudem::scene::Scene::load(&dir().join("scene.json"))
+        .unwrap()
+        .build()
+        .unwrap();
     let p = &built.world.particles;
     assert_eq!(p.len(), 555);
     // V_solid of reference/compression/README.md.
@@ -42,7 +47,11 @@ fn pour_scene_is_the_peers_packing() {
     let granudem::contact::ContactLaw::HertzHistory(law) = built.world.law else {
         panic!("the compression scene uses hertz_history")
     };
-    assert_eq!((law.mu, law.mu_wall), (0.5, 0.0), "mu = 0.5 between grains, 0 on the walls");
+    assert_eq!(
+        (law.mu, law.mu_wall),
+        (0.5, 0.0),
+        "mu = 0.5 between grains, 0 on the walls"
+    );
 }
 
 /// A small CSV as (header, rows of numbers).
@@ -57,7 +66,10 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 }
 
 fn col(h: &[String], rows: &[Vec<f64>], name: &str) -> Vec<f64> {
-    let k = h.iter().position(|x| x == name).unwrap_or_else(|| panic!("no column {name} in {h:?}"));
+    let k = h
+        .iter()
+        .position(|x| x == name)
+        .unwrap_or_else(|| panic!("no column {name} in {h:?}"));
     rows.iter().map(|r| r[k]).collect()
 }
 
@@ -119,9 +131,21 @@ fn our_quantities(ours: &Path, pour: &Path) -> Vec<(String, f64, f64)> {
             continue; // 1 kPa: the peer's piston had not converged (σ_v 752 Pa ± 21 %).
         }
         let tag = format!("{:.0}", peer_sv[k]);
-        q.push((format!("e at peer p = {:.0} Pa (sigma_v {tag})", peer_p[k]), interp_log(&p, &e, peer_p[k]), peer_e[k]));
-        q.push((format!("e at peer sigma_v,piston = {tag} Pa"), interp_log(&sv, &e, peer_sv[k]), peer_e[k]));
-        q.push((format!("K0 = sigma_h/sigma_v at peer p = {:.0} Pa", peer_p[k]), interp_log(&p, &k0, peer_p[k]), peer_k0[k]));
+        q.push((
+            format!("e at peer p = {:.0} Pa (sigma_v {tag})", peer_p[k]),
+            interp_log(&p, &e, peer_p[k]),
+            peer_e[k],
+        ));
+        q.push((
+            format!("e at peer sigma_v,piston = {tag} Pa"),
+            interp_log(&sv, &e, peer_sv[k]),
+            peer_e[k],
+        ));
+        q.push((
+            format!("K0 = sigma_h/sigma_v at peer p = {:.0} Pa", peer_p[k]),
+            interp_log(&p, &k0, peer_p[k]),
+            peer_k0[k],
+        ));
     }
     // The compressibility over the converged range: e(2 kPa) − e(100 kPa) on the σ_v axis.
     let first = (0..peer_p.len()).find(|&k| peer_conv[k] == 1.0).unwrap();
@@ -146,7 +170,12 @@ fn comparison_rows(runs: &[(PathBuf, PathBuf)]) -> Vec<ComparisonRow> {
             let mean = vals.iter().sum::<f64>() / n;
             let sd = (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
             println!("{}: ours {:?} mean {mean:.5} sd {sd:.2e}", per_run[0][k].0, vals);
-            let mut r = row(format!("{} (mean of {} runs)", per_run[0][k].0, runs.len()), mean, per_run[0][k].2, 0.0);
+            let mut r = row(
+                format!("{} (mean of {} runs)", per_run[0][k].0, runs.len()),
+                mean,
+                per_run[0][k].2,
+                0.0,
+            );
             r.tolerance = 3.0 * sd * (1.0 + 1.0 / n).sqrt();
             r.pass = r.difference.abs() <= r.tolerance;
             r
@@ -156,7 +185,12 @@ fn comparison_rows(runs: &[(PathBuf, PathBuf)]) -> Vec<ComparisonRow> {
 
 fn stored_runs() -> Vec<(PathBuf, PathBuf)> {
     (0..REALISATIONS)
-        .map(|k| (dir().join(format!("granudem_e_p_r{k}.csv")), dir().join(format!("granudem_pour_r{k}.csv"))))
+        .map(|k| {
+            (
+                dir().join(format!("granudem_e_p_r{k}.csv")),
+                dir().join(format!("granudem_pour_r{k}.csv")),
+            )
+        })
         .collect()
 }
 
@@ -170,17 +204,55 @@ fn reference_compression_table() {
 #[test]
 #[ignore = "minutes in release: pour of 200000 steps then the servo compression of 555 grains at dt 1e-6 s"]
 fn reference_compression_run() {
+    let out = std::env::var("GRANUDEM_COMPRESSION_OUT")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| dir());
+    let perturb = std::env::var("GRANUDEM_COMPRESSION_PERTURB")
+        .ok()
+        .map(|k| k.parse::<usize>().unwrap());
+    let drag_time = match std::env::var("GRANUDEM_COMPRESSION_DRAG").as_deref() {
+        Ok("none") => Some(f64::INFINITY),
+        Ok(s) => Some(s.parse().expect("GRANUDEM_COMPRESSION_DRAG: none or tau in s")),
+        Err(_) => None,
+    };
+    run(&out, perturb, drag_time);
+    // This run alone against the peer, with the stored realisations' tolerances.
+    let mut runs = stored_runs();
+    runs[0] = (out.join("granudem_e_p.csv"), out.join("granudem_pour.csv"));
+    println!("{}", granudem::reference::table(&comparison_rows(&runs)));
+}
+
+/// The stored realisation r0 (`scene.json` as given, no drag) is what this
+/// code produces now, to the written digits: the comparison table is of the
+/// current simulator, not of an older one (≈ 45 s in release).
+#[test]
+fn stored_run_r0_is_reproduced() {
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("reference_compression_r0");
+    run(&out, None, Some(f64::INFINITY));
+    for name in ["granudem_e_p", "granudem_pour"] {
+        let fresh = std::fs::read_to_string(out.join(format!("{name}.csv"))).unwrap();
+        let stored = std::fs::read_to_string(dir().join(format!("{name}_r0.csv"))).unwrap();
+        assert_eq!(
+            fresh, stored,
+            "{name}: a fresh run differs from reference/compression/{name}_r0.csv"
+        );
+    }
+}
+
+/// Pours `scene.json` (grain `perturb` moved by 1e-9 m in x, if given) and
+/// compresses it through the peer's measured pressures; writes
+/// `granudem_pour.csv` and `granudem_e_p.csv` in `out`.
+fn run(out: &Path, perturb: Option<usize>, drag_time: Option<f64>) {
     use granudem::calibrate::oedometer::{compress, Protocol};
     let started = std::time::Instant::now();
-    let out = std::env::var("GRANUDEM_COMPRESSION_OUT").map(PathBuf::from).unwrap_or_else(|_| dir());
-    std::fs::create_dir_all(&out).unwrap();
+    std::fs::create_dir_all(out).unwrap();
     let scene = granudem::scene::Scene::load(&dir().join("scene.json")).unwrap();
     let mut world = scene.build().unwrap().world;
     world.ledger_enabled = false;
     // GRANUDEM_COMPRESSION_PERTURB=k moves grain k by 1e-9 m in x: another trajectory (realisation) of the same
     // preparation, the pour being chaotic; it measures the realisation spread that the tolerances need.
-    if let Ok(k) = std::env::var("GRANUDEM_COMPRESSION_PERTURB") {
-        world.particles.position[k.parse::<usize>().unwrap()].x += 1e-9;
+    if let Some(k) = perturb {
+        world.particles.position[k].x += 1e-9;
     }
     // The instability guard (5% of a radius by default) is not physics: at 100 kPa with E = 1e8 Pa the mean
     // Hertz overlap is ~3% of R and the strongest chains carry several times the mean force.
@@ -192,18 +264,26 @@ fn reference_compression_run() {
         stepper.step(&mut world).unwrap();
     }
     let p = &world.particles;
-    let top = (0..p.len()).map(|i| p.position[i].z + p.radius[i]).fold(f64::MIN, f64::max);
+    let top = (0..p.len())
+        .map(|i| p.position[i].z + p.radius[i])
+        .fold(f64::MIN, f64::max);
     let ke = world.kinetic_energy();
-    println!("pour: top {:.4} mm, KE {ke:.3e} J, {:.1} s", top * 1e3, started.elapsed().as_secs_f64());
-    std::fs::write(out.join("granudem_pour.csv"), format!("top_m,ke_j\n{top:.9e},{ke:.3e}\n")).unwrap();
+    println!(
+        "pour: top {:.4} mm, KE {ke:.3e} J, {:.1} s",
+        top * 1e3,
+        started.elapsed().as_secs_f64()
+    );
+    std::fs::write(
+        out.join("granudem_pour.csv"),
+        format!("top_m,ke_j\n{top:.9e},{ke:.3e}\n"),
+    )
+    .unwrap();
     // The peer's measured p (σ_v from the piston) in granudem's definition (σ_v the mean of piston and floor).
     let (ph, pr) = read_csv(&dir().join("e_p.csv"));
-    let schedule_real: Vec<f64> = col(&ph, &pr, "p_Pa").iter().map(|p| p + weight_per_area() / 6.0).collect();
-    let drag_time = match std::env::var("GRANUDEM_COMPRESSION_DRAG").as_deref() {
-        Ok("none") => Some(f64::INFINITY),
-        Ok(s) => Some(s.parse().expect("GRANUDEM_COMPRESSION_DRAG: none or tau in s")),
-        Err(_) => None,
-    };
+    let schedule_real: Vec<f64> = col(&ph, &pr, "p_Pa")
+        .iter()
+        .map(|p| p + weight_per_area() / 6.0)
+        .collect();
     let protocol = Protocol {
         schedule_real,
         stress_scale: 1.0,
@@ -227,14 +307,25 @@ fn reference_compression_run() {
         );
         csv.push_str(&format!(
             "{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6},{:.3},{:.3e},{:.3e},{:.3e},{},{},{:.5}\n",
-            r.target_pa, r.p_pa, r.sigma_v_pa, r.sigma_h_pa, r.p_love_weber_pa, r.e, r.coordination,
-            r.inertial_number, r.unbalanced_force, r.drag_stress_pa, r.converged as u8, r.quasi_static as u8, r.time
+            r.target_pa,
+            r.p_pa,
+            r.sigma_v_pa,
+            r.sigma_h_pa,
+            r.p_love_weber_pa,
+            r.e,
+            r.coordination,
+            r.inertial_number,
+            r.unbalanced_force,
+            r.drag_stress_pa,
+            r.converged as u8,
+            r.quasi_static as u8,
+            r.time
         ));
     }
     std::fs::write(out.join("granudem_e_p.csv"), csv).unwrap();
-    println!("drag tau {:.3e} s; total {:.1} s", c.drag_time, started.elapsed().as_secs_f64());
-    // This run alone against the peer, with the stored realisations' tolerances.
-    let mut runs = stored_runs();
-    runs[0] = (out.join("granudem_e_p.csv"), out.join("granudem_pour.csv"));
-    println!("{}", granudem::reference::table(&comparison_rows(&runs)));
+    println!(
+        "drag tau {:.3e} s; total {:.1} s",
+        c.drag_time,
+        started.elapsed().as_secs_f64()
+    );
 }
