@@ -444,6 +444,20 @@ impl Forces {
                 }
             }
         }
+        self.finish(world, energy, counts, worst)
+    }
+
+    /// Books an evaluation's totals (elastic energy, state counts, largest
+    /// overlap), counts it, restarts the drifted time, and stops the run if
+    /// the largest overlap exceeds `limits.max_overlap_fraction` (§S). Shared
+    /// by the reference stage and the fused one ([`crate::fused`]).
+    pub(crate) fn finish(
+        &mut self,
+        world: &World,
+        energy: f64,
+        counts: StateCounts,
+        worst: (f64, usize),
+    ) -> Result<()> {
         self.elastic_energy = energy;
         self.counts = counts;
         self.max_overlap = worst;

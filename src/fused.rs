@@ -33,7 +33,7 @@ use rayon::prelude::*;
 use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory, HistoryInput};
 use crate::contact::ContactState;
 use crate::error::Result;
-use crate::forces::{instability, ContactResult, Forces, StateCounts, DAMPING, MECHANISMS, ROLLING, SLIDING, STATIC};
+use crate::forces::{ContactResult, Forces, StateCounts, DAMPING, MECHANISMS, ROLLING, SLIDING, STATIC};
 use crate::particles::Vec3;
 use crate::world::World;
 
@@ -746,23 +746,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     world.particles.torque = torque;
     forces.pair = pair_records;
     forces.wall = wall_records;
-    forces.elastic_energy = energy;
-    forces.counts = counts;
-    forces.max_overlap = worst;
-    forces.evaluations += 1;
-    forces.drifted = 0.0;
-    if worst.0 > world.max_overlap_fraction {
-        return Err(instability(
-            world,
-            worst.1,
-            format!(
-                "overlap {:.3}% of the radius exceeds the limit {:.3}% (`limits.max_overlap_fraction`)",
-                100.0 * worst.0,
-                100.0 * world.max_overlap_fraction
-            ),
-        ));
-    }
-    Ok(())
+    forces.finish(world, energy, counts, worst)
 }
 
 /// What the one-thread pass writes.
