@@ -94,14 +94,17 @@ pub fn critical_times(world: &World, v: f64) -> CriticalTimes {
 pub fn guard(dt: f64, crit: &CriticalTimes, field: &str) -> Result<()> {
     let (fr, fc) = (dt / crit.rayleigh, dt / crit.contact);
     if fr > SAFE_RAYLEIGH_FRACTION || fc > SAFE_CONTACT_FRACTION {
-        let suggested = DEFAULT_FRACTION * crit.critical();
+        // The largest dt both limits allow, and the same as a fraction of
+        // min(T_R, t_c) (what `time.dt_fraction` is a fraction of).
+        let largest = (SAFE_RAYLEIGH_FRACTION * crit.rayleigh).min(SAFE_CONTACT_FRACTION * crit.contact);
+        let fraction = largest / crit.critical();
         return Err(Error::input(
             field,
             format!("dt = {dt:.4e} s"),
             format!(
                 "the time step is {fr:.3} Rayleigh times (T_R = {:.4e} s) and {fc:.3} Hertz contact times (t_c = {:.4e} s); \
-                 the safe limits are {SAFE_RAYLEIGH_FRACTION} T_R and {SAFE_CONTACT_FRACTION} t_c. Use dt <= {suggested:.3e} s \
-                 (time.dt_fraction = {DEFAULT_FRACTION}), or set time.force_dt = true to run anyway",
+                 the safe limits are {SAFE_RAYLEIGH_FRACTION} T_R and {SAFE_CONTACT_FRACTION} t_c. Use dt <= {largest:.3e} s \
+                 (time.dt_fraction <= {fraction:.3}; the default is {DEFAULT_FRACTION}), or set time.force_dt = true to run anyway",
                 crit.rayleigh, crit.contact
             ),
         ));
