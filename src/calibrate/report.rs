@@ -123,7 +123,10 @@ pub fn void_ratio_svg(results: &[PointResult], path: &Path) -> Result<()> {
         .fold((f64::INFINITY, 0.0f64), |(a, b), (_, e)| (a.min(*e), b.max(*e)));
     let pad = 0.05 * (emax - emin).max(1e-3);
     let mut chart = ChartBuilder::on(&root)
-        .caption("Void ratio against mean pressure, with Bauer fits", ("sans-serif", 22))
+        .caption(
+            "Void ratio against mean pressure, with Bauer fits (open: not quasi-static, not fitted)",
+            ("sans-serif", 20),
+        )
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(60)
@@ -131,20 +134,23 @@ pub fn void_ratio_svg(results: &[PointResult], path: &Path) -> Result<()> {
         .map_err(plot_err)?;
     chart
         .configure_mesh()
-        .x_desc("p (Pa)")
+        .x_desc("p, real Pa")
         .y_desc("e")
         .draw()
         .map_err(plot_err)?;
     for (k, r) in results.iter().enumerate() {
         let color = Palette99::pick(k).mix(0.9);
-        let data: Vec<(f64, f64)> = r
+        // Filled: quasi-static records (the fitted ones); open: the others.
+        let data: Vec<(f64, f64, bool)> = r
             .curve
             .iter()
-            .map(|c| (c.p_pa, c.e))
-            .filter(|(p, e)| *p > 0.0 && e.is_finite())
+            .map(|c| (c.p_pa, c.e, c.quasi_static))
+            .filter(|(p, e, _)| *p > 0.0 && e.is_finite())
             .collect();
         chart
-            .draw_series(data.iter().map(|&(p, e)| Circle::new((p, e), 3, color.filled())))
+            .draw_series(data.iter().map(|&(p, e, q)| {
+                Circle::new((p, e), 3, if q { color.filled() } else { color.stroke_width(1) })
+            }))
             .map_err(plot_err)?;
         if let Some(f) = r.fit.as_ref().filter(|f| f.converged) {
             let line: Vec<(f64, f64)> = (0..100)
