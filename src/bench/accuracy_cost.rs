@@ -1,16 +1,25 @@
 //! Accuracy against cost (§P2): for each closed-form scene and integrator,
-//! the error over a ladder of time steps and the wall time it cost.
+//! the error over a ladder of time steps and the wall time it cost, and the
+//! cheapest time step that meets the scene's tolerance within the dt guard
+//! (`timestep::guard`: dt ≤ 0.5 T_R and ≤ 0.1 t_c). That is how the default
+//! dt of each experiment is chosen (docs/validation.md, "Default time steps").
 //!
-//! Scenes and errors:
-//! - `billiard`: the paper's draw shot (experiments/billiard.json, v0 = 1
-//!   m/s, ω0 = −400 rad/s): |v − v_th| / |v1| at the first step after the
-//!   middle of the rolling phase (closed form with R' = R − h); tolerance
-//!   1e-3. The slide → roll and roll → rest transitions happen inside a
-//!   step, so the order is limited to about 1 whatever the integrator.
-//! - `hertz`: elastic impact of a 1 mm glass sphere on glass at 1 m/s:
-//!   |z − z_exact| / (v0 t_c) after the rebound, with z_exact = R + v0 (t −
-//!   t_out) and t_out from the exact contact time; tolerance 1e-3. The force
-//!   ∝ h^{3/2} starts inside a step, whose non-smoothness limits the order.
+//! Scenes and errors. The first three are the closed-form experiments, each
+//! measured by the validation's own rows for it, and their error is the
+//! largest rel_error/tolerance over those rows (≤ 1: every row passes;
+//! tolerance 1):
+//! - `billiard`: the paper's draw shot, experiments/billiard.json (v0 = 1
+//!   m/s, ω0 = −400 rad/s), the `billiard/…` rows: t1, v1, ω1 (1e-3),
+//!   t_rest (2e-3), max|v − v_th|, max|ω − ω_th| over the run (2e-3);
+//! - `hertz`: experiments/hertz_impact.json, elastic impact of a 1 mm glass
+//!   sphere on glass at 1 m/s, the `impact/elastic` rows: h_max, t_c (1e-3),
+//!   rebound speed (1e-4). The force ∝ h^{3/2} starts inside a step, whose
+//!   non-smoothness limits the order;
+//! - `incline`: experiments/incline.json (α = 10°, μs = 0.4, μk = 0.3,
+//!   tanθr = 0.05, rolls without slip), the `incline/…` rows: acceleration
+//!   (1e-3), steps in a wrong state (0).
+//!
+//! And one that shows the design orders:
 //! - `oscillation`: a sphere resting on a plane (R = 1 cm, E = 1e7 Pa, no
 //!   damping, no friction), released 5% of the static overlap below its
 //!   equilibrium, so it oscillates without leaving the contact: |z(T) −
@@ -18,74 +27,135 @@
 //!   the finest step; tolerance 1e-3. Smooth: orders 2 and 4 expected.
 //!
 //! Orders are least-squares slopes of log error against log dt over the
-//! points whose error is above 1e-9 (the oscillation's round-off floor is
-//! ≈ 5e-11 of δ: ε z/δ ≈ 2e-12 per step, accumulated) and below 0.3.
+//! points whose error is between 1e-6 and 300 tolerances (the oscillation's
+//! round-off floor is ≈ 5e-11 of δ: ε z/δ ≈ 2e-12 per step, accumulated).
 
 use std::time::Instant;
 
 use serde_json::json;
 
-use crate::closed_form::billiard::DrawShot;
+use crate::timestep::{self, CriticalTimes};
 use crate::validate::billiard::{self, Case};
 use crate::validate::scenes::{self, GLASS, GRAIN};
+use crate::validate::{impacts, incline, Row};
 
 /// One run of the ladder.
 #[derive(Debug, Clone)]
 pub struct Record {
     pub scene: &'static str,
     pub integrator: &'static str,
+    /// dt/T_R (T_R the scene's Rayleigh time; for these scenes also dt over
+    /// min(T_R, t_c), what `time.dt_fraction` is a fraction of).
     pub dt_fraction: f64,
+    /// Whether the dt guard admits this dt without `force_dt`.
+    pub within_guard: bool,
     pub wall_seconds: f64,
     pub error: f64,
 }
 
-/// A scene's tolerance.
-pub fn tolerance(_scene: &str) -> f64 {
-    1e-3
+/// The scenes, in table order.
+pub const SCENES: [&str; 4] = ["billiard", "hertz", "incline", "oscillation"];
+
+/// A scene's tolerance: 1 for the scenes measured by their validation rows
+/// (error in units of each row's tolerance), 1e-3 for the oscillation.
+pub fn tolerance(scene: &str) -> f64 {
+    if scene == "oscillation" {
+        1e-3
+    } else {
+        1.0
+    }
 }
 
 const INTEGRATORS: [&str; 2] = ["verlet", "pefrl"];
 
-fn ladder(coarse: f64, n: usize) -> Vec<f64> {
-    (0..n).map(|k| coarse / 2f64.powi(k as i32)).collect()
+/// dt/T_R from `coarse` down by halves (`n` rungs), plus the largest dt the
+/// guard admits for the scene `v` (the rung an experiment's default is most
+/// often taken from), in decreasing order.
+fn ladder(v: &serde_json::Value, coarse: f64, n: usize) -> crate::Result<Vec<f64>> {
+    let t = scenes::build(v)?.timing;
+    let limit = (timestep::SAFE_RAYLEIGH_FRACTION * t.rayleigh_time)
+        .min(timestep::SAFE_CONTACT_FRACTION * t.contact_time)
+        / t.rayleigh_time;
+    let mut fs: Vec<f64> = (0..n).map(|k| coarse / 2f64.powi(k as i32)).collect();
+    // Rounded down at the fourth significant figure so that it passes the guard.
+    let limit = {
+        let scale = 10f64.powi(3 - limit.log10().floor() as i32);
+        (limit * scale).floor() / scale
+    };
+    if !fs.iter().any(|f| (f / limit - 1.0).abs() < 1e-9) {
+        fs.push(limit);
+    }
+    fs.sort_by(|a, b| b.total_cmp(a));
+    Ok(fs)
 }
 
-/// Rayleigh time of a scene (as built at its defaults).
-fn rayleigh(v: &serde_json::Value) -> crate::Result<f64> {
-    Ok(scenes::build(v)?.timing.rayleigh_time)
+/// The largest rel_error/tolerance over validation rows (a row of
+/// tolerance 0 counts 0 when met exactly, infinity otherwise; NaN stays).
+fn worst(rows: &[Row]) -> f64 {
+    rows.iter().fold(0.0f64, |a, r| {
+        let e = if r.tolerance > 0.0 {
+            r.rel_error / r.tolerance
+        } else if r.rel_error == 0.0 {
+            0.0
+        } else if r.rel_error.is_nan() {
+            f64::NAN
+        } else {
+            f64::INFINITY
+        };
+        if e.is_nan() || a.is_nan() {
+            f64::NAN
+        } else {
+            a.max(e)
+        }
+    })
 }
 
-fn billiard_error(f: f64, integrator: &str) -> crate::Result<f64> {
+/// Critical times of a scene as built at its defaults, and whether `f` T_R
+/// passes the guard.
+fn guard(v: &serde_json::Value, f: f64) -> crate::Result<(f64, bool)> {
+    let t = scenes::build(v)?.timing;
+    let crit = CriticalTimes {
+        rayleigh: t.rayleigh_time,
+        contact: t.contact_time,
+    };
+    Ok((t.rayleigh_time, timestep::guard(f * t.rayleigh_time, &crit, "time.dt").is_ok()))
+}
+
+/// (error, within guard) of the draw shot at dt = `f` T_R.
+fn billiard_error(f: f64, integrator: &str) -> crate::Result<(f64, bool)> {
     let c = Case::BASE;
-    let mut v = billiard::scene(&c, &[c.radius]);
-    let t_r = rayleigh(&v)?;
-    scenes::set_dt(&mut v, f * t_r, integrator);
-    let th: DrawShot = billiard::theory(&c, GRAIN, c.radius);
-    let t_eval = 0.5 * (th.t1() + th.t_rest());
-    let (built, mut st) = scenes::start(&v)?;
-    let mut w = built.world;
-    while w.time < t_eval {
-        st.step(&mut w)?;
-    }
-    Ok((w.particles.velocity[0].x - th.state(w.time).0).abs() / th.v1().abs())
+    let (t_r, ok) = guard(&billiard::scene(&c, &[c.radius]), f)?;
+    let (m, th) = billiard::run(&c, &[c.radius], Some((f * t_r, integrator)), 0)?;
+    Ok((worst(&billiard::case_rows("billiard", &m[0], &th[0])), ok))
 }
 
-fn hertz_error(f: f64, integrator: &str) -> crate::Result<f64> {
-    let (r, v0) = (0.001, 1.0);
-    let mut v = crate::validate::impacts::drop_scene(GLASS, None, r, v0, json!({"gamma_n": 0.0}));
-    let t_r = rayleigh(&v)?;
+/// (error, within guard) of the elastic impact at dt = `f` T_R.
+fn hertz_error(f: f64, integrator: &str) -> crate::Result<(f64, bool)> {
+    let mut v = hertz_scene();
+    let (t_r, ok) = guard(&v, f)?;
     scenes::set_dt(&mut v, f * t_r, integrator);
-    let (built, mut st) = scenes::start(&v)?;
-    let mut w = built.world;
-    let m = w.particles.mass[0];
-    let e_star = w.e_star(0, w.walls[0].material);
-    let (_, tc) = scenes::hertz_closed_form(m, r, e_star, v0);
-    let t_out = (w.particles.position[0].z - r) / v0 + tc;
-    while w.time < t_out + 0.5 * tc {
-        st.step(&mut w)?;
-    }
-    let z_exact = r + v0 * (w.time - t_out);
-    Ok((w.particles.position[0].z - z_exact).abs() / (v0 * tc))
+    Ok((worst(&impacts::elastic_rows("hertz", &v, HERTZ_SPEED)?), ok))
+}
+
+/// Impact speed of the Hertz scene, m/s.
+const HERTZ_SPEED: f64 = 1.0;
+
+/// The elastic impact of experiments/hertz_impact.json (glass, R = 1 mm).
+fn hertz_scene() -> serde_json::Value {
+    impacts::drop_scene(GLASS, None, 0.001, HERTZ_SPEED, json!({"gamma_n": 0.0}))
+}
+
+/// The incline case of experiments/incline.json: (α °, μs, μk, tanθr).
+const INCLINE: (f64, f64, f64, f64) = (10.0, 0.4, 0.3, 0.05);
+
+/// (error, within guard) of the incline release at dt = `f` T_R.
+fn incline_error(f: f64, integrator: &str) -> crate::Result<(f64, bool)> {
+    let (a, s, k, r) = INCLINE;
+    let (t_r, ok) = guard(&incline::scene(a, s, k, r), f)?;
+    Ok((
+        worst(&incline::case_rows("incline", INCLINE, Some((f * t_r, integrator)))?),
+        ok,
+    ))
 }
 
 /// The oscillation scene and its end time T and amplitude δ.
@@ -114,7 +184,7 @@ fn oscillation_scene() -> (serde_json::Value, f64, f64) {
 /// z at the end of the oscillation run with `n` steps.
 fn oscillation_z(n: u64, integrator: &str) -> crate::Result<(f64, f64)> {
     let (mut v, end, _) = oscillation_scene();
-    let t_r = rayleigh(&v)?;
+    let t_r = scenes::build(&v)?.timing.rayleigh_time;
     let dt = end / n as f64;
     scenes::set_dt(&mut v, dt, integrator);
     let (built, mut st) = scenes::start(&v)?;
@@ -142,32 +212,33 @@ fn timed<T>(f: impl Fn() -> crate::Result<T>) -> crate::Result<(T, f64)> {
 pub fn measure(quick: bool, mut log: impl FnMut(&str)) -> crate::Result<Vec<Record>> {
     let mut out = Vec::new();
     let n = if quick { 4 } else { 6 };
+    type Error = fn(f64, &str) -> crate::Result<(f64, bool)>;
+    let c = Case::BASE;
+    let (a, mu_s, mu_k, tan_r) = INCLINE;
+    let ladders: [(&'static str, Error, Vec<f64>); 3] = [
+        ("billiard", billiard_error, ladder(&billiard::scene(&c, &[c.radius]), 0.8, n)?),
+        ("hertz", hertz_error, ladder(&hertz_scene(), 0.8, n + 1)?),
+        ("incline", incline_error, ladder(&incline::scene(a, mu_s, mu_k, tan_r), 0.8, n)?),
+    ];
     for integrator in INTEGRATORS {
-        for f in ladder(0.8, n) {
-            let (error, wall_seconds) = timed(|| billiard_error(f, integrator))?;
-            out.push(Record {
-                scene: "billiard",
-                integrator,
-                dt_fraction: f,
-                wall_seconds,
-                error,
-            });
+        for (scene, error_of, rungs) in &ladders {
+            let (scene, error_of) = (*scene, *error_of);
+            for &f in rungs {
+                let ((error, within_guard), wall_seconds) = timed(|| error_of(f, integrator))?;
+                out.push(Record {
+                    scene,
+                    integrator,
+                    dt_fraction: f,
+                    within_guard,
+                    wall_seconds,
+                    error,
+                });
+            }
+            log(&format!("{scene} {integrator} done"));
         }
-        log(&format!("billiard {integrator} done"));
-        for f in ladder(0.8, n + 1) {
-            let (error, wall_seconds) = timed(|| hertz_error(f, integrator))?;
-            out.push(Record {
-                scene: "hertz",
-                integrator,
-                dt_fraction: f,
-                wall_seconds,
-                error,
-            });
-        }
-        log(&format!("hertz {integrator} done"));
     }
     // Oscillation: steps from 50 (≈ 1 T_R) up, against a PEFRL reference.
-    let (_, _, delta) = oscillation_scene();
+    let (v, _, delta) = oscillation_scene();
     let finest = 50u64 << (n + 1);
     let (z_ref, _) = oscillation_z(16 * finest, "pefrl")?;
     for integrator in INTEGRATORS {
@@ -178,6 +249,7 @@ pub fn measure(quick: bool, mut log: impl FnMut(&str)) -> crate::Result<Vec<Reco
                 scene: "oscillation",
                 integrator,
                 dt_fraction: f,
+                within_guard: guard(&v, f)?.1,
                 wall_seconds,
                 error: (z - z_ref).abs() / delta,
             });
@@ -189,18 +261,18 @@ pub fn measure(quick: bool, mut log: impl FnMut(&str)) -> crate::Result<Vec<Reco
 
 /// `accuracy_cost.csv`.
 pub fn csv(records: &[Record]) -> String {
-    let mut s = String::from("scene,integrator,dt_fraction,wall_seconds,error\n");
+    let mut s = String::from("scene,integrator,dt_fraction,within_dt_guard,wall_seconds,error\n");
     for r in records {
         s += &format!(
-            "{},{},{:.6e},{:.6e},{:.6e}\n",
-            r.scene, r.integrator, r.dt_fraction, r.wall_seconds, r.error
+            "{},{},{:.6e},{},{:.6e},{:.6e}\n",
+            r.scene, r.integrator, r.dt_fraction, r.within_guard, r.wall_seconds, r.error
         );
     }
     s
 }
 
 /// Per scene and integrator: measured order, and the cheapest run meeting
-/// the tolerance.
+/// the tolerance within the dt guard.
 #[derive(Debug, Clone)]
 pub struct Order {
     pub scene: &'static str,
@@ -208,14 +280,16 @@ pub struct Order {
     pub order: f64,
     pub points: usize,
     pub tolerance: f64,
-    /// (dt fraction of T_R, wall seconds) of the cheapest run within tolerance.
+    /// (dt fraction of T_R, wall seconds) of the cheapest run within
+    /// tolerance and within the dt guard.
     pub cheapest: Option<(f64, f64)>,
 }
 
 /// Fits the orders.
 pub fn orders(records: &[Record]) -> Vec<Order> {
     let mut out = Vec::new();
-    for scene in ["billiard", "hertz", "oscillation"] {
+    for scene in SCENES {
+        let tol = tolerance(scene);
         for integrator in INTEGRATORS {
             let g: Vec<&Record> = records
                 .iter()
@@ -223,7 +297,7 @@ pub fn orders(records: &[Record]) -> Vec<Order> {
                 .collect();
             let pts: Vec<(f64, f64)> = g
                 .iter()
-                .filter(|r| r.error > 1e-9 && r.error < 0.3)
+                .filter(|r| r.error > 1e-6 * tol && r.error < 300.0 * tol)
                 .map(|r| (r.dt_fraction.ln(), r.error.ln()))
                 .collect();
             let order = if pts.len() >= 2 {
@@ -238,11 +312,12 @@ pub fn orders(records: &[Record]) -> Vec<Order> {
             } else {
                 f64::NAN
             };
-            let tol = tolerance(scene);
+            // Within one integrator the cost is the number of steps: the
+            // largest dt (timing runs of 0.1 ms is noise on a shared machine).
             let cheapest = g
                 .iter()
-                .filter(|r| r.error <= tol)
-                .min_by(|a, b| a.wall_seconds.total_cmp(&b.wall_seconds))
+                .filter(|r| r.error <= tol && r.within_guard)
+                .max_by(|a, b| a.dt_fraction.total_cmp(&b.dt_fraction))
                 .map(|r| (r.dt_fraction, r.wall_seconds));
             out.push(Order {
                 scene,
@@ -260,7 +335,7 @@ pub fn orders(records: &[Record]) -> Vec<Order> {
 /// `accuracy_cost_orders.csv`.
 pub fn orders_csv(orders: &[Order]) -> String {
     let mut s = String::from(
-        "scene,integrator,measured_order,points_fitted,tolerance,cheapest_dt_fraction_meeting_tolerance,its_wall_seconds\n",
+        "scene,integrator,measured_order,points_fitted,tolerance,cheapest_dt_fraction_meeting_tolerance_within_guard,its_wall_seconds\n",
     );
     for o in orders {
         let (f, w) = o
@@ -318,7 +393,10 @@ pub fn figure(records: &[Record]) -> crate::Result<String> {
         let root = SVGBackend::with_string(&mut svg, (800, 560)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
         let mut chart = ChartBuilder::on(&root)
-            .caption("Accuracy against cost (error vs wall time)", ("sans-serif", 18))
+            .caption(
+                "Accuracy against cost (error vs wall time; oscillation in units of delta, others in tolerances)",
+                ("sans-serif", 16),
+            )
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(70)
@@ -330,8 +408,8 @@ pub fn figure(records: &[Record]) -> crate::Result<String> {
             .y_desc("error")
             .draw()
             .map_err(|e| err(e.to_string()))?;
-        let colours = [BLUE, RED, GREEN];
-        for (si, scene) in ["billiard", "hertz", "oscillation"].iter().enumerate() {
+        let colours = [BLUE, RED, MAGENTA, GREEN];
+        for (si, scene) in SCENES.iter().enumerate() {
             for integrator in INTEGRATORS {
                 let pts: Vec<(f64, f64)> = pos
                     .iter()

@@ -1,6 +1,7 @@
 //! The billiard closed-form check at a sweep point's μk and θr (§E8): the
 //! retro draw shot of the paper's Fig. 1 with the point's contact law, its
 //! slide-end time and time of rest against the closed form with R' = R − h.
+//! The slide end is located within its step (`validate::billiard::SlideEnd`).
 //!
 //! The closed form does not depend on γn (the ball rests on the table in the
 //! normal direction), and a sweep's γn is chosen for its grains (d = 2 mm,
@@ -17,6 +18,7 @@ use crate::contact::ContactState;
 use crate::error::Result;
 use crate::scene::Scene;
 use crate::step::Stepper;
+use crate::validate::billiard::SlideEnd;
 
 /// Relative errors of the draw shot at one parameter point.
 #[derive(Debug, Clone, Copy, Serialize, serde::Deserialize, PartialEq)]
@@ -59,12 +61,15 @@ pub fn check(mu_k: f64, mu_s: f64, tan_theta_r: f64) -> Result<BilliardErrors> {
         1.2 * theory.t1()
     };
     let (mut t1, mut v1, mut t_rest) = (f64::NAN, f64::NAN, f64::NAN);
+    let mut slide = SlideEnd::default();
     while world.time < end {
         stepper.step(&mut world)?;
         let s = world.wall_state[0];
-        if t1.is_nan() && s != ContactState::Sliding {
-            t1 = world.time;
-            v1 = world.particles.velocity[0].x;
+        let (t, vx, wy) = (world.time, world.particles.velocity[0].x, world.particles.angular_velocity[0].y);
+        if t1.is_nan() && s == ContactState::Sliding {
+            slide.sliding(t, vx, wy);
+        } else if t1.is_nan() {
+            (t1, v1, _) = slide.locate(theory.lever, t, vx, wy);
         }
         if !t1.is_nan() && t_rest.is_nan() && s == ContactState::Static {
             t_rest = world.time;

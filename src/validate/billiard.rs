@@ -6,8 +6,11 @@
 //! once the static overlap has settled (γn damps the start-up oscillation
 //! of the normal force within a few ms), so what is left is the time step:
 //! a change of state is seen at the end of the step in which it happens.
-//! - t1, v1, ω1: 1e-3 (one step is dt/t1 ≈ 1e-4 of t1 at the default dt;
-//!   the velocity at the step after t1 is off by μk g dt ≈ 1e-4 v0);
+//! - t1, v1, ω1: 1e-3. The slide → roll change is located within its step
+//!   ([`SlideEnd`]: the slip of the last two sliding steps extrapolated to
+//!   zero), so these rows measure the sliding phase, which the integrators
+//!   follow exactly under constant kinetic friction; the step that switches
+//!   is measured by the rows below;
 //! - t_rest: 2e-3 (the roll goes static within one kick of the stop, as
 //!   the model specifies; the rest is the v1 error spread over the roll);
 //! - max|v − v_th|/v_scale and max|Rω − Rω_th|/(R ω_scale) over the whole
@@ -64,6 +67,50 @@ pub struct Measured {
     pub series: Vec<(f64, f64, f64)>,
 }
 
+/// The end of the sliding phase, located within the step in which the
+/// contact stopped sliding. Under constant kinetic friction the sliding
+/// motion is linear in t (and the integrators reproduce it exactly), so the
+/// slip u = v − R'ω of the last two sliding steps, extrapolated linearly,
+/// crosses zero at t1, and v and ω extrapolated to t1 are v1 and ω1. Read
+/// at the end of the switching step instead, t1 is late by up to dt and v1
+/// off by up to μk g dt, an error of the measurement (linear in dt) that
+/// swamps the model's when |v1| ≪ v0.
+#[derive(Debug, Clone, Default)]
+pub struct SlideEnd {
+    /// (t, v, ω) at the ends of the last two sliding steps, latest last.
+    last: [Option<(f64, f64, f64)>; 2],
+}
+
+impl SlideEnd {
+    /// Records the state at the end of a step in which the contact slid.
+    pub fn sliding(&mut self, t: f64, v: f64, omega: f64) {
+        self.last = [self.last[1], Some((t, v, omega))];
+    }
+
+    /// (t1, v1, ω1) for a contact first seen not sliding at the end of the
+    /// step ending at `t` with (`v`, `omega`); `lever` is R'. With fewer than
+    /// two sliding steps recorded, the step end.
+    pub fn locate(&self, lever: f64, t: f64, v: f64, omega: f64) -> (f64, f64, f64) {
+        match self.last {
+            [Some(a), Some(b)] => {
+                let (ua, ub) = (a.1 - lever * a.2, b.1 - lever * b.2);
+                if ua == ub {
+                    return (t, v, omega);
+                }
+                // The state is chosen at the stage evaluation, between two
+                // kicks: a contact can slide through the first half of the
+                // step that reports it rolling, or be stopped by its stick
+                // force only in the next step. So the crossing may lie from
+                // the last sliding step to one step after the switching one.
+                let t1 = (b.0 + ub * (b.0 - a.0) / (ua - ub)).clamp(a.0, t + (b.0 - a.0));
+                let s = (t1 - b.0) / (b.0 - a.0);
+                (t1, b.1 + s * (b.1 - a.1), b.2 + s * (b.2 - a.2))
+            }
+            _ => (t, v, omega),
+        }
+    }
+}
+
 /// The closed form of sphere `r` of the grid case (lever R − h).
 pub fn theory(c: &Case, mat: Mat, r: f64) -> DrawShot {
     let m = mat.mass(r);
@@ -113,18 +160,24 @@ pub fn run(
     let th: Vec<DrawShot> = radii.iter().map(|&r| theory(c, GRAIN, r)).collect();
     let end = 1.15 * th.iter().map(|t| t.t_rest()).fold(0.0, f64::max);
     let mut m = vec![Measured::default(); radii.len()];
+    let mut slide = vec![SlideEnd::default(); radii.len()];
     let walls = world.walls.len();
     while world.time < end {
         st.step(&mut world)?;
         let t = world.time;
-        for (i, (mi, ti)) in m.iter_mut().zip(&th).enumerate() {
+        for (i, ((mi, ti), si)) in m.iter_mut().zip(&th).zip(&mut slide).enumerate() {
             let state = world.wall_state[i * walls];
             let vx = world.particles.velocity[i].x;
             let wy = world.particles.angular_velocity[i].y;
-            if mi.t1.is_none() && state != ContactState::Sliding && state != ContactState::Open {
-                mi.t1 = Some(t);
-                mi.v1 = vx;
-                mi.omega1 = wy;
+            if mi.t1.is_none() {
+                if state == ContactState::Sliding {
+                    si.sliding(t, vx, wy);
+                } else if state != ContactState::Open {
+                    let (t1, v1, omega1) = si.locate(ti.lever, t, vx, wy);
+                    mi.t1 = Some(t1);
+                    mi.v1 = v1;
+                    mi.omega1 = omega1;
+                }
             }
             if mi.t1.is_some() && mi.t_rest.is_none() && state == ContactState::Static {
                 mi.t_rest = Some(t);
@@ -140,7 +193,8 @@ pub fn run(
     Ok((m, th))
 }
 
-fn case_rows(label: &str, m: &Measured, th: &DrawShot) -> Vec<Row> {
+/// The rows of one sphere's draw shot: what it measured against its closed form.
+pub fn case_rows(label: &str, m: &Measured, th: &DrawShot) -> Vec<Row> {
     let v_scale = th.v0.abs().max(th.v1().abs());
     let w_scale = th.omega0.abs().max(th.omega1().abs());
     let mut rows = Vec::new();

@@ -63,16 +63,23 @@ pub fn run_drop(v: &serde_json::Value, v0: f64) -> crate::Result<(scenes::Impact
     Ok((imp, m, r, e_star, world.dt))
 }
 
+/// The rows of the elastic impact of scene `v` (a [`drop_scene`] at v0):
+/// h_max and t_c against the closed form, rebound speed against v0.
+pub fn elastic_rows(label: &str, v: &serde_json::Value, v0: f64) -> crate::Result<Vec<Row>> {
+    let (imp, m, r, e_star, _) = run_drop(v, v0)?;
+    let (h, tc) = scenes::hertz_closed_form(m, r, e_star, v0);
+    Ok(vec![
+        Row::rel(label, "h_max_m", imp.h_max, h, 1e-3),
+        Row::rel(label, "t_c_s", imp.t_c, tc, 1e-3),
+        Row::rel(label, "rebound_speed_m_per_s", imp.vn_out, v0, 1e-4),
+    ])
+}
+
 fn elastic(rows: &mut Vec<Row>, pair: &str, mat: Mat, wall: Option<Mat>, r: f64, v0: f64) {
     let label = format!("impact/elastic,{pair},v0={v0}");
     let v = drop_scene(mat, wall, r, v0, json!({"gamma_n": 0.0}));
-    match run_drop(&v, v0) {
-        Ok((imp, m, r, e_star, _)) => {
-            let (h, tc) = scenes::hertz_closed_form(m, r, e_star, v0);
-            rows.push(Row::rel(&label, "h_max_m", imp.h_max, h, 1e-3));
-            rows.push(Row::rel(&label, "t_c_s", imp.t_c, tc, 1e-3));
-            rows.push(Row::rel(&label, "rebound_speed_m_per_s", imp.vn_out, v0, 1e-4));
-        }
+    match elastic_rows(&label, &v, v0) {
+        Ok(mut r) => rows.append(&mut r),
         Err(e) => rows.push(Row::error(label, &e)),
     }
 }

@@ -26,15 +26,21 @@ struct Run {
     wrong_states: usize,
 }
 
-fn release(alpha_deg: f64, mu_s: f64, mu_k: f64, tan_theta_r: f64, regime: Regime) -> crate::Result<Run> {
+/// The scene: a sphere of R = 1 cm at its static overlap on a plane, gravity
+/// tilted by α (experiments/incline.json is α = 10°, μs = 0.4, μk = 0.3,
+/// tanθr = 0.05).
+pub fn scene(alpha_deg: f64, mu_s: f64, mu_k: f64, tan_theta_r: f64) -> serde_json::Value {
     let a = alpha_deg.to_radians();
     let r = 0.01;
     let m = GRAIN.mass(r);
     let h = scenes::static_overlap(GRAIN, r, m * G * a.cos());
     let p = scenes::particle([0.0, 0.0, r - h], r, [0.0; 3], [0.0; 3]);
     let contact = json!({"gamma_n": 50.0, "mu_k": mu_k, "mu_s": mu_s, "tan_theta_r": tan_theta_r});
-    let v = scenes::scene(GRAIN, Some(None), vec![p], contact, [G * a.sin(), 0.0, -G * a.cos()]);
-    let (built, mut st) = scenes::start(&v)?;
+    scenes::scene(GRAIN, Some(None), vec![p], contact, [G * a.sin(), 0.0, -G * a.cos()])
+}
+
+fn release(v: &serde_json::Value, regime: Regime) -> crate::Result<Run> {
+    let (built, mut st) = scenes::start(v)?;
     let mut world = built.world;
     let mut v02 = None;
     let mut max_speed: f64 = 0.0;
@@ -66,6 +72,46 @@ fn release(alpha_deg: f64, mu_s: f64, mu_k: f64, tan_theta_r: f64, regime: Regim
     })
 }
 
+/// The rows of one release (the closed form's regime decides which);
+/// `dt` overrides the scene's default time step.
+pub fn case_rows(
+    label: &str,
+    (alpha, mu_s, mu_k, tan_r): (f64, f64, f64, f64),
+    dt: Option<(f64, &str)>,
+) -> crate::Result<Vec<Row>> {
+    let (regime, expected) = motion(f64::to_radians(alpha), G, mu_s, mu_k, tan_r);
+    let mut v = scene(alpha, mu_s, mu_k, tan_r);
+    if let Some((dt, integrator)) = dt {
+        scenes::set_dt(&mut v, dt, integrator);
+    }
+    let run = release(&v, regime)?;
+    let mut rows = Vec::new();
+    if regime == Regime::Rest {
+        rows.push(Row::scaled(label, "max_speed_m_per_s", run.max_speed, 0.0, 1.0, 1e-9));
+    } else {
+        // The closed form with the simulator's lever R' = R − h (h the
+        // static overlap under m g cos α) for rolling.
+        let expected = if regime == Regime::Rolling {
+            let a = f64::to_radians(alpha);
+            let r = 0.01;
+            let lever = r - scenes::static_overlap(GRAIN, r, GRAIN.mass(r) * G * a.cos());
+            G * (a.sin() - a.cos() * tan_r) / (1.0 + 0.4 * r * r / (lever * lever))
+        } else {
+            expected
+        };
+        rows.push(Row::rel(label, "acceleration_m_per_s2", run.accel, expected, 1e-3));
+    }
+    rows.push(Row::scaled(
+        label,
+        "steps_in_wrong_state",
+        run.wrong_states as f64,
+        0.0,
+        1.0,
+        0.0,
+    ));
+    Ok(rows)
+}
+
 /// Rows of the incline family.
 pub fn rows(quick: bool) -> Vec<Row> {
     // (α in degrees, μs, μk, tanθr).
@@ -74,35 +120,12 @@ pub fn rows(quick: bool) -> Vec<Row> {
         cases.extend([(10.0, 0.1, 0.08, 0.0), (16.0, 0.1, 0.08, 0.0), (30.0, 0.3, 0.2, 0.02)]);
     }
     let mut rows = Vec::new();
-    for (alpha, mu_s, mu_k, tan_r) in cases {
-        let (regime, expected) = motion(f64::to_radians(alpha), G, mu_s, mu_k, tan_r);
+    for case in cases {
+        let (alpha, mu_s, mu_k, tan_r) = case;
+        let (regime, _) = motion(f64::to_radians(alpha), G, mu_s, mu_k, tan_r);
         let label = format!("incline/{regime:?},alpha={alpha}deg,mu_s={mu_s},mu_k={mu_k},tan_r={tan_r}").to_lowercase();
-        match release(alpha, mu_s, mu_k, tan_r, regime) {
-            Ok(run) => {
-                if regime == Regime::Rest {
-                    rows.push(Row::scaled(&label, "max_speed_m_per_s", run.max_speed, 0.0, 1.0, 1e-9));
-                } else {
-                    // The closed form with the simulator's lever R' = R − h
-                    // (h the static overlap under m g cos α) for rolling.
-                    let expected = if regime == Regime::Rolling {
-                        let a = f64::to_radians(alpha);
-                        let r = 0.01;
-                        let lever = r - scenes::static_overlap(GRAIN, r, GRAIN.mass(r) * G * a.cos());
-                        G * (a.sin() - a.cos() * tan_r) / (1.0 + 0.4 * r * r / (lever * lever))
-                    } else {
-                        expected
-                    };
-                    rows.push(Row::rel(&label, "acceleration_m_per_s2", run.accel, expected, 1e-3));
-                }
-                rows.push(Row::scaled(
-                    &label,
-                    "steps_in_wrong_state",
-                    run.wrong_states as f64,
-                    0.0,
-                    1.0,
-                    0.0,
-                ));
-            }
+        match case_rows(&label, case, None) {
+            Ok(mut r) => rows.append(&mut r),
             Err(e) => rows.push(Row::error(label, &e)),
         }
     }

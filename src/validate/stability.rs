@@ -13,7 +13,8 @@
 //!   gravity, elastic: max relative error of h_max, t_c, rebound speed
 //!   (tolerance 1e-3, as the impact family);
 //! - `billiard`: R = 1 cm, v0 = 0.2 m/s, ω0 = −60 rad/s (comes back), μk =
-//!   0.4, tanθr = 0.2: max relative error of t1, v1, t_rest (2e-3);
+//!   0.4, tanθr = 0.2: max relative error of t1, v1, t_rest (2e-3), the
+//!   slide end located within its step as the billiard family does;
 //! - `column`: 5 grains of R = 1 mm stacked touching on a floor under
 //!   gravity, elastic, run for 400 T_R: |ledger closure| / energy scale
 //!   (1e-3), the integrator's energy error;
@@ -141,12 +142,17 @@ fn run(scene: &str, integrator: &str, e: f64, f: f64) -> (f64, f64, crate::Resul
                 };
                 let th = super::billiard::theory(&c, m, 0.01);
                 let (mut t1, mut v1, mut t_rest) = (None, 0.0, None);
+                let mut slide = super::billiard::SlideEnd::default();
                 while w.time < 1.15 * th.t_rest() {
                     st.step(&mut w)?;
                     let s = w.wall_state[0];
-                    if t1.is_none() && s != crate::contact::ContactState::Sliding {
-                        t1 = Some(w.time);
-                        v1 = w.particles.velocity[0].x;
+                    let (t, vx, wy) = (w.time, w.particles.velocity[0].x, w.particles.angular_velocity[0].y);
+                    if t1.is_none() && s == crate::contact::ContactState::Sliding {
+                        slide.sliding(t, vx, wy);
+                    } else if t1.is_none() {
+                        let (t_end, v_end, _) = slide.locate(th.lever, t, vx, wy);
+                        t1 = Some(t_end);
+                        v1 = v_end;
                     }
                     if t1.is_some() && t_rest.is_none() && s == crate::contact::ContactState::Static {
                         t_rest = Some(w.time);
