@@ -118,7 +118,10 @@ fn guard(v: &serde_json::Value, f: f64) -> crate::Result<(f64, bool)> {
         rayleigh: t.rayleigh_time,
         contact: t.contact_time,
     };
-    Ok((t.rayleigh_time, timestep::guard(f * t.rayleigh_time, &crit, "time.dt").is_ok()))
+    Ok((
+        t.rayleigh_time,
+        timestep::guard(f * t.rayleigh_time, &crit, "time.dt").is_ok(),
+    ))
 }
 
 /// (error, within guard) of the draw shot at dt = `f` T_R.
@@ -216,9 +219,17 @@ pub fn measure(quick: bool, mut log: impl FnMut(&str)) -> crate::Result<Vec<Reco
     let c = Case::BASE;
     let (a, mu_s, mu_k, tan_r) = INCLINE;
     let ladders: [(&'static str, Error, Vec<f64>); 3] = [
-        ("billiard", billiard_error, ladder(&billiard::scene(&c, &[c.radius]), 0.8, n)?),
+        (
+            "billiard",
+            billiard_error,
+            ladder(&billiard::scene(&c, &[c.radius]), 0.8, n)?,
+        ),
         ("hertz", hertz_error, ladder(&hertz_scene(), 0.8, n + 1)?),
-        ("incline", incline_error, ladder(&incline::scene(a, mu_s, mu_k, tan_r), 0.8, n)?),
+        (
+            "incline",
+            incline_error,
+            ladder(&incline::scene(a, mu_s, mu_k, tan_r), 0.8, n)?,
+        ),
     ];
     for integrator in INTEGRATORS {
         for (scene, error_of, rungs) in &ladders {

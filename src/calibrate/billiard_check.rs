@@ -65,7 +65,11 @@ pub fn check(mu_k: f64, mu_s: f64, tan_theta_r: f64) -> Result<BilliardErrors> {
     while world.time < end {
         stepper.step(&mut world)?;
         let s = world.wall_state[0];
-        let (t, vx, wy) = (world.time, world.particles.velocity[0].x, world.particles.angular_velocity[0].y);
+        let (t, vx, wy) = (
+            world.time,
+            world.particles.velocity[0].x,
+            world.particles.angular_velocity[0].y,
+        );
         if t1.is_nan() && s == ContactState::Sliding {
             slide.sliding(t, vx, wy);
         } else if t1.is_nan() {

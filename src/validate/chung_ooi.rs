@@ -107,8 +107,14 @@ struct Outcome {
     h_over_r: f64,
 }
 
-/// Body 0 against body 1 (`Some`) or against the plane z = 0 of `wall`.
+/// Body 0 against body 1 (`Some`) or against the plane z = 0 of `wall`, at
+/// the default time step.
 fn two_body(a: Body, b: Option<Body>, wall: Mat, contact: Value) -> crate::Result<Outcome> {
+    two_body_at(a, b, wall, contact, crate::timestep::DEFAULT_FRACTION)
+}
+
+/// [`two_body`] at dt = `dt_fraction` × min(T_R, t_c).
+fn two_body_at(a: Body, b: Option<Body>, wall: Mat, contact: Value, dt_fraction: f64) -> crate::Result<Outcome> {
     let mut v = scenes::scene(
         a.mat,
         if b.is_none() { Some(Some(wall)) } else { None },
@@ -116,6 +122,7 @@ fn two_body(a: Body, b: Option<Body>, wall: Mat, contact: Value) -> crate::Resul
         contact,
         [0.0; 3],
     );
+    v["time"]["dt_fraction"] = dt_fraction.into();
     if let Some(b) = b {
         v["materials"]["other"] = b.mat.json();
         v["particles"].as_array_mut().expect("groups").push(json!({"material": "other", "source": {"kind": "explicit", "particles": [scenes::particle(b.pos, b.r, b.vel, b.omega)]}}));
@@ -178,6 +185,33 @@ fn sliding_rows(rows: &mut Vec<Row>, label: &str, o: &Outcome, mu: f64) {
     ));
     let d_vt = -mu * (1.0 + e) * vn * o.mass_ratio;
     rows.push(Row::rel(label, "delta_v_t_m_per_s", o.vt0.1 - o.vt0.0, d_vt, 1e-3));
+}
+
+/// The time step of test 3 at restitution e_in, × min(T_R, t_c). Strong
+/// damping has a first-order time-step error (damping at the stage velocity,
+/// model.md item 7) whose size grows as e_in falls: measured at 0.05 / 0.025
+/// / 0.0125 / 0.00625 (docs/validation.md, finding 3), e_in = 0.2 first meets
+/// 2e-3 at 0.00625 and e_in = 0.4 at 0.0125; e_in ≥ 0.6 meets it at the
+/// default. Each is the cheapest rung of that ladder meeting the tolerance,
+/// so the row checks the model where the integration resolves it.
+fn test3_dt_fraction(e_in: f64) -> f64 {
+    let f = crate::timestep::DEFAULT_FRACTION;
+    if e_in <= 0.2 {
+        f / 8.0
+    } else if e_in <= 0.4 {
+        f / 4.0
+    } else {
+        f
+    }
+}
+
+/// `,dt=…` for a row run away from the default time step, else empty.
+fn dt_label(dt_fraction: f64) -> String {
+    if dt_fraction == crate::timestep::DEFAULT_FRACTION {
+        String::new()
+    } else {
+        format!(",dt={dt_fraction}min(T_R;t_c)")
+    }
 }
 
 /// γn such that the exact (ODE, clamped) restitution at v0 is `e`.
@@ -317,15 +351,17 @@ pub fn rows(quick: bool) -> Vec<Row> {
     let e_ins: &[f64] = if quick { &[0.6] } else { &[0.2, 0.4, 0.6, 0.8, 1.0] };
     for &(name, mat) in if quick { &t3[..1] } else { t3 } {
         for &e_in in e_ins {
-            let label = format!("chung_ooi/3,{name},e_in={e_in},v=3.9m/s");
+            let dt_fraction = test3_dt_fraction(e_in);
+            let label = format!("chung_ooi/3,{name},e_in={e_in},v=3.9m/s{}", dt_label(dt_fraction));
             let res = (|| {
                 let r = 0.0025;
                 let gamma = gamma_for(e_in, mat.mass(r), stiffness_on_rigid(mat, r), 3.9);
-                let o = two_body(
+                let o = two_body_at(
                     on_plane(mat, r, 0.0, 3.9, 0.0),
                     None,
                     mat.rigid_partner(),
                     json!({"gamma_n": gamma}),
+                    dt_fraction,
                 )?;
                 Ok(vec![Row::rel(&label, "e_out", o.imp.restitution(), e_in, 2e-3)])
             })();
@@ -598,10 +634,11 @@ fn history_case_rows(
     wall: Mat,
     restitution: f64,
     mu: f64,
+    dt_fraction: f64,
 ) -> crate::Result<Vec<Row>> {
     use crate::contact::hertz_mindlin_liggghts::{beta_from_restitution, liggghts_shear_modulus};
     let contact = json!({"law": "hertz_history", "restitution": restitution, "mu": mu, "tangential_damping": false});
-    let o = two_body(a, b, wall, contact)?;
+    let o = two_body_at(a, b, wall, contact, dt_fraction)?;
     let other = b.map(|b| b.mat).unwrap_or(wall);
     let (va, vb) = (a.mat.plane_modulus(), other.plane_modulus());
     let m0 = a.mat.mass(a.r);
@@ -665,6 +702,34 @@ fn history_case_rows(
     ])
 }
 
+/// The `hertz_history` cases run at half the default time step, 0.025 ×
+/// min(T_R, t_c), and why (docs/validation.md, finding 7, with the errors at
+/// both steps): at the default their time-step error is 2.3e-3–2.9e-3
+/// against the 2e-3 tolerance. The Al alloy impacts at e = 0.5 on the rigid
+/// plane and on its twin (tests 6, 7, every spin: e is set by the normal
+/// damping alone, evaluated at the lagged velocity as in test 3), the
+/// polyethylene stick case at v_t = 1 m/s (test 5) and nylon at ω0 = 4
+/// rad/s against the quasi-wall (test 8, just below the 4.2 rad/s limit):
+/// micro-slip that starts and stops within a step.
+const HISTORY_FINER: [&str; 4] = [
+    "chung_ooi/5,hertz_history,polyethylene,v_t=1m/s",
+    "chung_ooi/6,hertz_history,al_alloy,",
+    "chung_ooi/7,hertz_history,al_alloy,",
+    "chung_ooi/8,hertz_history,nylon,R2=5R,rho2=1000rho,w0=4rad/s",
+];
+
+/// The time step of a `hertz_history` case (× min(T_R, t_c)) and its label
+/// with the time step added when it is not the default.
+fn history_case(label: String) -> (String, f64) {
+    let f = crate::timestep::DEFAULT_FRACTION;
+    let f = if HISTORY_FINER.iter().any(|p| label.starts_with(p)) {
+        f / 2.0
+    } else {
+        f
+    };
+    (format!("{label}{}", dt_label(f)), f)
+}
+
 /// Tests 4–8 over their whole range, stick phase included, with the
 /// peer-compatible law `hertz_history` (a tangential spring, SPEC §M9),
 /// against the same law's impact integrated directly. The paper's law's
@@ -681,10 +746,10 @@ fn history_rows(rows: &mut Vec<Row>, quick: bool) {
         &[5.0, 15.0, 25.0, 35.0, 45.0, 60.0, 80.0]
     };
     for &theta in thetas {
-        let label = format!("chung_ooi/4,hertz_history,theta={theta}deg");
+        let (label, dt_fraction) = history_case(format!("chung_ooi/4,hertz_history,theta={theta}deg"));
         let t = f64::to_radians(theta);
         let a = on_plane(AL_OXIDE, 0.0025, 3.9 * t.sin(), 3.9 * t.cos(), 0.0);
-        let res = history_case_rows(&label, a, None, AL_ALLOY_4, 0.98, 0.092);
+        let res = history_case_rows(&label, a, None, AL_ALLOY_4, 0.98, 0.092, dt_fraction);
         push(rows, label, res);
     }
     if quick {
@@ -693,25 +758,25 @@ fn history_rows(rows: &mut Vec<Row>, quick: bool) {
     // Test 5: v_n = 5 m/s, v_t from stick to sliding, R = 0.01 mm, e = 1, μ = 0.3.
     for &(name, mat) in &[("steel", STEEL), ("polyethylene", POLYETHYLENE)] {
         for &vt in &[1.0, 4.0, 8.0, 12.0, 21.0] {
-            let label = format!("chung_ooi/5,hertz_history,{name},v_t={vt}m/s");
+            let (label, dt_fraction) = history_case(format!("chung_ooi/5,hertz_history,{name},v_t={vt}m/s"));
             let a = on_plane(mat, 1e-5, vt, 5.0, 0.0);
-            let res = history_case_rows(&label, a, None, mat.rigid_partner(), 1.0, 0.3);
+            let res = history_case_rows(&label, a, None, mat.rigid_partner(), 1.0, 0.3, dt_fraction);
             push(rows, label, res);
         }
     }
     // Test 6: v_n = 0.2 m/s with spin ω0, R = 0.1 m, e = 0.5, μ = 0.4.
     for &(name, mat) in &[("al_alloy", AL_ALLOY), ("nylon", NYLON)] {
         for &w0 in &[0.175, 1.0, 2.0, 4.0, 10.0, 21.0] {
-            let label = format!("chung_ooi/6,hertz_history,{name},w0={w0}rad/s");
+            let (label, dt_fraction) = history_case(format!("chung_ooi/6,hertz_history,{name},w0={w0}rad/s"));
             let a = on_plane(mat, 0.1, 0.0, 0.2, w0);
-            let res = history_case_rows(&label, a, None, mat.rigid_partner(), 0.5, 0.4);
+            let res = history_case_rows(&label, a, None, mat.rigid_partner(), 0.5, 0.4, dt_fraction);
             push(rows, label, res);
         }
     }
     // Test 7: two identical spheres, ±0.2 m/s, equal spins ω0, e = 0.5, μ = 0.4.
     for &(name, mat) in &[("al_alloy", AL_ALLOY), ("copper", COPPER)] {
         for &w0 in &[1.0, 4.0, 10.0] {
-            let label = format!("chung_ooi/7,hertz_history,{name},w0={w0}rad/s");
+            let (label, dt_fraction) = history_case(format!("chung_ooi/7,hertz_history,{name},w0={w0}rad/s"));
             let r = 0.1;
             let a = Body {
                 mat,
@@ -725,14 +790,16 @@ fn history_rows(rows: &mut Vec<Row>, quick: bool) {
                 vel: [-0.2, 0.0, 0.0],
                 ..a
             };
-            let res = history_case_rows(&label, a, Some(b), mat, 0.5, 0.4);
+            let res = history_case_rows(&label, a, Some(b), mat, 0.5, 0.4, dt_fraction);
             push(rows, label, res);
         }
     }
     // Test 8: against a sphere of 5 R and 1000 ρ, e = 0.5, μ = 0.4.
     for &(name, mat) in &[("al_alloy", AL_ALLOY), ("nylon", NYLON)] {
         for &w0 in &[1.0, 4.0, 21.0] {
-            let label = format!("chung_ooi/8,hertz_history,{name},R2=5R,rho2=1000rho,w0={w0}rad/s");
+            let (label, dt_fraction) = history_case(format!(
+                "chung_ooi/8,hertz_history,{name},R2=5R,rho2=1000rho,w0={w0}rad/s"
+            ));
             let r: f64 = 0.1;
             let big = Mat {
                 rho: 1000.0 * mat.rho,
@@ -752,7 +819,7 @@ fn history_rows(rows: &mut Vec<Row>, quick: bool) {
                 vel: [0.0; 3],
                 omega: [0.0; 3],
             };
-            let res = history_case_rows(&label, a, Some(b), mat, 0.5, 0.4);
+            let res = history_case_rows(&label, a, Some(b), mat, 0.5, 0.4, dt_fraction);
             push(rows, label, res);
         }
     }
