@@ -46,6 +46,8 @@ fn run(v0: f64, omega0: f64) -> (Measured, DrawShot) {
     let mut t1 = None;
     let mut v1 = 0.0;
     let mut omega1 = 0.0;
+    // The slide end located within its step, as the validation does.
+    let mut slide = granudem::validate::billiard::SlideEnd::default();
     let mut t_rest = None;
     let mut rest_step = 0;
     let mut creep: f64 = 0.0;
@@ -55,10 +57,14 @@ fn run(v0: f64, omega0: f64) -> (Measured, DrawShot) {
         stepper.step(&mut world).unwrap();
         let state = world.wall_state[0];
         let v = world.particles.velocity[0];
-        if t1.is_none() && state != ContactState::Sliding {
-            t1 = Some(world.time);
-            v1 = v.x;
-            omega1 = world.particles.angular_velocity[0].y;
+        let wy = world.particles.angular_velocity[0].y;
+        if t1.is_none() && state == ContactState::Sliding {
+            slide.sliding(world.time, v.x, wy);
+        } else if t1.is_none() {
+            let (t, v_end, w_end) = slide.locate(theory.lever, world.time, v.x, wy);
+            t1 = Some(t);
+            v1 = v_end;
+            omega1 = w_end;
         }
         if t1.is_some() && t_rest.is_none() && state == ContactState::Static {
             t_rest = Some(world.time);

@@ -89,3 +89,25 @@ pub fn check(mu_k: f64, mu_s: f64, tan_theta_r: f64) -> Result<BilliardErrors> {
         t_rest_rel_error: (tan_theta_r > 0.0).then(|| rel(t_rest, theory.t_rest())),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::check;
+
+    /// At the embedded scene's time step, the check meets the validation's
+    /// billiard tolerances (t1, v1 1e-3; t_rest 2e-3) at the default sweep's
+    /// extreme μk and tanθr.
+    #[test]
+    fn meets_the_validation_tolerances_at_the_sweep_extremes() {
+        for (mu_k, mu_s, tan_r) in [(0.15, 0.4, 0.02), (0.4, 0.8, 0.12)] {
+            let e = check(mu_k, mu_s, tan_r).unwrap();
+            let t_rest = e.t_rest_rel_error.unwrap();
+            assert!(
+                e.t1_rel_error <= 1e-3 && e.v1_rel_error <= 1e-3 && t_rest <= 2e-3,
+                "billiard check at mu_k {mu_k}, tan_r {tan_r}: t1 {:.2e}, v1 {:.2e} (tolerance 1e-3), t_rest {t_rest:.2e} (2e-3)",
+                e.t1_rel_error,
+                e.v1_rel_error
+            );
+        }
+    }
+}
