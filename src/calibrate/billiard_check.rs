@@ -1,6 +1,7 @@
 //! The billiard closed-form check at a sweep point's μk and θr (§E8): the
 //! retro draw shot of the paper's Fig. 1 with the point's contact law, its
 //! slide-end time and time of rest against the closed form with R' = R − h.
+//! The slide end is located within its step (`validate::billiard::SlideEnd`).
 //!
 //! The closed form does not depend on γn (the ball rests on the table in the
 //! normal direction), and a sweep's γn is chosen for its grains (d = 2 mm,
@@ -17,6 +18,7 @@ use crate::contact::ContactState;
 use crate::error::Result;
 use crate::scene::Scene;
 use crate::step::Stepper;
+use crate::validate::billiard::SlideEnd;
 
 /// Relative errors of the draw shot at one parameter point.
 #[derive(Debug, Clone, Copy, Serialize, serde::Deserialize, PartialEq)]
@@ -59,12 +61,19 @@ pub fn check(mu_k: f64, mu_s: f64, tan_theta_r: f64) -> Result<BilliardErrors> {
         1.2 * theory.t1()
     };
     let (mut t1, mut v1, mut t_rest) = (f64::NAN, f64::NAN, f64::NAN);
+    let mut slide = SlideEnd::default();
     while world.time < end {
         stepper.step(&mut world)?;
         let s = world.wall_state[0];
-        if t1.is_nan() && s != ContactState::Sliding {
-            t1 = world.time;
-            v1 = world.particles.velocity[0].x;
+        let (t, vx, wy) = (
+            world.time,
+            world.particles.velocity[0].x,
+            world.particles.angular_velocity[0].y,
+        );
+        if t1.is_nan() && s == ContactState::Sliding {
+            slide.sliding(t, vx, wy);
+        } else if t1.is_nan() {
+            (t1, v1, _) = slide.locate(theory.lever, t, vx, wy);
         }
         if !t1.is_nan() && t_rest.is_nan() && s == ContactState::Static {
             t_rest = world.time;
@@ -79,4 +88,26 @@ pub fn check(mu_k: f64, mu_s: f64, tan_theta_r: f64) -> Result<BilliardErrors> {
         v1_rel_error: rel(v1, theory.v1()),
         t_rest_rel_error: (tan_theta_r > 0.0).then(|| rel(t_rest, theory.t_rest())),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::check;
+
+    /// At the embedded scene's time step, the check meets the validation's
+    /// billiard tolerances (t1, v1 1e-3; t_rest 2e-3) at the default sweep's
+    /// extreme μk and tanθr.
+    #[test]
+    fn meets_the_validation_tolerances_at_the_sweep_extremes() {
+        for (mu_k, mu_s, tan_r) in [(0.15, 0.4, 0.02), (0.4, 0.8, 0.12)] {
+            let e = check(mu_k, mu_s, tan_r).unwrap();
+            let t_rest = e.t_rest_rel_error.unwrap();
+            assert!(
+                e.t1_rel_error <= 1e-3 && e.v1_rel_error <= 1e-3 && t_rest <= 2e-3,
+                "billiard check at mu_k {mu_k}, tan_r {tan_r}: t1 {:.2e}, v1 {:.2e} (tolerance 1e-3), t_rest {t_rest:.2e} (2e-3)",
+                e.t1_rel_error,
+                e.v1_rel_error
+            );
+        }
+    }
 }
