@@ -14,7 +14,11 @@
 //!
 //! The contact law is matched once per evaluation ([`Forces::evaluate`]);
 //! the passes are generic over it ([`StageLaw`]), so each law gets its own
-//! monomorphised routine and no pair pays for a dynamic dispatch. The
+//! monomorphised routine and no pair pays for a dynamic dispatch. Two
+//! faster stages compute the same numbers where they apply: for the
+//! paper's law with the ledger off on one thread, [`crate::paper_stage`]
+//! (the same passes over the touching contacts only); for `hertz_history`
+//! without rolling resistance, [`crate::fused`] (one pass). The
 //! peer-compatible law (`hertz_history`, SPEC §M9) is explicit: its second
 //! pass needs no loads, only each contact's spring history, which is kept
 //! in `World::pair_history` / `wall_history` (`[ξ, 0]`, world frame) and
@@ -42,7 +46,7 @@ use crate::particles::Vec3;
 use crate::world::World;
 
 /// Below this many particles the passes run serially (threads cost more).
-const PARALLEL_MIN: usize = 2048;
+pub(crate) const PARALLEL_MIN: usize = 2048;
 
 /// Result of one contact at the last evaluation.
 #[derive(Debug, Clone, Copy, Default)]
@@ -115,13 +119,45 @@ impl StateCounts {
 #[derive(Debug, Clone, Copy, Default)]
 pub struct BodyScratch {
     /// Gravity + normal forces (pass 1), N.
-    load_force: Vec3,
+    pub(crate) load_force: Vec3,
     /// Number of touching contacts.
-    count: u32,
+    pub(crate) count: u32,
     /// Load plus the warm-started tangential forces of all contacts, N.
-    warm_force: Vec3,
+    pub(crate) warm_force: Vec3,
     /// Torque of the warm-started tangential forces and moments, N m.
-    warm_torque: Vec3,
+    pub(crate) warm_torque: Vec3,
+    /// What the tangential pass needs of the body, derived once per body
+    /// ([`Self::derive`]) rather than at each of its contacts.
+    pub(crate) derived: BodyTerms,
+}
+
+/// A body's split inverse mass and inertia (mass splitting, eq. 7) and its
+/// accelerations under the warm-started loads.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct BodyTerms {
+    /// count / m, 1/kg.
+    split_inv_mass: f64,
+    /// count / I, 1/(kg m²).
+    split_inv_inertia: f64,
+    /// warm_force / m, m/s².
+    accel: Vec3,
+    /// warm_torque / I, rad/s².
+    alpha: Vec3,
+}
+
+impl BodyScratch {
+    /// Sets [`Self::derived`] from the count and warm loads (the same
+    /// divisions the contacts made, so the same numbers).
+    #[inline]
+    pub(crate) fn derive(&mut self, mass: f64, inertia: f64) {
+        let s = self.count as f64;
+        self.derived = BodyTerms {
+            split_inv_mass: s / mass,
+            split_inv_inertia: s / inertia,
+            accel: self.warm_force / mass,
+            alpha: self.warm_torque / inertia,
+        };
+    }
 }
 
 /// Scratch of the force stage (reused every step).
@@ -130,7 +166,6 @@ pub struct Forces {
     pub pair: Vec<ContactResult>,
     /// `[particle * walls + wall]`.
     pub wall: Vec<ContactResult>,
-    body: Vec<BodyScratch>,
     /// Per particle, the force of each mechanism (for the ledger), N.
     pub mech_force: Vec<[Vec3; MECHANISMS]>,
     /// Per particle, the torque of each mechanism, N m.
@@ -153,6 +188,10 @@ pub struct Forces {
     pub drifted: f64,
     /// Scratch of the fused `hertz_history` stage ([`crate::fused`]).
     pub fused: crate::fused::Scratch,
+    /// Per-particle scratch (loads, counts, warm loads).
+    pub(crate) body: Vec<BodyScratch>,
+    /// Scratch of the compact stage of the paper's law ([`crate::paper_stage`]).
+    pub(crate) paper: crate::paper_stage::Scratch,
 }
 
 /// Runs `f(index, item)` over a slice, in parallel when asked; each call
@@ -181,7 +220,7 @@ fn each_chunk<T: Send, F: Fn(usize, &mut [T]) + Sync + Send>(v: &mut [T], size: 
 /// stored in the world frame follows the rotating contact; rapier's
 /// tangent warm start does the same).
 #[inline]
-fn onto_plane(v: &Vec3, n: &Vec3) -> Vec3 {
+pub(crate) fn onto_plane(v: &Vec3, n: &Vec3) -> Vec3 {
     let t = v - v.dot(n) * n;
     let (a, b) = (v.norm(), t.norm());
     if b > 0.0 {
@@ -198,6 +237,9 @@ impl Forces {
     /// residual slip over it).
     pub fn evaluate(&mut self, world: &mut World, kick: f64) -> Result<()> {
         match world.law {
+            ContactLaw::OquendoMunoz2008(law) if crate::paper_stage::applies(self, world) => {
+                crate::paper_stage::evaluate(self, world, kick, &law)
+            }
             ContactLaw::OquendoMunoz2008(law) => self.evaluate_with(world, kick, law),
             ContactLaw::HertzHistory(law) if crate::fused::applies(self, world, &law) => {
                 crate::fused::evaluate(self, world, &law)
@@ -264,12 +306,12 @@ impl Forces {
                 for (k, side) in w.neighbours.incident_or_empty(i) {
                     let r = &pair[k];
                     if r.touching() {
-                        f += if side == 0 { 1.0 } else { -1.0 } * (r.elastic + r.damping) * r.normal;
+                        f += normal_load(r, if side == 0 { 1.0 } else { -1.0 });
                         c += 1;
                     }
                 }
                 for r in wall[i * nw..(i + 1) * nw].iter().filter(|r| r.touching()) {
-                    f += (r.elastic + r.damping) * r.normal;
+                    f += normal_load(r, 1.0);
                     c += 1;
                 }
                 *b = BodyScratch {
@@ -277,6 +319,7 @@ impl Forces {
                     count: c,
                     warm_force: f,
                     warm_torque: Vec3::zeros(),
+                    derived: BodyTerms::default(),
                 };
             });
         }
@@ -301,6 +344,10 @@ impl Forces {
                     b.warm_force = b.load_force + f;
                     b.warm_torque = t;
                 });
+            }
+            if L::WARM_START {
+                let p = &world.particles;
+                each(&mut self.body, parallel, |i, b| b.derive(p.mass[i], p.inertia[i]));
             }
             let w: &World = world;
             let body = &self.body;
@@ -480,12 +527,32 @@ impl Forces {
 
 /// Ledger bucket of the tangential terms of a contact in state `s`.
 #[inline]
-fn bucket(s: ContactState) -> usize {
+pub(crate) fn bucket(s: ContactState) -> usize {
     match s {
         ContactState::Static => STATIC,
         ContactState::Rolling => ROLLING,
         _ => SLIDING,
     }
+}
+
+/// A touching contact's normal force on its body i (`sign` 1) or j (−1), N.
+#[inline(always)]
+pub(crate) fn normal_load(r: &ContactResult, sign: f64) -> Vec3 {
+    sign * (r.elastic + r.damping) * r.normal
+}
+
+/// A touching contact's tangential force, lever torque plus moment, and
+/// (with `twist`) twisting torque on its body i (`sign` 1, `lever` R'_i) or
+/// j (−1, R'_j). Each body adds `force` to its force and `torque + twist`
+/// to its torque, contact by contact in pair order, then walls.
+#[inline(always)]
+pub(crate) fn tangential_contribution(r: &ContactResult, sign: f64, lever: f64, twist: bool) -> (Vec3, Vec3, Vec3) {
+    let ft = sign * r.tangential;
+    // Lever torque (contact point − centre) × force: −R'_i n̂ × F^t on i and
+    // (R'_j n̂) × (−F^t) = −R'_j n̂ × F^t on j, the same sign on both.
+    let tq = -lever * r.normal.cross(&r.tangential) + sign * r.moment;
+    let tw = if twist { sign * r.twist } else { Vec3::zeros() };
+    (ft, tq, tw)
 }
 
 /// Σ over particle i's contacts of the tangential forces and torques (lever
@@ -504,11 +571,7 @@ fn tangential_sum<L: StageLaw>(
     let nw = w.walls.len();
     let (mut f, mut t) = (Vec3::zeros(), Vec3::zeros());
     let mut add = |r: &ContactResult, sign: f64, lever: f64, state: ContactState| {
-        let ft = sign * r.tangential;
-        // Lever torque (contact point − centre) × force: −R'_i n̂ × F^t on i and
-        // (R'_j n̂) × (−F^t) = −R'_j n̂ × F^t on j, the same sign on both.
-        let tq = -lever * r.normal.cross(&r.tangential) + sign * r.moment;
-        let tw = if twist { sign * r.twist } else { Vec3::zeros() };
+        let (ft, tq, tw) = tangential_contribution(r, sign, lever, twist);
         f += ft;
         t += tq + tw;
         if let Some((mf, mt)) = mech.as_deref_mut() {
@@ -840,7 +903,7 @@ pub fn instability(world: &World, particle: usize, reason: String) -> Error {
 
 /// Eq. 1–2 for pair (i, j).
 #[inline]
-fn pair_normal(w: &World, law: &OquendoMunoz2008, i: usize, j: usize) -> ContactResult {
+pub(crate) fn pair_normal(w: &World, law: &OquendoMunoz2008, i: usize, j: usize) -> ContactResult {
     let p = &w.particles;
     let d = p.position[i] - p.position[j];
     let reach = p.radius[i] + p.radius[j];
@@ -874,7 +937,7 @@ fn pair_normal(w: &World, law: &OquendoMunoz2008, i: usize, j: usize) -> Contact
 
 /// Eq. 1–2 for particle i against wall `wi`.
 #[inline]
-fn wall_normal(w: &World, law: &OquendoMunoz2008, i: usize, wi: usize) -> ContactResult {
+pub(crate) fn wall_normal(w: &World, law: &OquendoMunoz2008, i: usize, wi: usize) -> ContactResult {
     let p = &w.particles;
     let wall = &w.walls[wi];
     let Some(c) = wall.touch(&p.position[i], p.radius[i], 0.0) else {
@@ -915,7 +978,7 @@ fn tangent(v: Vec3, n: &Vec3) -> Vec3 {
 /// so the stick solution is an increment on this contact's warm start.
 #[allow(clippy::too_many_arguments)]
 #[inline]
-fn pair_tangential(
+pub(crate) fn pair_tangential(
     w: &World,
     law: &OquendoMunoz2008,
     i: usize,
@@ -928,7 +991,7 @@ fn pair_tangential(
     let p = &w.particles;
     let n = out.normal;
     let (li, lj) = (out.lever_i, out.lever_j);
-    let (si, sj) = (body[i].count as f64, body[j].count as f64);
+    let (bi, bj) = (&body[i].derived, &body[j].derived);
     let m_ij = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
     let spin = p.angular_velocity[i] - p.angular_velocity[j];
     let r_star = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
@@ -938,7 +1001,7 @@ fn pair_tangential(
         r_star,
         &spin,
         &n,
-        si / p.inertia[i] + sj / p.inertia[j],
+        bi.split_inv_inertia + bj.split_inv_inertia,
         kick,
     );
     if !law.has_friction() {
@@ -950,16 +1013,16 @@ fn pair_tangential(
         &n,
     );
     let roll = tangent(spin, &n);
-    let (ai, aj) = (body[i].warm_force / p.mass[i], body[j].warm_force / p.mass[j]);
-    let (alpha_i, alpha_j) = (body[i].warm_torque / p.inertia[i], body[j].warm_torque / p.inertia[j]);
+    let (ai, aj) = (bi.accel, bj.accel);
+    let (alpha_i, alpha_j) = (bi.alpha, bj.alpha);
     let slip_rate = tangent(ai - aj - (li * alpha_i + lj * alpha_j).cross(&n), &n);
     let roll_rate = tangent(alpha_i - alpha_j, &n);
     let compliance = TangentialCompliance::new(
-        si / p.mass[i],
-        si / p.inertia[i],
+        bi.split_inv_mass,
+        bi.split_inv_inertia,
         li,
-        sj / p.mass[j],
-        sj / p.inertia[j],
+        bj.split_inv_mass,
+        bj.split_inv_inertia,
         lj,
     );
     let t = law.tangential(&TangentialInput {
@@ -982,7 +1045,7 @@ fn pair_tangential(
 /// Eqs. 2–7 for particle i against wall `wi` (a body of infinite mass).
 #[allow(clippy::too_many_arguments)]
 #[inline]
-fn wall_tangential(
+pub(crate) fn wall_tangential(
     w: &World,
     law: &OquendoMunoz2008,
     i: usize,
@@ -995,14 +1058,14 @@ fn wall_tangential(
     let p = &w.particles;
     let n = out.normal;
     let li = out.lever_i;
-    let si = body[i].count as f64;
+    let bi = &body[i].derived;
     out.twist = law.twist(
         p.mass[i],
         out.overlap,
         p.radius[i],
         &p.angular_velocity[i],
         &n,
-        si / p.inertia[i],
+        bi.split_inv_inertia,
         kick,
     );
     if !law.has_friction() {
@@ -1011,11 +1074,10 @@ fn wall_tangential(
     let vrel = p.velocity[i] - w.walls[wi].velocity;
     let slip = tangent(vrel - li * p.angular_velocity[i].cross(&n), &n);
     let roll = tangent(p.angular_velocity[i], &n);
-    let ai = body[i].warm_force / p.mass[i];
-    let alpha_i = body[i].warm_torque / p.inertia[i];
+    let (ai, alpha_i) = (bi.accel, bi.alpha);
     let slip_rate = tangent(ai - li * alpha_i.cross(&n), &n);
     let roll_rate = tangent(alpha_i, &n);
-    let compliance = TangentialCompliance::new(si / p.mass[i], si / p.inertia[i], li, 0.0, 0.0, 0.0);
+    let compliance = TangentialCompliance::new(bi.split_inv_mass, bi.split_inv_inertia, li, 0.0, 0.0, 0.0);
     let t = law.tangential(&TangentialInput {
         normal: n,
         normal_force: out.elastic + out.damping,

@@ -360,7 +360,7 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, law: &HertzHistory) -> R
 }
 
 /// Neighbours; contact state and history follow their pairs (as the reference stage).
-fn refresh_neighbours(world: &mut World) {
+pub(crate) fn refresh_neighbours(world: &mut World) {
     if world.particles.len() >= 2 && world.neighbours.needs_rebuild(&world.particles.position) {
         let map = world
             .neighbours

@@ -18,6 +18,7 @@ pub mod integrate;
 pub mod material;
 pub mod neighbours;
 pub mod observe;
+pub mod paper_stage;
 pub mod particles;
 pub mod reference;
 pub mod rng;
