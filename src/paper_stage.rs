@@ -9,11 +9,12 @@
 //! (eq. 1) visits every candidate once, keeps the touching ones in two
 //! compact lists (pairs in pair order, particle–wall contacts in
 //! particle-then-wall order), and scatters their normal forces into the
-//! bodies; every later pass (warm start, warm sums, tangential terms
-//! eqs. 2–7, states and histories, final sums, reductions) walks the lists
-//! only. The data dependencies are the reference's: the tangential terms of
-//! any contact need every body's warm-started loads, so the warm sums, the
-//! tangential solve and the final sums stay three passes.
+//! bodies; two more passes walk the lists only: the warm start with its
+//! sums into the bodies, then the tangential terms (eqs. 2–7) with the
+//! state and history, the final sums and the reductions. The tangential
+//! terms of any contact need every body's warm-started loads (eq. 7), so
+//! those two cannot be one; each body's final sums need only its own
+//! contacts' results, so they are added as each contact is solved.
 //!
 //! Same numbers, not just the same physics: the contact terms are the same
 //! functions ([`crate::forces::pair_normal`], [`crate::forces::pair_tangential`]
@@ -161,22 +162,31 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
         b.warm_force = b.load_force;
     }
 
-    // Tangential pass (eqs. 2–7), warm-started from each contact's previous
-    // force and moment: first every body's warm loads, then each contact.
+    // Warm start: each touching contact takes its previous tangential force
+    // and moment (turned into its tangent plane) and adds them to its
+    // bodies' loads, which the tangential terms of every contact need (eq. 7).
+    let pairs = &w.neighbours.pairs;
+    let (sum_f, sum_t) = (&mut s.force, &mut s.torque);
     if tangential_pass {
         if friction {
+            clear(sum_f, sum_t, n);
             for &k in &s.pairs {
-                let (r, h) = (&mut pair[k as usize], &ph[k as usize]);
-                r.tangential = onto_plane(&h[0], &r.normal);
-                r.moment = onto_plane(&h[1], &r.normal);
+                let k = k as usize;
+                let r = &mut pair[k];
+                r.tangential = onto_plane(&ph[k][0], &r.normal);
+                r.moment = onto_plane(&ph[k][1], &r.normal);
+                let [i, j] = pairs[k];
+                add(sum_f, sum_t, i as usize, r, 1.0, r.lever_i, false);
+                add(sum_f, sum_t, j as usize, r, -1.0, r.lever_j, false);
             }
             for &c in &s.walls {
-                let (r, h) = (&mut wall[c as usize], &wh[c as usize]);
-                r.tangential = onto_plane(&h[0], &r.normal);
-                r.moment = onto_plane(&h[1], &r.normal);
+                let c = c as usize;
+                let r = &mut wall[c];
+                r.tangential = onto_plane(&wh[c][0], &r.normal);
+                r.moment = onto_plane(&wh[c][1], &r.normal);
+                add(sum_f, sum_t, c / nw, r, 1.0, r.lever_i, false);
             }
-            sums(w, s, pair, wall, false);
-            for (b, (f, t)) in body.iter_mut().zip(s.force.iter().zip(&s.torque)) {
+            for (b, (f, t)) in body.iter_mut().zip(sum_f.iter().zip(sum_t.iter())) {
                 b.warm_force = b.load_force + f;
                 b.warm_torque = *t;
             }
@@ -184,53 +194,20 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
         for (i, b) in body.iter_mut().enumerate() {
             b.derive(p.mass[i], p.inertia[i]);
         }
-        for &k in &s.pairs {
-            let k = k as usize;
-            let [i, j] = w.neighbours.pairs[k];
-            pair_tangential(w, law, i as usize, j as usize, &mut pair[k], ps[k], body, kick);
-        }
-        for &c in &s.walls {
-            let c = c as usize;
-            wall_tangential(w, law, c / nw, c % nw, &mut wall[c], ws[c], body, kick);
-        }
     }
 
-    // States and histories of this evaluation (the open ones are done).
-    for &k in &s.pairs {
-        let (k, r) = (k as usize, &pair[k as usize]);
-        ps[k] = r.state;
-        ph[k] = [r.tangential, r.moment];
-    }
-    for &c in &s.walls {
-        let (c, r) = (c as usize, &wall[c as usize]);
-        ws[c] = r.state;
-        wh[c] = [r.tangential, r.moment];
-    }
-
-    // Final sums.
-    sums(w, s, pair, wall, true);
-    world.pair_state = ps;
-    world.pair_history = ph;
-    world.wall_state = ws;
-    world.wall_history = wh;
-    let mut force = std::mem::take(&mut world.particles.force);
-    let mut torque = std::mem::take(&mut world.particles.torque);
-    force.clear();
-    force.extend(body.iter().zip(&s.force).map(|(b, f)| b.load_force + f));
-    torque.clear();
-    torque.extend_from_slice(&s.torque);
-    world.particles.force = force;
-    world.particles.torque = torque;
-
-    // Serial reductions in the reference's order: walls, energy, counts, limits.
+    // Each touching contact: tangential terms (eqs. 2–7), state and history,
+    // its share of its bodies' final sums, and the reductions (energy,
+    // counts, largest overlap, walls), pairs in pair order, then walls.
+    let body: &[BodyScratch] = body;
+    clear(sum_f, sum_t, n);
     forces.wall_mech.clear();
     forces.wall_mech.resize(nw, [Vec3::zeros(); MECHANISMS]);
     forces.wall_total.clear();
     forces.wall_total.resize(nw, Vec3::zeros());
-    for wall in world.walls.iter_mut() {
-        wall.force = Vec3::zeros();
-        wall.normal_load = 0.0;
-    }
+    // Σ −F and Σ |F^n| per wall, from zero as the reference's `Wall::force`
+    // and `normal_load`.
+    let mut on_walls = vec![(Vec3::zeros(), 0.0); nw];
     let mut counts = StateCounts::default();
     let mut energy = 0.0;
     let mut worst = (0.0f64, usize::MAX);
@@ -240,26 +217,41 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
         ContactState::Sliding => counts.sliding += 1,
         ContactState::Open => {}
     };
-    let p = &world.particles;
     for &k in &s.pairs {
-        let r = &pair[k as usize];
+        let k = k as usize;
+        let r = &mut pair[k];
+        let [i, j] = pairs[k];
+        let (i, j) = (i as usize, j as usize);
+        if tangential_pass {
+            pair_tangential(w, law, i, j, r, ps[k], body, kick);
+        }
+        ps[k] = r.state;
+        ph[k] = [r.tangential, r.moment];
+        add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
+        add(sum_f, sum_t, j, r, -1.0, r.lever_j, true);
         energy += r.energy;
         tally(r.state);
-        let [i, j] = world.neighbours.pairs[k as usize];
-        let rmin = p.radius[i as usize].min(p.radius[j as usize]);
+        let rmin = p.radius[i].min(p.radius[j]);
         if r.overlap / rmin > worst.0 {
-            worst = (r.overlap / rmin, i as usize);
+            worst = (r.overlap / rmin, i);
         }
     }
     for &c in &s.walls {
-        let (c, r) = (c as usize, &wall[c as usize]);
+        let c = c as usize;
+        let r = &mut wall[c];
         let (i, wi) = (c / nw, c % nw);
+        if tangential_pass {
+            wall_tangential(w, law, i, wi, r, ws[c], body, kick);
+        }
+        ws[c] = r.state;
+        wh[c] = [r.tangential, r.moment];
+        add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
         energy += r.energy;
         tally(r.state);
         counts.wall += 1;
         let f = r.force();
-        world.walls[wi].force -= f;
-        world.walls[wi].normal_load += r.elastic + r.damping;
+        on_walls[wi].0 -= f;
+        on_walls[wi].1 += r.elastic + r.damping;
         forces.wall_total[wi] += f;
         let m = &mut forces.wall_mech[wi];
         m[DAMPING] += r.damping * r.normal;
@@ -269,37 +261,39 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
             worst = (ov, i);
         }
     }
+    let mut force = std::mem::take(&mut world.particles.force);
+    let mut torque = std::mem::take(&mut world.particles.torque);
+    force.clear();
+    force.extend(body.iter().zip(sum_f.iter()).map(|(b, f)| b.load_force + f));
+    torque.clear();
+    torque.extend_from_slice(sum_t);
+    world.particles.force = force;
+    world.particles.torque = torque;
+    for (wall, (f, load)) in world.walls.iter_mut().zip(on_walls) {
+        wall.force = f;
+        wall.normal_load = load;
+    }
+    world.pair_state = ps;
+    world.pair_history = ph;
+    world.wall_state = ws;
+    world.wall_history = wh;
     forces.paper.records_at = Some(forces.evaluations + 1);
     forces.finish(world, energy, counts, worst)
 }
 
-/// Σ over each body's touching contacts, in the reference's order, of the
-/// tangential forces and the torques (with `twist`, the twisting torques
-/// too) now in the records, into `s.force` and `s.torque`.
-fn sums(w: &World, s: &mut Scratch, pair: &[ContactResult], wall: &[ContactResult], twist: bool) {
-    let n = w.particles.len();
-    let nw = w.walls.len();
-    let (force, torque) = (&mut s.force, &mut s.torque);
+/// Zeroes the per-body sums.
+fn clear(force: &mut Vec<Vec3>, torque: &mut Vec<Vec3>, n: usize) {
     force.clear();
     force.resize(n, Vec3::zeros());
     torque.clear();
     torque.resize(n, Vec3::zeros());
-    for &k in &s.pairs {
-        let r = &pair[k as usize];
-        let [i, j] = w.neighbours.pairs[k as usize];
-        let (i, j) = (i as usize, j as usize);
-        let (f, t, tw) = tangential_contribution(r, 1.0, r.lever_i, twist);
-        force[i] += f;
-        torque[i] += t + tw;
-        let (f, t, tw) = tangential_contribution(r, -1.0, r.lever_j, twist);
-        force[j] += f;
-        torque[j] += t + tw;
-    }
-    for &c in &s.walls {
-        let r = &wall[c as usize];
-        let i = c as usize / nw;
-        let (f, t, tw) = tangential_contribution(r, 1.0, r.lever_i, twist);
-        force[i] += f;
-        torque[i] += t + tw;
-    }
+}
+
+/// Adds a touching contact's tangential terms on body `a` (`sign` and
+/// `lever` as in [`tangential_contribution`]) to its sums.
+#[inline(always)]
+fn add(force: &mut [Vec3], torque: &mut [Vec3], a: usize, r: &ContactResult, sign: f64, lever: f64, twist: bool) {
+    let (f, t, tw) = tangential_contribution(r, sign, lever, twist);
+    force[a] += f;
+    torque[a] += t + tw;
 }
