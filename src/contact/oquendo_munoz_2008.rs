@@ -154,7 +154,7 @@ impl OquendoMunoz2008 {
     }
 
     /// Eqs. 3–7: the state machine static / rolling / sliding.
-    #[inline]
+    #[inline(always)]
     pub fn tangential(&self, t: &TangentialInput) -> TangentialPart {
         let fnorm = t.normal_force;
         if fnorm <= 0.0 || !self.has_friction() {
