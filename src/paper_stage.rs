@@ -29,7 +29,11 @@
 //! The per-contact records `Forces::pair` / `Forces::wall` (observers read
 //! them) are the reference's: a touching contact's is rewritten every
 //! evaluation, an open one's only when it opens or after a neighbour
-//! rebuild (otherwise it is still the open record written before).
+//! rebuild (otherwise it is still the open record written before). One
+//! exception, open either way: a pair whose overlap rounds to exactly 0
+//! while it stays open keeps the open record (overlap −1) where the
+//! reference writes its computed one (overlap 0); observers read touching
+//! records only.
 //!
 //! Used when the energy ledger is off (its per-mechanism sums stay in the
 //! reference stage) and the reference stage would run serially (fewer than
