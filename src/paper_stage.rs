@@ -30,9 +30,10 @@
 //! them) are the reference's: a touching contact's is rewritten every
 //! evaluation, an open one's only when it opens or after a neighbour
 //! rebuild (otherwise it is still the open record written before). One
-//! exception, open either way: a pair whose overlap rounds to exactly 0
-//! while it stays open keeps the open record (overlap −1) where the
-//! reference writes its computed one (overlap 0); observers read touching
+//! exception, open either way: where a pair's overlap rounds to exactly 0
+//! (not touching, but not the early-out open record either), its record
+//! can hold overlap 0 or −1 where the reference's holds the other, until
+//! the pair touches or the pairs are rebuilt; observers read touching
 //! records only.
 //!
 //! Used when the energy ledger is off (its per-mechanism sums stay in the
