@@ -45,8 +45,9 @@ const PARALLEL_MIN: usize = 2048;
 /// Scratch of the fused stage (reused every evaluation).
 #[derive(Debug, Clone)]
 pub struct Scratch {
-    /// Use the fused stage where it applies (default); false forces the
-    /// reference stage (for comparisons).
+    /// Use the fused stage, and the paper's law's compact stage
+    /// ([`crate::paper_stage`]), where they apply (default); false forces
+    /// the reference stage (for comparisons).
     pub enabled: bool,
     /// Write the full per-contact records `Forces::pair` / `Forces::wall`
     /// at each evaluation (observers read them). A driver that observes
