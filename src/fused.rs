@@ -45,8 +45,9 @@ const PARALLEL_MIN: usize = 2048;
 /// Scratch of the fused stage (reused every evaluation).
 #[derive(Debug, Clone)]
 pub struct Scratch {
-    /// Use the fused stage where it applies (default); false forces the
-    /// reference stage (for comparisons).
+    /// Use the fused stage, and the paper's law's compact stage
+    /// ([`crate::paper_stage`]), where they apply (default); false forces
+    /// the reference stage (for comparisons).
     pub enabled: bool,
     /// Write the full per-contact records `Forces::pair` / `Forces::wall`
     /// at each evaluation (observers read them). A driver that observes
@@ -360,7 +361,7 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, law: &HertzHistory) -> R
 }
 
 /// Neighbours; contact state and history follow their pairs (as the reference stage).
-fn refresh_neighbours(world: &mut World) {
+pub(crate) fn refresh_neighbours(world: &mut World) {
     if world.particles.len() >= 2 && world.neighbours.needs_rebuild(&world.particles.position) {
         let map = world
             .neighbours

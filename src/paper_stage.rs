@@ -1,0 +1,304 @@
+//! Compact force stage of the paper's law (Oquendo & Muñoz 2008, eqs. 1–7)
+//! — the fast path of [`crate::forces::Forces::evaluate`] for
+//! `oquendo_munoz_2008` on one thread.
+//!
+//! The reference stage ([`crate::forces`]) makes each of its passes over
+//! every candidate pair and particle–wall pair, and gathers each body's sums
+//! through its incidence list, testing every candidate for contact again at
+//! each gather. Only the touching ones contribute: here the normal pass
+//! (eq. 1) visits every candidate once, keeps the touching ones in two
+//! compact lists (pairs in pair order, particle–wall contacts in
+//! particle-then-wall order), and scatters their normal forces into the
+//! bodies; two more passes walk the lists only: the warm start with its
+//! sums into the bodies, then the tangential terms (eqs. 2–7) with the
+//! state and history, the final sums and the reductions. The tangential
+//! terms of any contact need every body's warm-started loads (eq. 7), so
+//! those two cannot be one; each body's final sums need only its own
+//! contacts' results, so they are added as each contact is solved.
+//!
+//! Same numbers, not just the same physics: the contact terms are the same
+//! functions ([`crate::forces::pair_normal`], [`crate::forces::pair_tangential`]
+//! and their wall twins), each body's contributions are the same expressions
+//! ([`crate::forces::normal_load`], [`crate::forces::tangential_contribution`])
+//! and arrive in the reference's order — m g first, then its pairs in pair
+//! order (a scatter in pair order delivers them so: pairs are sorted), then
+//! its walls — and the reductions run in the reference's order. Forces,
+//! torques, states, histories, records and trajectories are bit-identical
+//! to the reference stage (`tests/paper_force_stage.rs`).
+//!
+//! The per-contact records `Forces::pair` / `Forces::wall` (observers read
+//! them) are the reference's: a touching contact's is rewritten every
+//! evaluation, an open one's only when it opens or after a neighbour
+//! rebuild (otherwise it is still the open record written before). One
+//! exception, open either way: where a pair's overlap rounds to exactly 0
+//! (not touching, but not the early-out open record either), its record
+//! can hold overlap 0 or −1 where the reference's holds the other, until
+//! the pair touches or the pairs are rebuilt; observers read touching
+//! records only.
+//!
+//! Used when the energy ledger is off (its per-mechanism sums stay in the
+//! reference stage) and the reference stage would run serially (fewer than
+//! [`crate::forces::PARALLEL_MIN`] particles, or one thread).
+
+use crate::contact::oquendo_munoz_2008::OquendoMunoz2008;
+use crate::contact::ContactState;
+use crate::error::Result;
+use crate::forces::{
+    bucket, normal_load, onto_plane, pair_normal, pair_tangential, tangential_contribution, wall_normal,
+    wall_tangential, BodyScratch, BodyTerms, ContactResult, Forces, StateCounts, DAMPING, MECHANISMS, PARALLEL_MIN,
+};
+use crate::particles::Vec3;
+use crate::world::World;
+
+/// Scratch of the compact stage (reused every evaluation).
+#[derive(Debug, Clone, Default)]
+pub struct Scratch {
+    /// Touching pairs of this evaluation, in pair order.
+    pairs: Vec<u32>,
+    /// Touching particle–wall contacts (`particle * walls + wall`), in order.
+    walls: Vec<u32>,
+    /// Per body: Σ tangential forces of its contacts, N.
+    force: Vec<Vec3>,
+    /// Per body: Σ torques of its contacts, N m.
+    torque: Vec<Vec3>,
+    /// `Forces::evaluations` when this stage last wrote the records (then
+    /// each open record is still the one it wrote, unless the pairs were
+    /// rebuilt since).
+    records_at: Option<u64>,
+}
+
+/// Whether the compact stage computes this world's forces.
+pub fn applies(forces: &Forces, world: &World) -> bool {
+    forces.fused.enabled
+        && !world.ledger_enabled
+        && (world.particles.len() < PARALLEL_MIN || rayon::current_num_threads() == 1)
+}
+
+/// The compact stage: forces and torques of all particles, states and
+/// histories of all contacts, the records and the reductions of [`Forces`].
+/// `kick` as in [`Forces::evaluate`].
+pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &OquendoMunoz2008) -> Result<()> {
+    let friction = law.has_friction();
+    let tangential_pass = friction || law.has_twist();
+    forces.has_torque = tangential_pass;
+    let n = world.particles.len();
+    let nw = world.walls.len();
+    let builds = world.neighbours.builds;
+    crate::fused::refresh_neighbours(world);
+    let npairs = world.neighbours.pairs.len();
+    let mut all_records = world.neighbours.builds != builds
+        || forces.paper.records_at != Some(forces.evaluations)
+        || forces.pair.len() != npairs
+        || forces.wall.len() != n * nw;
+    if world.wall_state.len() != n * nw {
+        world.wall_state = vec![ContactState::Open; n * nw];
+        world.wall_history = vec![[Vec3::zeros(); 2]; n * nw];
+        all_records = true;
+    }
+    forces.pair.resize(npairs, ContactResult::default());
+    forces.wall.resize(n * nw, ContactResult::default());
+    let (pair, wall) = (&mut forces.pair[..], &mut forces.wall[..]);
+    let s = &mut forces.paper;
+    let body = &mut forces.body;
+    body.clear();
+    body.extend(world.particles.mass.iter().map(|m| {
+        let f = *m * world.gravity;
+        BodyScratch {
+            load_force: f,
+            count: 0,
+            warm_force: f,
+            warm_torque: Vec3::zeros(),
+            derived: BodyTerms::default(),
+        }
+    }));
+    // States and histories are taken out of the world so that the passes
+    // can read the rest of it.
+    let mut ps = std::mem::take(&mut world.pair_state);
+    let mut ph = std::mem::take(&mut world.pair_history);
+    let mut ws = std::mem::take(&mut world.wall_state);
+    let mut wh = std::mem::take(&mut world.wall_history);
+    let w: &World = world;
+    let p = &w.particles;
+
+    // Normal pass (eq. 1): every candidate; the touching ones are listed and
+    // load their bodies, pairs first (in pair order), then walls.
+    s.pairs.clear();
+    for (k, &[i, j]) in w.neighbours.pairs.iter().enumerate() {
+        let (i, j) = (i as usize, j as usize);
+        let r = pair_normal(w, law, i, j);
+        if r.touching() {
+            body[i].load_force += normal_load(&r, 1.0);
+            body[j].load_force += normal_load(&r, -1.0);
+            body[i].count += 1;
+            body[j].count += 1;
+            pair[k] = r;
+            s.pairs.push(k as u32);
+        } else {
+            if all_records || ps[k] != ContactState::Open {
+                pair[k] = r;
+            }
+            // An open pair's history is already zero.
+            if ps[k] != ContactState::Open {
+                ps[k] = ContactState::Open;
+                ph[k] = [Vec3::zeros(); 2];
+            }
+        }
+    }
+    s.walls.clear();
+    for (i, b) in body.iter_mut().enumerate() {
+        for wi in 0..nw {
+            let c = i * nw + wi;
+            let r = wall_normal(w, law, i, wi);
+            if r.touching() {
+                b.load_force += normal_load(&r, 1.0);
+                b.count += 1;
+                wall[c] = r;
+                s.walls.push(c as u32);
+            } else {
+                if all_records || ws[c] != ContactState::Open {
+                    wall[c] = r;
+                }
+                if ws[c] != ContactState::Open {
+                    ws[c] = ContactState::Open;
+                    wh[c] = [Vec3::zeros(); 2];
+                }
+            }
+        }
+        b.warm_force = b.load_force;
+    }
+
+    // Warm start: each touching contact takes its previous tangential force
+    // and moment (turned into its tangent plane) and adds them to its
+    // bodies' loads, which the tangential terms of every contact need (eq. 7).
+    let pairs = &w.neighbours.pairs;
+    let (sum_f, sum_t) = (&mut s.force, &mut s.torque);
+    if tangential_pass {
+        if friction {
+            clear(sum_f, sum_t, n);
+            for &k in &s.pairs {
+                let k = k as usize;
+                let r = &mut pair[k];
+                r.tangential = onto_plane(&ph[k][0], &r.normal);
+                r.moment = onto_plane(&ph[k][1], &r.normal);
+                let [i, j] = pairs[k];
+                add(sum_f, sum_t, i as usize, r, 1.0, r.lever_i, false);
+                add(sum_f, sum_t, j as usize, r, -1.0, r.lever_j, false);
+            }
+            for &c in &s.walls {
+                let c = c as usize;
+                let r = &mut wall[c];
+                r.tangential = onto_plane(&wh[c][0], &r.normal);
+                r.moment = onto_plane(&wh[c][1], &r.normal);
+                add(sum_f, sum_t, c / nw, r, 1.0, r.lever_i, false);
+            }
+            for (b, (f, t)) in body.iter_mut().zip(sum_f.iter().zip(sum_t.iter())) {
+                b.warm_force = b.load_force + f;
+                b.warm_torque = *t;
+            }
+        }
+        for (i, b) in body.iter_mut().enumerate() {
+            b.derive(p.mass[i], p.inertia[i]);
+        }
+    }
+
+    // Each touching contact: tangential terms (eqs. 2–7), state and history,
+    // its share of its bodies' final sums, and the reductions (energy,
+    // counts, largest overlap, walls), pairs in pair order, then walls.
+    let body: &[BodyScratch] = body;
+    clear(sum_f, sum_t, n);
+    forces.wall_mech.clear();
+    forces.wall_mech.resize(nw, [Vec3::zeros(); MECHANISMS]);
+    forces.wall_total.clear();
+    forces.wall_total.resize(nw, Vec3::zeros());
+    // Σ −F and Σ |F^n| per wall, from zero as the reference's `Wall::force`
+    // and `normal_load`.
+    let mut on_walls = vec![(Vec3::zeros(), 0.0); nw];
+    let mut counts = StateCounts::default();
+    let mut energy = 0.0;
+    let mut worst = (0.0f64, usize::MAX);
+    let mut tally = |s: ContactState| match s {
+        ContactState::Static => counts.static_ += 1,
+        ContactState::Rolling => counts.rolling += 1,
+        ContactState::Sliding => counts.sliding += 1,
+        ContactState::Open => {}
+    };
+    for &k in &s.pairs {
+        let k = k as usize;
+        let r = &mut pair[k];
+        let [i, j] = pairs[k];
+        let (i, j) = (i as usize, j as usize);
+        if tangential_pass {
+            pair_tangential(w, law, i, j, r, ps[k], body, kick);
+        }
+        ps[k] = r.state;
+        ph[k] = [r.tangential, r.moment];
+        add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
+        add(sum_f, sum_t, j, r, -1.0, r.lever_j, true);
+        energy += r.energy;
+        tally(r.state);
+        let rmin = p.radius[i].min(p.radius[j]);
+        if r.overlap / rmin > worst.0 {
+            worst = (r.overlap / rmin, i);
+        }
+    }
+    for &c in &s.walls {
+        let c = c as usize;
+        let r = &mut wall[c];
+        let (i, wi) = (c / nw, c % nw);
+        if tangential_pass {
+            wall_tangential(w, law, i, wi, r, ws[c], body, kick);
+        }
+        ws[c] = r.state;
+        wh[c] = [r.tangential, r.moment];
+        add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
+        energy += r.energy;
+        tally(r.state);
+        counts.wall += 1;
+        let f = r.force();
+        on_walls[wi].0 -= f;
+        on_walls[wi].1 += r.elastic + r.damping;
+        forces.wall_total[wi] += f;
+        let m = &mut forces.wall_mech[wi];
+        m[DAMPING] += r.damping * r.normal;
+        m[bucket(r.state)] += r.tangential;
+        let ov = r.overlap / p.radius[i];
+        if ov > worst.0 {
+            worst = (ov, i);
+        }
+    }
+    let mut force = std::mem::take(&mut world.particles.force);
+    let mut torque = std::mem::take(&mut world.particles.torque);
+    force.clear();
+    force.extend(body.iter().zip(sum_f.iter()).map(|(b, f)| b.load_force + f));
+    torque.clear();
+    torque.extend_from_slice(sum_t);
+    world.particles.force = force;
+    world.particles.torque = torque;
+    for (wall, (f, load)) in world.walls.iter_mut().zip(on_walls) {
+        wall.force = f;
+        wall.normal_load = load;
+    }
+    world.pair_state = ps;
+    world.pair_history = ph;
+    world.wall_state = ws;
+    world.wall_history = wh;
+    forces.paper.records_at = Some(forces.evaluations + 1);
+    forces.finish(world, energy, counts, worst)
+}
+
+/// Zeroes the per-body sums.
+fn clear(force: &mut Vec<Vec3>, torque: &mut Vec<Vec3>, n: usize) {
+    force.clear();
+    force.resize(n, Vec3::zeros());
+    torque.clear();
+    torque.resize(n, Vec3::zeros());
+}
+
+/// Adds a touching contact's tangential terms on body `a` (`sign` and
+/// `lever` as in [`tangential_contribution`]) to its sums.
+#[inline(always)]
+fn add(force: &mut [Vec3], torque: &mut [Vec3], a: usize, r: &ContactResult, sign: f64, lever: f64, twist: bool) {
+    let (f, t, tw) = tangential_contribution(r, sign, lever, twist);
+    force[a] += f;
+    torque[a] += t + tw;
+}
