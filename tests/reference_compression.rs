@@ -293,6 +293,7 @@ fn run(out: &Path, perturb: Option<usize>, drag_time: Option<f64>) {
         max_time_per_level: 0.05,
         interior_samples: 0,
         drag_time,
+        level_inertial_times: None,
     };
     let c = compress(&mut world, &protocol).unwrap();
     let mut csv = String::from(

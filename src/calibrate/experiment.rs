@@ -62,6 +62,13 @@ pub struct CompressionSpec {
     /// 30 Rayleigh times of the grains (`oedometer::DRAG_RAYLEIGH_TIMES`).
     #[serde(default)]
     pub drag_time: Option<f64>,
+    /// A level's time budget in inertial times t_i = d √(ρ/p) at its target
+    /// pressure (model units): a level gets max(`max_time_per_level`,
+    /// `level_inertial_times` · t_i), so the low levels, where a grain needs
+    /// longest to move, get as many inertial times to relax as the others
+    /// allow. Default: none (every level gets `max_time_per_level`).
+    #[serde(default)]
+    pub level_inertial_times: Option<f64>,
 }
 
 fn default_p_min() -> f64 {
@@ -209,6 +216,15 @@ impl Experiment {
         if let Some(t) = c.drag_time {
             if !(t.is_finite() && t > 0.0) {
                 return Err(Error::input("compression.drag_time", t, "must be > 0 (seconds)"));
+            }
+        }
+        if let Some(k) = c.level_inertial_times {
+            if !(k.is_finite() && k > 0.0) {
+                return Err(Error::input(
+                    "compression.level_inertial_times",
+                    k,
+                    "must be > 0 (a number of inertial times d sqrt(rho/p))",
+                ));
             }
         }
         if self.sweep.seeds.is_empty() {

@@ -40,6 +40,9 @@ pub struct Protocol {
     pub interior_samples: usize,
     /// τ of the background drag, s; None: [`DRAG_RAYLEIGH_TIMES`] Rayleigh times.
     pub drag_time: Option<f64>,
+    /// A level's budget in inertial times d √(ρ/p) at its target: it gets
+    /// max(`max_time_per_level`, this × t_i); None: `max_time_per_level`.
+    pub level_inertial_times: Option<f64>,
 }
 
 /// One recorded point of the curve.
@@ -157,10 +160,12 @@ fn apply_drag(world: &mut World, factor: f64) {
 ///    piston speed limited to the strain rate of `protocol.inertial_number`
 ///    at the pressure the level starts from, then held until the pressure is
 ///    within tolerance and the unbalanced force below its bound for three
-///    checks in a row; then the packing relaxes, the servo still holding
-///    the target, until the drag carries less than 0.2% of p and the
-///    pressure is within tolerance (at most half a level's time), and the
-///    level is recorded. (With the piston held instead, a loose packing
+///    checks in a row, within the level's budget (`max_time_per_level`, or
+///    `level_inertial_times` inertial times d √(ρ/p) at the target if that
+///    is longer); then the packing relaxes, the servo still holding the
+///    target, until the drag carries less than 0.2% of p and the pressure
+///    is within tolerance (at most half the budget), and the level is
+///    recorded. (With the piston held instead, a loose packing
 ///    at low p kept compacting and lost up to half its stress in 0.2 s: a
 ///    record at neither the target nor rest.)
 ///
@@ -307,6 +312,15 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
     let mut previous = first;
     for &target_real in &protocol.schedule_real {
         let target = target_real / s;
+        // The level's budget: at least `level_inertial_times` inertial times
+        // d √(ρ/p) at its target (the time scale of a grain's rearrangement
+        // under p: 2.7 of them in 0.04 s at 10 kPa-real, 87 at 10 MPa-real
+        // on the default), never less than `max_time_per_level`.
+        let budget = protocol
+            .level_inertial_times
+            .map_or(protocol.max_time_per_level, |k| {
+                protocol.max_time_per_level.max(k * d_mean * (rho / target).sqrt())
+            });
         let (t0, h0) = (world.time, height(world));
         // The pressure the approach starts from: the speed limit and the
         // recorded I refer to it, the lowest pressure of a monotone approach,
@@ -315,7 +329,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
         previous = target;
         let mut calm = 0;
         let mut converged = false;
-        while world.time - t0 < protocol.max_time_per_level {
+        while world.time - t0 < budget {
             let (pm, _, _) = wall_pressure(world, piston);
             let err = (target - pm) / target;
             servo(
@@ -344,7 +358,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
         let h1 = height(world);
         let strain_rate = ((h0 - h1) / h0).abs() / (world.time - t0).max(f64::MIN_POSITIVE);
         let t_relax = world.time;
-        while world.time - t_relax < 0.5 * protocol.max_time_per_level {
+        while world.time - t_relax < 0.5 * budget {
             let (pm, _, _) = wall_pressure(world, piston);
             if drag_stress(world) < 0.002 * pm && ((target - pm) / target).abs() < protocol.pressure_tolerance {
                 break;

@@ -170,6 +170,7 @@ pub fn run_point(exp: &Experiment, point: &Point) -> Result<PointResult> {
         max_time_per_level: c.max_time_per_level,
         interior_samples: c.interior_samples,
         drag_time: c.drag_time,
+        level_inertial_times: c.level_inertial_times,
     };
     let compression = compress(&mut world, &protocol)?;
     let curve = compression.curve;
