@@ -83,6 +83,25 @@ pub fn scene_with(particles: &[[f64; 4]], steps: u64, ledger: bool, edit: impl F
     s["particles"] =
         json!([{"material": "grain", "source": {"kind": "explicit", "particles": list, "allow_overlap": true}}]);
     s["time"]["duration"] = json!(steps as f64 * 1e-5);
+    // The §S overlap limit (default 5% of R) is for scenes whose impacts stay
+    // gentle; this soft scene's grains fall up to the column's height onto the
+    // floor and the bed. The limit is 1.25 × the Hertz closed-form overlap of
+    // a grain hitting the floor at the free-fall speed from the highest centre
+    // (N = 20038: 0.18 m, 1.9 m/s, 17% of R; the run stopped at 5.009% > 5% at
+    // step 5497), so that only more than a physical impact stops the run.
+    let top = particles.iter().map(|p| p[2]).fold(0.0f64, f64::max);
+    let grain = &s["materials"]["grain"];
+    let field = |k: &str| grain[k].as_f64().expect("the embedded scene.json gives the grain's E, nu, rho");
+    let (e, nu, rho) = (field("youngs_modulus"), field("poisson_ratio"), field("density"));
+    let radius = particles.first().map_or(1e-3, |p| p[3]);
+    let mass = rho * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+    let (h_max, _) = crate::timestep::hertz_impact(
+        mass,
+        radius,
+        e / (2.0 * (1.0 - nu * nu)),
+        (2.0 * 9.81 * top).sqrt().max(1e-3),
+    );
+    s["limits"]["max_overlap_fraction"] = json!((1.25 * h_max / radius).max(0.05));
     s["output"]["ledger"] = json!(ledger);
     edit(&mut s);
     Scene::from_json(&s.to_string(), "settle_cylinder/scene.json")
