@@ -86,9 +86,11 @@ pub fn scene_with(particles: &[[f64; 4]], steps: u64, ledger: bool, edit: impl F
     // The §S overlap limit (default 5% of R) is for scenes whose impacts stay
     // gentle; this soft scene's grains fall up to the column's height onto the
     // floor and the bed. The limit is 1.25 × the Hertz closed-form overlap of
-    // a grain hitting the floor at the free-fall speed from the highest centre
+    // a grain hitting the floor at the fastest speed it can reach: free fall
+    // from the highest centre, or for the run's duration if that is shorter
     // (N = 20038: 0.18 m, 1.9 m/s, 17% of R; the run stopped at 5.009% > 5% at
-    // step 5497), so that only more than a physical impact stops the run.
+    // step 5497; the 200-step scaling runs reach 0.02 m/s whatever their
+    // height), so that only more than a physical impact stops the run.
     let top = particles.iter().map(|p| p[2]).fold(0.0f64, f64::max);
     let grain = &s["materials"]["grain"];
     let field = |k: &str| grain[k].as_f64().expect("the embedded scene.json gives the grain's E, nu, rho");
@@ -99,9 +101,9 @@ pub fn scene_with(particles: &[[f64; 4]], steps: u64, ledger: bool, edit: impl F
         mass,
         radius,
         e / (2.0 * (1.0 - nu * nu)),
-        (2.0 * 9.81 * top).sqrt().max(1e-3),
+        (2.0 * 9.81 * top).sqrt().min(9.81 * steps as f64 * 1e-5).max(1e-3),
     );
-    s["limits"]["max_overlap_fraction"] = json!((1.25 * h_max / radius).max(0.05));
+    s["limits"]["max_overlap_fraction"] = json!((1.25 * h_max / radius).clamp(0.05, 0.5));
     s["output"]["ledger"] = json!(ledger);
     edit(&mut s);
     Scene::from_json(&s.to_string(), "settle_cylinder/scene.json")
