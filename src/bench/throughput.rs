@@ -93,7 +93,11 @@ pub fn scene_with(particles: &[[f64; 4]], steps: u64, ledger: bool, edit: impl F
     // height), so that only more than a physical impact stops the run.
     let top = particles.iter().map(|p| p[2]).fold(0.0f64, f64::max);
     let grain = &s["materials"]["grain"];
-    let field = |k: &str| grain[k].as_f64().expect("the embedded scene.json gives the grain's E, nu, rho");
+    let field = |k: &str| {
+        grain[k]
+            .as_f64()
+            .expect("the embedded scene.json gives the grain's E, nu, rho")
+    };
     let (e, nu, rho) = (field("youngs_modulus"), field("poisson_ratio"), field("density"));
     let radius = particles.first().map_or(1e-3, |p| p[3]);
     let mass = rho * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);

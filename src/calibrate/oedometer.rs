@@ -316,11 +316,9 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
         // d √(ρ/p) at its target (the time scale of a grain's rearrangement
         // under p: 2.7 of them in 0.04 s at 10 kPa-real, 87 at 10 MPa-real
         // on the default), never less than `max_time_per_level`.
-        let budget = protocol
-            .level_inertial_times
-            .map_or(protocol.max_time_per_level, |k| {
-                protocol.max_time_per_level.max(k * d_mean * (rho / target).sqrt())
-            });
+        let budget = protocol.level_inertial_times.map_or(protocol.max_time_per_level, |k| {
+            protocol.max_time_per_level.max(k * d_mean * (rho / target).sqrt())
+        });
         let (t0, h0) = (world.time, height(world));
         // The pressure the approach starts from: the speed limit and the
         // recorded I refer to it, the lowest pressure of a monotone approach,

@@ -148,9 +148,10 @@ pub fn void_ratio_svg(results: &[PointResult], path: &Path) -> Result<()> {
             .filter(|(p, e, _)| *p > 0.0 && e.is_finite())
             .collect();
         chart
-            .draw_series(data.iter().map(|&(p, e, q)| {
-                Circle::new((p, e), 3, if q { color.filled() } else { color.stroke_width(1) })
-            }))
+            .draw_series(
+                data.iter()
+                    .map(|&(p, e, q)| Circle::new((p, e), 3, if q { color.filled() } else { color.stroke_width(1) })),
+            )
             .map_err(plot_err)?;
         if let Some(f) = r.fit.as_ref().filter(|f| f.converged) {
             let line: Vec<(f64, f64)> = (0..100)
