@@ -110,6 +110,16 @@ pub struct StateCounts {
 }
 
 impl StateCounts {
+    /// Counts one touching contact in state `s` (open contacts are not counted).
+    #[inline]
+    pub fn add(&mut self, s: ContactState) {
+        match s {
+            ContactState::Static => self.static_ += 1,
+            ContactState::Rolling => self.rolling += 1,
+            ContactState::Sliding => self.sliding += 1,
+            ContactState::Open => {}
+        }
+    }
     pub fn total(&self) -> usize {
         self.static_ + self.rolling + self.sliding
     }
@@ -448,16 +458,10 @@ impl Forces {
         let mut counts = StateCounts::default();
         let mut energy = 0.0;
         let mut worst = (0.0f64, usize::MAX);
-        let mut tally = |s: ContactState| match s {
-            ContactState::Static => counts.static_ += 1,
-            ContactState::Rolling => counts.rolling += 1,
-            ContactState::Sliding => counts.sliding += 1,
-            ContactState::Open => {}
-        };
         for (k, r) in self.pair.iter().enumerate() {
             if r.touching() {
                 energy += r.energy;
-                tally(world.pair_state[k]);
+                counts.add(world.pair_state[k]);
                 let [i, j] = world.neighbours.pairs[k];
                 let rmin = world.particles.radius[i as usize].min(world.particles.radius[j as usize]);
                 if r.overlap / rmin > worst.0 {
@@ -470,7 +474,7 @@ impl Forces {
                 let r = &self.wall[i * nw + wi];
                 if r.touching() {
                     energy += r.energy;
-                    tally(world.wall_state[i * nw + wi]);
+                    counts.add(world.wall_state[i * nw + wi]);
                     counts.wall += 1;
                     let f = r.force();
                     world.walls[wi].force -= f;

@@ -216,12 +216,6 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     let mut counts = StateCounts::default();
     let mut energy = 0.0;
     let mut worst = (0.0f64, usize::MAX);
-    let mut tally = |s: ContactState| match s {
-        ContactState::Static => counts.static_ += 1,
-        ContactState::Rolling => counts.rolling += 1,
-        ContactState::Sliding => counts.sliding += 1,
-        ContactState::Open => {}
-    };
     for &k in &s.pairs {
         let k = k as usize;
         let r = &mut pair[k];
@@ -235,7 +229,7 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
         add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
         add(sum_f, sum_t, j, r, -1.0, r.lever_j, true);
         energy += r.energy;
-        tally(r.state);
+        counts.add(r.state);
         let rmin = p.radius[i].min(p.radius[j]);
         if r.overlap / rmin > worst.0 {
             worst = (r.overlap / rmin, i);
@@ -252,7 +246,7 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
         wh[c] = [r.tangential, r.moment];
         add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
         energy += r.energy;
-        tally(r.state);
+        counts.add(r.state);
         counts.wall += 1;
         let f = r.force();
         on_walls[wi].0 -= f;
