@@ -9,19 +9,31 @@
 //! is visited once: overlap, Hertz normal force, Cundall–Strack spring with
 //! its history, and the forces are accumulated straight into the bodies.
 //!
-//! Same numbers, not just the same physics: the contact terms are the same
-//! functions ([`HertzHistory::normal`], [`HertzHistory::tangential`]) and each
-//! body sums its contributions in the reference's order — the normal part
-//! (from m g, pairs in pair order, then walls), the tangential part and the
-//! torque apart, added at the end — so the forces, states and histories are
-//! bit-identical to the reference stage (`tests/fused_force_stage.rs`).
+//! Same physics, same numbers to round-off: the law is the one of
+//! [`crate::contact::hertz_mindlin_liggghts`] (LIGGGHTS `model hertz
+//! tangential history`), with the algebra arranged for speed —
+//! n̂ = d·(1/|d|); one √(m* √(R*h)) serves γ_n and γ_t through constants
+//! of each material pair (γ_n = c_n √(m* a), c_n = −2√(5/6)β√(2E*); γ_t =
+//! c_t √(m* a), c_t = −2√(5/6)β√(8G*)); the Coulomb test compares squares;
+//! each body sums its total force (not the normal and tangential parts
+//! apart). The results agree with the reference stage to round-off, not
+//! bit for bit (`tests/fused_force_stage.rs` compares one evaluation from
+//! the same states, and short trajectories).
 //!
-//! Threads: one thread scatters in pair order (pairs are sorted by i, so a
-//! body's contributions arrive in pair order). With several threads, pass 1
-//! (pairs, by chunks of i) writes each touching pair's contribution into its
-//! own slot and pass 2 (bodies) gathers them through the incidence list in
-//! the same order: bit-identical for any thread count. Serial reductions
-//! (energy, walls, counts, worst overlap) run in the reference's order.
+//! Each row of candidate pairs (pairs are sorted by i) is first reduced to
+//! its touching pairs without a branch on the distance test (a candidate's
+//! index is written, and the cursor advances by the test's outcome), then
+//! the touching ones are computed: the distance test is unpredictable, and
+//! a mispredicted branch costs as much as a third of a contact.
+//!
+//! Threads: one thread scatters in pair order (the pairs where a body is j
+//! come before its own row, so its sum is complete after its row and its
+//! walls). With several threads, pass 1 (pairs, by chunks of i) writes each
+//! touching pair's contribution into its own slot and pass 2 (bodies)
+//! gathers them through the incidence list, in the same order and with the
+//! same additions: bit-identical for any thread count. Serial reductions
+//! (energy, counts, worst overlap, wall forces) run in the same order in
+//! both.
 //!
 //! Used when the law has no rolling resistance and the energy ledger is off
 //! (the ledger's per-mechanism accumulators stay in the reference stage).
@@ -30,14 +42,16 @@
 
 use rayon::prelude::*;
 
-use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory, HistoryInput};
+use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory, SQRT_FIVE_OVER_SIX};
 use crate::contact::ContactState;
 use crate::error::Result;
-use crate::forces::{ContactResult, Forces, StateCounts, DAMPING, MECHANISMS, ROLLING, SLIDING, STATIC};
+use crate::forces::{ContactResult, Forces, StateCounts};
+use crate::fused_lanes;
 use crate::particles::Vec3;
+use crate::walls::WallShape;
 use crate::world::World;
 
-/// Particles per chunk of the parallel passes.
+/// Particles per chunk of the parallel passes (and of the energy's partial sums).
 const CHUNK: usize = 1024;
 /// Below this many particles the stage runs on one thread.
 const PARALLEL_MIN: usize = 2048;
@@ -53,11 +67,9 @@ pub struct Scratch {
     /// at each evaluation (observers read them). A driver that observes
     /// rarely clears it and sets it for the evaluation before it observes.
     pub full_results: bool,
-    /// Per body: normal part of the force (m g + normal forces), N.
-    normal: Vec<Vec3>,
-    /// Per body: tangential part of the force, N.
-    tangential: Vec<Vec3>,
-    /// Per body: torque, N m.
+    /// Per body: force sum (m g, then contacts in pair order, then walls), N.
+    force: Vec<Vec3>,
+    /// Per body: torque sum, N m.
     torque: Vec<Vec3>,
     /// First pair of each particle as i (pairs are sorted by i), n + 1 entries.
     row: Vec<u32>,
@@ -65,14 +77,16 @@ pub struct Scratch {
     row_builds: u64,
     /// Neighbour builds whose pairs [`check_pairs`] has checked.
     checked_builds: u64,
+    /// The touching candidates of the current row.
+    touching: Vec<u32>,
     /// Per pair (parallel pass): the contribution of a touching pair.
     slot: Vec<Slot>,
-    /// Per pair (parallel pass): elastic energy, J (0 when open).
-    energy: Vec<f64>,
-    /// Per particle–wall contact (parallel pass): what the serial wall reduction needs.
+    /// Per particle–wall contact: what the serial wall reduction needs.
     wall: Vec<WallSlot>,
-    /// G* of each ordered pair of materials, row-major (`World::effective_modulus` layout).
-    shear_modulus: Vec<f64>,
+    /// Law constants of each ordered pair of materials, row-major.
+    laws: Vec<PairLaw>,
+    /// The law and material count `laws` was made for.
+    laws_for: Option<(HertzHistory, usize)>,
 }
 
 impl Default for Scratch {
@@ -80,46 +94,65 @@ impl Default for Scratch {
         Scratch {
             enabled: true,
             full_results: true,
-            normal: Vec::new(),
-            tangential: Vec::new(),
+            force: Vec::new(),
             torque: Vec::new(),
             row: Vec::new(),
             row_builds: u64::MAX,
             checked_builds: u64::MAX,
+            touching: Vec::new(),
             slot: Vec::new(),
-            energy: Vec::new(),
             wall: Vec::new(),
-            shear_modulus: Vec::new(),
+            laws: Vec::new(),
+            laws_for: None,
         }
     }
 }
 
-/// One touching pair's contribution: ±`normal` and ±`tangential` to i/j,
-/// torque −R'_i c on i and −R'_j c on j with c = n̂ × F^t.
+/// The law's constants for one pair of materials.
+#[derive(Debug, Clone, Copy, Default)]
+struct PairLaw {
+    /// (4/3) E*: k_n = this · √(R* h), Pa.
+    kn: f64,
+    /// γ_n = this · √(m* √(R* h)).
+    cn: f64,
+    /// 8 G*: k_t = this · √(R* h), Pa.
+    kt: f64,
+    /// γ_t = this · √(m* √(R* h)) (0 without tangential damping).
+    ct: f64,
+}
+
+impl PairLaw {
+    fn new(law: &HertzHistory, e_star: f64, g_star: f64) -> Self {
+        // γ = −2√(5/6) β √(S m*) with S_n = 2E* a, S_t = 8G* a, a = √(R* h).
+        let c = -2.0 * SQRT_FIVE_OVER_SIX * law.beta;
+        PairLaw {
+            kn: 4.0 / 3.0 * e_star,
+            cn: c * (2.0 * e_star).sqrt(),
+            kt: 8.0 * g_star,
+            ct: if law.tangential_damping {
+                c * (8.0 * g_star).sqrt()
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
+/// One touching pair's contribution: `force` to i and −`force` to j,
+/// `torque_i` to i and `torque_j` to j.
 #[derive(Debug, Clone, Copy, Default)]
 struct Slot {
-    normal: Vec3,
-    tangential: Vec3,
-    cross: Vec3,
-    lever_i: f64,
-    lever_j: f64,
+    force: Vec3,
+    torque_i: Vec3,
+    torque_j: Vec3,
 }
 
 /// One touching particle–wall contact, for the serial reduction.
 #[derive(Debug, Clone, Copy, Default)]
 struct WallSlot {
-    /// Normal force vector (elastic + damping) n̂, N.
-    normal: Vec3,
-    /// n̂ × F^t.
-    cross: Vec3,
-    /// R'_i, m.
-    lever: f64,
     /// Total force on the particle, N.
     force: Vec3,
-    /// Damping normal force vector, N.
-    damping_normal: Vec3,
-    tangential: Vec3,
-    tangential_damping: Vec3,
+    /// Normal force (elastic + damping), N.
     normal_load: f64,
     energy: f64,
     /// Overlap / radius.
@@ -154,192 +187,211 @@ macro_rules! at {
 
 /// Per-evaluation constants.
 struct Cx<'a> {
-    law: &'a HertzHistory,
     world: &'a World,
     p: Bodies<'a>,
-    shear_modulus: &'a [f64],
+    laws: &'a [PairLaw],
     nm: usize,
-    advance: f64,
-    friction: bool,
+    /// Constants of the particle–particle and particle–wall contacts.
+    pairs: fused_lanes::Consts,
+    walls: fused_lanes::Consts,
 }
 
-/// What one touching pair produced.
-struct PairOut {
-    slot: Slot,
-    energy: f64,
-    state: ContactState,
+/// What one touching contact produced (the compiler drops what a caller
+/// does not read).
+struct Touch {
+    normal: Vec3,
+    overlap: f64,
+    elastic: f64,
+    damping: f64,
+    /// Tangential force on i (spring, capped, plus damping), N.
+    tangential: Vec3,
+    tangential_damping: Vec3,
     history: Vec3,
-    overlap_ratio: f64,
+    state: ContactState,
+    lever_i: f64,
+    lever_j: f64,
+    /// n̂ × F^t.
+    cross: Vec3,
+    energy: f64,
+}
+
+impl Touch {
+    /// Total force on i, N.
+    #[inline(always)]
+    fn force(&self) -> Vec3 {
+        (self.elastic + self.damping) * self.normal + self.tangential
+    }
+
+    fn record(&self) -> ContactResult {
+        ContactResult {
+            normal: self.normal,
+            overlap: self.overlap,
+            elastic: self.elastic,
+            damping: self.damping,
+            energy: self.energy,
+            tangential: self.tangential,
+            lever_i: self.lever_i,
+            lever_j: self.lever_j,
+            state: self.state,
+            tangential_damping: self.tangential_damping,
+            history: self.history,
+            ..Default::default()
+        }
+    }
 }
 
 impl Cx<'_> {
-    /// The reference's `pair_normal` then `pair_tangential` of `HertzHistory`.
+    /// The law's constants of the material pair (k, l), as [`fused_lanes::core`] takes them.
     #[inline(always)]
-    fn pair<const FULL: bool>(&self, i: usize, j: usize, hist: &Vec3, rec: &mut ContactResult) -> Option<PairOut> {
-        let p = &self.p;
-        let d = at!(p.position, i) - at!(p.position, j);
-        let reach = at!(p.radius, i) + at!(p.radius, j);
-        let dist2 = d.norm_squared();
-        if dist2 >= reach * reach {
-            return None;
-        }
-        let dist = dist2.sqrt();
-        let h = reach - dist;
-        let normal = d / dist;
-        let r_star = at!(p.radius, i) * at!(p.radius, j) / reach;
-        let m_ij = at!(p.mass, i) * at!(p.mass, j) / (at!(p.mass, i) + at!(p.mass, j));
-        let vrel = at!(p.velocity, i) - at!(p.velocity, j);
-        let vn = vrel.dot(&normal);
-        let (mi, mj) = (at!(p.material, i) as usize, at!(p.material, j) as usize);
-        let (f, energy) = self
-            .law
-            .normal(self.world.effective_modulus[mi * self.nm + mj], r_star, m_ij, h, vn);
-        let (li, lj) = (at!(p.radius, i) - 0.5 * h, at!(p.radius, j) - 0.5 * h);
-        let (mut tangential, mut tdamp, mut history, mut state) =
-            (Vec3::zeros(), Vec3::zeros(), Vec3::zeros(), ContactState::Sliding);
-        if self.friction {
-            let slip = tangent(
-                vrel - (li * at!(p.angular_velocity, i) + lj * at!(p.angular_velocity, j)).cross(&normal),
-                &normal,
-            );
-            let g = self.shear_modulus[mi * self.nm + mj];
-            let t = self.law.tangential(&HistoryInput {
-                normal,
-                normal_force: f.elastic + f.damping,
-                elastic_force: f.elastic,
-                history: *hist,
-                slip,
-                spin: at!(p.angular_velocity, i) - at!(p.angular_velocity, j),
-                advance: self.advance,
-                tangential_stiffness: 8.0 * g * (r_star * h).sqrt(),
-                reduced_mass: m_ij,
-                reduced_radius: r_star,
-                mu: self.law.mu,
-                mu_r: 0.0,
-            });
-            tangential = t.force;
-            tdamp = t.damping;
-            history = t.history;
-            state = t.state;
-        }
-        if FULL {
-            *rec = ContactResult {
-                normal,
-                overlap: h,
-                elastic: f.elastic,
-                damping: f.damping,
-                energy,
-                tangential,
-                lever_i: li,
-                lever_j: lj,
-                state,
-                tangential_damping: tdamp,
-                history,
-                ..Default::default()
-            };
-        }
-        let rmin = at!(p.radius, i).min(at!(p.radius, j));
-        Some(PairOut {
-            slot: Slot {
-                normal: (f.elastic + f.damping) * normal,
-                tangential,
-                cross: normal.cross(&tangential),
-                lever_i: li,
-                lever_j: lj,
-            },
-            energy,
-            state,
-            history,
-            overlap_ratio: h / rmin,
-        })
+    fn law_of(&self, k: usize, l: usize) -> [f64; 4] {
+        let pl = &self.laws[k * self.nm + l];
+        [pl.kn, pl.cn, pl.kt, pl.ct]
     }
 
-    /// The reference's `wall_normal` then `wall_tangential` of `HertzHistory`.
+    /// A [`Touch`] from [`fused_lanes::core`]'s result.
     #[inline(always)]
-    fn wall<const FULL: bool>(
-        &self,
-        i: usize,
-        wi: usize,
-        hist: &Vec3,
-        rec: &mut ContactResult,
-    ) -> Option<(WallSlot, Vec3, ContactState)> {
+    fn touch(normal: [f64; 3], h: f64, lever_i: f64, lever_j: f64, o: &fused_lanes::Out) -> Touch {
+        let v = |a: [f64; 3]| Vec3::new(a[0], a[1], a[2]);
+        Touch {
+            normal: v(normal),
+            overlap: h,
+            elastic: o.elastic,
+            damping: o.damping,
+            tangential: v(o.tangential),
+            tangential_damping: v(o.tangential_damping),
+            history: v(o.history),
+            state: if o.sticks {
+                ContactState::Static
+            } else {
+                ContactState::Sliding
+            },
+            lever_i,
+            lever_j,
+            cross: v(o.cross),
+            energy: o.energy,
+        }
+    }
+
+    /// Pair (i, j), touching, one at a time (the same operations as a lane
+    /// of [`fused_lanes::Lanes`], hence the same bits): `d` = x_i − x_j.
+    #[inline(always)]
+    fn pair(&self, i: usize, j: usize, d: Vec3, hist: &Vec3) -> Touch {
+        let p = &self.p;
+        let a = |v: Vec3| [v.x, v.y, v.z];
+        let d = a(d);
+        let (n, h, li, lj, o) = fused_lanes::pair(
+            d,
+            d[0] * d[0] + d[1] * d[1] + d[2] * d[2],
+            at!(p.radius, i),
+            at!(p.radius, j),
+            at!(p.mass, i),
+            at!(p.mass, j),
+            a(at!(p.velocity, i) - at!(p.velocity, j)),
+            a(at!(p.angular_velocity, i)),
+            a(at!(p.angular_velocity, j)),
+            a(*hist),
+            self.law_of(at!(p.material, i) as usize, at!(p.material, j) as usize),
+            &self.pairs,
+        );
+        Self::touch(n, h, li, lj, &o)
+    }
+
+    /// Particle i against wall `wi`, if touching.
+    #[inline(always)]
+    fn wall(&self, i: usize, wi: usize, hist: &Vec3) -> Option<Touch> {
         let p = &self.p;
         let wall = &self.world.walls[wi];
-        let c = wall.touch(&at!(p.position, i), at!(p.radius, i), 0.0)?;
-        if c.overlap <= 0.0 {
-            return None;
-        }
-        let (mi, mw) = (at!(p.material, i) as usize, wall.material as usize);
-        let vrel = at!(p.velocity, i) - wall.velocity;
-        let vn = vrel.dot(&c.normal);
-        let (f, energy) = self.law.normal(
-            self.world.effective_modulus[mi * self.nm + mw],
-            at!(p.radius, i),
-            at!(p.mass, i),
-            c.overlap,
-            vn,
-        );
-        let n = c.normal;
-        let li = at!(p.radius, i) - 0.5 * c.overlap;
-        let (mut tangential, mut tdamp, mut history, mut state) =
-            (Vec3::zeros(), Vec3::zeros(), Vec3::zeros(), ContactState::Sliding);
-        if self.friction {
-            let slip = tangent(vrel - li * at!(p.angular_velocity, i).cross(&n), &n);
-            let g = self.shear_modulus[mi * self.nm + mw];
-            let t = self.law.tangential(&HistoryInput {
-                normal: n,
-                normal_force: f.elastic + f.damping,
-                elastic_force: f.elastic,
-                history: *hist,
-                slip,
-                spin: at!(p.angular_velocity, i),
-                advance: self.advance,
-                tangential_stiffness: 8.0 * g * (at!(p.radius, i) * c.overlap).sqrt(),
-                reduced_mass: at!(p.mass, i),
-                reduced_radius: at!(p.radius, i),
-                mu: self.law.mu_wall,
-                mu_r: 0.0,
-            });
-            tangential = t.force;
-            tdamp = t.damping;
-            history = t.history;
-            state = t.state;
-        }
-        let slot = WallSlot {
-            normal: (f.elastic + f.damping) * n,
-            cross: n.cross(&tangential),
-            lever: li,
-            force: (f.elastic + f.damping) * n + tangential,
-            damping_normal: f.damping * n,
-            tangential,
-            tangential_damping: tdamp,
-            normal_load: f.elastic + f.damping,
-            energy,
-            overlap_ratio: c.overlap / at!(p.radius, i),
+        let (x, r) = (at!(p.position, i), at!(p.radius, i));
+        let (normal, h) = match wall.shape {
+            WallShape::Plane { point, normal } => {
+                let h = r - (x - point).dot(&normal);
+                if h <= 0.0 {
+                    return None;
+                }
+                (normal, h)
+            }
+            WallShape::Cylinder { axis_x, axis_y, radius } => {
+                let (dx, dy) = (x.x - axis_x, x.y - axis_y);
+                let rho2 = dx * dx + dy * dy;
+                // Inside the inner cylinder of radius R − r: no contact
+                // (rho + r − R ≤ 0), without the square root.
+                let inner = radius - r;
+                if inner > 0.0 && rho2 <= inner * inner {
+                    return None;
+                }
+                let c = wall.touch(&x, r, 0.0)?;
+                if c.overlap <= 0.0 {
+                    return None;
+                }
+                (c.normal, c.overlap)
+            }
         };
-        if FULL {
-            *rec = ContactResult {
-                normal: n,
-                overlap: c.overlap,
-                elastic: f.elastic,
-                damping: f.damping,
-                energy,
-                tangential,
-                lever_i: li,
-                lever_j: 0.0,
-                state,
-                tangential_damping: tdamp,
-                history,
-                ..Default::default()
-            };
-        }
-        Some((slot, history, state))
+        let li = r - 0.5 * h;
+        let a = |v: Vec3| [v.x, v.y, v.z];
+        let n = a(normal);
+        let w = at!(p.angular_velocity, i);
+        let o = fused_lanes::core(
+            n,
+            h,
+            r,
+            at!(p.mass, i),
+            a(at!(p.velocity, i) - wall.velocity),
+            [li * w.x, li * w.y, li * w.z],
+            a(*hist),
+            self.law_of(at!(p.material, i) as usize, wall.material as usize),
+            &self.walls,
+        );
+        Some(Self::touch(n, h, li, 0.0, &o))
     }
-}
 
-#[inline(always)]
-fn tangent(v: Vec3, n: &Vec3) -> Vec3 {
-    v - v.dot(n) * n
+    /// The touching candidates of row `k0..k1` of particle i into `out`
+    /// (no branch on the distance test or the state); pairs that opened are
+    /// reset, and with `FULL` the open ones' records written. Returns the
+    /// count.
+    #[inline(always)]
+    fn touching_of_row<const FULL: bool>(
+        &self,
+        i: usize,
+        k0: usize,
+        k1: usize,
+        pairs: &[[u32; 2]],
+        ps: &mut [ContactState],
+        ph: &mut [[Vec3; 2]],
+        rec: &mut [ContactResult],
+        out: &mut [u32],
+    ) -> usize {
+        let p = &self.p;
+        let (xi, ri) = (at!(p.position, i), at!(p.radius, i));
+        let (mut m, mut opened) = (0, 0);
+        for k in k0..k1 {
+            let j = at!(pairs, k)[1] as usize;
+            let d = xi - at!(p.position, j);
+            let reach = ri + at!(p.radius, j);
+            let touching = d.norm_squared() < reach * reach;
+            // The touching candidates from the front of `out`, the pairs
+            // that opened since the last evaluation from its back: both
+            // written every time, the cursors advanced by the tests.
+            let was = at!(ps, k) != ContactState::Open;
+            // SAFETY: `out` has room for the longest row (see `evaluate_with`),
+            // and m + opened never exceeds the row's length.
+            unsafe {
+                *out.get_unchecked_mut(m) = k as u32;
+                *out.get_unchecked_mut(out.len() - 1 - opened) = k as u32;
+            }
+            m += touching as usize;
+            opened += (!touching & was) as usize;
+            if FULL && !touching {
+                rec[k] = open();
+            }
+        }
+        // An open pair's history is zero.
+        for q in 0..opened {
+            let k = out[out.len() - 1 - q] as usize;
+            ps[k] = ContactState::Open;
+            ph[k] = [Vec3::zeros(); 2];
+        }
+        m
+    }
 }
 
 /// An open contact's record (as the reference writes it).
@@ -410,7 +462,7 @@ fn check_pairs(world: &World) {
     assert_eq!(world.pair_history.len(), world.neighbours.pairs.len());
     let nm = world.materials.len();
     assert!(
-        p.material.iter().all(|&m| (m as usize) < nm),
+        p.material.iter().all(|&m| (m as usize) < nm) && world.walls.iter().all(|w| (w.material as usize) < nm),
         "material index out of range"
     );
 }
@@ -421,6 +473,7 @@ struct Tally {
     static_: usize,
     sliding: usize,
     worst: (f64, usize),
+    energy: f64,
 }
 
 impl Tally {
@@ -429,17 +482,18 @@ impl Tally {
             static_: 0,
             sliding: 0,
             worst: (0.0, usize::MAX),
+            energy: 0.0,
         }
     }
     #[inline(always)]
-    fn add(&mut self, state: ContactState, ratio: f64, i: usize) {
-        match state {
-            ContactState::Static => self.static_ += 1,
-            _ => self.sliding += 1,
-        }
+    fn add(&mut self, state: ContactState, ratio: f64, i: usize, energy: f64) {
+        let st = (state == ContactState::Static) as usize;
+        self.static_ += st;
+        self.sliding += 1 - st;
         if ratio > self.worst.0 {
             self.worst = (ratio, i);
         }
+        self.energy += energy;
     }
     /// `other` follows `self` in pair order.
     fn then(mut self, other: Tally) -> Tally {
@@ -448,6 +502,7 @@ impl Tally {
         if other.worst.0 > self.worst.0 {
             self.worst = other.worst;
         }
+        self.energy += other.energy;
         self
     }
 }
@@ -468,13 +523,15 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     }
     let s = &mut forces.fused;
     let nm = world.materials.len();
-    if s.shear_modulus.len() != nm * nm {
-        s.shear_modulus = (0..nm * nm)
+    if s.laws_for != Some((*law, nm)) {
+        s.laws = (0..nm * nm)
             .map(|k| {
                 let (a, b) = (&world.materials[k / nm], &world.materials[k % nm]);
-                liggghts_shear_modulus(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio)
+                let g = liggghts_shear_modulus(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio);
+                PairLaw::new(law, world.effective_modulus[k], g)
             })
             .collect();
+        s.laws_for = Some((*law, nm));
     }
     let mut pair_records = std::mem::take(&mut forces.pair);
     let mut wall_records = std::mem::take(&mut forces.wall);
@@ -493,9 +550,15 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     force.resize(n, Vec3::zeros());
     torque.resize(n, Vec3::zeros());
     let parallel = n >= PARALLEL_MIN && rayon::current_num_threads() > 1;
+    let advance = if forces.evaluations > 0 { forces.drifted } else { 0.0 };
+    let consts = |mu: f64| fused_lanes::Consts {
+        advance,
+        friction: mu > 0.0,
+        limit: law.limit_force,
+        mu,
+    };
     let w: &World = world;
     let cx = Cx {
-        law,
         world: w,
         p: Bodies {
             position: &w.particles.position,
@@ -505,14 +568,12 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
             mass: &w.particles.mass,
             material: &w.particles.material,
         },
-        shear_modulus: &s.shear_modulus,
+        laws: &s.laws,
         nm,
-        advance: if forces.evaluations > 0 { forces.drifted } else { 0.0 },
-        friction: law.has_friction(),
+        pairs: consts(law.mu),
+        walls: consts(law.mu_wall),
     };
-    let pairs = &w.neighbours.pairs;
-    let mut energy = 0.0;
-    let mut tally = Tally::new();
+    let pairs = &w.neighbours.pairs[..];
     s.wall.resize(n * nw, WallSlot::default());
 
     // First pair of each particle as i.
@@ -522,185 +583,53 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         for p in pairs {
             s.row[p[0] as usize + 1] += 1;
         }
+        let longest = s.row.iter().copied().max().unwrap_or(0) as usize;
         for a in 0..n {
             s.row[a + 1] += s.row[a];
         }
+        s.touching.clear();
+        s.touching.resize(longest, 0);
         s.row_builds = w.neighbours.builds;
     }
-    if !parallel {
-        let mut out = SerialOut {
-            normal: &mut s.normal,
-            tangential: &mut s.tangential,
-            torque: &mut s.torque,
-            row: &s.row,
-            ps: &mut ps,
-            ph: &mut ph,
-            ws: &mut ws,
-            wh: &mut wh,
-            wall: &mut s.wall,
-            pair_records: &mut pair_records,
-            wall_records: &mut wall_records,
-            force: &mut force,
-            torque_out: &mut torque,
-        };
-        let (e, t) = serial::<FULL>(&cx, &mut out);
-        energy = e;
-        tally = t;
+    let tally = if !parallel {
+        serial::<FULL>(
+            &cx,
+            &mut SerialOut {
+                force: &mut s.force,
+                torque: &mut s.torque,
+                row: &s.row,
+                touching: &mut s.touching,
+                ps: &mut ps,
+                ph: &mut ph,
+                ws: &mut ws,
+                wh: &mut wh,
+                wall: &mut s.wall,
+                pair_records: &mut pair_records,
+                wall_records: &mut wall_records,
+                force_out: &mut force,
+                torque_out: &mut torque,
+            },
+        )
     } else {
-        s.slot.resize(npairs, Slot::default());
-        s.energy.resize(npairs, 0.0);
-        // Pass 1, by chunks of particles i: each pair writes its own slot.
-        let row = &s.row;
-        let chunks = n.div_ceil(CHUNK);
-        let mut work = Vec::with_capacity(chunks);
-        {
-            let (mut ps_r, mut ph_r, mut sl_r, mut en_r) =
-                (&mut ps[..], &mut ph[..], &mut s.slot[..], &mut s.energy[..]);
-            let mut rec_r: &mut [ContactResult] = &mut pair_records[..];
-            for c in 0..chunks {
-                let (a0, a1) = (row[c * CHUNK] as usize, row[((c + 1) * CHUNK).min(n)] as usize);
-                let len = a1 - a0;
-                let (x, y) = std::mem::take(&mut ps_r).split_at_mut(len);
-                ps_r = y;
-                let (hx, hy) = std::mem::take(&mut ph_r).split_at_mut(len);
-                ph_r = hy;
-                let (sx, sy) = std::mem::take(&mut sl_r).split_at_mut(len);
-                sl_r = sy;
-                let (ex, ey) = std::mem::take(&mut en_r).split_at_mut(len);
-                en_r = ey;
-                let (rx, ry) = if FULL {
-                    std::mem::take(&mut rec_r).split_at_mut(len)
-                } else {
-                    (&mut [][..], &mut [][..])
-                };
-                rec_r = ry;
-                work.push((a0, x, hx, sx, ex, rx));
-            }
-        }
-        let tallies: Vec<Tally> = work
-            .into_par_iter()
-            .map(|(k0, ps, ph, slot, en, rec)| {
-                let mut t = Tally::new();
-                let mut spare = ContactResult::default();
-                for q in 0..ps.len() {
-                    let [i, j] = pairs[k0 + q];
-                    let (i, j) = (i as usize, j as usize);
-                    let r = if FULL { &mut rec[q] } else { &mut spare };
-                    match cx.pair::<FULL>(i, j, &ph[q][0], r) {
-                        Some(o) => {
-                            slot[q] = o.slot;
-                            en[q] = o.energy;
-                            t.add(o.state, o.overlap_ratio, i);
-                            ps[q] = o.state;
-                            ph[q] = [o.history, Vec3::zeros()];
-                        }
-                        None => {
-                            en[q] = 0.0;
-                            if ps[q] != ContactState::Open {
-                                ps[q] = ContactState::Open;
-                                ph[q] = [Vec3::zeros(); 2];
-                            }
-                            if FULL {
-                                *r = open();
-                            }
-                        }
-                    }
-                }
-                t
-            })
-            .collect();
-        for t in tallies {
-            tally = tally.then(t);
-        }
-        for e in &s.energy {
-            energy += e;
-        }
-        // Pass 2, by chunks of bodies: gather in incidence (= pair) order, then walls.
-        let (ps, slot) = (&ps, &s.slot);
-        let nb = &w.neighbours;
-        let chunk_walls = CHUNK * nw;
-        let wrec: &mut [ContactResult] = if FULL { &mut wall_records[..] } else { &mut [] };
-        let mut wrec_chunks: Vec<&mut [ContactResult]> = if FULL && nw > 0 {
-            wrec.chunks_mut(chunk_walls).collect()
-        } else {
-            Vec::new()
-        };
-        wrec_chunks.resize_with(chunks, || &mut []);
-        let wsl: Vec<&mut [WallSlot]> = if nw > 0 {
-            s.wall.chunks_mut(chunk_walls).collect()
-        } else {
-            (0..chunks).map(|_| &mut [][..]).collect()
-        };
-        let wst: Vec<&mut [ContactState]> = if nw > 0 {
-            ws.chunks_mut(chunk_walls).collect()
-        } else {
-            (0..chunks).map(|_| &mut [][..]).collect()
-        };
-        let wht: Vec<&mut [[Vec3; 2]]> = if nw > 0 {
-            wh.chunks_mut(chunk_walls).collect()
-        } else {
-            (0..chunks).map(|_| &mut [][..]).collect()
-        };
-        force
-            .par_chunks_mut(CHUNK)
-            .zip(torque.par_chunks_mut(CHUNK))
-            .zip(wsl.into_par_iter().zip(wst).zip(wht).zip(wrec_chunks))
-            .enumerate()
-            .for_each(|(c, ((fo, to), (((wsl, wst), wht), wrec)))| {
-                let mut spare = ContactResult::default();
-                for q in 0..fo.len() {
-                    let a = c * CHUNK + q;
-                    let mut fnorm = w.particles.mass[a] * w.gravity;
-                    let mut ftang = Vec3::zeros();
-                    let mut t = Vec3::zeros();
-                    for (k, side) in nb.incident_or_empty(a) {
-                        if ps[k] != ContactState::Open {
-                            let c = &slot[k];
-                            if side == 0 {
-                                fnorm += c.normal;
-                                ftang += c.tangential;
-                                t += -c.lever_i * c.cross;
-                            } else {
-                                fnorm -= c.normal;
-                                ftang -= c.tangential;
-                                t += -c.lever_j * c.cross;
-                            }
-                        }
-                    }
-                    for wi in 0..nw {
-                        let l = q * nw + wi;
-                        let r = if FULL { &mut wrec[l] } else { &mut spare };
-                        match cx.wall::<FULL>(a, wi, &wht[l][0], r) {
-                            Some((slot, hist, state)) => {
-                                fnorm += slot.normal;
-                                ftang += slot.tangential;
-                                t += -slot.lever * slot.cross;
-                                wsl[l] = slot;
-                                wst[l] = state;
-                                wht[l] = [hist, Vec3::zeros()];
-                            }
-                            None => {
-                                if wst[l] != ContactState::Open {
-                                    wst[l] = ContactState::Open;
-                                    wht[l] = [Vec3::zeros(); 2];
-                                }
-                                if FULL {
-                                    *r = open();
-                                }
-                            }
-                        }
-                    }
-                    fo[q] = fnorm + ftang;
-                    to[q] = t;
-                }
-            });
-    }
+        parallel_passes::<FULL>(
+            &cx,
+            &s.row,
+            &mut s.slot,
+            &mut s.wall,
+            &mut ps,
+            &mut ph,
+            &mut ws,
+            &mut wh,
+            &mut pair_records,
+            &mut wall_records,
+            &mut force,
+            &mut torque,
+        )
+    };
 
-    // Serial reductions in the reference's order: pairs (above), then walls.
+    // Serial reductions over the walls, in (particle, wall) order.
     forces.wall_mech.clear();
-    forces.wall_mech.resize(nw, [Vec3::zeros(); MECHANISMS]);
     forces.wall_total.clear();
-    forces.wall_total.resize(nw, Vec3::zeros());
     for wall in world.walls.iter_mut() {
         wall.force = Vec3::zeros();
         wall.normal_load = 0.0;
@@ -712,30 +641,21 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         wall: 0,
     };
     let mut worst = tally.worst;
-    for i in 0..n {
-        for wi in 0..nw {
-            let c = i * nw + wi;
-            let state = ws[c];
+    let mut energy = tally.energy;
+    if nw > 0 {
+        for (c, &state) in ws.iter().enumerate() {
             if state == ContactState::Open {
                 continue;
             }
             let r = &s.wall[c];
             energy += r.energy;
-            match state {
-                ContactState::Static => counts.static_ += 1,
-                ContactState::Rolling => counts.rolling += 1,
-                _ => counts.sliding += 1,
-            }
+            counts.add(state);
             counts.wall += 1;
-            world.walls[wi].force -= r.force;
-            world.walls[wi].normal_load += r.normal_load;
-            forces.wall_total[wi] += r.force;
-            let m = &mut forces.wall_mech[wi];
-            m[DAMPING] += r.damping_normal;
-            m[DAMPING] += r.tangential_damping;
-            m[bucket(state)] += r.tangential - r.tangential_damping;
+            let wall = &mut world.walls[c % nw];
+            wall.force -= r.force;
+            wall.normal_load += r.normal_load;
             if r.overlap_ratio > worst.0 {
-                worst = (r.overlap_ratio, i);
+                worst = (r.overlap_ratio, c / nw);
             }
         }
     }
@@ -752,10 +672,10 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
 
 /// What the one-thread pass writes.
 struct SerialOut<'a> {
-    normal: &'a mut Vec<Vec3>,
-    tangential: &'a mut Vec<Vec3>,
+    force: &'a mut Vec<Vec3>,
     torque: &'a mut Vec<Vec3>,
     row: &'a [u32],
+    touching: &'a mut [u32],
     ps: &'a mut [ContactState],
     ph: &'a mut [[Vec3; 2]],
     ws: &'a mut [ContactState],
@@ -763,111 +683,438 @@ struct SerialOut<'a> {
     wall: &'a mut [WallSlot],
     pair_records: &'a mut [ContactResult],
     wall_records: &'a mut [ContactResult],
-    force: &'a mut [Vec3],
+    force_out: &'a mut [Vec3],
     torque_out: &'a mut [Vec3],
 }
 
-/// The one-thread pass: particle by particle, its pairs as i (scattering
-/// the j side; the pairs where it is j came earlier, so its pair sums are
-/// complete after its own row, in pair order), then its walls, then its
-/// total. Returns the pairs' energy and tally, in pair order.
-fn serial<const FULL: bool>(cx: &Cx, o: &mut SerialOut) -> (f64, Tally) {
-    // (An AVX2 build of this loop measured no faster: it is bound by the
-    // latency of each contact's sqrt/div chain, not by issue width.)
-    serial_body::<FULL>(cx, o)
+/// A particle's wall contacts: adds them to its sums, writes their slots,
+/// states, histories (and records with `FULL`).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn walls_of<const FULL: bool>(
+    cx: &Cx,
+    i: usize,
+    ws: &mut [ContactState],
+    wh: &mut [[Vec3; 2]],
+    wslot: &mut [WallSlot],
+    rec: &mut [ContactResult],
+    f: &mut Vec3,
+    t: &mut Vec3,
+) {
+    let nw = ws.len();
+    let r = at!(cx.p.radius, i);
+    for wi in 0..nw {
+        match cx.wall(i, wi, &wh[wi][0]) {
+            Some(c) => {
+                let fi = c.force();
+                *f += fi;
+                *t += -c.lever_i * c.cross;
+                wslot[wi] = WallSlot {
+                    force: fi,
+                    normal_load: c.elastic + c.damping,
+                    energy: c.energy,
+                    overlap_ratio: c.overlap / r,
+                };
+                ws[wi] = c.state;
+                wh[wi] = [c.history, Vec3::zeros()];
+                if FULL {
+                    rec[wi] = c.record();
+                }
+            }
+            None => {
+                if ws[wi] != ContactState::Open {
+                    ws[wi] = ContactState::Open;
+                    wh[wi] = [Vec3::zeros(); 2];
+                }
+                if FULL {
+                    rec[wi] = open();
+                }
+            }
+        }
+    }
 }
 
+/// One touching pair's slot and its tally.
 #[inline(always)]
-fn serial_body<const FULL: bool>(cx: &Cx, o: &mut SerialOut) -> (f64, Tally) {
+fn pair_slot(c: &Touch, i: usize, ri: f64, rj: f64, tally: &mut Tally) -> Slot {
+    tally.add(c.state, c.overlap / ri.min(rj), i, c.energy);
+    Slot {
+        force: c.force(),
+        torque_i: -c.lever_i * c.cross,
+        torque_j: -c.lever_j * c.cross,
+    }
+}
+
+/// Up to [`fused_lanes::L`] touching pairs waiting to be computed together.
+struct Batch {
+    lanes: fused_lanes::Lanes,
+    /// Pair index (local to the pass's arrays), i and j of each lane.
+    k: [u32; fused_lanes::L],
+    i: [u32; fused_lanes::L],
+    j: [u32; fused_lanes::L],
+    m: usize,
+}
+
+impl Batch {
+    fn new() -> Self {
+        Batch {
+            lanes: fused_lanes::Lanes::default(),
+            k: [0; fused_lanes::L],
+            i: [0; fused_lanes::L],
+            j: [0; fused_lanes::L],
+            m: 0,
+        }
+    }
+
+    /// Gathers pair (i, j) into the next lane.
+    #[inline(always)]
+    fn push(&mut self, cx: &Cx, k: usize, i: usize, j: usize, xi: Vec3, hist: &Vec3) {
+        let (l, b, p) = (self.m, &mut self.lanes, &cx.p);
+        let put = |a: &mut [[f64; fused_lanes::L]; 3], v: Vec3| {
+            a[0][l] = v.x;
+            a[1][l] = v.y;
+            a[2][l] = v.z;
+        };
+        put(&mut b.d, xi - at!(p.position, j));
+        put(&mut b.vrel, at!(p.velocity, i) - at!(p.velocity, j));
+        put(&mut b.wi, at!(p.angular_velocity, i));
+        put(&mut b.wj, at!(p.angular_velocity, j));
+        put(&mut b.hist, *hist);
+        b.ri[l] = at!(p.radius, i);
+        b.rj[l] = at!(p.radius, j);
+        b.mi[l] = at!(p.mass, i);
+        b.mj[l] = at!(p.mass, j);
+        let law = cx.law_of(at!(p.material, i) as usize, at!(p.material, j) as usize);
+        for (q, x) in law.into_iter().enumerate() {
+            b.law[q][l] = x;
+        }
+        self.k[l] = k as u32;
+        self.i[l] = i as u32;
+        self.j[l] = j as u32;
+        self.m += 1;
+    }
+
+    /// Computes the batch (lanes past `m` copy lane 0) and hands each pair,
+    /// in order, to `apply(k, i, j, slot, state, history, tally)`.
+    #[inline(always)]
+    fn flush(
+        &mut self,
+        cx: &Cx,
+        tally: &mut Tally,
+        mut apply: impl FnMut(usize, usize, usize, &Slot, ContactState, Vec3),
+    ) {
+        let m = self.m;
+        if m == 0 {
+            return;
+        }
+        let b = &mut self.lanes;
+        for l in m..fused_lanes::L {
+            for q in 0..3 {
+                b.d[q][l] = b.d[q][0];
+                b.vrel[q][l] = b.vrel[q][0];
+                b.wi[q][l] = b.wi[q][0];
+                b.wj[q][l] = b.wj[q][0];
+                b.hist[q][l] = b.hist[q][0];
+            }
+            for q in 0..4 {
+                b.law[q][l] = b.law[q][0];
+            }
+            b.ri[l] = b.ri[0];
+            b.rj[l] = b.rj[0];
+            b.mi[l] = b.mi[0];
+            b.mj[l] = b.mj[0];
+        }
+        b.run(&cx.pairs);
+        let g = |a: &[[f64; fused_lanes::L]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
+        for l in 0..m {
+            let state = if !cx.pairs.friction || !b.sticks[l] {
+                ContactState::Sliding
+            } else {
+                ContactState::Static
+            };
+            let i = self.i[l] as usize;
+            tally.add(state, b.overlap_ratio[l], i, b.energy[l]);
+            let slot = Slot {
+                force: g(&b.force, l),
+                torque_i: g(&b.torque_i, l),
+                torque_j: g(&b.torque_j, l),
+            };
+            apply(
+                self.k[l] as usize,
+                i,
+                self.j[l] as usize,
+                &slot,
+                state,
+                g(&b.history, l),
+            );
+        }
+        self.m = 0;
+    }
+}
+
+/// Pass 1 over rows `i0..i1`: each touching pair's contribution, in pair
+/// order, to `sink(k, i, j, slot)`; its state and history into `ps`, `ph`
+/// (indexed from the rows' first pair `kb`, as `rec`). Returns the tally.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn pairs_pass<const FULL: bool>(
+    cx: &Cx,
+    i0: usize,
+    i1: usize,
+    row: &[u32],
+    kb: usize,
+    ps: &mut [ContactState],
+    ph: &mut [[Vec3; 2]],
+    rec: &mut [ContactResult],
+    touching: &mut [u32],
+    mut sink: impl FnMut(usize, usize, usize, &Slot),
+) -> Tally {
+    let pairs = &cx.world.neighbours.pairs[kb..];
+    let radius = cx.p.radius;
+    let mut tally = Tally::new();
+    let mut batch = Batch::new();
+    for i in i0..i1 {
+        let (k0, k1) = (row[i] as usize - kb, row[i + 1] as usize - kb);
+        let m = cx.touching_of_row::<FULL>(i, k0, k1, pairs, ps, ph, rec, touching);
+        let xi = at!(cx.p.position, i);
+        for q in 0..m {
+            let k = at!(touching, q) as usize;
+            let j = at!(pairs, k)[1] as usize;
+            if FULL {
+                // One at a time, with the full record (same bits as a lane).
+                let c = cx.pair(i, j, xi - at!(cx.p.position, j), &ph[k][0]);
+                let sl = pair_slot(&c, i, at!(radius, i), at!(radius, j), &mut tally);
+                sink(k, i, j, &sl);
+                ps[k] = c.state;
+                ph[k] = [c.history, Vec3::zeros()];
+                rec[k] = c.record();
+            } else {
+                batch.push(cx, k, i, j, xi, &ph[k][0]);
+                if batch.m == fused_lanes::L {
+                    batch.flush(cx, &mut tally, |k, i, j, sl, state, hist| {
+                        sink(k, i, j, sl);
+                        ps[k] = state;
+                        ph[k] = [hist, Vec3::zeros()];
+                    });
+                }
+            }
+        }
+    }
+    batch.flush(cx, &mut tally, |k, i, j, sl, state, hist| {
+        sink(k, i, j, sl);
+        ps[k] = state;
+        ph[k] = [hist, Vec3::zeros()];
+    });
+    tally
+}
+
+/// The one-thread passes. Pass 1: the pairs, by chunks of rows, each pair
+/// scattered into its two bodies' sums (in pair order: a body's sum is
+/// m g, then its pairs in pair order). Pass 2: each body's walls, then its
+/// total. Returns the pairs' tally, in pair order.
+fn serial<const FULL: bool>(cx: &Cx, o: &mut SerialOut) -> Tally {
+    let w = cx.world;
+    let n = w.particles.len();
+    let nw = w.walls.len();
+    let (fsum, tsum) = (&mut *o.force, &mut *o.torque);
+    fsum.clear();
+    fsum.extend(w.particles.mass.iter().map(|m| *m * w.gravity));
+    tsum.clear();
+    tsum.resize(n, Vec3::zeros());
+    let npairs = w.neighbours.pairs.len();
+    let (ps, ph) = (&mut o.ps[..npairs], &mut o.ph[..npairs]);
+    let row = &o.row[..n + 1];
+    let rec: &mut [ContactResult] = if FULL { &mut o.pair_records[..npairs] } else { &mut [] };
+    let mut total = Tally::new();
+    for c in 0..n.div_ceil(CHUNK) {
+        // Tallies by chunks of rows, as the parallel pass.
+        let t = pairs_pass::<FULL>(
+            cx,
+            c * CHUNK,
+            ((c + 1) * CHUNK).min(n),
+            row,
+            0,
+            ps,
+            ph,
+            rec,
+            o.touching,
+            |_, i, j, sl| {
+                // SAFETY: i < j < n (check_pairs) and both sums have n entries.
+                unsafe {
+                    *fsum.get_unchecked_mut(i) += sl.force;
+                    *tsum.get_unchecked_mut(i) += sl.torque_i;
+                    *fsum.get_unchecked_mut(j) -= sl.force;
+                    *tsum.get_unchecked_mut(j) += sl.torque_j;
+                }
+            },
+        );
+        total = total.then(t);
+    }
+    let (ws, wh, wslot) = (&mut o.ws[..n * nw], &mut o.wh[..n * nw], &mut o.wall[..n * nw]);
+    let (force, torque) = (&mut o.force_out[..n], &mut o.torque_out[..n]);
+    for i in 0..n {
+        let (mut f_i, mut t_i) = (fsum[i], tsum[i]);
+        if nw > 0 {
+            let c = i * nw;
+            let rec: &mut [ContactResult] = if FULL { &mut o.wall_records[c..c + nw] } else { &mut [] };
+            walls_of::<FULL>(
+                cx,
+                i,
+                &mut ws[c..c + nw],
+                &mut wh[c..c + nw],
+                &mut wslot[c..c + nw],
+                rec,
+                &mut f_i,
+                &mut t_i,
+            );
+        }
+        force[i] = f_i;
+        torque[i] = t_i;
+    }
+    total
+}
+
+/// Several threads. Pass 1, by chunks of particles i: each touching pair
+/// writes its own slot, state and history. Pass 2, by chunks of bodies:
+/// the same sums as [`serial`], gathered through the incidence list in
+/// pair order, then the walls.
+#[allow(clippy::too_many_arguments)]
+fn parallel_passes<const FULL: bool>(
+    cx: &Cx,
+    row: &[u32],
+    slot: &mut Vec<Slot>,
+    wall: &mut [WallSlot],
+    ps: &mut [ContactState],
+    ph: &mut [[Vec3; 2]],
+    ws: &mut [ContactState],
+    wh: &mut [[Vec3; 2]],
+    pair_records: &mut [ContactResult],
+    wall_records: &mut [ContactResult],
+    force: &mut [Vec3],
+    torque: &mut [Vec3],
+) -> Tally {
     let w = cx.world;
     let n = w.particles.len();
     let nw = w.walls.len();
     let pairs = &w.neighbours.pairs[..];
-    let (fnorm, ftang, torq) = (&mut *o.normal, &mut *o.tangential, &mut *o.torque);
-    fnorm.clear();
-    fnorm.extend(w.particles.mass.iter().map(|m| *m * w.gravity));
-    ftang.clear();
-    ftang.resize(n, Vec3::zeros());
-    torq.clear();
-    torq.resize(n, Vec3::zeros());
-    let npairs = pairs.len();
-    let (ps, ph) = (&mut o.ps[..npairs], &mut o.ph[..npairs]);
-    let (ws, wh, wslot) = (&mut o.ws[..n * nw], &mut o.wh[..n * nw], &mut o.wall[..n * nw]);
-    let (force, torque) = (&mut o.force[..n], &mut o.torque_out[..n]);
-    let row = &o.row[..n + 1];
-    // Written instead of a record when records are off (never, in fact: FULL is false then).
-    let mut spare = ContactResult::default();
-    let mut energy = 0.0;
-    let mut tally = Tally::new();
-    for i in 0..n {
-        let (mut fn_i, mut ft_i, mut t_i) = (fnorm[i], ftang[i], torq[i]);
-        for k in row[i] as usize..row[i + 1] as usize {
-            let j = pairs[k][1] as usize;
-            let rec = if FULL { &mut o.pair_records[k] } else { &mut spare };
-            match cx.pair::<FULL>(i, j, &ph[k][0], rec) {
-                Some(c) => {
-                    let sl = &c.slot;
-                    fn_i += sl.normal;
-                    ft_i += sl.tangential;
-                    t_i += -sl.lever_i * sl.cross;
-                    // SAFETY: i < j < n (check_pairs) and the three arrays have n entries.
-                    unsafe {
-                        *fnorm.get_unchecked_mut(j) -= sl.normal;
-                        *ftang.get_unchecked_mut(j) -= sl.tangential;
-                        *torq.get_unchecked_mut(j) += -sl.lever_j * sl.cross;
-                    }
-                    energy += c.energy;
-                    tally.add(c.state, c.overlap_ratio, i);
-                    ps[k] = c.state;
-                    ph[k] = [c.history, Vec3::zeros()];
-                }
-                None => {
-                    // An open pair's history is already zero.
+    slot.resize(pairs.len(), Slot::default());
+    let chunks = n.div_ceil(CHUNK);
+    let longest = row.windows(2).map(|r| r[1] - r[0]).max().unwrap_or(0) as usize;
+    // Split the per-pair arrays at the chunks' first pairs.
+    let mut work = Vec::with_capacity(chunks);
+    {
+        let (mut ps_r, mut ph_r, mut sl_r) = (&mut *ps, &mut *ph, &mut slot[..]);
+        let mut rec_r: &mut [ContactResult] = &mut *pair_records;
+        for c in 0..chunks {
+            let (a0, a1) = (row[c * CHUNK] as usize, row[((c + 1) * CHUNK).min(n)] as usize);
+            let len = a1 - a0;
+            let (x, y) = std::mem::take(&mut ps_r).split_at_mut(len);
+            ps_r = y;
+            let (hx, hy) = std::mem::take(&mut ph_r).split_at_mut(len);
+            ph_r = hy;
+            let (sx, sy) = std::mem::take(&mut sl_r).split_at_mut(len);
+            sl_r = sy;
+            let (rx, ry) = if FULL {
+                std::mem::take(&mut rec_r).split_at_mut(len)
+            } else {
+                (&mut [][..], &mut [][..])
+            };
+            rec_r = ry;
+            work.push((c, a0, x, hx, sx, rx));
+        }
+    }
+    let tallies: Vec<Tally> = work
+        .into_par_iter()
+        .map(|(c, k0, ps, ph, slot, rec)| {
+            let mut touching = vec![0u32; longest];
+            pairs_pass::<FULL>(
+                cx,
+                c * CHUNK,
+                ((c + 1) * CHUNK).min(n),
+                row,
+                k0,
+                ps,
+                ph,
+                rec,
+                &mut touching,
+                |k, _, _, sl| slot[k] = *sl,
+            )
+        })
+        .collect();
+    let tally = tallies.into_iter().fold(Tally::new(), Tally::then);
+    // Pass 2, by chunks of bodies: gather in incidence (= pair) order, then walls.
+    let (ps, slot): (&[ContactState], &[Slot]) = (ps, slot);
+    let nb = &w.neighbours;
+    let cw = CHUNK * nw;
+    let mut wrec: Vec<&mut [ContactResult]> = if FULL && nw > 0 {
+        wall_records.chunks_mut(cw).collect()
+    } else {
+        Vec::new()
+    };
+    wrec.resize_with(chunks, || &mut []);
+    let pieces = |len: usize| -> Vec<std::ops::Range<usize>> {
+        (0..chunks)
+            .map(|c| (c * cw).min(len)..((c + 1) * cw).min(len))
+            .collect()
+    };
+    let ranges = pieces(n * nw);
+    let mut wsl: Vec<&mut [WallSlot]> = Vec::with_capacity(chunks);
+    let mut wst: Vec<&mut [ContactState]> = Vec::with_capacity(chunks);
+    let mut wht: Vec<&mut [[Vec3; 2]]> = Vec::with_capacity(chunks);
+    {
+        let (mut a, mut b, mut d) = (wall, ws, wh);
+        for r in &ranges {
+            let len = r.end - r.start;
+            let (x, y) = std::mem::take(&mut a).split_at_mut(len);
+            a = y;
+            wsl.push(x);
+            let (x, y) = std::mem::take(&mut b).split_at_mut(len);
+            b = y;
+            wst.push(x);
+            let (x, y) = std::mem::take(&mut d).split_at_mut(len);
+            d = y;
+            wht.push(x);
+        }
+    }
+    force
+        .par_chunks_mut(CHUNK)
+        .zip(torque.par_chunks_mut(CHUNK))
+        .zip(wsl.into_par_iter().zip(wst).zip(wht).zip(wrec))
+        .enumerate()
+        .for_each(|(c, ((fo, to), (((wsl, wst), wht), wrec)))| {
+            for q in 0..fo.len() {
+                let a = c * CHUNK + q;
+                let mut f = w.particles.mass[a] * w.gravity;
+                let mut t = Vec3::zeros();
+                for (k, side) in nb.incident_or_empty(a) {
                     if ps[k] != ContactState::Open {
-                        ps[k] = ContactState::Open;
-                        ph[k] = [Vec3::zeros(); 2];
-                    }
-                    if FULL {
-                        *rec = open();
+                        let sl = &slot[k];
+                        if side == 0 {
+                            f += sl.force;
+                            t += sl.torque_i;
+                        } else {
+                            f -= sl.force;
+                            t += sl.torque_j;
+                        }
                     }
                 }
+                if nw > 0 {
+                    let l = q * nw;
+                    let rec: &mut [ContactResult] = if FULL { &mut wrec[l..l + nw] } else { &mut [] };
+                    walls_of::<FULL>(
+                        cx,
+                        a,
+                        &mut wst[l..l + nw],
+                        &mut wht[l..l + nw],
+                        &mut wsl[l..l + nw],
+                        rec,
+                        &mut f,
+                        &mut t,
+                    );
+                }
+                fo[q] = f;
+                to[q] = t;
             }
-        }
-        for wi in 0..nw {
-            let c = i * nw + wi;
-            let rec = if FULL { &mut o.wall_records[c] } else { &mut spare };
-            match cx.wall::<FULL>(i, wi, &wh[c][0], rec) {
-                Some((slot, hist, state)) => {
-                    fn_i += slot.normal;
-                    ft_i += slot.tangential;
-                    t_i += -slot.lever * slot.cross;
-                    wslot[c] = slot;
-                    ws[c] = state;
-                    wh[c] = [hist, Vec3::zeros()];
-                }
-                None => {
-                    if ws[c] != ContactState::Open {
-                        ws[c] = ContactState::Open;
-                        wh[c] = [Vec3::zeros(); 2];
-                    }
-                    if FULL {
-                        *rec = open();
-                    }
-                }
-            }
-        }
-        force[i] = fn_i + ft_i;
-        torque[i] = t_i;
-    }
-    (energy, tally)
-}
-
-/// Ledger bucket of the tangential terms of a contact in state `s`.
-#[inline]
-fn bucket(s: ContactState) -> usize {
-    match s {
-        ContactState::Static => STATIC,
-        ContactState::Rolling => ROLLING,
-        _ => SLIDING,
-    }
+        });
+    tally
 }

@@ -14,6 +14,7 @@ pub mod error;
 pub mod fit;
 pub mod forces;
 pub mod fused;
+pub(crate) mod fused_lanes;
 pub mod integrate;
 pub mod material;
 pub mod neighbours;

@@ -1,15 +1,33 @@
-//! The fused `hertz_history` force stage (`src/fused.rs`) against the
-//! reference stage (`src/forces.rs`): same forces, torques, contact states,
-//! histories, energies and trajectories, bit for bit, on the settle-cylinder
-//! scene (the peers' positions, N = 4893) for 1 and 2 threads, with and
-//! without the full per-contact records.
+//! The fused `hertz_history` force stage (`src/fused.rs`, `src/fused_lanes.rs`)
+//! against the reference stage (`src/forces.rs`) on the settle-cylinder
+//! scene (the peers' positions, N = 4893):
+//! - from the same states (taken along a reference trajectory with
+//!   thousands of sticking and sliding contacts), one evaluation of each
+//!   gives the same contact states and the same forces, torques, histories,
+//!   energy and wall loads to round-off (the fused stage arranges the
+//!   algebra differently, so not bit for bit);
+//! - the fused stage is bit-identical to itself on 1 and 2 threads, with
+//!   and without the full per-contact records (which compute the pairs one
+//!   at a time instead of in SIMD lanes). That every SIMD width gives the
+//!   same bits is a unit test of `src/fused_lanes.rs`.
 
 use granudem::bench::throughput;
+use granudem::contact::ContactState;
+use granudem::particles::Vec3;
 use granudem::step::Stepper;
 use granudem::world::World;
 
-/// Runs `steps` steps; `fused` picks the stage, `full` the per-contact records.
-fn run(layers: usize, steps: u64, fused: bool, full: bool, threads: usize) -> (World, Stepper, usize) {
+/// Runs `steps` steps; `fused` picks the stage, `full` the per-contact
+/// records; `snap` is called every `every` steps with the state.
+fn run_with(
+    layers: usize,
+    steps: u64,
+    fused: bool,
+    full: bool,
+    threads: usize,
+    every: u64,
+    mut snap: impl FnMut(&World, &Stepper) + Send,
+) -> (World, Stepper, usize) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let p = throughput::positions(1, layers);
@@ -19,20 +37,28 @@ fn run(layers: usize, steps: u64, fused: bool, full: bool, threads: usize) -> (W
         st.forces.fused.full_results = full;
         st.prime(&mut w).unwrap();
         let mut most = 0;
-        for _ in 0..steps {
+        for s in 1..=steps {
             st.step(&mut w).unwrap();
             most = most.max(st.forces.counts.total());
+            if s % every == 0 {
+                snap(&w, &st);
+            }
         }
         (w, st, most)
     })
 }
 
-fn bits(v: &[nalgebra::Vector3<f64>]) -> Vec<[u64; 3]> {
+fn run(layers: usize, steps: u64, fused: bool, full: bool, threads: usize) -> (World, Stepper, usize) {
+    run_with(layers, steps, fused, full, threads, u64::MAX, |_, _| {})
+}
+
+fn bits(v: &[Vec3]) -> Vec<[u64; 3]> {
     v.iter()
         .map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
         .collect()
 }
 
+/// Bit-identity of two runs of the fused stage.
 fn assert_same(a: &(World, Stepper, usize), b: &(World, Stepper, usize), what: &str) {
     let (wa, sa, _) = a;
     let (wb, sb, _) = b;
@@ -80,37 +106,111 @@ fn assert_same(a: &(World, Stepper, usize), b: &(World, Stepper, usize), what: &
     }
 }
 
-#[test]
-fn fused_stage_is_bit_identical_to_the_reference_stage() {
-    // 1500 steps: the bottom layers hit the floor and each other (thousands
-    // of contacts, sticking and sliding, several neighbour rebuilds).
-    let steps = 1500;
-    let reference = run(21, steps, false, true, 1);
-    assert!(reference.2 > 1000, "at most {} contacts", reference.2);
-    assert!(
-        reference.1.forces.counts.static_ > 0 && reference.1.forces.counts.sliding > 0,
-        "{:?}",
-        reference.1.forces.counts
-    );
-    assert!(reference.0.neighbours.builds > 1);
-    let fused = run(21, steps, true, true, 1);
-    assert_same(&reference, &fused, "fused, 1 thread");
-    // Per-contact records too.
-    for (k, (a, b)) in reference.1.forces.pair.iter().zip(&fused.1.forces.pair).enumerate() {
-        assert_eq!(a.touching(), b.touching(), "pair {k}");
-        if a.touching() {
-            assert_eq!(
-                bits(&[a.force(), a.normal, a.history]),
-                bits(&[b.force(), b.normal, b.history]),
-                "pair {k}"
-            );
-            assert_eq!(a.energy.to_bits(), b.energy.to_bits(), "pair {k}");
-        }
+/// Largest |a − b| over the largest |a|, of two lists of vectors.
+fn rel(a: &[Vec3], b: &[Vec3]) -> f64 {
+    let scale = a.iter().map(|x| x.norm()).fold(0.0, f64::max);
+    let err = a.iter().zip(b).map(|(x, y)| (x - y).norm()).fold(0.0, f64::max);
+    if err == 0.0 {
+        0.0
+    } else {
+        err / scale
     }
-    let compact = run(21, steps, true, false, 1);
-    assert_same(&reference, &compact, "fused without records, 1 thread");
+}
+
+/// One evaluation of each stage from the same state.
+fn compare_one_evaluation(w: &World, st: &Stepper, tol: f64) -> usize {
+    let eval = |fused: bool| {
+        let (mut w, mut st) = (w.clone(), st.clone());
+        st.forces.fused.enabled = fused;
+        st.forces.fused.full_results = true;
+        let dt = w.dt;
+        st.forces.evaluate(&mut w, dt).unwrap();
+        (w, st)
+    };
+    let (wr, sr) = eval(false);
+    let (wf, sf) = eval(true);
+    assert_eq!(wr.pair_state, wf.pair_state, "pair states");
+    assert_eq!(wr.wall_state, wf.wall_state, "wall states");
+    assert_eq!(sr.forces.counts, sf.forces.counts);
+    let e = [
+        ("forces", rel(&wr.particles.force, &wf.particles.force)),
+        ("torques", rel(&wr.particles.torque, &wf.particles.torque)),
+        (
+            "pair histories",
+            rel(
+                &wr.pair_history.iter().map(|h| h[0]).collect::<Vec<_>>(),
+                &wf.pair_history.iter().map(|h| h[0]).collect::<Vec<_>>(),
+            ),
+        ),
+        (
+            "wall histories",
+            rel(
+                &wr.wall_history.iter().map(|h| h[0]).collect::<Vec<_>>(),
+                &wf.wall_history.iter().map(|h| h[0]).collect::<Vec<_>>(),
+            ),
+        ),
+        (
+            "wall forces",
+            rel(
+                &wr.walls.iter().map(|x| x.force).collect::<Vec<_>>(),
+                &wf.walls.iter().map(|x| x.force).collect::<Vec<_>>(),
+            ),
+        ),
+        (
+            "energy",
+            rel(
+                &[Vec3::x() * sr.forces.elastic_energy],
+                &[Vec3::x() * sf.forces.elastic_energy],
+            ),
+        ),
+        (
+            "worst overlap",
+            rel(
+                &[Vec3::x() * sr.forces.max_overlap.0],
+                &[Vec3::x() * sf.forces.max_overlap.0],
+            ),
+        ),
+    ];
+    for (what, err) in e {
+        eprintln!("{what}: {err:.2e}");
+        assert!(err <= tol, "{what}: relative difference {err:.3e} > {tol:.0e}");
+    }
+    sr.forces.counts.total()
+}
+
+#[test]
+fn fused_stage_agrees_with_the_reference_stage_to_round_off() {
+    // 3000 steps: the bottom layers hit the floor and each other (thousands
+    // of contacts, sticking and sliding, several neighbour rebuilds).
+    let mut checked = Vec::new();
+    let reference = run_with(21, 3000, false, true, 1, 600, |w, st| {
+        checked.push(compare_one_evaluation(w, st, 1e-12));
+        let c = st.forces.counts;
+        checked.push(c.static_.min(c.sliding));
+    });
+    assert!(reference.2 > 1000, "at most {} contacts", reference.2);
+    assert!(reference.0.neighbours.builds > 1);
+    assert_eq!(checked.len(), 10);
+    // The last states compared had thousands of contacts, both sticking and sliding.
+    assert!(checked[8] > 1000 && checked[9] > 0, "{checked:?}");
+    let c = reference.1.forces.counts;
+    assert!(c.static_ > 0 && c.sliding > 0, "{c:?}");
+    assert!(reference.0.pair_state.iter().any(|s| *s == ContactState::Static));
+}
+
+#[test]
+fn fused_stage_is_bit_identical_on_any_thread_count_with_or_without_records() {
+    let steps = 1500;
+    let one = run(21, steps, true, false, 1);
+    assert!(one.2 > 1000, "at most {} contacts", one.2);
+    let full = run(21, steps, true, true, 1);
+    assert_same(&one, &full, "records on, 1 thread");
     let two = run(21, steps, true, false, 2);
-    assert_same(&reference, &two, "fused, 2 threads");
+    assert_same(&one, &two, "2 threads");
     let two_full = run(21, steps, true, true, 2);
-    assert_same(&reference, &two_full, "fused with records, 2 threads");
+    assert_same(&one, &two_full, "records on, 2 threads");
+    // The per-contact records are those of the reference's layout.
+    for (k, r) in full.1.forces.pair.iter().enumerate() {
+        assert_eq!(r.touching(), full.0.pair_state[k] != ContactState::Open, "pair {k}");
+    }
 }

@@ -37,12 +37,20 @@ pub fn command(quick: bool, out: &Path, quiet: bool) -> crate::Result<()> {
         accuracy_cost::figure(&records)?.as_bytes(),
     )?;
     // Throughput benchmark (§P1).
-    let rows = throughput::measure(quick, &out.join("peers"), |line| {
-        if !quiet {
-            eprintln!("bench: {line}");
-        }
-    })?;
-    crate::run::write_atomic(&out.join("throughput.csv"), throughput::csv(&rows).as_bytes())?;
+    // throughput.csv is rewritten after each block of rows: a failure late
+    // in the run keeps what was measured before it.
+    let csv_path = out.join("throughput.csv");
+    let rows = throughput::measure(
+        quick,
+        &out.join("peers"),
+        |line| {
+            if !quiet {
+                eprintln!("bench: {line}");
+            }
+        },
+        |rows| crate::run::write_atomic(&csv_path, throughput::csv(rows).as_bytes()),
+    )?;
+    crate::run::write_atomic(&csv_path, throughput::csv(&rows).as_bytes())?;
     if !quiet {
         println!("{}", throughput::table(&rows));
         if let Some(b) = throughput::scaling_exponent(&rows) {

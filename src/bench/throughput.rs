@@ -526,8 +526,16 @@ pub fn fingerprint(w: &World) -> u64 {
 /// scaling up to 1e5. Full: N = 4893 and 20038, 40000 falling + 20000 settled
 /// steps, 1 and 2 threads at N = 20038 (with a bit-identity check), peers on
 /// the same N and steps, §P3 table, scaling 1e3–1e6.
-pub fn measure(quick: bool, work: &Path, log: impl Fn(&str)) -> Result<Vec<Row>> {
+///
+/// `save` receives the rows measured so far (ratios filled) after each
+/// block, so that a late failure loses nothing already measured.
+pub fn measure(quick: bool, work: &Path, log: impl Fn(&str), save: impl Fn(&[Row]) -> Result<()>) -> Result<Vec<Row>> {
     let mut rows = Vec::new();
+    let partial = |rows: &[Row]| {
+        let mut r = rows.to_vec();
+        fill_ratios(&mut r);
+        save(&r)
+    };
     let peers: Vec<Peer> = [Peer::Liggghts, Peer::Lammps]
         .into_iter()
         .filter(|p| p.installed())
@@ -559,6 +567,7 @@ pub fn measure(quick: bool, work: &Path, log: impl Fn(&str)) -> Result<Vec<Row>>
             let (r, w) = run_ours("settle_cylinder", &particles, &phases, t, false, |_| {})?;
             prints.push((t, fingerprint(&w)));
             rows.extend(r);
+            partial(&rows)?;
         }
         if prints.len() > 1 {
             let same = prints.iter().all(|p| p.1 == prints[0].1);
@@ -585,6 +594,7 @@ pub fn measure(quick: bool, work: &Path, log: impl Fn(&str)) -> Result<Vec<Row>>
                 Ok(r) => rows.extend(r),
                 Err(e) => log(&format!("{} failed: {e}", p.name())),
             }
+            partial(&rows)?;
         }
     }
     if peers.len() < 2 || quick {
@@ -599,7 +609,9 @@ pub fn measure(quick: bool, work: &Path, log: impl Fn(&str)) -> Result<Vec<Row>>
         rows.extend(stored);
     }
     fill_ratios(&mut rows);
+    partial(&rows)?;
     rows.extend(p3_rows(quick, &log)?);
+    partial(&rows)?;
     // Scaling in N: the first steps of taller lattices (O(N) neighbour
     // search, contacts, integration).
     let layers: &[usize] = if quick { &[4, 43, 429] } else { &[4, 43, 429, 4292] };
@@ -616,6 +628,7 @@ pub fn measure(quick: bool, work: &Path, log: impl Fn(&str)) -> Result<Vec<Row>>
             |_| {},
         )?;
         rows.append(&mut r);
+        partial(&rows)?;
     }
     Ok(rows)
 }

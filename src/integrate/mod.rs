@@ -79,7 +79,7 @@ pub fn kick(world: &mut World, forces: &Forces, tau: f64) {
             *w += t * (tau / i);
         }
     };
-    if p.len() >= PARALLEL_MIN {
+    if p.len() >= PARALLEL_MIN && rayon::current_num_threads() > 1 {
         p.velocity
             .par_iter_mut()
             .zip(p.angular_velocity.par_iter_mut())
@@ -110,7 +110,7 @@ pub fn drift(world: &mut World, forces: &mut Forces, tau: f64) {
             *q = omelyan_quaternion::advance(q, w, tau);
         }
     };
-    if p.len() >= PARALLEL_MIN {
+    if p.len() >= PARALLEL_MIN && rayon::current_num_threads() > 1 {
         p.position
             .par_iter_mut()
             .zip(p.orientation.par_iter_mut())

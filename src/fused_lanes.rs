@@ -1,0 +1,363 @@
+//! The `hertz_history` contact law (SPEC §M9, LIGGGHTS `model hertz
+//! tangential history`; physics in [`crate::contact::hertz_mindlin_liggghts`]
+//! and [`crate::contact::cundall_strack_1979`]) written on plain numbers,
+//! for the fused stage ([`crate::fused`]), several contacts at once.
+//!
+//! [`core`] is one contact after its geometry; [`pair`] adds a pair's
+//! geometry. Both are branch-free (the Coulomb cap is a select), so a loop
+//! of them over [`L`] independent contacts ([`Lanes::run`]) compiles to
+//! SIMD code: each lane performs the same IEEE operations in the same
+//! order as the scalar call, hence the same bits (no fused multiply–add is
+//! enabled). The SIMD width is picked at run time (AVX-512, AVX2, or the
+//! baseline's SSE2); the results do not depend on it.
+//!
+//! Why lanes: a touching contact's critical path is a chain of three square
+//! roots and a division (|d|, √(R*h), √(m*√(R*h)), 1/|d|) of about 70
+//! cycles of latency; one contact at a time leaves the divider idle most of
+//! that time. Eight contacts share one chain.
+
+/// Contacts per batch.
+pub(crate) const L: usize = 8;
+
+/// Constants of the law for one pair of materials and the evaluation.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Consts {
+    /// Time since the last evaluation, by which the spring advances, s.
+    pub advance: f64,
+    /// Tangential terms on (μ > 0 for these contacts).
+    pub friction: bool,
+    /// LIGGGHTS `limitForce`: total normal force ≥ 0.
+    pub limit: bool,
+    /// μ of these contacts.
+    pub mu: f64,
+}
+
+/// One contact's result.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Out {
+    pub elastic: f64,
+    pub damping: f64,
+    /// Tangential force on i (spring, capped, plus damping), N.
+    pub tangential: [f64; 3],
+    pub tangential_damping: [f64; 3],
+    /// New spring displacement ξ, m.
+    pub history: [f64; 3],
+    /// Whether the spring sticks (else it slides, or there is no friction).
+    pub sticks: bool,
+    /// n̂ × F^t.
+    pub cross: [f64; 3],
+    /// Elastic energy (2/5) k_n h², J.
+    pub energy: f64,
+}
+
+#[inline(always)]
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline(always)]
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// One contact of overlap `h` > 0 along the unit normal `n` (from j or the
+/// wall to i): `vrel` = v_i − v_j, `spin` = R'_i ω_i + R'_j ω_j, `hist` the
+/// spring ξ of the last evaluation; `law` = (k_n/a, c_n, k_t/a, c_t) of
+/// the material pair (see `fused::PairLaw`).
+///
+/// F^n = k_n h − γ_n v_n, k_n = (4/3)E* a, a = √(R* h), γ_n = c_n √(m* a);
+/// ξ ← ξ + v_t Δt projected on the tangent plane, F^t = −k_t ξ with
+/// k_t = 8G* a, capped at μ|F^n| (then ξ = −F^t/k_t, sliding), else
+/// F^t − γ_t v_t with γ_t = c_t √(m* a).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn core(
+    n: [f64; 3],
+    h: f64,
+    r_star: f64,
+    m_star: f64,
+    vrel: [f64; 3],
+    spin: [f64; 3],
+    hist: [f64; 3],
+    law: [f64; 4],
+    c: &Consts,
+) -> Out {
+    let [kn, cn, kt, ct] = law;
+    let a = (r_star * h).sqrt();
+    let s = (m_star * a).sqrt();
+    let vn = dot(vrel, n);
+    let elastic = kn * a * h;
+    let d0 = -(cn * s) * vn;
+    let damping = if c.limit && elastic + d0 < 0.0 { -elastic } else { d0 };
+    let mut o = Out {
+        elastic,
+        damping,
+        energy: 0.4 * elastic * h,
+        ..Default::default()
+    };
+    if c.friction {
+        let w = cross(spin, n);
+        let rel = [vrel[0] - w[0], vrel[1] - w[1], vrel[2] - w[2]];
+        let rn = dot(rel, n);
+        let slip = [rel[0] - rn * n[0], rel[1] - rn * n[1], rel[2] - rn * n[2]];
+        let xa = [
+            hist[0] + slip[0] * c.advance,
+            hist[1] + slip[1] * c.advance,
+            hist[2] + slip[2] * c.advance,
+        ];
+        let xn = dot(xa, n);
+        let xi = [xa[0] - xn * n[0], xa[1] - xn * n[1], xa[2] - xn * n[2]];
+        let k = -(kt * a);
+        let f = [k * xi[0], k * xi[1], k * xi[2]];
+        let cap = c.mu * (elastic + damping).abs();
+        let f2 = dot(f, f);
+        let slides = f2 > cap * cap;
+        let ratio = cap / f2.sqrt();
+        let g = -(ct * s);
+        let td = [g * slip[0], g * slip[1], g * slip[2]];
+        for q in 0..3 {
+            o.history[q] = if slides { xi[q] * ratio } else { xi[q] };
+            o.tangential[q] = if slides { f[q] * ratio } else { f[q] + td[q] };
+            o.tangential_damping[q] = if slides { 0.0 } else { td[q] };
+        }
+        o.sticks = !slides;
+    }
+    o.cross = cross(n, o.tangential);
+    o
+}
+
+/// A touching pair's geometry and [`core`]: `d` = x_i − x_j with
+/// |d|² = `dist2` < (R_i + R_j)². Returns the normal, the overlap, the
+/// levers R'_i = R_i − h/2 and R'_j, and the law's result.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn pair(
+    d: [f64; 3],
+    dist2: f64,
+    ri: f64,
+    rj: f64,
+    mi: f64,
+    mj: f64,
+    vrel: [f64; 3],
+    wi: [f64; 3],
+    wj: [f64; 3],
+    hist: [f64; 3],
+    law: [f64; 4],
+    c: &Consts,
+) -> ([f64; 3], f64, f64, f64, Out) {
+    let reach = ri + rj;
+    let dist = dist2.sqrt();
+    let h = reach - dist;
+    let inv = 1.0 / dist;
+    let n = [d[0] * inv, d[1] * inv, d[2] * inv];
+    let (li, lj) = (ri - 0.5 * h, rj - 0.5 * h);
+    let spin = [
+        li * wi[0] + lj * wj[0],
+        li * wi[1] + lj * wj[1],
+        li * wi[2] + lj * wj[2],
+    ];
+    let o = core(n, h, ri * rj / reach, mi * mj / (mi + mj), vrel, spin, hist, law, c);
+    (n, h, li, lj, o)
+}
+
+/// A batch of up to [`L`] touching pairs, structure of arrays.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Lanes {
+    pub d: [[f64; L]; 3],
+    pub ri: [f64; L],
+    pub rj: [f64; L],
+    pub mi: [f64; L],
+    pub mj: [f64; L],
+    pub vrel: [[f64; L]; 3],
+    pub wi: [[f64; L]; 3],
+    pub wj: [[f64; L]; 3],
+    pub hist: [[f64; L]; 3],
+    pub law: [[f64; L]; 4],
+    // Results.
+    /// Total force on i (−on j), N.
+    pub force: [[f64; L]; 3],
+    /// Torques on i and j, N m.
+    pub torque_i: [[f64; L]; 3],
+    pub torque_j: [[f64; L]; 3],
+    pub history: [[f64; L]; 3],
+    pub sticks: [bool; L],
+    pub energy: [f64; L],
+    /// Overlap / smaller radius.
+    pub overlap_ratio: [f64; L],
+}
+
+/// One lane of [`Lanes::run`].
+#[inline(always)]
+fn lane(b: &mut Lanes, l: usize, c: &Consts) {
+    let g3 = |v: &[[f64; L]; 3]| [v[0][l], v[1][l], v[2][l]];
+    let d = g3(&b.d);
+    let (n, h, li, lj, o) = pair(
+        d,
+        dot(d, d),
+        b.ri[l],
+        b.rj[l],
+        b.mi[l],
+        b.mj[l],
+        g3(&b.vrel),
+        g3(&b.wi),
+        g3(&b.wj),
+        g3(&b.hist),
+        [b.law[0][l], b.law[1][l], b.law[2][l], b.law[3][l]],
+        c,
+    );
+    let fnorm = o.elastic + o.damping;
+    for q in 0..3 {
+        b.force[q][l] = fnorm * n[q] + o.tangential[q];
+        b.torque_i[q][l] = -li * o.cross[q];
+        b.torque_j[q][l] = -lj * o.cross[q];
+        b.history[q][l] = o.history[q];
+    }
+    b.sticks[l] = o.sticks;
+    b.energy[l] = o.energy;
+    b.overlap_ratio[l] = h / b.ri[l].min(b.rj[l]);
+}
+
+#[inline(always)]
+fn run_lanes(b: &mut Lanes, c: &Consts) {
+    for l in 0..L {
+        lane(b, l, c);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn run_avx512(b: &mut Lanes, c: &Consts) {
+    run_lanes(b, c)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_avx2(b: &mut Lanes, c: &Consts) {
+    run_lanes(b, c)
+}
+
+/// Which SIMD code [`Lanes::run`] takes, decided once.
+fn width() -> u8 {
+    use std::sync::OnceLock;
+    static W: OnceLock<u8> = OnceLock::new();
+    *W.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::env::var_os("GRANUDEM_NO_SIMD").is_some() {
+                return 0;
+            }
+            if is_x86_feature_detected!("avx512f") {
+                return 2;
+            }
+            if is_x86_feature_detected!("avx2") {
+                return 1;
+            }
+        }
+        0
+    })
+}
+
+impl Lanes {
+    /// Computes all [`L`] lanes (unused lanes must hold a valid touching
+    /// pair, e.g. a copy of lane 0; their results are ignored).
+    #[inline]
+    pub(crate) fn run(&mut self, c: &Consts) {
+        match width() {
+            // SAFETY: the CPU has the feature (checked at run time).
+            #[cfg(target_arch = "x86_64")]
+            2 => unsafe { run_avx512(self, c) },
+            #[cfg(target_arch = "x86_64")]
+            1 => unsafe { run_avx2(self, c) },
+            _ => run_lanes(self, c),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every lane gives the bits of the scalar call, with every SIMD width
+    /// this CPU has.
+    #[test]
+    fn lanes_equal_the_scalar_law() {
+        let mut widths: Vec<fn(&mut Lanes, &Consts)> = vec![run_lanes];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if is_x86_feature_detected!("avx2") {
+                // SAFETY: the feature is present.
+                widths.push(|b, c| unsafe { run_avx2(b, c) });
+            }
+            if is_x86_feature_detected!("avx512f") {
+                widths.push(|b, c| unsafe { run_avx512(b, c) });
+            }
+        }
+        for run in widths {
+            check_width(run);
+        }
+    }
+
+    fn check_width(run: fn(&mut Lanes, &Consts)) {
+        let mut b = Lanes::default();
+        let c = Consts {
+            advance: 1e-5,
+            friction: true,
+            limit: false,
+            mu: 0.5,
+        };
+        for l in 0..L {
+            let x = l as f64;
+            b.d[0][l] = 1.9e-3 + 1e-6 * x;
+            b.d[1][l] = 1e-4 * (x - 3.0);
+            b.d[2][l] = -2e-4;
+            b.ri[l] = 1e-3;
+            b.rj[l] = 1e-3 * (1.0 + 0.01 * x);
+            b.mi[l] = 1e-5;
+            b.mj[l] = 1.1e-5;
+            for q in 0..3 {
+                b.vrel[q][l] = 0.01 * (x - q as f64);
+                b.wi[q][l] = 3.0 * (q as f64 - x);
+                b.wj[q][l] = 0.5 * x;
+                // Large springs slide, small ones stick: both branches.
+                b.hist[q][l] = if l % 2 == 0 { 1e-4 } else { 1e-9 } * (q as f64 + 1.0);
+            }
+            b.law[0][l] = 6.0e6;
+            b.law[1][l] = 30.0;
+            b.law[2][l] = 1.6e7;
+            b.law[3][l] = 56.0;
+        }
+        run(&mut b, &c);
+        let mut sticks = 0;
+        for l in 0..L {
+            let g = |v: &[[f64; L]; 3]| [v[0][l], v[1][l], v[2][l]];
+            let d = g(&b.d);
+            let (n, _, li, _, o) = pair(
+                d,
+                dot(d, d),
+                b.ri[l],
+                b.rj[l],
+                b.mi[l],
+                b.mj[l],
+                g(&b.vrel),
+                g(&b.wi),
+                g(&b.wj),
+                g(&b.hist),
+                [b.law[0][l], b.law[1][l], b.law[2][l], b.law[3][l]],
+                &c,
+            );
+            for q in 0..3 {
+                let f = (o.elastic + o.damping) * n[q] + o.tangential[q];
+                assert_eq!(b.force[q][l].to_bits(), f.to_bits(), "lane {l}");
+                assert_eq!(b.torque_i[q][l].to_bits(), (-li * o.cross[q]).to_bits());
+                assert_eq!(b.history[q][l].to_bits(), o.history[q].to_bits());
+            }
+            assert_eq!(b.sticks[l], o.sticks);
+            sticks += o.sticks as usize;
+        }
+        assert!(sticks > 0 && sticks < L, "{sticks} of {L} stick: both branches tested");
+    }
+}
