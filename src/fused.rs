@@ -348,6 +348,7 @@ impl Cx<'_> {
     /// (no branch on the distance test or the state); pairs that opened are
     /// reset, and with `FULL` the open ones' records written. Returns the
     /// count.
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn touching_of_row<const FULL: bool>(
         &self,
