@@ -23,6 +23,11 @@ fn main() {
         }
     }
     let mut w = throughput::world(&p, steps, ledger).unwrap();
+    if from != "-" {
+        // A saved bed carries its static overlaps (up to ≈ 6% of R at the
+        // bottom of N = 20038), beyond the bound from the fall's speed.
+        w.max_overlap_fraction = w.max_overlap_fraction.max(0.25);
+    }
     for (i, v) in vel.iter().enumerate() {
         w.particles.velocity[i] = nalgebra::Vector3::new(v[0], v[1], v[2]);
         w.particles.angular_velocity[i] = nalgebra::Vector3::new(v[3], v[4], v[5]);

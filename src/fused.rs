@@ -26,21 +26,21 @@
 //! the touching ones are computed: the distance test is unpredictable, and
 //! a mispredicted branch costs as much as a third of a contact.
 //!
-//! Threads: one thread scatters in pair order (the pairs where a body is j
-//! come before its own row, so its sum is complete after its row and its
-//! walls). With several threads, pass 1 (pairs, by chunks of i) writes each
-//! touching pair's contribution into its own slot and pass 2 (bodies)
-//! gathers them through the incidence list, in the same order and with the
-//! same additions: bit-identical for any thread count. Serial reductions
+//! Threads: the rows are cut in two halves (`passes`). Each half's pairs
+//! are scattered straight into sums of their own (the first half's into
+//! arrays over all bodies, the second half's into arrays over its bodies
+//! only), in pair order; a body's total is then its first-half sum (from
+//! m g), plus its second-half sum, plus its walls. One thread runs the
+//! halves one after the other, two side by side: the same additions, so the
+//! results are bit-identical for any thread count. Serial reductions
 //! (energy, counts, worst overlap, wall forces) run in the same order in
-//! both.
+//! both. No per-pair slots are written and nothing is gathered back: the
+//! earlier two-thread path did that and ran slower than one thread.
 //!
 //! Used when the law has no rolling resistance and the energy ledger is off
 //! (the ledger's per-mechanism accumulators stay in the reference stage).
 //! `Forces::pair` / `Forces::wall` (full per-contact records, for observers)
 //! are written only while [`Scratch::full_results`] is set (default: always).
-
-use rayon::prelude::*;
 
 use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory, SQRT_FIVE_OVER_SIX};
 use crate::contact::ContactState;
@@ -51,8 +51,6 @@ use crate::particles::Vec3;
 use crate::walls::WallShape;
 use crate::world::World;
 
-/// Particles per chunk of the parallel passes (and of the energy's partial sums).
-const CHUNK: usize = 1024;
 /// Below this many particles the stage runs on one thread.
 const PARALLEL_MIN: usize = 2048;
 
@@ -67,9 +65,10 @@ pub struct Scratch {
     /// at each evaluation (observers read them). A driver that observes
     /// rarely clears it and sets it for the evaluation before it observes.
     pub full_results: bool,
-    /// Per body: force sum (m g, then contacts in pair order, then walls), N.
+    /// Per body: sum of the pairs whose i is in the first half (m g first
+    /// for a body of the first half), N.
     force: Vec<Vec3>,
-    /// Per body: torque sum, N m.
+    /// Per body: torque sum of the same pairs, N m.
     torque: Vec<Vec3>,
     /// First pair of each particle as i (pairs are sorted by i), n + 1 entries.
     row: Vec<u32>,
@@ -77,10 +76,13 @@ pub struct Scratch {
     row_builds: u64,
     /// Neighbour builds whose pairs [`check_pairs`] has checked.
     checked_builds: u64,
-    /// The touching candidates of the current row.
+    /// The touching candidates of the current row (first half, second half).
     touching: Vec<u32>,
-    /// Per pair (parallel pass): the contribution of a touching pair.
-    slot: Vec<Slot>,
+    touching_b: Vec<u32>,
+    /// Per body of the second half: the sums of its pairs whose i is in the
+    /// second half (the first half's pairs go to `force`, `torque`).
+    force_b: Vec<Vec3>,
+    torque_b: Vec<Vec3>,
     /// Per particle–wall contact: what the serial wall reduction needs.
     wall: Vec<WallSlot>,
     /// Law constants of each ordered pair of materials, row-major.
@@ -100,7 +102,9 @@ impl Default for Scratch {
             row_builds: u64::MAX,
             checked_builds: u64::MAX,
             touching: Vec::new(),
-            slot: Vec::new(),
+            touching_b: Vec::new(),
+            force_b: Vec::new(),
+            torque_b: Vec::new(),
             wall: Vec::new(),
             laws: Vec::new(),
             laws_for: None,
@@ -590,43 +594,32 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         }
         s.touching.clear();
         s.touching.resize(longest, 0);
+        s.touching_b.clear();
+        s.touching_b.resize(longest, 0);
         s.row_builds = w.neighbours.builds;
     }
-    let tally = if !parallel {
-        serial::<FULL>(
-            &cx,
-            &mut SerialOut {
-                force: &mut s.force,
-                torque: &mut s.torque,
-                row: &s.row,
-                touching: &mut s.touching,
-                ps: &mut ps,
-                ph: &mut ph,
-                ws: &mut ws,
-                wh: &mut wh,
-                wall: &mut s.wall,
-                pair_records: &mut pair_records,
-                wall_records: &mut wall_records,
-                force_out: &mut force,
-                torque_out: &mut torque,
-            },
-        )
-    } else {
-        parallel_passes::<FULL>(
-            &cx,
-            &s.row,
-            &mut s.slot,
-            &mut s.wall,
-            &mut ps,
-            &mut ph,
-            &mut ws,
-            &mut wh,
-            &mut pair_records,
-            &mut wall_records,
-            &mut force,
-            &mut torque,
-        )
-    };
+    let tally = passes::<FULL>(
+        &cx,
+        &mut PassOut {
+            force: &mut s.force,
+            torque: &mut s.torque,
+            force_b: &mut s.force_b,
+            torque_b: &mut s.torque_b,
+            row: &s.row,
+            touching: &mut s.touching,
+            touching_b: &mut s.touching_b,
+            ps: &mut ps,
+            ph: &mut ph,
+            ws: &mut ws,
+            wh: &mut wh,
+            wall: &mut s.wall,
+            pair_records: &mut pair_records,
+            wall_records: &mut wall_records,
+            force_out: &mut force,
+            torque_out: &mut torque,
+        },
+        parallel,
+    );
 
     // Serial reductions over the walls, in (particle, wall) order.
     forces.wall_mech.clear();
@@ -671,12 +664,15 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     forces.finish(world, energy, counts, worst)
 }
 
-/// What the one-thread pass writes.
-struct SerialOut<'a> {
+/// What the passes write.
+struct PassOut<'a> {
     force: &'a mut Vec<Vec3>,
     torque: &'a mut Vec<Vec3>,
+    force_b: &'a mut Vec<Vec3>,
+    torque_b: &'a mut Vec<Vec3>,
     row: &'a [u32],
     touching: &'a mut [u32],
+    touching_b: &'a mut [u32],
     ps: &'a mut [ContactState],
     ph: &'a mut [[Vec3; 2]],
     ws: &'a mut [ContactState],
@@ -909,213 +905,127 @@ fn pairs_pass<const FULL: bool>(
     tally
 }
 
-/// The one-thread passes. Pass 1: the pairs, by chunks of rows, each pair
-/// scattered into its two bodies' sums (in pair order: a body's sum is
-/// m g, then its pairs in pair order). Pass 2: each body's walls, then its
-/// total. Returns the pairs' tally, in pair order.
-fn serial<const FULL: bool>(cx: &Cx, o: &mut SerialOut) -> Tally {
+/// The passes, on one thread or two with the same bits. The rows are cut
+/// at `half` = n/2 into two parts, A (rows of i < half) and B:
+///
+/// - pass 1, A: each pair of A scattered into `force`/`torque` (bodies of A
+///   start at m g and 0, bodies of B at 0 — they receive only A's pairs
+///   with j ≥ half); B, at the same time on a second thread: each pair of
+///   B into `force_b`/`torque_b` (bodies of B only, from 0);
+/// - pass 2, by halves: a body of A totals `force` + its walls; a body of B
+///   totals (m g + `force`) + `force_b` + its walls.
+///
+/// Each sum runs in pair order within its part, so one thread (A then B)
+/// and two (A beside B) perform the same additions. Returns the pairs'
+/// tally, A's then B's.
+fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
     let w = cx.world;
     let n = w.particles.len();
     let nw = w.walls.len();
-    let (fsum, tsum) = (&mut *o.force, &mut *o.torque);
-    fsum.clear();
-    fsum.extend(w.particles.mass.iter().map(|m| *m * w.gravity));
-    tsum.clear();
-    tsum.resize(n, Vec3::zeros());
+    let half = n / 2;
+    let (fa, ta, fb, tb) = (&mut *o.force, &mut *o.torque, &mut *o.force_b, &mut *o.torque_b);
+    fa.clear();
+    fa.extend(w.particles.mass[..half].iter().map(|m| *m * w.gravity));
+    fa.resize(n, Vec3::zeros());
+    ta.clear();
+    ta.resize(n, Vec3::zeros());
+    fb.clear();
+    fb.resize(n - half, Vec3::zeros());
+    tb.clear();
+    tb.resize(n - half, Vec3::zeros());
     let npairs = w.neighbours.pairs.len();
-    let (ps, ph) = (&mut o.ps[..npairs], &mut o.ph[..npairs]);
     let row = &o.row[..n + 1];
-    let rec: &mut [ContactResult] = if FULL { &mut o.pair_records[..npairs] } else { &mut [] };
-    let mut total = Tally::new();
-    for c in 0..n.div_ceil(CHUNK) {
-        // Tallies by chunks of rows, as the parallel pass.
-        let t = pairs_pass::<FULL>(
-            cx,
-            c * CHUNK,
-            ((c + 1) * CHUNK).min(n),
-            row,
-            0,
-            ps,
-            ph,
-            rec,
-            o.touching,
-            |_, i, j, sl| {
-                // SAFETY: i < j < n (check_pairs) and both sums have n entries.
-                unsafe {
-                    *fsum.get_unchecked_mut(i) += sl.force;
-                    *tsum.get_unchecked_mut(i) += sl.torque_i;
-                    *fsum.get_unchecked_mut(j) -= sl.force;
-                    *tsum.get_unchecked_mut(j) += sl.torque_j;
-                }
-            },
-        );
-        total = total.then(t);
-    }
-    let (ws, wh, wslot) = (&mut o.ws[..n * nw], &mut o.wh[..n * nw], &mut o.wall[..n * nw]);
-    let (force, torque) = (&mut o.force_out[..n], &mut o.torque_out[..n]);
-    for i in 0..n {
-        let (mut f_i, mut t_i) = (fsum[i], tsum[i]);
-        if nw > 0 {
-            let c = i * nw;
-            let rec: &mut [ContactResult] = if FULL { &mut o.wall_records[c..c + nw] } else { &mut [] };
-            walls_of::<FULL>(
-                cx,
-                i,
-                &mut ws[c..c + nw],
-                &mut wh[c..c + nw],
-                &mut wslot[c..c + nw],
-                rec,
-                &mut f_i,
-                &mut t_i,
-            );
-        }
-        force[i] = f_i;
-        torque[i] = t_i;
-    }
-    total
-}
-
-/// Several threads. Pass 1, by chunks of particles i: each touching pair
-/// writes its own slot, state and history. Pass 2, by chunks of bodies:
-/// the same sums as [`serial`], gathered through the incidence list in
-/// pair order, then the walls.
-#[allow(clippy::too_many_arguments)]
-fn parallel_passes<const FULL: bool>(
-    cx: &Cx,
-    row: &[u32],
-    slot: &mut Vec<Slot>,
-    wall: &mut [WallSlot],
-    ps: &mut [ContactState],
-    ph: &mut [[Vec3; 2]],
-    ws: &mut [ContactState],
-    wh: &mut [[Vec3; 2]],
-    pair_records: &mut [ContactResult],
-    wall_records: &mut [ContactResult],
-    force: &mut [Vec3],
-    torque: &mut [Vec3],
-) -> Tally {
-    let w = cx.world;
-    let n = w.particles.len();
-    let nw = w.walls.len();
-    let pairs = &w.neighbours.pairs[..];
-    slot.resize(pairs.len(), Slot::default());
-    let chunks = n.div_ceil(CHUNK);
-    let longest = row.windows(2).map(|r| r[1] - r[0]).max().unwrap_or(0) as usize;
-    // Split the per-pair arrays at the chunks' first pairs.
-    let mut work = Vec::with_capacity(chunks);
-    {
-        let (mut ps_r, mut ph_r, mut sl_r) = (&mut *ps, &mut *ph, &mut slot[..]);
-        let mut rec_r: &mut [ContactResult] = &mut *pair_records;
-        for c in 0..chunks {
-            let (a0, a1) = (row[c * CHUNK] as usize, row[((c + 1) * CHUNK).min(n)] as usize);
-            let len = a1 - a0;
-            let (x, y) = std::mem::take(&mut ps_r).split_at_mut(len);
-            ps_r = y;
-            let (hx, hy) = std::mem::take(&mut ph_r).split_at_mut(len);
-            ph_r = hy;
-            let (sx, sy) = std::mem::take(&mut sl_r).split_at_mut(len);
-            sl_r = sy;
-            let (rx, ry) = if FULL {
-                std::mem::take(&mut rec_r).split_at_mut(len)
-            } else {
-                (&mut [][..], &mut [][..])
-            };
-            rec_r = ry;
-            work.push((c, a0, x, hx, sx, rx));
-        }
-    }
-    let tallies: Vec<Tally> = work
-        .into_par_iter()
-        .map(|(c, k0, ps, ph, slot, rec)| {
-            let mut touching = vec![0u32; longest];
-            pairs_pass::<FULL>(
-                cx,
-                c * CHUNK,
-                ((c + 1) * CHUNK).min(n),
-                row,
-                k0,
-                ps,
-                ph,
-                rec,
-                &mut touching,
-                |k, _, _, sl| slot[k] = *sl,
-            )
-        })
-        .collect();
-    let tally = tallies.into_iter().fold(Tally::new(), Tally::then);
-    // Pass 2, by chunks of bodies: gather in incidence (= pair) order, then walls.
-    let (ps, slot): (&[ContactState], &[Slot]) = (ps, slot);
-    let nb = &w.neighbours;
-    let cw = CHUNK * nw;
-    let mut wrec: Vec<&mut [ContactResult]> = if FULL && nw > 0 {
-        wall_records.chunks_mut(cw).collect()
+    let kh = row[half] as usize;
+    let (ps_a, ps_b) = o.ps[..npairs].split_at_mut(kh);
+    let (ph_a, ph_b) = o.ph[..npairs].split_at_mut(kh);
+    let (rec_a, rec_b): (&mut [ContactResult], &mut [ContactResult]) = if FULL {
+        o.pair_records[..npairs].split_at_mut(kh)
     } else {
-        Vec::new()
+        (&mut [], &mut [])
     };
-    wrec.resize_with(chunks, || &mut []);
-    let pieces = |len: usize| -> Vec<std::ops::Range<usize>> {
-        (0..chunks)
-            .map(|c| (c * cw).min(len)..((c + 1) * cw).min(len))
-            .collect()
-    };
-    let ranges = pieces(n * nw);
-    let mut wsl: Vec<&mut [WallSlot]> = Vec::with_capacity(chunks);
-    let mut wst: Vec<&mut [ContactState]> = Vec::with_capacity(chunks);
-    let mut wht: Vec<&mut [[Vec3; 2]]> = Vec::with_capacity(chunks);
-    {
-        let (mut a, mut b, mut d) = (wall, ws, wh);
-        for r in &ranges {
-            let len = r.end - r.start;
-            let (x, y) = std::mem::take(&mut a).split_at_mut(len);
-            a = y;
-            wsl.push(x);
-            let (x, y) = std::mem::take(&mut b).split_at_mut(len);
-            b = y;
-            wst.push(x);
-            let (x, y) = std::mem::take(&mut d).split_at_mut(len);
-            d = y;
-            wht.push(x);
-        }
-    }
-    force
-        .par_chunks_mut(CHUNK)
-        .zip(torque.par_chunks_mut(CHUNK))
-        .zip(wsl.into_par_iter().zip(wst).zip(wht).zip(wrec))
-        .enumerate()
-        .for_each(|(c, ((fo, to), (((wsl, wst), wht), wrec)))| {
-            for q in 0..fo.len() {
-                let a = c * CHUNK + q;
-                let mut f = w.particles.mass[a] * w.gravity;
-                let mut t = Vec3::zeros();
-                for (k, side) in nb.incident_or_empty(a) {
-                    if ps[k] != ContactState::Open {
-                        let sl = &slot[k];
-                        if side == 0 {
-                            f += sl.force;
-                            t += sl.torque_i;
-                        } else {
-                            f -= sl.force;
-                            t += sl.torque_j;
-                        }
-                    }
-                }
-                if nw > 0 {
-                    let l = q * nw;
-                    let rec: &mut [ContactResult] = if FULL { &mut wrec[l..l + nw] } else { &mut [] };
-                    walls_of::<FULL>(
-                        cx,
-                        a,
-                        &mut wst[l..l + nw],
-                        &mut wht[l..l + nw],
-                        &mut wsl[l..l + nw],
-                        rec,
-                        &mut f,
-                        &mut t,
-                    );
-                }
-                fo[q] = f;
-                to[q] = t;
+    let (touch_a, touch_b) = (&mut *o.touching, &mut *o.touching_b);
+    let mut part_a = move || {
+        pairs_pass::<FULL>(cx, 0, half, row, 0, ps_a, ph_a, rec_a, touch_a, |_, i, j, sl| {
+            // SAFETY: i < j < n (check_pairs) and both sums have n entries.
+            unsafe {
+                *fa.get_unchecked_mut(i) += sl.force;
+                *ta.get_unchecked_mut(i) += sl.torque_i;
+                *fa.get_unchecked_mut(j) -= sl.force;
+                *ta.get_unchecked_mut(j) += sl.torque_j;
             }
-        });
-    tally
+        })
+    };
+    let mut part_b = move || {
+        pairs_pass::<FULL>(cx, half, n, row, kh, ps_b, ph_b, rec_b, touch_b, |_, i, j, sl| {
+            // SAFETY: half ≤ i < j < n and both sums have n − half entries.
+            unsafe {
+                *fb.get_unchecked_mut(i - half) += sl.force;
+                *tb.get_unchecked_mut(i - half) += sl.torque_i;
+                *fb.get_unchecked_mut(j - half) -= sl.force;
+                *tb.get_unchecked_mut(j - half) += sl.torque_j;
+            }
+        })
+    };
+    let (tally_a, tally_b) = if parallel {
+        rayon::join(part_a, part_b)
+    } else {
+        (part_a(), part_b())
+    };
+    // Pass 2: totals and walls, by halves.
+    let (fa, ta, fb, tb) = (&*o.force, &*o.torque, &*o.force_b, &*o.torque_b);
+    let (ws_a, ws_b) = o.ws[..n * nw].split_at_mut(half * nw);
+    let (wh_a, wh_b) = o.wh[..n * nw].split_at_mut(half * nw);
+    let (wsl_a, wsl_b) = o.wall[..n * nw].split_at_mut(half * nw);
+    let (wr_a, wr_b): (&mut [ContactResult], &mut [ContactResult]) = if FULL {
+        o.wall_records[..n * nw].split_at_mut(half * nw)
+    } else {
+        (&mut [], &mut [])
+    };
+    let (fo_a, fo_b) = o.force_out[..n].split_at_mut(half);
+    let (to_a, to_b) = o.torque_out[..n].split_at_mut(half);
+    let totals = |a0: usize,
+                  fo: &mut [Vec3],
+                  to: &mut [Vec3],
+                  ws: &mut [ContactState],
+                  wh: &mut [[Vec3; 2]],
+                  wsl: &mut [WallSlot],
+                  wr: &mut [ContactResult]| {
+        for q in 0..fo.len() {
+            let i = a0 + q;
+            let (mut f, mut t) = if i < half {
+                (fa[i], ta[i])
+            } else {
+                (
+                    (w.particles.mass[i] * w.gravity + fa[i]) + fb[i - half],
+                    ta[i] + tb[i - half],
+                )
+            };
+            if nw > 0 {
+                let c = q * nw;
+                let rec: &mut [ContactResult] = if FULL { &mut wr[c..c + nw] } else { &mut [] };
+                walls_of::<FULL>(
+                    cx,
+                    i,
+                    &mut ws[c..c + nw],
+                    &mut wh[c..c + nw],
+                    &mut wsl[c..c + nw],
+                    rec,
+                    &mut f,
+                    &mut t,
+                );
+            }
+            fo[q] = f;
+            to[q] = t;
+        }
+    };
+    if parallel {
+        rayon::join(
+            || totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a),
+            || totals(half, fo_b, to_b, ws_b, wh_b, wsl_b, wr_b),
+        );
+    } else {
+        totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a);
+        totals(half, fo_b, to_b, ws_b, wh_b, wsl_b, wr_b);
+    }
+    tally_a.then(tally_b)
 }

@@ -18,9 +18,10 @@ use crate::particles::Vec3;
 pub fn advance(q: &Quaternion<f64>, omega: &Vec3, h: f64) -> Quaternion<f64> {
     let s2 = h * h * omega.norm_squared() / 16.0;
     let w = Quaternion::new(0.0, omega.x, omega.y, omega.z);
-    let q1 = (q * (1.0 - s2) + (w * q) * (0.5 * h)) / (1.0 + s2);
-    // Round-off drift only; renormalising is cheap and keeps |q| = 1.
-    q1 / q1.norm()
+    let q1 = q * (1.0 - s2) + (w * q) * (0.5 * h);
+    // |q1| = (1 + s²)|q| exactly, so dividing by |q1| applies the 1/(1 + s²)
+    // and removes the round-off drift of |q| at once (one division, not two).
+    q1 * (1.0 / q1.norm())
 }
 
 #[cfg(test)]
