@@ -15,10 +15,11 @@
 //! The contact law is matched once per evaluation ([`Forces::evaluate`]);
 //! the passes are generic over it ([`StageLaw`]), so each law gets its own
 //! monomorphised routine and no pair pays for a dynamic dispatch. Two
-//! faster stages compute the same numbers where they apply: for the
-//! paper's law with the ledger off on one thread, [`crate::paper_stage`]
-//! (the same passes over the touching contacts only); for `hertz_history`
-//! without rolling resistance, [`crate::fused`] (one pass). The
+//! faster stages apply where they can: for the paper's law with the ledger
+//! off on one thread, [`crate::paper_stage`] (the same passes over the
+//! touching contacts only; the same bits); for `hertz_history` without
+//! rolling resistance, [`crate::fused`] (one pass, SIMD lanes; the same
+//! numbers to round-off). The
 //! peer-compatible law (`hertz_history`, SPEC §M9) is explicit: its second
 //! pass needs no loads, only each contact's spring history, which is kept
 //! in `World::pair_history` / `wall_history` (`[ξ, 0]`, world frame) and
