@@ -475,8 +475,7 @@ fn check_pairs(world: &World) {
 /// Running reductions of the pair pass, combined in pair order.
 #[derive(Clone, Copy)]
 struct Tally {
-    static_: usize,
-    sliding: usize,
+    counts: StateCounts,
     worst: (f64, usize),
     energy: f64,
 }
@@ -484,17 +483,14 @@ struct Tally {
 impl Tally {
     fn new() -> Self {
         Tally {
-            static_: 0,
-            sliding: 0,
+            counts: StateCounts::default(),
             worst: (0.0, usize::MAX),
             energy: 0.0,
         }
     }
     #[inline(always)]
     fn add(&mut self, state: ContactState, ratio: f64, i: usize, energy: f64) {
-        let st = (state == ContactState::Static) as usize;
-        self.static_ += st;
-        self.sliding += 1 - st;
+        self.counts.add(state);
         if ratio > self.worst.0 {
             self.worst = (ratio, i);
         }
@@ -502,8 +498,11 @@ impl Tally {
     }
     /// `other` follows `self` in pair order.
     fn then(mut self, other: Tally) -> Tally {
-        self.static_ += other.static_;
-        self.sliding += other.sliding;
+        let (a, b) = (&mut self.counts, other.counts);
+        a.static_ += b.static_;
+        a.rolling += b.rolling;
+        a.sliding += b.sliding;
+        a.wall += b.wall;
         if other.worst.0 > self.worst.0 {
             self.worst = other.worst;
         }
@@ -628,12 +627,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         wall.force = Vec3::zeros();
         wall.normal_load = 0.0;
     }
-    let mut counts = StateCounts {
-        static_: tally.static_,
-        rolling: 0,
-        sliding: tally.sliding,
-        wall: 0,
-    };
+    let mut counts = tally.counts;
     let mut worst = tally.worst;
     let mut energy = tally.energy;
     if nw > 0 {
@@ -791,14 +785,17 @@ impl Batch {
         self.m += 1;
     }
 
-    /// Computes the batch (lanes past `m` copy lane 0) and hands each pair,
-    /// in order, to `apply(k, i, j, slot, state, history, tally)`.
+    /// Computes the batch (lanes past `m` copy lane 0); each pair, in order,
+    /// is tallied, its state and history written to `ps`, `ph`, and its
+    /// contribution handed to `sink(k, i, j, slot)`.
     #[inline(always)]
     fn flush(
         &mut self,
         cx: &Cx,
         tally: &mut Tally,
-        mut apply: impl FnMut(usize, usize, usize, &Slot, ContactState, Vec3),
+        ps: &mut [ContactState],
+        ph: &mut [[Vec3; 2]],
+        sink: &mut impl FnMut(usize, usize, usize, &Slot),
     ) {
         let m = self.m;
         if m == 0 {
@@ -836,14 +833,10 @@ impl Batch {
                 torque_i: g(&b.torque_i, l),
                 torque_j: g(&b.torque_j, l),
             };
-            apply(
-                self.k[l] as usize,
-                i,
-                self.j[l] as usize,
-                &slot,
-                state,
-                g(&b.history, l),
-            );
+            let k = self.k[l] as usize;
+            sink(k, i, self.j[l] as usize, &slot);
+            ps[k] = state;
+            ph[k] = [g(&b.history, l), Vec3::zeros()];
         }
         self.m = 0;
     }
@@ -888,20 +881,12 @@ fn pairs_pass<const FULL: bool>(
             } else {
                 batch.push(cx, k, i, j, xi, &ph[k][0]);
                 if batch.m == fused_lanes::L {
-                    batch.flush(cx, &mut tally, |k, i, j, sl, state, hist| {
-                        sink(k, i, j, sl);
-                        ps[k] = state;
-                        ph[k] = [hist, Vec3::zeros()];
-                    });
+                    batch.flush(cx, &mut tally, ps, ph, &mut sink);
                 }
             }
         }
     }
-    batch.flush(cx, &mut tally, |k, i, j, sl, state, hist| {
-        sink(k, i, j, sl);
-        ps[k] = state;
-        ph[k] = [hist, Vec3::zeros()];
-    });
+    batch.flush(cx, &mut tally, ps, ph, &mut sink);
     tally
 }
 

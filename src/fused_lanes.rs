@@ -190,25 +190,33 @@ pub(crate) struct Lanes {
     pub overlap_ratio: [f64; L],
 }
 
+impl Lanes {
+    /// [`pair`] on lane `l`'s inputs.
+    #[inline(always)]
+    fn pair_of(&self, l: usize, c: &Consts) -> ([f64; 3], f64, f64, f64, Out) {
+        let g3 = |v: &[[f64; L]; 3]| [v[0][l], v[1][l], v[2][l]];
+        let d = g3(&self.d);
+        pair(
+            d,
+            dot(d, d),
+            self.ri[l],
+            self.rj[l],
+            self.mi[l],
+            self.mj[l],
+            g3(&self.vrel),
+            g3(&self.wi),
+            g3(&self.wj),
+            g3(&self.hist),
+            [self.law[0][l], self.law[1][l], self.law[2][l], self.law[3][l]],
+            c,
+        )
+    }
+}
+
 /// One lane of [`Lanes::run`].
 #[inline(always)]
 fn lane(b: &mut Lanes, l: usize, c: &Consts) {
-    let g3 = |v: &[[f64; L]; 3]| [v[0][l], v[1][l], v[2][l]];
-    let d = g3(&b.d);
-    let (n, h, li, lj, o) = pair(
-        d,
-        dot(d, d),
-        b.ri[l],
-        b.rj[l],
-        b.mi[l],
-        b.mj[l],
-        g3(&b.vrel),
-        g3(&b.wi),
-        g3(&b.wj),
-        g3(&b.hist),
-        [b.law[0][l], b.law[1][l], b.law[2][l], b.law[3][l]],
-        c,
-    );
+    let (n, h, li, lj, o) = b.pair_of(l, c);
     let fnorm = o.elastic + o.damping;
     for q in 0..3 {
         b.force[q][l] = fnorm * n[q] + o.tangential[q];
@@ -247,9 +255,6 @@ fn width() -> u8 {
     *W.get_or_init(|| {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::env::var_os("GRANUDEM_NO_SIMD").is_some() {
-                return 0;
-            }
             if is_x86_feature_detected!("avx512f") {
                 return 2;
             }
@@ -333,22 +338,8 @@ mod tests {
         run(&mut b, &c);
         let mut sticks = 0;
         for l in 0..L {
-            let g = |v: &[[f64; L]; 3]| [v[0][l], v[1][l], v[2][l]];
-            let d = g(&b.d);
-            let (n, _, li, _, o) = pair(
-                d,
-                dot(d, d),
-                b.ri[l],
-                b.rj[l],
-                b.mi[l],
-                b.mj[l],
-                g(&b.vrel),
-                g(&b.wi),
-                g(&b.wj),
-                g(&b.hist),
-                [b.law[0][l], b.law[1][l], b.law[2][l], b.law[3][l]],
-                &c,
-            );
+            // The scalar call, one lane at a time (not through a SIMD loop).
+            let (n, _, li, _, o) = std::hint::black_box(&b).pair_of(l, &c);
             for q in 0..3 {
                 let f = (o.elastic + o.damping) * n[q] + o.tangential[q];
                 assert_eq!(b.force[q][l].to_bits(), f.to_bits(), "lane {l}");

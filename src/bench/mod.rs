@@ -37,8 +37,9 @@ pub fn command(quick: bool, out: &Path, quiet: bool) -> crate::Result<()> {
         accuracy_cost::figure(&records)?.as_bytes(),
     )?;
     // Throughput benchmark (§P1).
-    // throughput.csv is rewritten after each block of rows: a failure late
-    // in the run keeps what was measured before it.
+    // throughput.csv is rewritten after each block of rows (the last write
+    // is the whole table): a failure late in the run keeps what was
+    // measured before it.
     let csv_path = out.join("throughput.csv");
     let rows = throughput::measure(
         quick,
@@ -50,7 +51,6 @@ pub fn command(quick: bool, out: &Path, quiet: bool) -> crate::Result<()> {
         },
         |rows| crate::run::write_atomic(&csv_path, throughput::csv(rows).as_bytes()),
     )?;
-    crate::run::write_atomic(&csv_path, throughput::csv(&rows).as_bytes())?;
     if !quiet {
         println!("{}", throughput::table(&rows));
         if let Some(b) = throughput::scaling_exponent(&rows) {
