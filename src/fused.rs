@@ -65,6 +65,10 @@ pub struct Scratch {
     /// at each evaluation (observers read them). A driver that observes
     /// rarely clears it and sets it for the evaluation before it observes.
     pub full_results: bool,
+    /// Take the AVX-512 pair pass (`fused/gather.rs`) where the CPU has it
+    /// (default); false takes the portable batch everywhere (for
+    /// comparisons: both give the same bits).
+    pub gather: bool,
     /// Per body: sum of the pairs whose i is in the first half (m g first
     /// for a body of the first half), N.
     force: Vec<Vec3>,
@@ -96,6 +100,7 @@ impl Default for Scratch {
         Scratch {
             enabled: true,
             full_results: true,
+            gather: true,
             force: Vec::new(),
             torque: Vec::new(),
             row: Vec::new(),
@@ -189,6 +194,9 @@ macro_rules! at {
     };
 }
 
+#[cfg(target_arch = "x86_64")]
+mod gather;
+
 /// Per-evaluation constants.
 struct Cx<'a> {
     world: &'a World,
@@ -198,6 +206,8 @@ struct Cx<'a> {
     /// Constants of the particle–particle and particle–wall contacts.
     pairs: fused_lanes::Consts,
     walls: fused_lanes::Consts,
+    /// Take the AVX-512 pair pass ([`Scratch::gather`], and the CPU has it).
+    gather: bool,
 }
 
 /// What one touching contact produced (the compiler drops what a caller
@@ -399,6 +409,20 @@ impl Cx<'_> {
     }
 }
 
+/// Whether the AVX-512 pair pass can run: the CPU has its instructions
+/// and its 32-bit indices reach n particles and `npairs` pairs.
+fn gather_available(n: usize, npairs: usize) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        gather::available() && gather::indices_fit(n, npairs)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (n, npairs);
+        false
+    }
+}
+
 /// An open contact's record (as the reference writes it).
 fn open() -> ContactResult {
     ContactResult {
@@ -576,6 +600,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         nm,
         pairs: consts(law.mu),
         walls: consts(law.mu_wall),
+        gather: s.gather && gather_available(n, npairs),
     };
     let pairs = &w.neighbours.pairs[..];
     s.wall.resize(n * nw, WallSlot::default());
@@ -591,10 +616,13 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         for a in 0..n {
             s.row[a + 1] += s.row[a];
         }
+        // The portable pass lists one row at a time, the AVX-512 pass a
+        // whole half (and stores eight indices at a time).
+        let kh = s.row[n / 2] as usize;
         s.touching.clear();
-        s.touching.resize(longest, 0);
+        s.touching.resize(longest.max(kh + fused_lanes::L), 0);
         s.touching_b.clear();
-        s.touching_b.resize(longest, 0);
+        s.touching_b.resize(longest.max(npairs - kh + fused_lanes::L), 0);
         s.row_builds = w.neighbours.builds;
     }
     let tally = passes::<FULL>(
@@ -863,6 +891,19 @@ fn pairs_pass<const FULL: bool>(
     let radius = cx.p.radius;
     let mut tally = Tally::new();
     let mut batch = Batch::new();
+    #[cfg(target_arch = "x86_64")]
+    if !FULL && cx.gather {
+        let half = &pairs[..row[i1] as usize - kb];
+        // SAFETY: `cx.gather` holds only where the CPU has the features and
+        // the indices fit (see `evaluate_with`); pair indices were checked
+        // (`check_pairs`), `ps`, `ph` have one entry a pair of the rows, and
+        // `touching` room for them and one batch more.
+        unsafe {
+            let m = gather::compact(cx, half, ps, ph, touching);
+            gather::compute(cx, half, touching, m, ps, ph, &mut tally, &mut batch.lanes, &mut sink);
+        }
+        return tally;
+    }
     for i in i0..i1 {
         let (k0, k1) = (row[i] as usize - kb, row[i + 1] as usize - kb);
         let m = cx.touching_of_row::<FULL>(i, k0, k1, pairs, ps, ph, rec, touching);

@@ -229,8 +229,9 @@ fn lane(b: &mut Lanes, l: usize, c: &Consts) {
     b.overlap_ratio[l] = h / b.ri[l].min(b.rj[l]);
 }
 
+/// All [`L`] lanes, compiled for the caller's SIMD width.
 #[inline(always)]
-fn run_lanes(b: &mut Lanes, c: &Consts) {
+pub(crate) fn run_lanes(b: &mut Lanes, c: &Consts) {
     for l in 0..L {
         lane(b, l, c);
     }

@@ -8,7 +8,8 @@
 //!   algebra differently, so not bit for bit);
 //! - the fused stage is bit-identical to itself on 1 and 2 threads, with
 //!   and without the full per-contact records (which compute the pairs one
-//!   at a time instead of in SIMD lanes). That every SIMD width gives the
+//!   at a time instead of in SIMD lanes), and with the AVX-512 pair pass or
+//!   the portable one. That every SIMD width gives the
 //!   same bits is a unit test of `src/fused_lanes.rs`.
 
 use granudem::bench::throughput;
@@ -18,12 +19,15 @@ use granudem::step::Stepper;
 use granudem::world::World;
 
 /// Runs `steps` steps; `fused` picks the stage, `full` the per-contact
-/// records; `snap` is called every `every` steps with the state.
+/// records, `gather` the AVX-512 pair pass where the CPU has it; `snap` is
+/// called every `every` steps with the state.
+#[allow(clippy::too_many_arguments)]
 fn run_with(
     layers: usize,
     steps: u64,
     fused: bool,
     full: bool,
+    gather: bool,
     threads: usize,
     every: u64,
     mut snap: impl FnMut(&World, &Stepper) + Send,
@@ -35,6 +39,7 @@ fn run_with(
         let mut st = Stepper::new();
         st.forces.fused.enabled = fused;
         st.forces.fused.full_results = full;
+        st.forces.fused.gather = gather;
         st.prime(&mut w).unwrap();
         let mut most = 0;
         for s in 1..=steps {
@@ -49,7 +54,7 @@ fn run_with(
 }
 
 fn run(layers: usize, steps: u64, fused: bool, full: bool, threads: usize) -> (World, Stepper, usize) {
-    run_with(layers, steps, fused, full, threads, u64::MAX, |_, _| {})
+    run_with(layers, steps, fused, full, true, threads, u64::MAX, |_, _| {})
 }
 
 fn bits(v: &[Vec3]) -> Vec<[u64; 3]> {
@@ -183,7 +188,7 @@ fn fused_stage_agrees_with_the_reference_stage_to_round_off() {
     // 3000 steps: the bottom layers hit the floor and each other (thousands
     // of contacts, sticking and sliding, several neighbour rebuilds).
     let mut checked = Vec::new();
-    let reference = run_with(21, 3000, false, true, 1, 600, |w, st| {
+    let reference = run_with(21, 3000, false, true, true, 1, 600, |w, st| {
         checked.push(compare_one_evaluation(w, st, 1e-12));
         let c = st.forces.counts;
         checked.push(c.static_.min(c.sliding));
@@ -209,6 +214,10 @@ fn fused_stage_is_bit_identical_on_any_thread_count_with_or_without_records() {
     assert_same(&one, &two, "2 threads");
     let two_full = run(21, steps, true, true, 2);
     assert_same(&one, &two_full, "records on, 2 threads");
+    // The portable batch (taken where the CPU lacks AVX-512) against the
+    // AVX-512 pass (where it has it; else the same pass twice).
+    let portable = run_with(21, steps, true, false, false, 1, u64::MAX, |_, _| {});
+    assert_same(&one, &portable, "portable pair pass");
     // The per-contact records are those of the reference's layout.
     for (k, r) in full.1.forces.pair.iter().enumerate() {
         assert_eq!(r.touching(), full.0.pair_state[k] != ContactState::Open, "pair {k}");
