@@ -1,4 +1,4 @@
-// Probe: time the settle scene. args: layers steps ledger(0/1) fused(0/1) full(0/1) [from.csv] [save.csv after steps]
+// Probe: time the settle scene. args: layers steps ledger(0/1) fused(0/1) full(0/1) [from.csv] [save.csv after steps] [stage: time the force stage alone, `steps` evaluations of the same state]
 use granudem::bench::throughput;
 use granudem::step::Stepper;
 use std::io::Write;
@@ -12,6 +12,7 @@ fn main() {
     let full = arg(5, "0") == "1";
     let from = arg(6, "-");
     let save = arg(7, "-");
+    let stage_only = arg(8, "-") == "stage";
     let mut p = throughput::positions(1, layers);
     let mut vel: Vec<[f64; 6]> = vec![];
     if from != "-" {
@@ -38,7 +39,12 @@ fn main() {
     st.prime(&mut w).unwrap();
     let t = std::time::Instant::now();
     for _ in 0..steps {
-        st.step(&mut w).unwrap();
+        if stage_only {
+            let dt = w.dt;
+            st.forces.evaluate(&mut w, dt).unwrap();
+        } else {
+            st.step(&mut w).unwrap();
+        }
     }
     let s = t.elapsed().as_secs_f64();
     println!("N={} steps={} ledger={} fused={} full={} threads={} wall={:.3}s  {:.3e} particle-steps/s  builds={} pairs={} contacts={}", p.len(), steps, ledger, fused, full, rayon::current_num_threads(), s, p.len() as f64*steps as f64/s, w.neighbours.builds, w.neighbours.pairs.len(), st.forces.counts.total());

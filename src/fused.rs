@@ -89,6 +89,12 @@ pub struct Scratch {
     torque_b: Vec<Vec3>,
     /// Per particle–wall contact: what the serial wall reduction needs.
     wall: Vec<WallSlot>,
+    /// Per wall: the particles that can touch it before the next neighbour
+    /// build (sorted; see [`near_walls`]), and the wall's shape when listed.
+    wall_near: Vec<Vec<u32>>,
+    wall_near_shape: Vec<WallShape>,
+    /// Neighbour builds `wall_near` was made for.
+    wall_near_builds: u64,
     /// Law constants of each ordered pair of materials, row-major.
     laws: Vec<PairLaw>,
     /// The law and material count `laws` was made for.
@@ -111,6 +117,9 @@ impl Default for Scratch {
             force_b: Vec::new(),
             torque_b: Vec::new(),
             wall: Vec::new(),
+            wall_near: Vec::new(),
+            wall_near_shape: Vec::new(),
+            wall_near_builds: u64::MAX,
             laws: Vec::new(),
             laws_for: None,
         }
@@ -208,6 +217,8 @@ struct Cx<'a> {
     walls: fused_lanes::Consts,
     /// Take the AVX-512 pair pass ([`Scratch::gather`], and the CPU has it).
     gather: bool,
+    /// Per wall: the particles that can touch it ([`near_walls`]).
+    wall_near: &'a [Vec<u32>],
 }
 
 /// What one touching contact produced (the compiler drops what a caller
@@ -310,19 +321,17 @@ impl Cx<'_> {
         Self::touch(n, h, li, lj, &o)
     }
 
-    /// Particle i against wall `wi`, if touching.
+    /// Particle i against wall `wi`: the normal (from the wall to the
+    /// particle) and the overlap, if touching.
     #[inline(always)]
-    fn wall(&self, i: usize, wi: usize, hist: &Vec3) -> Option<Touch> {
+    fn wall_geometry(&self, i: usize, wi: usize) -> Option<(Vec3, f64)> {
         let p = &self.p;
         let wall = &self.world.walls[wi];
         let (x, r) = (at!(p.position, i), at!(p.radius, i));
-        let (normal, h) = match wall.shape {
+        match wall.shape {
             WallShape::Plane { point, normal } => {
                 let h = r - (x - point).dot(&normal);
-                if h <= 0.0 {
-                    return None;
-                }
-                (normal, h)
+                (h > 0.0).then_some((normal, h))
             }
             WallShape::Cylinder { axis_x, axis_y, radius } => {
                 let (dx, dy) = (x.x - axis_x, x.y - axis_y);
@@ -334,12 +343,61 @@ impl Cx<'_> {
                     return None;
                 }
                 let c = wall.touch(&x, r, 0.0)?;
-                if c.overlap <= 0.0 {
-                    return None;
-                }
-                (c.normal, c.overlap)
+                (c.overlap > 0.0).then_some((c.normal, c.overlap))
             }
-        };
+        }
+    }
+
+    /// The particles of `a0..a0 + len` (`len` = the part's wall states `ws`
+    /// over `nw`) touching wall `wi`, without a branch on the test (the
+    /// decisions of [`Self::wall_geometry`]), among those that can
+    /// ([`near_walls`]): their offsets from `a0` into the front of `list`,
+    /// those whose contact opened since the last evaluation into its back.
+    /// Returns both counts.
+    #[inline(always)]
+    fn wall_scan(&self, wi: usize, a0: usize, ws: &[ContactState], nw: usize, list: &mut [u32]) -> (usize, usize) {
+        let p = &self.p;
+        let len = ws.len() / nw;
+        let near = &self.wall_near[wi];
+        let near =
+            &near[near.partition_point(|&i| (i as usize) < a0)..near.partition_point(|&i| (i as usize) < a0 + len)];
+        assert!(list.len() >= near.len() && a0 + len <= p.radius.len());
+        let end = list.len() - 1;
+        let (mut m, mut opened) = (0, 0);
+        macro_rules! scan {
+            (|$x:ident, $r:ident| $touches:expr) => {
+                for &i in near {
+                    let (i, q) = (i as usize, i as usize - a0);
+                    let ($x, $r) = (at!(p.position, i), at!(p.radius, i));
+                    let t: bool = $touches;
+                    let was = ws[q * nw + wi] != ContactState::Open;
+                    list[m] = q as u32;
+                    list[end - opened] = q as u32;
+                    m += t as usize;
+                    opened += (!t & was) as usize;
+                }
+            };
+        }
+        match self.world.walls[wi].shape {
+            WallShape::Plane { point, normal } => scan!(|x, r| r - (x - point).dot(&normal) > 0.0),
+            WallShape::Cylinder { axis_x, axis_y, radius } => scan!(|x, r| {
+                let (dx, dy) = (x.x - axis_x, x.y - axis_y);
+                let rho2 = dx * dx + dy * dy;
+                let inner = radius - r;
+                let inside = (inner > 0.0) & (rho2 <= inner * inner);
+                !inside & ((rho2.sqrt() + r) - radius > 0.0)
+            }),
+        }
+        (m, opened)
+    }
+
+    /// Particle i against wall `wi`, if touching.
+    #[inline(always)]
+    fn wall(&self, i: usize, wi: usize, hist: &Vec3) -> Option<Touch> {
+        let p = &self.p;
+        let wall = &self.world.walls[wi];
+        let r = at!(p.radius, i);
+        let (normal, h) = self.wall_geometry(i, wi)?;
         let li = r - 0.5 * h;
         let a = |v: Vec3| [v.x, v.y, v.z];
         let n = a(normal);
@@ -462,6 +520,67 @@ pub(crate) fn refresh_neighbours(world: &mut World) {
     }
 }
 
+/// Lists, per wall, the particles that can touch it before the next
+/// neighbour build: those within 1.5 skins of contact. Between builds no
+/// particle moves more than half a skin from where the pairs were listed
+/// (else the neighbours are rebuilt, see
+/// [`crate::neighbours::VerletList::needs_rebuild`]), so a particle listed
+/// here, at a build or between two, moves at most one skin before the
+/// next; the lists are made again at each build and whenever a wall has
+/// moved half a skin since its list was made, which covers the rest. A
+/// contact that is not listed is open (it was farther than 1.5 skins from
+/// the wall, which has not come half a skin closer, and the particle not a
+/// skin). With fewer than two particles there are no neighbour builds:
+/// every particle is listed.
+fn near_walls(s: &mut Scratch, world: &World) {
+    let skin = world.neighbours.skin;
+    let n = world.particles.len();
+    let moved = |a: &WallShape, b: &WallShape| match (a, b) {
+        (WallShape::Plane { point: p, normal: u }, WallShape::Plane { point: q, normal: v }) => {
+            (u == v).then(|| (p - q).norm())
+        }
+        (
+            WallShape::Cylinder {
+                axis_x: x,
+                axis_y: y,
+                radius: r,
+            },
+            WallShape::Cylinder {
+                axis_x: x2,
+                axis_y: y2,
+                radius: r2,
+            },
+        ) => (r == r2).then(|| (x - x2).hypot(y - y2)),
+        _ => None,
+    };
+    let fresh = n >= 2
+        && s.wall_near_builds == world.neighbours.builds
+        && s.wall_near.len() == world.walls.len()
+        && world
+            .walls
+            .iter()
+            .zip(&s.wall_near_shape)
+            .all(|(w, old)| moved(&w.shape, old).is_some_and(|d| d < 0.5 * skin));
+    if fresh {
+        return;
+    }
+    let p = &world.particles;
+    s.wall_near.resize_with(world.walls.len(), Vec::new);
+    for (near, wall) in s.wall_near.iter_mut().zip(&world.walls) {
+        near.clear();
+        if n < 2 {
+            near.extend(0..n as u32);
+        } else {
+            near.extend((0..n as u32).filter(|&i| {
+                wall.touch(&p.position[i as usize], p.radius[i as usize], 1.5 * skin)
+                    .is_some()
+            }));
+        }
+    }
+    s.wall_near_shape = world.walls.iter().map(|w| w.shape.clone()).collect();
+    s.wall_near_builds = world.neighbours.builds;
+}
+
 /// The unchecked accesses of the passes rely on this: every pair is (i, j)
 /// with i < j < N, and the per-pair state and history have one entry a pair.
 fn check_pairs(world: &World) {
@@ -515,6 +634,11 @@ impl Tally {
     #[inline(always)]
     fn add(&mut self, state: ContactState, ratio: f64, i: usize, energy: f64) {
         self.counts.add(state);
+        self.add_uncounted(ratio, i, energy);
+    }
+    /// [`Self::add`] without the count (the caller counts the states).
+    #[inline(always)]
+    fn add_uncounted(&mut self, ratio: f64, i: usize, energy: f64) {
         if ratio > self.worst.0 {
             self.worst = (ratio, i);
         }
@@ -585,6 +709,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         limit: law.limit_force,
         mu,
     };
+    near_walls(s, world);
     let w: &World = world;
     let cx = Cx {
         world: w,
@@ -601,6 +726,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         pairs: consts(law.mu),
         walls: consts(law.mu_wall),
         gather: s.gather && gather_available(n, npairs),
+        wall_near: &s.wall_near,
     };
     let pairs = &w.neighbours.pairs[..];
     s.wall.resize(n * nw, WallSlot::default());
@@ -617,12 +743,14 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
             s.row[a + 1] += s.row[a];
         }
         // The portable pass lists one row at a time, the AVX-512 pass a
-        // whole half (and stores eight indices at a time).
+        // whole half (and stores eight indices at a time); the walls' pass
+        // lists the half's particles.
         let kh = s.row[n / 2] as usize;
         s.touching.clear();
-        s.touching.resize(longest.max(kh + fused_lanes::L), 0);
+        s.touching.resize(longest.max(kh + fused_lanes::L).max(n / 2), 0);
         s.touching_b.clear();
-        s.touching_b.resize(longest.max(npairs - kh + fused_lanes::L), 0);
+        s.touching_b
+            .resize(longest.max(npairs - kh + fused_lanes::L).max(n - n / 2), 0);
         s.row_builds = w.neighbours.builds;
     }
     let tally = passes::<FULL>(
@@ -870,6 +998,113 @@ impl Batch {
     }
 }
 
+/// Up to [`fused_lanes::L`] touching particle–wall contacts waiting to be
+/// computed together (the portable and the AVX-512 paths alike; with
+/// `FULL` the walls are computed one at a time by [`walls_of`]).
+struct WallBatch {
+    lanes: fused_lanes::WallLanes,
+    /// Particle, and index of the contact in the part's wall arrays.
+    i: [u32; fused_lanes::L],
+    c: [u32; fused_lanes::L],
+    m: usize,
+}
+
+impl WallBatch {
+    fn new() -> Self {
+        WallBatch {
+            lanes: fused_lanes::WallLanes::default(),
+            i: [0; fused_lanes::L],
+            c: [0; fused_lanes::L],
+            m: 0,
+        }
+    }
+
+    /// Particle i's contact with wall `wi` (normal `n`, overlap `h`) into
+    /// the next lane; `c` indexes the contact in the part's wall arrays.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn push(&mut self, cx: &Cx, i: usize, wi: usize, c: usize, n: Vec3, h: f64, hist: &Vec3) {
+        let (l, b, p) = (self.m, &mut self.lanes, &cx.p);
+        let wall = &cx.world.walls[wi];
+        let put = |a: &mut [[f64; fused_lanes::L]; 3], v: Vec3| {
+            a[0][l] = v.x;
+            a[1][l] = v.y;
+            a[2][l] = v.z;
+        };
+        put(&mut b.n, n);
+        put(&mut b.vrel, at!(p.velocity, i) - wall.velocity);
+        put(&mut b.w, at!(p.angular_velocity, i));
+        put(&mut b.hist, *hist);
+        b.h[l] = h;
+        b.r[l] = at!(p.radius, i);
+        b.m[l] = at!(p.mass, i);
+        let law = cx.law_of(at!(p.material, i) as usize, wall.material as usize);
+        for (q, x) in law.into_iter().enumerate() {
+            b.law[q][l] = x;
+        }
+        self.i[l] = i as u32;
+        self.c[l] = c as u32;
+        self.m += 1;
+    }
+
+    /// Computes the batch (lanes past `m` copy lane 0) and, in order, adds
+    /// each contact to its particle's totals `fo`, `to` (indexed from
+    /// particle `a0`) and writes its slot, state and history.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn flush(
+        &mut self,
+        cx: &Cx,
+        a0: usize,
+        fo: &mut [Vec3],
+        to: &mut [Vec3],
+        ws: &mut [ContactState],
+        wh: &mut [[Vec3; 2]],
+        wsl: &mut [WallSlot],
+    ) {
+        let m = self.m;
+        if m == 0 {
+            return;
+        }
+        let b = &mut self.lanes;
+        for l in m..fused_lanes::L {
+            for q in 0..3 {
+                b.n[q][l] = b.n[q][0];
+                b.vrel[q][l] = b.vrel[q][0];
+                b.w[q][l] = b.w[q][0];
+                b.hist[q][l] = b.hist[q][0];
+            }
+            for q in 0..4 {
+                b.law[q][l] = b.law[q][0];
+            }
+            b.h[l] = b.h[0];
+            b.r[l] = b.r[0];
+            b.m[l] = b.m[0];
+        }
+        b.run(&cx.walls);
+        let g = |a: &[[f64; fused_lanes::L]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
+        for l in 0..m {
+            let (q, c) = (self.i[l] as usize - a0, self.c[l] as usize);
+            let force = g(&b.force, l);
+            fo[q] += force;
+            to[q] += g(&b.torque, l);
+            wsl[c] = WallSlot {
+                force,
+                normal_load: b.normal_load[l],
+                energy: b.energy[l],
+                overlap_ratio: b.h[l] / b.r[l],
+            };
+            ws[c] = if b.sticks[l] {
+                ContactState::Static
+            } else {
+                ContactState::Sliding
+            };
+            wh[c] = [g(&b.history, l), Vec3::zeros()];
+        }
+        self.m = 0;
+    }
+}
+
 /// Pass 1 over rows `i0..i1`: each touching pair's contribution, in pair
 /// order, to `sink(k, i, j, slot)`; its state and history into `ps`, `ph`
 /// (indexed from the rows' first pair `kb`, as `rec`). Returns the tally.
@@ -1015,7 +1250,8 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
                   ws: &mut [ContactState],
                   wh: &mut [[Vec3; 2]],
                   wsl: &mut [WallSlot],
-                  wr: &mut [ContactResult]| {
+                  wr: &mut [ContactResult],
+                  list: &mut [u32]| {
         for q in 0..fo.len() {
             let i = a0 + q;
             let (mut f, mut t) = if i < half {
@@ -1026,16 +1262,15 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
                     ta[i] + tb[i - half],
                 )
             };
-            if nw > 0 {
+            if FULL && nw > 0 {
                 let c = q * nw;
-                let rec: &mut [ContactResult] = if FULL { &mut wr[c..c + nw] } else { &mut [] };
                 walls_of::<FULL>(
                     cx,
                     i,
                     &mut ws[c..c + nw],
                     &mut wh[c..c + nw],
                     &mut wsl[c..c + nw],
-                    rec,
+                    &mut wr[c..c + nw],
                     &mut f,
                     &mut t,
                 );
@@ -1043,15 +1278,43 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
             fo[q] = f;
             to[q] = t;
         }
+        if FULL {
+            return;
+        }
+        // The walls one after the other, each contact computed in lanes and
+        // added to its particle's totals at the batch's flush: the same
+        // additions, in the same order, as with `FULL`.
+        let mut batch = WallBatch::new();
+        for wi in 0..nw {
+            let (m, opened) = cx.wall_scan(wi, a0, ws, nw, list);
+            let end = list.len() - 1;
+            for r in 0..opened {
+                let c = list[end - r] as usize * nw + wi;
+                ws[c] = ContactState::Open;
+                wh[c] = [Vec3::zeros(); 2];
+            }
+            for r in 0..m {
+                let q = list[r] as usize;
+                let c = q * nw + wi;
+                if let Some((normal, h)) = cx.wall_geometry(a0 + q, wi) {
+                    batch.push(cx, a0 + q, wi, c, normal, h, &wh[c][0]);
+                    if batch.m == fused_lanes::L {
+                        batch.flush(cx, a0, fo, to, ws, wh, wsl);
+                    }
+                }
+            }
+            batch.flush(cx, a0, fo, to, ws, wh, wsl);
+        }
     };
+    let (list_a, list_b) = (&mut *o.touching, &mut *o.touching_b);
     if parallel {
         rayon::join(
-            || totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a),
-            || totals(half, fo_b, to_b, ws_b, wh_b, wsl_b, wr_b),
+            || totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, list_a),
+            || totals(half, fo_b, to_b, ws_b, wh_b, wsl_b, wr_b, list_b),
         );
     } else {
-        totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a);
-        totals(half, fo_b, to_b, ws_b, wh_b, wsl_b, wr_b);
+        totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, list_a);
+        totals(half, fo_b, to_b, ws_b, wh_b, wsl_b, wr_b, list_b);
     }
     tally_a.then(tally_b)
 }

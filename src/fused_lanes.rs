@@ -249,6 +249,105 @@ unsafe fn run_avx2(b: &mut Lanes, c: &Consts) {
     run_lanes(b, c)
 }
 
+/// A batch of up to [`L`] touching particle–wall contacts, structure of
+/// arrays: the wall's geometry is done (normal `n` from the wall to the
+/// particle, overlap `h`).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct WallLanes {
+    pub n: [[f64; L]; 3],
+    pub h: [f64; L],
+    pub r: [f64; L],
+    pub m: [f64; L],
+    /// v_i − v_wall, m/s.
+    pub vrel: [[f64; L]; 3],
+    pub w: [[f64; L]; 3],
+    pub hist: [[f64; L]; 3],
+    pub law: [[f64; L]; 4],
+    // Results.
+    /// Total force on the particle, N.
+    pub force: [[f64; L]; 3],
+    pub torque: [[f64; L]; 3],
+    pub history: [[f64; L]; 3],
+    /// Normal force (elastic + damping), N.
+    pub normal_load: [f64; L],
+    pub sticks: [bool; L],
+    pub energy: [f64; L],
+}
+
+impl WallLanes {
+    /// [`core`] on lane `l`'s inputs, as the scalar wall contact calls it
+    /// (lever R' = R − h/2, spin R' ω): the lever and the result.
+    #[inline(always)]
+    fn contact_of(&self, l: usize, c: &Consts) -> (f64, Out) {
+        let g3 = |v: &[[f64; L]; 3]| [v[0][l], v[1][l], v[2][l]];
+        let (h, r) = (self.h[l], self.r[l]);
+        let li = r - 0.5 * h;
+        let w = g3(&self.w);
+        let o = core(
+            g3(&self.n),
+            h,
+            r,
+            self.m[l],
+            g3(&self.vrel),
+            [li * w[0], li * w[1], li * w[2]],
+            g3(&self.hist),
+            [self.law[0][l], self.law[1][l], self.law[2][l], self.law[3][l]],
+            c,
+        );
+        (li, o)
+    }
+}
+
+/// One lane of [`WallLanes::run`].
+#[inline(always)]
+fn wall_lane(b: &mut WallLanes, l: usize, c: &Consts) {
+    let (li, o) = b.contact_of(l, c);
+    let fnorm = o.elastic + o.damping;
+    for q in 0..3 {
+        b.force[q][l] = fnorm * b.n[q][l] + o.tangential[q];
+        b.torque[q][l] = -li * o.cross[q];
+        b.history[q][l] = o.history[q];
+    }
+    b.normal_load[l] = fnorm;
+    b.sticks[l] = o.sticks;
+    b.energy[l] = o.energy;
+}
+
+#[inline(always)]
+fn run_wall_lanes(b: &mut WallLanes, c: &Consts) {
+    for l in 0..L {
+        wall_lane(b, l, c);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn run_walls_avx512(b: &mut WallLanes, c: &Consts) {
+    run_wall_lanes(b, c)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_walls_avx2(b: &mut WallLanes, c: &Consts) {
+    run_wall_lanes(b, c)
+}
+
+impl WallLanes {
+    /// Computes all [`L`] lanes (unused lanes must hold a valid touching
+    /// contact, e.g. a copy of lane 0; their results are ignored).
+    #[inline]
+    pub(crate) fn run(&mut self, c: &Consts) {
+        match width() {
+            // SAFETY: the CPU has the feature (checked at run time).
+            #[cfg(target_arch = "x86_64")]
+            2 => unsafe { run_walls_avx512(self, c) },
+            #[cfg(target_arch = "x86_64")]
+            1 => unsafe { run_walls_avx2(self, c) },
+            _ => run_wall_lanes(self, c),
+        }
+    }
+}
+
 /// Which SIMD code [`Lanes::run`] takes, decided once.
 fn width() -> u8 {
     use std::sync::OnceLock;
@@ -304,6 +403,67 @@ mod tests {
         }
         for run in widths {
             check_width(run);
+        }
+    }
+
+    /// The same for the particle–wall lanes.
+    #[test]
+    fn wall_lanes_equal_the_scalar_law() {
+        let mut widths: Vec<fn(&mut WallLanes, &Consts)> = vec![run_wall_lanes];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if is_x86_feature_detected!("avx2") {
+                // SAFETY: the feature is present.
+                widths.push(|b, c| unsafe { run_walls_avx2(b, c) });
+            }
+            if is_x86_feature_detected!("avx512f") {
+                widths.push(|b, c| unsafe { run_walls_avx512(b, c) });
+            }
+        }
+        let c = Consts {
+            advance: 1e-5,
+            friction: true,
+            limit: true,
+            mu: 0.5,
+        };
+        for run in widths {
+            let mut b = WallLanes::default();
+            for l in 0..L {
+                let x = l as f64;
+                let t = 0.3 * x;
+                b.n[0][l] = t.cos();
+                b.n[1][l] = t.sin();
+                b.h[l] = 1e-5 * (1.0 + x);
+                b.r[l] = 1e-3;
+                b.m[l] = 1e-5 * (1.0 + 0.1 * x);
+                for q in 0..3 {
+                    // Fast approach and separation: both branches of the limit.
+                    b.vrel[q][l] = 0.05 * (x - 3.5) * (q as f64 + 1.0);
+                    b.w[q][l] = 2.0 * (x - q as f64);
+                    b.hist[q][l] = if l % 2 == 0 { 1e-4 } else { 1e-9 } * (q as f64 + 1.0);
+                }
+                b.law[0][l] = 6.0e6;
+                b.law[1][l] = 30.0;
+                b.law[2][l] = 1.6e7;
+                b.law[3][l] = 56.0;
+            }
+            run(&mut b, &c);
+            let mut sticks = 0;
+            for l in 0..L {
+                let (li, o) = std::hint::black_box(&b).contact_of(l, &c);
+                let fnorm = o.elastic + o.damping;
+                for q in 0..3 {
+                    let f = fnorm * b.n[q][l] + o.tangential[q];
+                    assert_eq!(b.force[q][l].to_bits(), f.to_bits(), "lane {l}");
+                    assert_eq!(b.torque[q][l].to_bits(), (-li * o.cross[q]).to_bits());
+                    assert_eq!(b.history[q][l].to_bits(), o.history[q].to_bits());
+                }
+                assert_eq!(b.normal_load[l].to_bits(), fnorm.to_bits());
+                assert_eq!(b.energy[l].to_bits(), o.energy.to_bits());
+                assert_eq!(b.sticks[l], o.sticks);
+                sticks += o.sticks as usize;
+            }
+            assert!(sticks > 0 && sticks < L, "{sticks} of {L} stick: both branches tested");
         }
     }
 

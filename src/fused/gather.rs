@@ -223,14 +223,23 @@ pub(super) unsafe fn compute(
         }
         fused_lanes::run_lanes(b, &cx.pairs);
         let g = |a: &[[f64; L]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
+        // Counted without a branch on each lane's state (which sticking
+        // lanes are is unpredictable).
+        let sticking = if cx.pairs.friction {
+            b.sticks[..lanes].iter().map(|&s| s as usize).sum()
+        } else {
+            0
+        };
+        tally.counts.static_ += sticking;
+        tally.counts.sliding += lanes - sticking;
         for l in 0..lanes {
-            let state = if !cx.pairs.friction || !b.sticks[l] {
-                ContactState::Sliding
-            } else {
+            let state = if cx.pairs.friction && b.sticks[l] {
                 ContactState::Static
+            } else {
+                ContactState::Sliding
             };
             let (i, k) = (ia[l] as usize, ka[l] as usize);
-            tally.add(state, b.overlap_ratio[l], i, b.energy[l]);
+            tally.add_uncounted(b.overlap_ratio[l], i, b.energy[l]);
             let slot = Slot {
                 force: g(&b.force, l),
                 torque_i: g(&b.torque_i, l),
