@@ -348,23 +348,7 @@ impl WallLanes {
     }
 }
 
-/// Which SIMD code [`Lanes::run`] takes, decided once.
-fn width() -> u8 {
-    use std::sync::OnceLock;
-    static W: OnceLock<u8> = OnceLock::new();
-    *W.get_or_init(|| {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if is_x86_feature_detected!("avx512f") {
-                return 2;
-            }
-            if is_x86_feature_detected!("avx2") {
-                return 1;
-            }
-        }
-        0
-    })
-}
+use crate::simd::width;
 
 impl Lanes {
     /// Computes all [`L`] lanes (unused lanes must hold a valid touching

@@ -25,6 +25,7 @@ pub mod reference;
 pub mod rng;
 pub mod run;
 pub mod scene;
+pub(crate) mod simd;
 pub mod sources;
 pub mod step;
 pub mod timestep;

@@ -104,24 +104,24 @@ pub fn drift(world: &mut World, forces: &mut Forces, tau: f64) {
     forces.drifted += tau;
     let p = &mut world.particles;
     let rotate = forces.has_torque || p.angular_velocity.iter().any(|w| *w != Vec3::zeros());
-    let body = |((x, q), (v, w)): ((&mut Vec3, &mut nalgebra::Quaternion<f64>), (&Vec3, &Vec3))| {
-        *x += v * tau;
+    // Orientations eight at a time in SIMD lanes (the scalar call's bits).
+    let body = |x: &mut [Vec3], q: &mut [nalgebra::Quaternion<f64>], v: &[Vec3], w: &[Vec3]| {
+        for (x, v) in x.iter_mut().zip(v) {
+            *x += v * tau;
+        }
         if rotate {
-            *q = omelyan_quaternion::advance(q, w, tau);
+            omelyan_quaternion::advance_all(q, w, tau);
         }
     };
     if p.len() >= PARALLEL_MIN && rayon::current_num_threads() > 1 {
+        const CHUNK: usize = 1024;
         p.position
-            .par_iter_mut()
-            .zip(p.orientation.par_iter_mut())
-            .zip(p.velocity.par_iter().zip(p.angular_velocity.par_iter()))
-            .for_each(body);
+            .par_chunks_mut(CHUNK)
+            .zip(p.orientation.par_chunks_mut(CHUNK))
+            .zip(p.velocity.par_chunks(CHUNK).zip(p.angular_velocity.par_chunks(CHUNK)))
+            .for_each(|((x, q), (v, w))| body(x, q, v, w));
     } else {
-        p.position
-            .iter_mut()
-            .zip(p.orientation.iter_mut())
-            .zip(p.velocity.iter().zip(p.angular_velocity.iter()))
-            .for_each(body);
+        body(&mut p.position, &mut p.orientation, &p.velocity, &p.angular_velocity);
     }
     for wall in &mut world.walls {
         wall.advance(tau);

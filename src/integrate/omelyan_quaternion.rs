@@ -24,9 +24,127 @@ pub fn advance(q: &Quaternion<f64>, omega: &Vec3, h: f64) -> Quaternion<f64> {
     q1 * (1.0 / q1.norm())
 }
 
+/// Lanes of [`advance_all`].
+const L: usize = 8;
+
+/// [`advance`] on plain numbers, written out as nalgebra evaluates it (the
+/// product (0, ω) ⊗ q term by term, |q|² as (q_i² + q_k²) + (q_j² + q_w²)),
+/// so that a loop of it over independent lanes compiles to SIMD code with
+/// the scalar call's bits. `q` = (i, j, k, w).
+#[inline(always)]
+fn advance_lane(q: [f64; 4], w: [f64; 3], h: f64) -> [f64; 4] {
+    let s2 = h * h * ((w[0] * w[0] + w[1] * w[1]) + w[2] * w[2]) / 16.0;
+    let c = 1.0 - s2;
+    let hh = 0.5 * h;
+    let [qi, qj, qk, qw] = q;
+    let (wi, wj, wk, ww) = (w[0], w[1], w[2], 0.0);
+    // (0, ω) ⊗ q, nalgebra's order of terms.
+    let p = [
+        ww * qi + wi * qw + wj * qk - wk * qj,
+        ww * qj - wi * qk + wj * qw + wk * qi,
+        ww * qk + wi * qj - wj * qi + wk * qw,
+        ww * qw - wi * qi - wj * qj - wk * qk,
+    ];
+    let q1 = [
+        qi * c + p[0] * hh,
+        qj * c + p[1] * hh,
+        qk * c + p[2] * hh,
+        qw * c + p[3] * hh,
+    ];
+    let inv = 1.0 / ((q1[0] * q1[0] + q1[2] * q1[2]) + (q1[1] * q1[1] + q1[3] * q1[3])).sqrt();
+    [q1[0] * inv, q1[1] * inv, q1[2] * inv, q1[3] * inv]
+}
+
+#[inline(always)]
+fn advance_lanes(q: &mut [Quaternion<f64>], omega: &[Vec3], h: f64) {
+    let mut qs = q.chunks_exact_mut(L);
+    let mut ws = omega.chunks_exact(L);
+    for (qc, wc) in (&mut qs).zip(&mut ws) {
+        let mut out = [[0.0; 4]; L];
+        for l in 0..L {
+            let c = &qc[l].coords;
+            out[l] = advance_lane([c[0], c[1], c[2], c[3]], [wc[l].x, wc[l].y, wc[l].z], h);
+        }
+        for l in 0..L {
+            qc[l].coords = out[l].into();
+        }
+    }
+    for (q, w) in qs.into_remainder().iter_mut().zip(ws.remainder()) {
+        *q = advance(q, w, h);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn advance_avx512(q: &mut [Quaternion<f64>], omega: &[Vec3], h: f64) {
+    advance_lanes(q, omega, h)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn advance_avx2(q: &mut [Quaternion<f64>], omega: &[Vec3], h: f64) {
+    advance_lanes(q, omega, h)
+}
+
+/// [`advance`] of every `q[i]` by `omega[i]`, eight at a time in SIMD
+/// lanes (the width picked at run time, [`crate::simd`]); the same bits as
+/// the scalar call (unit test below).
+pub fn advance_all(q: &mut [Quaternion<f64>], omega: &[Vec3], h: f64) {
+    assert_eq!(q.len(), omega.len(), "one angular velocity per orientation");
+    match crate::simd::width() {
+        // SAFETY: the CPU has the feature (checked at run time).
+        #[cfg(target_arch = "x86_64")]
+        2 => unsafe { advance_avx512(q, omega, h) },
+        #[cfg(target_arch = "x86_64")]
+        1 => unsafe { advance_avx2(q, omega, h) },
+        _ => advance_lanes(q, omega, h),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every SIMD width gives the scalar call's bits, lanes and remainder.
+    #[test]
+    fn lanes_equal_the_scalar_update() {
+        let n = 3 * L + 5;
+        let q0: Vec<Quaternion<f64>> = (0..n)
+            .map(|i| {
+                let t = 0.37 * i as f64;
+                let q = Quaternion::new(t.cos(), (2.0 * t).sin(), -0.3 * t, 0.1 + t.sin());
+                q * (1.0 / q.norm())
+            })
+            .collect();
+        let omega: Vec<Vec3> = (0..n)
+            .map(|i| {
+                let x = i as f64 - 10.0;
+                Vec3::new(40.0 * x, -3.0 * x * x, if i % 3 == 0 { 0.0 } else { 1e3 / x })
+            })
+            .collect();
+        let h = 1e-3;
+        let expect: Vec<_> = q0.iter().zip(&omega).map(|(q, w)| advance(q, w, h)).collect();
+        let mut widths: Vec<fn(&mut [Quaternion<f64>], &[Vec3], f64)> = vec![advance_lanes];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if is_x86_feature_detected!("avx2") {
+                // SAFETY: the feature is present.
+                widths.push(|q, w, h| unsafe { advance_avx2(q, w, h) });
+            }
+            if is_x86_feature_detected!("avx512f") {
+                widths.push(|q, w, h| unsafe { advance_avx512(q, w, h) });
+            }
+        }
+        for run in widths {
+            let mut q = q0.clone();
+            run(&mut q, &omega, h);
+            for i in 0..n {
+                for c in 0..4 {
+                    assert_eq!(q[i].coords[c].to_bits(), expect[i].coords[c].to_bits(), "particle {i}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn constant_spin_rotates_by_omega_t() {
