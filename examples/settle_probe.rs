@@ -37,15 +37,20 @@ fn main() {
     st.forces.fused.enabled = fused;
     st.forces.fused.full_results = full;
     st.prime(&mut w).unwrap();
+    // Stepped on a pool thread, as `bench` does (the caller takes part in
+    // each join instead of waiting for two workers).
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
     let t = std::time::Instant::now();
-    for _ in 0..steps {
-        if stage_only {
-            let dt = w.dt;
-            st.forces.evaluate(&mut w, dt).unwrap();
-        } else {
-            st.step(&mut w).unwrap();
+    pool.install(|| {
+        for _ in 0..steps {
+            if stage_only {
+                let dt = w.dt;
+                st.forces.evaluate(&mut w, dt).unwrap();
+            } else {
+                st.step(&mut w).unwrap();
+            }
         }
-    }
+    });
     let s = t.elapsed().as_secs_f64();
     println!("N={} steps={} ledger={} fused={} full={} threads={} wall={:.3}s  {:.3e} particle-steps/s  builds={} pairs={} contacts={}", p.len(), steps, ledger, fused, full, rayon::current_num_threads(), s, p.len() as f64*steps as f64/s, w.neighbours.builds, w.neighbours.pairs.len(), st.forces.counts.total());
     if save != "-" {

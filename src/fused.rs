@@ -93,6 +93,8 @@ pub struct Scratch {
     /// build (sorted; see [`near_walls`]), and the wall's shape when listed.
     wall_near: Vec<Vec<u32>>,
     wall_near_shape: Vec<WallShape>,
+    /// The particles near any wall (sorted).
+    wall_near_any: Vec<u32>,
     /// Neighbour builds `wall_near` was made for.
     wall_near_builds: u64,
     /// Law constants of each ordered pair of materials, row-major.
@@ -119,6 +121,7 @@ impl Default for Scratch {
             wall: Vec::new(),
             wall_near: Vec::new(),
             wall_near_shape: Vec::new(),
+            wall_near_any: Vec::new(),
             wall_near_builds: u64::MAX,
             laws: Vec::new(),
             laws_for: None,
@@ -577,6 +580,12 @@ fn near_walls(s: &mut Scratch, world: &World) {
             }));
         }
     }
+    s.wall_near_any.clear();
+    for near in &s.wall_near {
+        s.wall_near_any.extend_from_slice(near);
+    }
+    s.wall_near_any.sort_unstable();
+    s.wall_near_any.dedup();
     s.wall_near_shape = world.walls.iter().map(|w| w.shape.clone()).collect();
     s.wall_near_builds = world.neighbours.builds;
 }
@@ -786,8 +795,12 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     let mut counts = tally.counts;
     let mut worst = tally.worst;
     let mut energy = tally.energy;
-    if nw > 0 {
-        for (c, &state) in ws.iter().enumerate() {
+    // Only particles near a wall can touch one (`near_walls`).
+    for &i in &s.wall_near_any {
+        let i = i as usize;
+        for (wi, wall) in world.walls.iter_mut().enumerate() {
+            let c = i * nw + wi;
+            let state = ws[c];
             if state == ContactState::Open {
                 continue;
             }
@@ -795,11 +808,10 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
             energy += r.energy;
             counts.add(state);
             counts.wall += 1;
-            let wall = &mut world.walls[c % nw];
             wall.force -= r.force;
             wall.normal_load += r.normal_load;
             if r.overlap_ratio > worst.0 {
-                worst = (r.overlap_ratio, c / nw);
+                worst = (r.overlap_ratio, i);
             }
         }
     }
@@ -1185,15 +1197,12 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
     let nw = w.walls.len();
     let half = n / 2;
     let (fa, ta, fb, tb) = (&mut *o.force, &mut *o.torque, &mut *o.force_b, &mut *o.torque_b);
-    fa.clear();
-    fa.extend(w.particles.mass[..half].iter().map(|m| *m * w.gravity));
+    // Sized here, filled by each part (its sums' only writer) on its thread.
     fa.resize(n, Vec3::zeros());
-    ta.clear();
     ta.resize(n, Vec3::zeros());
-    fb.clear();
     fb.resize(n - half, Vec3::zeros());
-    tb.clear();
     tb.resize(n - half, Vec3::zeros());
+    let mass = &w.particles.mass[..half];
     let npairs = w.neighbours.pairs.len();
     let row = &o.row[..n + 1];
     let kh = row[half] as usize;
@@ -1206,6 +1215,11 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
     };
     let (touch_a, touch_b) = (&mut *o.touching, &mut *o.touching_b);
     let mut part_a = move || {
+        for (f, m) in fa.iter_mut().zip(mass) {
+            *f = *m * w.gravity;
+        }
+        fa[half..].fill(Vec3::zeros());
+        ta.fill(Vec3::zeros());
         pairs_pass::<FULL>(cx, 0, half, row, 0, ps_a, ph_a, rec_a, touch_a, |_, i, j, sl| {
             // SAFETY: i < j < n (check_pairs) and both sums have n entries.
             unsafe {
@@ -1217,6 +1231,8 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
         })
     };
     let mut part_b = move || {
+        fb.fill(Vec3::zeros());
+        tb.fill(Vec3::zeros());
         pairs_pass::<FULL>(cx, half, n, row, kh, ps_b, ph_b, rec_b, touch_b, |_, i, j, sl| {
             // SAFETY: half ≤ i < j < n and both sums have n − half entries.
             unsafe {
