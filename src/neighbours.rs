@@ -41,10 +41,23 @@ impl VerletList {
             return true;
         }
         let limit = 0.25 * self.skin * self.skin;
-        position
-            .iter()
-            .zip(&self.reference)
-            .any(|(x, x0)| (x - x0).norm_squared() > limit)
+        // Blocks without an early exit inside (the loop then compiles to
+        // SIMD code), on both threads for large N.
+        let moved = |(x, x0): (&[Vec3], &[Vec3])| {
+            x.iter()
+                .zip(x0)
+                .fold(false, |m, (x, x0)| m | ((x - x0).norm_squared() > limit))
+        };
+        const BLOCK: usize = 256;
+        if position.len() >= 4096 && rayon::current_num_threads() > 1 {
+            use rayon::prelude::*;
+            position
+                .par_chunks(BLOCK)
+                .zip(self.reference.par_chunks(BLOCK))
+                .any(moved)
+        } else {
+            position.chunks(BLOCK).zip(self.reference.chunks(BLOCK)).any(moved)
+        }
     }
 
     /// Rebuilds the list. Returns, for each new pair, the index of the same
