@@ -23,8 +23,19 @@
 //! Each row of candidate pairs (pairs are sorted by i) is first reduced to
 //! its touching pairs without a branch on the distance test (a candidate's
 //! index is written, and the cursor advances by the test's outcome), then
-//! the touching ones are computed: the distance test is unpredictable, and
-//! a mispredicted branch costs as much as a third of a contact.
+//! the touching ones are computed eight at a time in SIMD lanes
+//! ([`crate::fused_lanes`]): the distance test is unpredictable, and a
+//! mispredicted branch costs as much as a third of a contact. On CPUs with
+//! AVX-512 both steps take the pass of `fused/gather.rs` instead (eight
+//! candidates tested at once and compressed into the touching list, each
+//! lane's inputs gathered straight into a register): same operations, same
+//! bits, less data movement ([`Scratch::gather`] turns it off for
+//! comparisons).
+//!
+//! Walls: each wall keeps the particles that can touch it before the next
+//! neighbour build ([`near_walls`]); those are tested without a branch and
+//! the touching ones computed in lanes too ([`fused_lanes::WallLanes`]),
+//! each added to its particle's total in wall order, as one at a time.
 //!
 //! Threads: the rows are cut in two halves (`passes`). Each half's pairs
 //! are scattered straight into sums of their own (the first half's into
@@ -1309,8 +1320,8 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
                 ws[c] = ContactState::Open;
                 wh[c] = [Vec3::zeros(); 2];
             }
-            for r in 0..m {
-                let q = list[r] as usize;
+            for &q in &list[..m] {
+                let q = q as usize;
                 let c = q * nw + wi;
                 if let Some((normal, h)) = cx.wall_geometry(a0 + q, wi) {
                     batch.push(cx, a0 + q, wi, c, normal, h, &wh[c][0]);

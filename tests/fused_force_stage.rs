@@ -200,7 +200,7 @@ fn fused_stage_agrees_with_the_reference_stage_to_round_off() {
     assert!(checked[8] > 1000 && checked[9] > 0, "{checked:?}");
     let c = reference.1.forces.counts;
     assert!(c.static_ > 0 && c.sliding > 0, "{c:?}");
-    assert!(reference.0.pair_state.iter().any(|s| *s == ContactState::Static));
+    assert!(reference.0.pair_state.contains(&ContactState::Static));
 }
 
 #[test]

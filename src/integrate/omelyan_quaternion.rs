@@ -124,7 +124,8 @@ mod tests {
             .collect();
         let h = 1e-3;
         let expect: Vec<_> = q0.iter().zip(&omega).map(|(q, w)| advance(q, w, h)).collect();
-        let mut widths: Vec<fn(&mut [Quaternion<f64>], &[Vec3], f64)> = vec![advance_lanes];
+        type Advance = fn(&mut [Quaternion<f64>], &[Vec3], f64);
+        let mut widths: Vec<Advance> = vec![advance_lanes];
         #[cfg(target_arch = "x86_64")]
         {
             if is_x86_feature_detected!("avx2") {
