@@ -78,7 +78,8 @@ pub(super) unsafe fn compact(
     out: &mut [u32],
 ) -> usize {
     let np = pairs.len();
-    debug_assert!(out.len() >= np + L && ps.len() == np && ph.len() == np);
+    // Checked always: the stores below are unchecked.
+    assert!(out.len() >= np + L && ps.len() == np && ph.len() == np);
     let pos = cx.p.position.as_ptr() as *const f64;
     let rad = cx.p.radius.as_ptr();
     let pp = pairs.as_ptr() as *const i64;
@@ -153,7 +154,7 @@ pub(super) unsafe fn compute(
     b: &mut Lanes,
     sink: &mut impl FnMut(usize, usize, usize, &Slot),
 ) {
-    debug_assert!(touching.len() >= m + L);
+    assert!(touching.len() >= m + L && ps.len() == pairs.len() && ph.len() == pairs.len());
     let p = &cx.p;
     let pos = p.position.as_ptr() as *const f64;
     let vel = p.velocity.as_ptr() as *const f64;
