@@ -1197,7 +1197,10 @@ fn pairs_pass<const FULL: bool>(
 ///   with j ≥ half); B, at the same time on a second thread: each pair of
 ///   B into `force_b`/`torque_b` (bodies of B only, from 0);
 /// - pass 2, by halves: a body of A totals `force` + its walls; a body of B
-///   totals (m g + `force`) + `force_b` + its walls.
+///   totals (m g + `force`) + `force_b` + its walls. Each part runs its
+///   pass 2 right after its pass 1 (one join a step, not two); B's waits
+///   until A's pass 1 has finished writing `force` (a flag), since B's
+///   bodies receive A's pairs with j ≥ half.
 ///
 /// Each sum runs in pair order within its part, so one thread (A then B)
 /// and two (A beside B) perform the same additions. Returns the pairs'
@@ -1213,7 +1216,15 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
     ta.resize(n, Vec3::zeros());
     fb.resize(n - half, Vec3::zeros());
     tb.resize(n - half, Vec3::zeros());
-    let mass = &w.particles.mass[..half];
+    // A's sums cover every body: A writes them (its pairs' j reach into B's
+    // bodies) and B's totals read B's bodies' entries once A's pairs are
+    // done (`a_done`), through this pointer.
+    let sums_a = SharedSums {
+        force: fa.as_mut_ptr(),
+        torque: ta.as_mut_ptr(),
+    };
+    let a_done = std::sync::atomic::AtomicBool::new(false);
+    let mass = &w.particles.mass[..];
     let npairs = w.neighbours.pairs.len();
     let row = &o.row[..n + 1];
     let kh = row[half] as usize;
@@ -1225,42 +1236,6 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
         (&mut [], &mut [])
     };
     let (touch_a, touch_b) = (&mut *o.touching, &mut *o.touching_b);
-    let mut part_a = move || {
-        for (f, m) in fa.iter_mut().zip(mass) {
-            *f = *m * w.gravity;
-        }
-        fa[half..].fill(Vec3::zeros());
-        ta.fill(Vec3::zeros());
-        pairs_pass::<FULL>(cx, 0, half, row, 0, ps_a, ph_a, rec_a, touch_a, |_, i, j, sl| {
-            // SAFETY: i < j < n (check_pairs) and both sums have n entries.
-            unsafe {
-                *fa.get_unchecked_mut(i) += sl.force;
-                *ta.get_unchecked_mut(i) += sl.torque_i;
-                *fa.get_unchecked_mut(j) -= sl.force;
-                *ta.get_unchecked_mut(j) += sl.torque_j;
-            }
-        })
-    };
-    let mut part_b = move || {
-        fb.fill(Vec3::zeros());
-        tb.fill(Vec3::zeros());
-        pairs_pass::<FULL>(cx, half, n, row, kh, ps_b, ph_b, rec_b, touch_b, |_, i, j, sl| {
-            // SAFETY: half ≤ i < j < n and both sums have n − half entries.
-            unsafe {
-                *fb.get_unchecked_mut(i - half) += sl.force;
-                *tb.get_unchecked_mut(i - half) += sl.torque_i;
-                *fb.get_unchecked_mut(j - half) -= sl.force;
-                *tb.get_unchecked_mut(j - half) += sl.torque_j;
-            }
-        })
-    };
-    let (tally_a, tally_b) = if parallel {
-        rayon::join(part_a, part_b)
-    } else {
-        (part_a(), part_b())
-    };
-    // Pass 2: totals and walls, by halves.
-    let (fa, ta, fb, tb) = (&*o.force, &*o.torque, &*o.force_b, &*o.torque_b);
     let (ws_a, ws_b) = o.ws[..n * nw].split_at_mut(half * nw);
     let (wh_a, wh_b) = o.wh[..n * nw].split_at_mut(half * nw);
     let (wsl_a, wsl_b) = o.wall[..n * nw].split_at_mut(half * nw);
@@ -1271,6 +1246,8 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
     };
     let (fo_a, fo_b) = o.force_out[..n].split_at_mut(half);
     let (to_a, to_b) = o.torque_out[..n].split_at_mut(half);
+    // Pass 2 of a part: totals and walls of its bodies a0.. (`fb`, `tb`:
+    // B's sums, empty for A).
     let totals = |a0: usize,
                   fo: &mut [Vec3],
                   to: &mut [Vec3],
@@ -1278,16 +1255,18 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
                   wh: &mut [[Vec3; 2]],
                   wsl: &mut [WallSlot],
                   wr: &mut [ContactResult],
-                  list: &mut [u32]| {
+                  list: &mut [u32],
+                  fb: &[Vec3],
+                  tb: &[Vec3]| {
         for q in 0..fo.len() {
             let i = a0 + q;
+            // SAFETY: i < n, the length of A's sums, which A has finished
+            // writing (this is A after its pairs, or B after `a_done`).
+            let (fai, tai) = unsafe { sums_a.at(i) };
             let (mut f, mut t) = if i < half {
-                (fa[i], ta[i])
+                (fai, tai)
             } else {
-                (
-                    (w.particles.mass[i] * w.gravity + fa[i]) + fb[i - half],
-                    ta[i] + tb[i - half],
-                )
+                ((mass[i] * w.gravity + fai) + fb[i - half], tai + tb[i - half])
             };
             if FULL && nw > 0 {
                 let c = q * nw;
@@ -1333,15 +1312,89 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
             batch.flush(cx, a0, fo, to, ws, wh, wsl);
         }
     };
-    let (list_a, list_b) = (&mut *o.touching, &mut *o.touching_b);
-    if parallel {
-        rayon::join(
-            || totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, list_a),
-            || totals(half, fo_b, to_b, ws_b, wh_b, wsl_b, wr_b, list_b),
-        );
+    let (totals, a_done) = (&totals, &a_done);
+    let mut part_a = move || {
+        {
+            // SAFETY: the pointers span A's n sums; nothing else reads them
+            // before `a_done`.
+            let (fa, ta) = unsafe { sums_a.slices(n) };
+            for (f, m) in fa.iter_mut().zip(&mass[..half]) {
+                *f = *m * w.gravity;
+            }
+            fa[half..].fill(Vec3::zeros());
+            ta.fill(Vec3::zeros());
+            let tally = pairs_pass::<FULL>(cx, 0, half, row, 0, ps_a, ph_a, rec_a, touch_a, |_, i, j, sl| {
+                // SAFETY: i < j < n (check_pairs) and both sums have n entries.
+                unsafe {
+                    *fa.get_unchecked_mut(i) += sl.force;
+                    *ta.get_unchecked_mut(i) += sl.torque_i;
+                    *fa.get_unchecked_mut(j) -= sl.force;
+                    *ta.get_unchecked_mut(j) += sl.torque_j;
+                }
+            });
+            a_done.store(true, std::sync::atomic::Ordering::Release);
+            totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, touch_a, &[], &[]);
+            tally
+        }
+    };
+    let mut part_b = move || {
+        fb.fill(Vec3::zeros());
+        tb.fill(Vec3::zeros());
+        let tally = pairs_pass::<FULL>(cx, half, n, row, kh, ps_b, ph_b, rec_b, touch_b, |_, i, j, sl| {
+            // SAFETY: half ≤ i < j < n and both sums have n − half entries.
+            unsafe {
+                *fb.get_unchecked_mut(i - half) += sl.force;
+                *tb.get_unchecked_mut(i - half) += sl.torque_i;
+                *fb.get_unchecked_mut(j - half) -= sl.force;
+                *tb.get_unchecked_mut(j - half) += sl.torque_j;
+            }
+        });
+        // B's totals need A's sums of B's bodies (on one thread A has run).
+        while !a_done.load(std::sync::atomic::Ordering::Acquire) {
+            std::hint::spin_loop();
+        }
+        totals(half, fo_b, to_b, ws_b, wh_b, wsl_b, wr_b, touch_b, fb, tb);
+        tally
+    };
+    let (tally_a, tally_b) = if parallel {
+        rayon::join(part_a, part_b)
     } else {
-        totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, list_a);
-        totals(half, fo_b, to_b, ws_b, wh_b, wsl_b, wr_b, list_b);
-    }
+        (part_a(), part_b())
+    };
     tally_a.then(tally_b)
 }
+
+/// A's force and torque sums, shared between the two parts of
+/// [`passes`] (written by A, then read by B's totals after A's flag).
+#[derive(Clone, Copy)]
+struct SharedSums {
+    force: *mut Vec3,
+    torque: *mut Vec3,
+}
+
+impl SharedSums {
+    /// Body i's sums.
+    ///
+    /// # Safety
+    /// i is below the sums' length, and no one writes them meanwhile.
+    #[inline(always)]
+    unsafe fn at(&self, i: usize) -> (Vec3, Vec3) {
+        (*self.force.add(i), *self.torque.add(i))
+    }
+
+    /// The sums as slices of length `n`, for their writer.
+    ///
+    /// # Safety
+    /// `n` is their length, and no one else reads or writes them meanwhile.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn slices<'a>(&self, n: usize) -> (&'a mut [Vec3], &'a mut [Vec3]) {
+        (
+            std::slice::from_raw_parts_mut(self.force, n),
+            std::slice::from_raw_parts_mut(self.torque, n),
+        )
+    }
+}
+
+// SAFETY: the parts' accesses are ordered by the `a_done` flag (see `passes`).
+unsafe impl Send for SharedSums {}
+unsafe impl Sync for SharedSums {}
