@@ -237,16 +237,9 @@ pub(crate) fn run_lanes(b: &mut Lanes, c: &Consts) {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn run_avx512(b: &mut Lanes, c: &Consts) {
-    run_lanes(b, c)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn run_avx2(b: &mut Lanes, c: &Consts) {
-    run_lanes(b, c)
+crate::simd::simd_versions! {
+    /// [`run_lanes`] at the CPU's widest SIMD width.
+    fn run_pairs, pair_versions(b: &mut Lanes, c: &Consts) = run_lanes;
 }
 
 /// A batch of up to [`L`] touching particle–wall contacts, structure of
@@ -320,16 +313,9 @@ fn run_wall_lanes(b: &mut WallLanes, c: &Consts) {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn run_walls_avx512(b: &mut WallLanes, c: &Consts) {
-    run_wall_lanes(b, c)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn run_walls_avx2(b: &mut WallLanes, c: &Consts) {
-    run_wall_lanes(b, c)
+crate::simd::simd_versions! {
+    /// [`run_wall_lanes`] at the CPU's widest SIMD width.
+    fn run_walls, wall_versions(b: &mut WallLanes, c: &Consts) = run_wall_lanes;
 }
 
 impl WallLanes {
@@ -337,32 +323,16 @@ impl WallLanes {
     /// contact, e.g. a copy of lane 0; their results are ignored).
     #[inline]
     pub(crate) fn run(&mut self, c: &Consts) {
-        match width() {
-            // SAFETY: the CPU has the feature (checked at run time).
-            #[cfg(target_arch = "x86_64")]
-            2 => unsafe { run_walls_avx512(self, c) },
-            #[cfg(target_arch = "x86_64")]
-            1 => unsafe { run_walls_avx2(self, c) },
-            _ => run_wall_lanes(self, c),
-        }
+        run_walls(self, c)
     }
 }
-
-use crate::simd::width;
 
 impl Lanes {
     /// Computes all [`L`] lanes (unused lanes must hold a valid touching
     /// pair, e.g. a copy of lane 0; their results are ignored).
     #[inline]
     pub(crate) fn run(&mut self, c: &Consts) {
-        match width() {
-            // SAFETY: the CPU has the feature (checked at run time).
-            #[cfg(target_arch = "x86_64")]
-            2 => unsafe { run_avx512(self, c) },
-            #[cfg(target_arch = "x86_64")]
-            1 => unsafe { run_avx2(self, c) },
-            _ => run_lanes(self, c),
-        }
+        run_pairs(self, c)
     }
 }
 
@@ -374,18 +344,7 @@ mod tests {
     /// this CPU has.
     #[test]
     fn lanes_equal_the_scalar_law() {
-        let mut widths: Vec<fn(&mut Lanes, &Consts)> = vec![run_lanes];
-        #[cfg(target_arch = "x86_64")]
-        {
-            if is_x86_feature_detected!("avx2") {
-                // SAFETY: the feature is present.
-                widths.push(|b, c| unsafe { run_avx2(b, c) });
-            }
-            if is_x86_feature_detected!("avx512f") {
-                widths.push(|b, c| unsafe { run_avx512(b, c) });
-            }
-        }
-        for run in widths {
+        for run in pair_versions::all() {
             check_width(run);
         }
     }
@@ -393,24 +352,13 @@ mod tests {
     /// The same for the particle–wall lanes.
     #[test]
     fn wall_lanes_equal_the_scalar_law() {
-        let mut widths: Vec<fn(&mut WallLanes, &Consts)> = vec![run_wall_lanes];
-        #[cfg(target_arch = "x86_64")]
-        {
-            if is_x86_feature_detected!("avx2") {
-                // SAFETY: the feature is present.
-                widths.push(|b, c| unsafe { run_walls_avx2(b, c) });
-            }
-            if is_x86_feature_detected!("avx512f") {
-                widths.push(|b, c| unsafe { run_walls_avx512(b, c) });
-            }
-        }
         let c = Consts {
             advance: 1e-5,
             friction: true,
             limit: true,
             mu: 0.5,
         };
-        for run in widths {
+        for run in wall_versions::all() {
             let mut b = WallLanes::default();
             for l in 0..L {
                 let x = l as f64;

@@ -22,3 +22,61 @@ pub(crate) fn width() -> u8 {
         0
     })
 }
+
+/// `simd_versions! { fn name, versions(args) = body; }` defines
+/// `name(args)`, which runs the plain function `body(args)` compiled for
+/// the widest width the CPU has (AVX-512, AVX2, the baseline), and, for the
+/// tests that check each width against the scalar bits,
+/// `versions::all()`: every version this CPU can run, the baseline first.
+macro_rules! simd_versions {
+    ($(#[$meta:meta])* $vis:vis fn $name:ident, $versions:ident ($($arg:ident : $ty:ty),* $(,)?) = $body:ident;) => {
+        mod $versions {
+            #[allow(unused_imports)]
+            use super::*;
+
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx512f")]
+            pub(super) unsafe fn avx512($($arg: $ty),*) {
+                $body($($arg),*)
+            }
+
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            pub(super) unsafe fn avx2($($arg: $ty),*) {
+                $body($($arg),*)
+            }
+
+            #[cfg(test)]
+            #[allow(clippy::type_complexity)]
+            pub(super) fn all() -> Vec<fn($($ty),*)> {
+                #[allow(unused_mut)]
+                let mut v: Vec<fn($($ty),*)> = vec![$body];
+                #[cfg(target_arch = "x86_64")]
+                {
+                    if is_x86_feature_detected!("avx2") {
+                        // SAFETY: the feature is present.
+                        v.push(|$($arg),*| unsafe { avx2($($arg),*) });
+                    }
+                    if is_x86_feature_detected!("avx512f") {
+                        // SAFETY: the feature is present.
+                        v.push(|$($arg),*| unsafe { avx512($($arg),*) });
+                    }
+                }
+                v
+            }
+        }
+
+        $(#[$meta])*
+        $vis fn $name($($arg: $ty),*) {
+            match $crate::simd::width() {
+                // SAFETY: the CPU has the feature (checked at run time).
+                #[cfg(target_arch = "x86_64")]
+                2 => unsafe { $versions::avx512($($arg),*) },
+                #[cfg(target_arch = "x86_64")]
+                1 => unsafe { $versions::avx2($($arg),*) },
+                _ => $body($($arg),*),
+            }
+        }
+    };
+}
+pub(crate) use simd_versions;

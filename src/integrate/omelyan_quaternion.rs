@@ -74,16 +74,9 @@ fn advance_lanes(q: &mut [Quaternion<f64>], omega: &[Vec3], h: f64) {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn advance_avx512(q: &mut [Quaternion<f64>], omega: &[Vec3], h: f64) {
-    advance_lanes(q, omega, h)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn advance_avx2(q: &mut [Quaternion<f64>], omega: &[Vec3], h: f64) {
-    advance_lanes(q, omega, h)
+crate::simd::simd_versions! {
+    /// [`advance_lanes`] at the CPU's widest SIMD width.
+    fn advance_simd, versions(q: &mut [Quaternion<f64>], omega: &[Vec3], h: f64) = advance_lanes;
 }
 
 /// [`advance`] of every `q[i]` by `omega[i]`, eight at a time in SIMD
@@ -91,14 +84,7 @@ unsafe fn advance_avx2(q: &mut [Quaternion<f64>], omega: &[Vec3], h: f64) {
 /// the scalar call (unit test below).
 pub fn advance_all(q: &mut [Quaternion<f64>], omega: &[Vec3], h: f64) {
     assert_eq!(q.len(), omega.len(), "one angular velocity per orientation");
-    match crate::simd::width() {
-        // SAFETY: the CPU has the feature (checked at run time).
-        #[cfg(target_arch = "x86_64")]
-        2 => unsafe { advance_avx512(q, omega, h) },
-        #[cfg(target_arch = "x86_64")]
-        1 => unsafe { advance_avx2(q, omega, h) },
-        _ => advance_lanes(q, omega, h),
-    }
+    advance_simd(q, omega, h)
 }
 
 #[cfg(test)]
@@ -124,19 +110,7 @@ mod tests {
             .collect();
         let h = 1e-3;
         let expect: Vec<_> = q0.iter().zip(&omega).map(|(q, w)| advance(q, w, h)).collect();
-        type Advance = fn(&mut [Quaternion<f64>], &[Vec3], f64);
-        let mut widths: Vec<Advance> = vec![advance_lanes];
-        #[cfg(target_arch = "x86_64")]
-        {
-            if is_x86_feature_detected!("avx2") {
-                // SAFETY: the feature is present.
-                widths.push(|q, w, h| unsafe { advance_avx2(q, w, h) });
-            }
-            if is_x86_feature_detected!("avx512f") {
-                widths.push(|q, w, h| unsafe { advance_avx512(q, w, h) });
-            }
-        }
-        for run in widths {
+        for run in versions::all() {
             let mut q = q0.clone();
             run(&mut q, &omega, h);
             for i in 0..n {
