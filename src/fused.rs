@@ -1314,16 +1314,16 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
     };
     let (totals, a_done) = (&totals, &a_done);
     let mut part_a = move || {
-        {
+        let tally = {
             // SAFETY: the pointers span A's n sums; nothing else reads them
-            // before `a_done`.
+            // before `a_done`, and these slices end before it is set.
             let (fa, ta) = unsafe { sums_a.slices(n) };
             for (f, m) in fa.iter_mut().zip(&mass[..half]) {
                 *f = *m * w.gravity;
             }
             fa[half..].fill(Vec3::zeros());
             ta.fill(Vec3::zeros());
-            let tally = pairs_pass::<FULL>(cx, 0, half, row, 0, ps_a, ph_a, rec_a, touch_a, |_, i, j, sl| {
+            pairs_pass::<FULL>(cx, 0, half, row, 0, ps_a, ph_a, rec_a, touch_a, |_, i, j, sl| {
                 // SAFETY: i < j < n (check_pairs) and both sums have n entries.
                 unsafe {
                     *fa.get_unchecked_mut(i) += sl.force;
@@ -1331,11 +1331,11 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
                     *fa.get_unchecked_mut(j) -= sl.force;
                     *ta.get_unchecked_mut(j) += sl.torque_j;
                 }
-            });
-            a_done.store(true, std::sync::atomic::Ordering::Release);
-            totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, touch_a, &[], &[]);
-            tally
-        }
+            })
+        };
+        a_done.store(true, std::sync::atomic::Ordering::Release);
+        totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, touch_a, &[], &[]);
+        tally
     };
     let mut part_b = move || {
         fb.fill(Vec3::zeros());
