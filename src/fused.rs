@@ -980,44 +980,57 @@ impl Batch {
         if m == 0 {
             return;
         }
-        let b = &mut self.lanes;
-        for l in m..fused_lanes::L {
-            for q in 0..3 {
-                b.d[q][l] = b.d[q][0];
-                b.vrel[q][l] = b.vrel[q][0];
-                b.wi[q][l] = b.wi[q][0];
-                b.wj[q][l] = b.wj[q][0];
-                b.hist[q][l] = b.hist[q][0];
-            }
-            for q in 0..4 {
-                b.law[q][l] = b.law[q][0];
-            }
-            b.ri[l] = b.ri[0];
-            b.rj[l] = b.rj[0];
-            b.mi[l] = b.mi[0];
-            b.mj[l] = b.mj[0];
-        }
-        b.run(&cx.pairs);
-        let g = |a: &[[f64; fused_lanes::L]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
-        for l in 0..m {
-            let state = if !cx.pairs.friction || !b.sticks[l] {
-                ContactState::Sliding
-            } else {
-                ContactState::Static
-            };
-            let i = self.i[l] as usize;
-            tally.add(state, b.overlap_ratio[l], i, b.energy[l]);
-            let slot = Slot {
-                force: g(&b.force, l),
-                torque_i: g(&b.torque_i, l),
-                torque_j: g(&b.torque_j, l),
-            };
-            let k = self.k[l] as usize;
-            sink(k, i, self.j[l] as usize, &slot);
-            ps[k] = state;
-            ph[k] = [g(&b.history, l), Vec3::zeros()];
-        }
+        self.lanes.pad(m);
+        self.lanes.run(&cx.pairs);
+        emit(cx, &self.lanes, m, &self.k, &self.i, &self.j, tally, ps, ph, sink);
         self.m = 0;
+    }
+}
+
+/// Hands on the first `m` lanes of a computed batch, in order: their
+/// states counted (without a branch on each lane's state: which lanes stick
+/// is unpredictable) and tallied, each pair's state and history written to
+/// `ps`, `ph` at its index `k[l]`, and its contribution handed to
+/// `sink(k, i, j, slot)`. The portable batch and the AVX-512 pass share it.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn emit(
+    cx: &Cx,
+    b: &fused_lanes::Lanes,
+    m: usize,
+    k: &[u32; fused_lanes::L],
+    i: &[u32; fused_lanes::L],
+    j: &[u32; fused_lanes::L],
+    tally: &mut Tally,
+    ps: &mut [ContactState],
+    ph: &mut [[Vec3; 2]],
+    sink: &mut impl FnMut(usize, usize, usize, &Slot),
+) {
+    let friction = cx.pairs.friction;
+    let sticking = if friction {
+        b.sticks[..m].iter().map(|&s| s as usize).sum()
+    } else {
+        0
+    };
+    tally.counts.static_ += sticking;
+    tally.counts.sliding += m - sticking;
+    let g = |a: &[[f64; fused_lanes::L]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
+    for l in 0..m {
+        let state = if friction && b.sticks[l] {
+            ContactState::Static
+        } else {
+            ContactState::Sliding
+        };
+        let (kl, il) = (k[l] as usize, i[l] as usize);
+        tally.add_uncounted(b.overlap_ratio[l], il, b.energy[l]);
+        let slot = Slot {
+            force: g(&b.force, l),
+            torque_i: g(&b.torque_i, l),
+            torque_j: g(&b.torque_j, l),
+        };
+        sink(kl, il, j[l] as usize, &slot);
+        ps[kl] = state;
+        ph[kl] = [g(&b.history, l), Vec3::zeros()];
     }
 }
 
@@ -1090,20 +1103,7 @@ impl WallBatch {
             return;
         }
         let b = &mut self.lanes;
-        for l in m..fused_lanes::L {
-            for q in 0..3 {
-                b.n[q][l] = b.n[q][0];
-                b.vrel[q][l] = b.vrel[q][0];
-                b.w[q][l] = b.w[q][0];
-                b.hist[q][l] = b.hist[q][0];
-            }
-            for q in 0..4 {
-                b.law[q][l] = b.law[q][0];
-            }
-            b.h[l] = b.h[0];
-            b.r[l] = b.r[0];
-            b.m[l] = b.m[0];
-        }
+        b.pad(m);
         b.run(&cx.walls);
         let g = |a: &[[f64; fused_lanes::L]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
         for l in 0..m {

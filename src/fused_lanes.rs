@@ -190,7 +190,38 @@ pub(crate) struct Lanes {
     pub overlap_ratio: [f64; L],
 }
 
+/// Lanes `m..` of every row take lane 0's value.
+#[inline(always)]
+fn copy_first(rows: &mut [&mut [[f64; L]]], m: usize) {
+    for row in rows.iter_mut().flat_map(|r| r.iter_mut()) {
+        let x = row[0];
+        row[m..].fill(x);
+    }
+}
+
 impl Lanes {
+    /// Fills the lanes past the first `m` with lane 0's inputs: a valid
+    /// touching pair, whose results are then ignored.
+    #[inline(always)]
+    pub(crate) fn pad(&mut self, m: usize) {
+        use std::slice::from_mut as one;
+        copy_first(
+            &mut [
+                &mut self.d,
+                &mut self.vrel,
+                &mut self.wi,
+                &mut self.wj,
+                &mut self.hist,
+                &mut self.law,
+                one(&mut self.ri),
+                one(&mut self.rj),
+                one(&mut self.mi),
+                one(&mut self.mj),
+            ],
+            m,
+        );
+    }
+
     /// [`pair`] on lane `l`'s inputs.
     #[inline(always)]
     fn pair_of(&self, l: usize, c: &Consts) -> ([f64; 3], f64, f64, f64, Out) {
@@ -268,6 +299,25 @@ pub(crate) struct WallLanes {
 }
 
 impl WallLanes {
+    /// As [`Lanes::pad`]: lanes past the first `m` repeat lane 0's contact.
+    #[inline(always)]
+    pub(crate) fn pad(&mut self, m: usize) {
+        use std::slice::from_mut as one;
+        copy_first(
+            &mut [
+                &mut self.n,
+                &mut self.vrel,
+                &mut self.w,
+                &mut self.hist,
+                &mut self.law,
+                one(&mut self.h),
+                one(&mut self.r),
+                one(&mut self.m),
+            ],
+            m,
+        );
+    }
+
     /// [`core`] on lane `l`'s inputs, as the scalar wall contact calls it
     /// (lever R' = R − h/2, spin R' ω): the lever and the result.
     #[inline(always)]

@@ -20,7 +20,7 @@
 
 use std::arch::x86_64::*;
 
-use super::{Cx, Slot, Tally};
+use super::{emit, Cx, Slot, Tally};
 use crate::contact::ContactState;
 use crate::fused_lanes::{self, Lanes, L};
 use crate::particles::Vec3;
@@ -135,9 +135,8 @@ pub(super) unsafe fn compact(
 
 /// Computes the touching pairs `touching[..m]` (indices into `pairs`, as
 /// [`compact`] lists them; `touching` has room for `m` + [`L`]) eight at a
-/// time in `b`: each pair, in order, tallied, its state and history
-/// written to `ps`, `ph`, and its contribution handed to
-/// `sink(k, i, j, slot)`, as [`super::Batch::flush`] does.
+/// time in `b`, each batch handed on by [`super::emit`] as the portable
+/// batch's is.
 ///
 /// # Safety
 /// As [`compact`]; the indices of `touching[..m]` are below `pairs.len()`.
@@ -159,9 +158,6 @@ pub(super) unsafe fn compute(
     let pos = p.position.as_ptr() as *const f64;
     let vel = p.velocity.as_ptr() as *const f64;
     let spin = p.angular_velocity.as_ptr() as *const f64;
-    // Raw pointers for reads and writes alike (no reference outlives a write).
-    let (psm, phm) = (ps.as_mut_ptr(), ph.as_mut_ptr());
-    let hist = phm as *const f64;
     let pp = pairs.as_ptr() as *const i32;
     let all: __mmask8 = 0xff;
     let three = _mm256_set1_epi32(3);
@@ -188,6 +184,8 @@ pub(super) unsafe fn compute(
         let vj = gather3!(all, j3, vel);
         let wi = gather3!(all, i3, spin);
         let wj = gather3!(all, j3, spin);
+        // Taken afresh each batch: `emit` below writes through `ph`.
+        let hist = ph.as_ptr() as *const f64;
         let h = gather3!(all, _mm256_mullo_epi32(kv, six), hist);
         macro_rules! put {
             ($lane:expr, $x:expr) => {
@@ -223,33 +221,7 @@ pub(super) unsafe fn compute(
             }
         }
         fused_lanes::run_lanes(b, &cx.pairs);
-        let g = |a: &[[f64; L]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
-        // Counted without a branch on each lane's state (which sticking
-        // lanes are is unpredictable).
-        let sticking = if cx.pairs.friction {
-            b.sticks[..lanes].iter().map(|&s| s as usize).sum()
-        } else {
-            0
-        };
-        tally.counts.static_ += sticking;
-        tally.counts.sliding += lanes - sticking;
-        for l in 0..lanes {
-            let state = if cx.pairs.friction && b.sticks[l] {
-                ContactState::Static
-            } else {
-                ContactState::Sliding
-            };
-            let (i, k) = (ia[l] as usize, ka[l] as usize);
-            tally.add_uncounted(b.overlap_ratio[l], i, b.energy[l]);
-            let slot = Slot {
-                force: g(&b.force, l),
-                torque_i: g(&b.torque_i, l),
-                torque_j: g(&b.torque_j, l),
-            };
-            sink(k, i, ja[l] as usize, &slot);
-            *psm.add(k) = state;
-            *phm.add(k) = [g(&b.history, l), Vec3::zeros()];
-        }
+        emit(cx, b, lanes, &ka, &ia, &ja, tally, ps, ph, sink);
         c += L;
     }
 }
