@@ -94,6 +94,10 @@ pub struct Scratch {
     /// The touching candidates of the current row (first half, second half).
     touching: Vec<u32>,
     touching_b: Vec<u32>,
+    /// The AVX-512 pass's touching pairs of the current chunk (first half,
+    /// second half).
+    found: Found,
+    found_b: Found,
     /// Per body of the second half: the sums of its pairs whose i is in the
     /// second half (the first half's pairs go to `force`, `torque`).
     force_b: Vec<Vec3>,
@@ -127,6 +131,8 @@ impl Default for Scratch {
             checked_builds: u64::MAX,
             touching: Vec::new(),
             touching_b: Vec::new(),
+            found: Found::default(),
+            found_b: Found::default(),
             force_b: Vec::new(),
             torque_b: Vec::new(),
             wall: Vec::new(),
@@ -219,6 +225,12 @@ macro_rules! at {
 
 #[cfg(target_arch = "x86_64")]
 mod gather;
+#[cfg(target_arch = "x86_64")]
+use gather::Found;
+/// The AVX-512 pass's scratch; nothing elsewhere.
+#[cfg(not(target_arch = "x86_64"))]
+#[derive(Debug, Default, Clone)]
+struct Found;
 
 /// Per-evaluation constants.
 struct Cx<'a> {
@@ -762,15 +774,12 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         for a in 0..n {
             s.row[a + 1] += s.row[a];
         }
-        // The portable pass lists one row at a time, the AVX-512 pass a
-        // whole half (and stores eight indices at a time); the walls' pass
-        // lists the half's particles.
-        let kh = s.row[n / 2] as usize;
+        // The portable pass lists one row at a time, the walls' pass the
+        // half's particles (the AVX-512 pass has its own `found`).
         s.touching.clear();
-        s.touching.resize(longest.max(kh + fused_lanes::L).max(n / 2), 0);
+        s.touching.resize(longest.max(n / 2), 0);
         s.touching_b.clear();
-        s.touching_b
-            .resize(longest.max(npairs - kh + fused_lanes::L).max(n - n / 2), 0);
+        s.touching_b.resize(longest.max(n - n / 2), 0);
         s.row_builds = w.neighbours.builds;
     }
     let tally = passes::<FULL>(
@@ -783,6 +792,8 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
             row: &s.row,
             touching: &mut s.touching,
             touching_b: &mut s.touching_b,
+            found: &mut s.found,
+            found_b: &mut s.found_b,
             ps: &mut ps,
             ph: &mut ph,
             ws: &mut ws,
@@ -846,6 +857,8 @@ struct PassOut<'a> {
     row: &'a [u32],
     touching: &'a mut [u32],
     touching_b: &'a mut [u32],
+    found: &'a mut Found,
+    found_b: &'a mut Found,
     ps: &'a mut [ContactState],
     ph: &'a mut [[Vec3; 2]],
     ws: &'a mut [ContactState],
@@ -1143,6 +1156,7 @@ fn pairs_pass<const FULL: bool>(
     ph: &mut [[Vec3; 2]],
     rec: &mut [ContactResult],
     touching: &mut [u32],
+    found: &mut Found,
     mut sink: impl FnMut(usize, usize, usize, &Slot),
 ) -> Tally {
     let pairs = &cx.world.neighbours.pairs[kb..];
@@ -1155,10 +1169,9 @@ fn pairs_pass<const FULL: bool>(
         // SAFETY: `cx.gather` holds only where the CPU has the features and
         // the indices fit (see `evaluate_with`); pair indices were checked
         // (`check_pairs`), `ps`, `ph` have one entry a pair of the rows, and
-        // `touching` room for them and one batch more.
+        // `found` was made for the pass.
         unsafe {
-            let m = gather::compact(cx, half, ps, ph, touching);
-            gather::compute(cx, half, touching, m, ps, ph, &mut tally, &mut batch.lanes, &mut sink);
+            gather::pass(cx, half, ps, ph, found, &mut tally, &mut batch.lanes, &mut sink);
         }
         return tally;
     }
@@ -1236,6 +1249,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
         (&mut [], &mut [])
     };
     let (touch_a, touch_b) = (&mut *o.touching, &mut *o.touching_b);
+    let (found_a, found_b) = (&mut *o.found, &mut *o.found_b);
     let (ws_a, ws_b) = o.ws[..n * nw].split_at_mut(half * nw);
     let (wh_a, wh_b) = o.wh[..n * nw].split_at_mut(half * nw);
     let (wsl_a, wsl_b) = o.wall[..n * nw].split_at_mut(half * nw);
@@ -1323,15 +1337,27 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
             }
             fa[half..].fill(Vec3::zeros());
             ta.fill(Vec3::zeros());
-            pairs_pass::<FULL>(cx, 0, half, row, 0, ps_a, ph_a, rec_a, touch_a, |_, i, j, sl| {
-                // SAFETY: i < j < n (check_pairs) and both sums have n entries.
-                unsafe {
-                    *fa.get_unchecked_mut(i) += sl.force;
-                    *ta.get_unchecked_mut(i) += sl.torque_i;
-                    *fa.get_unchecked_mut(j) -= sl.force;
-                    *ta.get_unchecked_mut(j) += sl.torque_j;
-                }
-            })
+            pairs_pass::<FULL>(
+                cx,
+                0,
+                half,
+                row,
+                0,
+                ps_a,
+                ph_a,
+                rec_a,
+                touch_a,
+                found_a,
+                |_, i, j, sl| {
+                    // SAFETY: i < j < n (check_pairs) and both sums have n entries.
+                    unsafe {
+                        *fa.get_unchecked_mut(i) += sl.force;
+                        *ta.get_unchecked_mut(i) += sl.torque_i;
+                        *fa.get_unchecked_mut(j) -= sl.force;
+                        *ta.get_unchecked_mut(j) += sl.torque_j;
+                    }
+                },
+            )
         };
         a_done.store(true, std::sync::atomic::Ordering::Release);
         totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, touch_a, &[], &[]);
@@ -1340,15 +1366,27 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
     let mut part_b = move || {
         fb.fill(Vec3::zeros());
         tb.fill(Vec3::zeros());
-        let tally = pairs_pass::<FULL>(cx, half, n, row, kh, ps_b, ph_b, rec_b, touch_b, |_, i, j, sl| {
-            // SAFETY: half ≤ i < j < n and both sums have n − half entries.
-            unsafe {
-                *fb.get_unchecked_mut(i - half) += sl.force;
-                *tb.get_unchecked_mut(i - half) += sl.torque_i;
-                *fb.get_unchecked_mut(j - half) -= sl.force;
-                *tb.get_unchecked_mut(j - half) += sl.torque_j;
-            }
-        });
+        let tally = pairs_pass::<FULL>(
+            cx,
+            half,
+            n,
+            row,
+            kh,
+            ps_b,
+            ph_b,
+            rec_b,
+            touch_b,
+            found_b,
+            |_, i, j, sl| {
+                // SAFETY: half ≤ i < j < n and both sums have n − half entries.
+                unsafe {
+                    *fb.get_unchecked_mut(i - half) += sl.force;
+                    *tb.get_unchecked_mut(i - half) += sl.torque_i;
+                    *fb.get_unchecked_mut(j - half) -= sl.force;
+                    *tb.get_unchecked_mut(j - half) += sl.torque_j;
+                }
+            },
+        );
         // B's totals need A's sums of B's bodies (on one thread A has run).
         while !a_done.load(std::sync::atomic::Ordering::Acquire) {
             std::hint::spin_loop();

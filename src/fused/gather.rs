@@ -10,13 +10,18 @@
 //!
 //! - [`compact`]: eight candidates at a time — their i and j from one load
 //!   of the pairs, both positions and radii gathered, the distance test on
-//!   all eight, and the touching ones' indices compressed into the list in
-//!   pair order (the scalar test's operations: |d|² = (d_x² + d_y²) + d_z²
-//!   against (R_i + R_j)²);
-//! - [`compute`]: eight touching pairs at a time — every input gathered
-//!   straight into a lane register, the law of [`crate::fused_lanes`] run
-//!   on them, and each pair's results handed on in pair order, as the
-//!   portable batch does (force sums, state, history, tally).
+//!   all eight, and what the touching ones need later (pair index, i, j,
+//!   d = x_i − x_j, R_i, R_j) compressed into [`Found`] in pair order (the
+//!   scalar test's operations: |d|² = (d_x² + d_y²) + d_z² against
+//!   (R_i + R_j)²);
+//! - [`compute`]: eight touching pairs at a time — what `compact` found
+//!   loaded as it lies, the rest gathered straight into a lane register,
+//!   the law of [`crate::fused_lanes`] run on them, and each pair's results
+//!   handed on in pair order, as the portable batch does (force sums,
+//!   state, history, tally);
+//! - [`pass`]: the two over a part's candidates, [`CHUNK`] at a time, so
+//!   that what `compact` writes is still in the first-level cache when
+//!   `compute` reads it.
 
 use std::arch::x86_64::*;
 
@@ -61,37 +66,147 @@ macro_rules! gather3 {
     };
 }
 
-/// Reduces the candidates `pairs` to the touching ones: their indices, in
-/// pair order, into the front of `out` (which has room for
-/// `pairs.len()` + [`L`]); pairs that opened since the last evaluation are
-/// reset to open with zero history. Returns the count.
+/// Candidates tested by one call of [`compact`].
+const CHUNK: usize = 256;
+
+/// What [`compact`] found of each touching pair, in pair order, structure of
+/// arrays: the pair's index, i, j, d = x_i − x_j and both radii (the
+/// values the distance test computed, so `compute` need not gather them
+/// again). Room for [`CHUNK`] candidates, the fewer than [`L`] left over
+/// from the last chunk, and one vector's store past them.
+#[derive(Debug, Clone)]
+pub(super) struct Found {
+    k: Vec<u32>,
+    i: Vec<u32>,
+    j: Vec<u32>,
+    d: [Vec<f64>; 3],
+    ri: Vec<f64>,
+    rj: Vec<f64>,
+}
+
+impl Default for Found {
+    fn default() -> Self {
+        let room = CHUNK + 2 * L;
+        let f = || vec![0.0; room];
+        Found {
+            k: vec![0; room],
+            i: vec![0; room],
+            j: vec![0; room],
+            d: [f(), f(), f()],
+            ri: f(),
+            rj: f(),
+        }
+    }
+}
+
+impl Found {
+    /// `f` applied to each field (the u32 ones, then the f64 ones).
+    fn each(&mut self, f32: impl Fn(&mut [u32]), f64: impl Fn(&mut [f64])) {
+        for a in [&mut self.k, &mut self.i, &mut self.j] {
+            f32(a);
+        }
+        let [d0, d1, d2] = &mut self.d;
+        for a in [d0, d1, d2, &mut self.ri, &mut self.rj] {
+            f64(a);
+        }
+    }
+
+    /// Entries `from..from + m` moved to the front (the pairs a chunk left
+    /// for the next one's first batch).
+    fn shift(&mut self, from: usize, m: usize) {
+        self.each(
+            |a| a.copy_within(from..from + m, 0),
+            |a| a.copy_within(from..from + m, 0),
+        );
+    }
+
+    /// Entries `m..m + L` copy entry `c` (a touching pair whose results,
+    /// in the lanes past the last pair, are ignored).
+    fn pad(&mut self, c: usize, m: usize) {
+        fn rep<T: Copy>(a: &mut [T], c: usize, m: usize) {
+            let x = a[c];
+            a[m..m + L].fill(x);
+        }
+        self.each(|a| rep(a, c, m), |a| rep(a, c, m));
+    }
+}
+
+/// The touching pairs of `pairs` computed and handed on in pair order
+/// (see [`compute`]), the candidates tested [`CHUNK`] at a time by
+/// [`compact`] and each chunk's whole batches computed before the next is
+/// tested (the last chunk's remainder with it).
 ///
 /// # Safety
-/// [`available`] and [`indices_fit`] hold, every index of `pairs` is below
-/// the length of the particle fields, `ps` and `ph` have an entry a pair.
+/// As [`compact`].
+#[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
-pub(super) unsafe fn compact(
+pub(super) unsafe fn pass(
     cx: &Cx,
     pairs: &[[u32; 2]],
     ps: &mut [ContactState],
     ph: &mut [[Vec3; 2]],
-    out: &mut [u32],
+    found: &mut Found,
+    tally: &mut Tally,
+    b: &mut Lanes,
+    sink: &mut impl FnMut(usize, usize, usize, &Slot),
+) {
+    let np = pairs.len();
+    let mut have = 0;
+    let mut k = 0;
+    while k < np {
+        let end = (k + CHUNK).min(np);
+        have = compact(cx, pairs, k, end, ps, ph, found, have);
+        let whole = if end == np { have } else { have / L * L };
+        compute(cx, found, whole, ps, ph, tally, b, sink);
+        found.shift(whole, have - whole);
+        have -= whole;
+        k = end;
+    }
+}
+
+/// Tests the candidates `pairs[k0..k1]` and appends the touching ones to
+/// `found` after its first `have` entries, in pair order; pairs that
+/// opened since the last evaluation are reset to open with zero history.
+/// Returns the new count.
+///
+/// # Safety
+/// [`available`] and [`indices_fit`] hold, every index of `pairs` is below
+/// the length of the particle fields, `ps` and `ph` have an entry a pair.
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
+unsafe fn compact(
+    cx: &Cx,
+    pairs: &[[u32; 2]],
+    k0: usize,
+    k1: usize,
+    ps: &mut [ContactState],
+    ph: &mut [[Vec3; 2]],
+    found: &mut Found,
+    have: usize,
 ) -> usize {
     let np = pairs.len();
     // Checked always: the stores below are unchecked.
-    assert!(out.len() >= np + L && ps.len() == np && ph.len() == np);
+    assert!(k0 <= k1 && k1 <= np && ps.len() == np && ph.len() == np);
+    assert!(found.k.len() >= have + (k1 - k0) + L && found.k.len() < i32::MAX as usize);
     let pos = cx.p.position.as_ptr() as *const f64;
     let rad = cx.p.radius.as_ptr();
     let pp = pairs.as_ptr() as *const i64;
     // Raw pointers for reads and writes alike (no reference outlives a write).
     let (psm, phm) = (ps.as_mut_ptr(), ph.as_mut_ptr());
     let st = psm as *const i8;
+    let (fk, fi, fj) = (found.k.as_mut_ptr(), found.i.as_mut_ptr(), found.j.as_mut_ptr());
+    let fd = [
+        found.d[0].as_mut_ptr(),
+        found.d[1].as_mut_ptr(),
+        found.d[2].as_mut_ptr(),
+    ];
+    let (fri, frj) = (found.ri.as_mut_ptr(), found.rj.as_mut_ptr());
     let three = _mm256_set1_epi32(3);
     let step = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-    let mut m = 0;
-    let mut k = 0;
-    while k < np {
-        let valid = first((np - k).min(L));
+    let mut m = have;
+    let mut k = k0;
+    while k < k1 {
+        let valid = first((k1 - k).min(L));
         // Pair (i, j) is one 64-bit lane: i low, j high.
         let v = _mm512_maskz_loadu_epi64(valid, pp.add(k));
         let iv = _mm512_cvtepi64_epi32(v);
@@ -107,18 +222,36 @@ pub(super) unsafe fn compact(
             _mm512_add_pd(_mm512_mul_pd(d[0], d[0]), _mm512_mul_pd(d[1], d[1])),
             _mm512_mul_pd(d[2], d[2]),
         );
-        let reach = _mm512_add_pd(
-            _mm512_mask_i32gather_pd::<8>(_mm512_setzero_pd(), valid, iv, rad),
-            _mm512_mask_i32gather_pd::<8>(_mm512_setzero_pd(), valid, jv, rad),
-        );
+        let ri = _mm512_mask_i32gather_pd::<8>(_mm512_setzero_pd(), valid, iv, rad);
+        let rj = _mm512_mask_i32gather_pd::<8>(_mm512_setzero_pd(), valid, jv, rad);
+        let reach = _mm512_add_pd(ri, rj);
         let touching = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(valid, d2, _mm512_mul_pd(reach, reach));
         let s8 = _mm_maskz_loadu_epi8(valid as __mmask16, st.add(k));
         let was = _mm_test_epi8_mask(s8, s8) as __mmask8;
         let ks = _mm256_add_epi32(_mm256_set1_epi32(k as i32), step);
-        _mm256_storeu_si256(
-            out.as_mut_ptr().add(m) as *mut __m256i,
-            _mm256_maskz_compress_epi32(touching, ks),
-        );
+        // The touching lanes, packed to the front, stored whole (the lanes
+        // past them are overwritten by the next store or ignored).
+        macro_rules! put32 {
+            ($to:expr, $x:expr) => {
+                _mm256_storeu_si256(
+                    $to.add(m) as *mut __m256i,
+                    _mm256_maskz_compress_epi32(touching, $x),
+                )
+            };
+        }
+        macro_rules! put64 {
+            ($to:expr, $x:expr) => {
+                _mm512_storeu_pd($to.add(m), _mm512_maskz_compress_pd(touching, $x))
+            };
+        }
+        put32!(fk, ks);
+        put32!(fi, iv);
+        put32!(fj, jv);
+        for q in 0..3 {
+            put64!(fd[q], d[q]);
+        }
+        put64!(fri, ri);
+        put64!(frj, rj);
         m += touching.count_ones() as usize;
         // An open pair's history is zero (rare: a branch that predicts).
         let mut opened = (!touching & was & valid) as u32;
@@ -133,19 +266,17 @@ pub(super) unsafe fn compact(
     m
 }
 
-/// Computes the touching pairs `touching[..m]` (indices into `pairs`, as
-/// [`compact`] lists them; `touching` has room for `m` + [`L`]) eight at a
-/// time in `b`, each batch handed on by [`super::emit`] as the portable
-/// batch's is.
+/// Computes the first `m` touching pairs of `found` eight at a time in
+/// `b`, each batch handed on by [`super::emit`] as the portable batch's is.
 ///
 /// # Safety
-/// As [`compact`]; the indices of `touching[..m]` are below `pairs.len()`.
+/// As [`compact`]; `found`'s first `m` entries are what [`compact`] wrote
+/// for these `ps`, `ph`.
 #[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
-pub(super) unsafe fn compute(
+unsafe fn compute(
     cx: &Cx,
-    pairs: &[[u32; 2]],
-    touching: &[u32],
+    found: &mut Found,
     m: usize,
     ps: &mut [ContactState],
     ph: &mut [[Vec3; 2]],
@@ -153,12 +284,18 @@ pub(super) unsafe fn compute(
     b: &mut Lanes,
     sink: &mut impl FnMut(usize, usize, usize, &Slot),
 ) {
-    assert!(touching.len() >= m + L && ps.len() == pairs.len() && ph.len() == pairs.len());
+    if m == 0 {
+        return;
+    }
+    // Lanes past the last pair repeat the last batch's first (results
+    // ignored); a whole last batch leaves the entries after it alone.
+    if m % L != 0 {
+        found.pad(m / L * L, m);
+    }
+    assert!(found.k.len() >= m + L);
     let p = &cx.p;
-    let pos = p.position.as_ptr() as *const f64;
     let vel = p.velocity.as_ptr() as *const f64;
     let spin = p.angular_velocity.as_ptr() as *const f64;
-    let pp = pairs.as_ptr() as *const i32;
     let all: __mmask8 = 0xff;
     let three = _mm256_set1_epi32(3);
     let six = _mm256_set1_epi32(6);
@@ -167,19 +304,18 @@ pub(super) unsafe fn compute(
     let mut c = 0;
     while c < m {
         let lanes = (m - c).min(L);
-        let valid = first(lanes);
-        // Lanes past the last pair repeat the first (results ignored).
-        let kv = _mm256_mask_blend_epi32(
-            valid,
-            _mm256_set1_epi32(at!(touching, c) as i32),
-            _mm256_loadu_si256(touching.as_ptr().add(c) as *const __m256i),
-        );
-        let k2 = _mm256_slli_epi32::<1>(kv);
-        let iv = _mm256_i32gather_epi32::<4>(pp, k2);
-        let jv = _mm256_i32gather_epi32::<4>(pp.add(1), k2);
+        macro_rules! load32 {
+            ($a:expr) => {
+                _mm256_loadu_si256($a.as_ptr().add(c) as *const __m256i)
+            };
+        }
+        macro_rules! load64 {
+            ($a:expr) => {
+                _mm512_loadu_pd($a.as_ptr().add(c))
+            };
+        }
+        let (kv, iv, jv) = (load32!(found.k), load32!(found.i), load32!(found.j));
         let (i3, j3) = (_mm256_mullo_epi32(iv, three), _mm256_mullo_epi32(jv, three));
-        let xi = gather3!(all, i3, pos);
-        let xj = gather3!(all, j3, pos);
         let vi = gather3!(all, i3, vel);
         let vj = gather3!(all, j3, vel);
         let wi = gather3!(all, i3, spin);
@@ -193,14 +329,14 @@ pub(super) unsafe fn compute(
             };
         }
         for q in 0..3 {
-            put!(b.d[q], _mm512_sub_pd(xi[q], xj[q]));
+            put!(b.d[q], load64!(found.d[q]));
             put!(b.vrel[q], _mm512_sub_pd(vi[q], vj[q]));
             put!(b.wi[q], wi[q]);
             put!(b.wj[q], wj[q]);
             put!(b.hist[q], h[q]);
         }
-        put!(b.ri, _mm512_i32gather_pd::<8>(iv, p.radius.as_ptr()));
-        put!(b.rj, _mm512_i32gather_pd::<8>(jv, p.radius.as_ptr()));
+        put!(b.ri, load64!(found.ri));
+        put!(b.rj, load64!(found.rj));
         put!(b.mi, _mm512_i32gather_pd::<8>(iv, p.mass.as_ptr()));
         put!(b.mj, _mm512_i32gather_pd::<8>(jv, p.mass.as_ptr()));
         let (mut ia, mut ja, mut ka) = ([0u32; L], [0u32; L], [0u32; L]);
