@@ -8,6 +8,22 @@ use nalgebra::{Quaternion, Vector3};
 /// 3-vector of f64, SI units.
 pub type Vec3 = Vector3<f64>;
 
+// `flat` relies on this: a `Vec3` is its three numbers, nothing else.
+const _: () = assert!(std::mem::size_of::<Vec3>() == 24 && std::mem::align_of::<Vec3>() == 8);
+
+/// The numbers of `v`, three a vector (x, y, z of `v[0]`, then of `v[1]` …).
+pub fn flat(v: &[Vec3]) -> &[f64] {
+    // SAFETY: a Vec3 is [f64; 3] in memory (nalgebra's column storage,
+    // `#[repr(C)]`; size and alignment checked above).
+    unsafe { std::slice::from_raw_parts(v.as_ptr() as *const f64, 3 * v.len()) }
+}
+
+/// [`flat`], writable.
+pub fn flat_mut(v: &mut [Vec3]) -> &mut [f64] {
+    // SAFETY: as `flat`; the borrow of `v` is handed on.
+    unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr() as *mut f64, 3 * v.len()) }
+}
+
 /// All particles of a world. Spheres: orientation is tracked and written
 /// out, but does not feed back into the forces.
 #[derive(Debug, Clone, Default)]

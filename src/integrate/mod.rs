@@ -23,7 +23,7 @@ pub mod verlet;
 use rayon::prelude::*;
 
 use crate::forces::{Forces, MECHANISMS};
-use crate::particles::Vec3;
+use crate::particles::{flat, flat_mut, Vec3};
 use crate::world::World;
 
 const PARALLEL_MIN: usize = 4096;
@@ -73,27 +73,100 @@ pub fn kick(world: &mut World, forces: &Forces, tau: f64) {
         l.wall_work += wall_work;
         return;
     }
-    let body = |(((v, w), (f, t)), (m, i)): (((&mut Vec3, &mut Vec3), (&Vec3, &Vec3)), (&f64, &f64))| {
-        *v += f * (tau / m);
+    let chunk = |v: &mut [Vec3], w: &mut [Vec3], f: &[Vec3], t: &[Vec3], m: &[f64], i: &[f64]| {
+        kick_simd(flat_mut(v), flat(f), m, tau);
         if rotate {
-            *w += t * (tau / i);
+            kick_simd(flat_mut(w), flat(t), i, tau);
         }
     };
     if p.len() >= PARALLEL_MIN && rayon::current_num_threads() > 1 {
+        const CHUNK: usize = 1024;
         p.velocity
-            .par_iter_mut()
-            .zip(p.angular_velocity.par_iter_mut())
-            .zip(p.force.par_iter().zip(p.torque.par_iter()))
-            .zip(p.mass.par_iter().zip(p.inertia.par_iter()))
-            .for_each(body);
+            .par_chunks_mut(CHUNK)
+            .zip(p.angular_velocity.par_chunks_mut(CHUNK))
+            .zip(p.force.par_chunks(CHUNK).zip(p.torque.par_chunks(CHUNK)))
+            .zip(p.mass.par_chunks(CHUNK).zip(p.inertia.par_chunks(CHUNK)))
+            .for_each(|(((v, w), (f, t)), (m, i))| chunk(v, w, f, t, m, i));
     } else {
-        p.velocity
-            .iter_mut()
-            .zip(p.angular_velocity.iter_mut())
-            .zip(p.force.iter().zip(p.torque.iter()))
-            .zip(p.mass.iter().zip(p.inertia.iter()))
-            .for_each(body);
+        chunk(
+            &mut p.velocity,
+            &mut p.angular_velocity,
+            &p.force,
+            &p.torque,
+            &p.mass,
+            &p.inertia,
+        );
     }
+}
+
+/// u += a (τ/m) for each body (u, a: three numbers a body; m: one), as
+/// nalgebra's `u += a * (τ / m)` evaluates it: the quotient once a body,
+/// then the product and the sum of each component. Eight bodies at a time
+/// with AVX-512 where the CPU has it (the same IEEE operations: the same
+/// bits, unit test below), one at a time elsewhere.
+fn kick_simd(u: &mut [f64], a: &[f64], m: &[f64], tau: f64) {
+    assert!(u.len() == 3 * m.len() && a.len() == u.len(), "three numbers a body");
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::width() == 2 {
+        // SAFETY: the CPU has AVX-512 F; the lengths were checked.
+        done = unsafe { kick_avx512(u, a, m, tau) };
+    }
+    kick_scalar(&mut u[3 * done..], &a[3 * done..], &m[done..], tau);
+}
+
+/// [`kick_simd`] one body at a time.
+fn kick_scalar(u: &mut [f64], a: &[f64], m: &[f64], tau: f64) {
+    for ((u, a), m) in u.chunks_exact_mut(3).zip(a.chunks_exact(3)).zip(m) {
+        let s = tau / m;
+        for e in 0..3 {
+            u[e] += a[e] * s;
+        }
+    }
+}
+
+/// [`kick_simd`] on the whole blocks of eight bodies; returns how many
+/// bodies it did.
+///
+/// # Safety
+/// The CPU has AVX-512 F; `u` and `a` have three numbers for each of `m`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn kick_avx512(u: &mut [f64], a: &[f64], m: &[f64], tau: f64) -> usize {
+    use std::arch::x86_64::*;
+    let blocks = m.len() / 8;
+    // Each body's quotient, spread over its three components.
+    let spread = [
+        _mm512_setr_epi64(0, 0, 0, 1, 1, 1, 2, 2),
+        _mm512_setr_epi64(2, 3, 3, 3, 4, 4, 4, 5),
+        _mm512_setr_epi64(5, 5, 6, 6, 6, 7, 7, 7),
+    ];
+    let t = _mm512_set1_pd(tau);
+    let (up, ap, mp) = (u.as_mut_ptr(), a.as_ptr(), m.as_ptr());
+    for b in 0..blocks {
+        let s = _mm512_div_pd(t, _mm512_loadu_pd(mp.add(8 * b)));
+        for (c, idx) in spread.iter().enumerate() {
+            let e = 24 * b + 8 * c;
+            let q = _mm512_permutexvar_pd(*idx, s);
+            let x = _mm512_add_pd(_mm512_loadu_pd(up.add(e)), _mm512_mul_pd(_mm512_loadu_pd(ap.add(e)), q));
+            _mm512_storeu_pd(up.add(e), x);
+        }
+    }
+    8 * blocks
+}
+
+/// x += v τ, component by component (three numbers a body).
+#[inline(always)]
+fn drift_lanes(x: &mut [f64], v: &[f64], tau: f64) {
+    assert_eq!(x.len(), v.len(), "one velocity a position");
+    for (x, v) in x.iter_mut().zip(v) {
+        *x += v * tau;
+    }
+}
+
+crate::simd::simd_versions! {
+    /// [`drift_lanes`] at the CPU's widest SIMD width.
+    fn drift_simd, drift_versions(x: &mut [f64], v: &[f64], tau: f64) = drift_lanes;
 }
 
 /// r += v τ, orientations advanced, walls moved, time advanced (and the
@@ -106,9 +179,7 @@ pub fn drift(world: &mut World, forces: &mut Forces, tau: f64) {
     let rotate = forces.has_torque || p.angular_velocity.iter().any(|w| *w != Vec3::zeros());
     // Orientations eight at a time in SIMD lanes (the scalar call's bits).
     let body = |x: &mut [Vec3], q: &mut [nalgebra::Quaternion<f64>], v: &[Vec3], w: &[Vec3]| {
-        for (x, v) in x.iter_mut().zip(v) {
-            *x += v * tau;
-        }
+        drift_simd(flat_mut(x), flat(v), tau);
         if rotate {
             omelyan_quaternion::advance_all(q, w, tau);
         }
@@ -127,4 +198,48 @@ pub fn drift(world: &mut World, forces: &mut Forces, tau: f64) {
         wall.advance(tau);
     }
     world.time += tau;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX-512 kick gives nalgebra's `u += a * (τ / m)` bits, blocks and
+    /// remainder; so does the position drift at every width.
+    #[test]
+    fn kick_and_drift_lanes_equal_the_scalar_update() {
+        let n = 3 * 8 + 5;
+        let m: Vec<f64> = (0..n).map(|b| 1e-5 * (1.0 + 0.37 * b as f64)).collect();
+        let a: Vec<Vec3> = (0..n)
+            .map(|b| {
+                let x = b as f64 - 10.0;
+                Vec3::new(0.3 * x, -1e-3 * x * x, 7.0 / (x + 0.5))
+            })
+            .collect();
+        let u0: Vec<Vec3> = (0..n)
+            .map(|b| Vec3::new(b as f64 * 0.1, -0.2, 1e-3 * b as f64))
+            .collect();
+        let tau = 0.5e-5;
+        let expected: Vec<Vec3> = u0.iter().zip(&a).zip(&m).map(|((u, a), m)| u + a * (tau / m)).collect();
+        let mut u = u0.clone();
+        kick_simd(flat_mut(&mut u), flat(&a), &m, tau);
+        let mut s = u0.clone();
+        kick_scalar(flat_mut(&mut s), flat(&a), &m, tau);
+        for b in 0..n {
+            for e in 0..3 {
+                assert_eq!(u[b][e].to_bits(), expected[b][e].to_bits(), "kick, body {b}");
+                assert_eq!(s[b][e].to_bits(), expected[b][e].to_bits(), "scalar kick, body {b}");
+            }
+        }
+        let moved: Vec<Vec3> = u0.iter().zip(&a).map(|(x, v)| x + v * tau).collect();
+        for version in drift_versions::all() {
+            let mut x = u0.clone();
+            version(flat_mut(&mut x), flat(&a), tau);
+            for b in 0..n {
+                for e in 0..3 {
+                    assert_eq!(x[b][e].to_bits(), moved[b][e].to_bits(), "drift, body {b}");
+                }
+            }
+        }
+    }
 }
