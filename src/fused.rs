@@ -82,9 +82,9 @@ pub struct Scratch {
     pub gather: bool,
     /// Per body: sum of the pairs whose i is in the first half (m g first
     /// for a body of the first half), N.
-    force: Vec<Vec3>,
+    force: Vec<Sum4>,
     /// Per body: torque sum of the same pairs, N m.
-    torque: Vec<Vec3>,
+    torque: Vec<Sum4>,
     /// First pair of each particle as i (pairs are sorted by i), n + 1 entries.
     row: Vec<u32>,
     /// Neighbour builds the `row` index was made for.
@@ -100,8 +100,8 @@ pub struct Scratch {
     found_b: Found,
     /// Per body of the second half: the sums of its pairs whose i is in the
     /// second half (the first half's pairs go to `force`, `torque`).
-    force_b: Vec<Vec3>,
-    torque_b: Vec<Vec3>,
+    force_b: Vec<Sum4>,
+    torque_b: Vec<Sum4>,
     /// Per particle–wall contact: what the serial wall reduction needs.
     wall: Vec<WallSlot>,
     /// Per wall: the particles that can touch it before the next neighbour
@@ -183,6 +183,60 @@ struct Slot {
     force: Vec3,
     torque_i: Vec3,
     torque_j: Vec3,
+}
+
+/// A body's force or torque sum, padded to four numbers (the fourth stays
+/// zero), so that the AVX-512 pass adds a contribution with one 256-bit
+/// load, add and store; the additions of x, y and z are those of `Vec3`.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(32))]
+pub(crate) struct Sum4(pub(crate) [f64; 4]);
+
+impl Sum4 {
+    fn of(v: Vec3) -> Self {
+        Sum4([v.x, v.y, v.z, 0.0])
+    }
+    #[inline(always)]
+    fn vec(self) -> Vec3 {
+        Vec3::new(self.0[0], self.0[1], self.0[2])
+    }
+    #[inline(always)]
+    fn add(&mut self, v: &Vec3) {
+        self.0[0] += v.x;
+        self.0[1] += v.y;
+        self.0[2] += v.z;
+    }
+    #[inline(always)]
+    fn sub(&mut self, v: &Vec3) {
+        self.0[0] -= v.x;
+        self.0[1] -= v.y;
+        self.0[2] -= v.z;
+    }
+}
+
+/// Where a part of the pair pass adds its pairs: the force and torque sums
+/// of bodies `base..base + force.len()` (every i and j of the part's pairs).
+pub(crate) struct Sums<'a> {
+    pub(crate) force: &'a mut [Sum4],
+    pub(crate) torque: &'a mut [Sum4],
+    pub(crate) base: usize,
+}
+
+impl Sums<'_> {
+    /// Pair (i, j)'s contribution, in the order the reference stage adds it:
+    /// the force to i, i's torque, minus the force to j, j's torque.
+    #[inline(always)]
+    fn add(&mut self, i: usize, j: usize, sl: &Slot) {
+        let (i, j) = (i - self.base, j - self.base);
+        // SAFETY: base ≤ i < j < base + len (check_pairs, and the parts'
+        // bounds in `passes`), both sums have len entries.
+        unsafe {
+            self.force.get_unchecked_mut(i).add(&sl.force);
+            self.torque.get_unchecked_mut(i).add(&sl.torque_i);
+            self.force.get_unchecked_mut(j).sub(&sl.force);
+            self.torque.get_unchecked_mut(j).add(&sl.torque_j);
+        }
+    }
 }
 
 /// One touching particle–wall contact, for the serial reduction.
@@ -850,10 +904,10 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
 
 /// What the passes write.
 struct PassOut<'a> {
-    force: &'a mut Vec<Vec3>,
-    torque: &'a mut Vec<Vec3>,
-    force_b: &'a mut Vec<Vec3>,
-    torque_b: &'a mut Vec<Vec3>,
+    force: &'a mut Vec<Sum4>,
+    torque: &'a mut Vec<Sum4>,
+    force_b: &'a mut Vec<Sum4>,
+    torque_b: &'a mut Vec<Sum4>,
     row: &'a [u32],
     touching: &'a mut [u32],
     touching_b: &'a mut [u32],
@@ -979,23 +1033,16 @@ impl Batch {
 
     /// Computes the batch (lanes past `m` copy lane 0); each pair, in order,
     /// is tallied, its state and history written to `ps`, `ph`, and its
-    /// contribution handed to `sink(k, i, j, slot)`.
+    /// contribution added to `sums`.
     #[inline(always)]
-    fn flush(
-        &mut self,
-        cx: &Cx,
-        tally: &mut Tally,
-        ps: &mut [ContactState],
-        ph: &mut [[Vec3; 2]],
-        sink: &mut impl FnMut(usize, usize, usize, &Slot),
-    ) {
+    fn flush(&mut self, cx: &Cx, tally: &mut Tally, ps: &mut [ContactState], ph: &mut [[Vec3; 2]], sums: &mut Sums) {
         let m = self.m;
         if m == 0 {
             return;
         }
         self.lanes.pad(m);
         self.lanes.run(&cx.pairs);
-        emit(cx, &self.lanes, m, &self.k, &self.i, &self.j, tally, ps, ph, sink);
+        emit(cx, &self.lanes, m, &self.k, &self.i, &self.j, tally, ps, ph, sums);
         self.m = 0;
     }
 }
@@ -1004,7 +1051,8 @@ impl Batch {
 /// states counted (without a branch on each lane's state: which lanes stick
 /// is unpredictable) and tallied, each pair's state and history written to
 /// `ps`, `ph` at its index `k[l]`, and its contribution handed to
-/// `sink(k, i, j, slot)`. The portable batch and the AVX-512 pass share it.
+/// added to `sums`. The portable batch uses it (the AVX-512 pass has its
+/// own, `gather::emit`, with the same operations).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn emit(
@@ -1017,7 +1065,7 @@ fn emit(
     tally: &mut Tally,
     ps: &mut [ContactState],
     ph: &mut [[Vec3; 2]],
-    sink: &mut impl FnMut(usize, usize, usize, &Slot),
+    sums: &mut Sums,
 ) {
     let friction = cx.pairs.friction;
     let sticking = if friction {
@@ -1041,7 +1089,7 @@ fn emit(
             torque_i: g(&b.torque_i, l),
             torque_j: g(&b.torque_j, l),
         };
-        sink(kl, il, j[l] as usize, &slot);
+        sums.add(il, j[l] as usize, &slot);
         ps[kl] = state;
         ph[kl] = [g(&b.history, l), Vec3::zeros()];
     }
@@ -1142,7 +1190,7 @@ impl WallBatch {
 }
 
 /// Pass 1 over rows `i0..i1`: each touching pair's contribution, in pair
-/// order, to `sink(k, i, j, slot)`; its state and history into `ps`, `ph`
+/// order, to `sums`; its state and history into `ps`, `ph`
 /// (indexed from the rows' first pair `kb`, as `rec`). Returns the tally.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -1157,7 +1205,7 @@ fn pairs_pass<const FULL: bool>(
     rec: &mut [ContactResult],
     touching: &mut [u32],
     found: &mut Found,
-    mut sink: impl FnMut(usize, usize, usize, &Slot),
+    sums: &mut Sums,
 ) -> Tally {
     let pairs = &cx.world.neighbours.pairs[kb..];
     let radius = cx.p.radius;
@@ -1171,7 +1219,7 @@ fn pairs_pass<const FULL: bool>(
         // (`check_pairs`), `ps`, `ph` have one entry a pair of the rows, and
         // `found` was made for the pass.
         unsafe {
-            gather::pass(cx, half, ps, ph, found, &mut tally, &mut batch.lanes, &mut sink);
+            gather::pass(cx, half, ps, ph, found, &mut tally, &mut batch.lanes, sums);
         }
         return tally;
     }
@@ -1186,19 +1234,19 @@ fn pairs_pass<const FULL: bool>(
                 // One at a time, with the full record (same bits as a lane).
                 let c = cx.pair(i, j, xi - at!(cx.p.position, j), &ph[k][0]);
                 let sl = pair_slot(&c, i, at!(radius, i), at!(radius, j), &mut tally);
-                sink(k, i, j, &sl);
+                sums.add(i, j, &sl);
                 ps[k] = c.state;
                 ph[k] = [c.history, Vec3::zeros()];
                 rec[k] = c.record();
             } else {
                 batch.push(cx, k, i, j, xi, &ph[k][0]);
                 if batch.m == fused_lanes::L {
-                    batch.flush(cx, &mut tally, ps, ph, &mut sink);
+                    batch.flush(cx, &mut tally, ps, ph, sums);
                 }
             }
         }
     }
-    batch.flush(cx, &mut tally, ps, ph, &mut sink);
+    batch.flush(cx, &mut tally, ps, ph, sums);
     tally
 }
 
@@ -1225,10 +1273,10 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
     let half = n / 2;
     let (fa, ta, fb, tb) = (&mut *o.force, &mut *o.torque, &mut *o.force_b, &mut *o.torque_b);
     // Sized here, filled by each part (its sums' only writer) on its thread.
-    fa.resize(n, Vec3::zeros());
-    ta.resize(n, Vec3::zeros());
-    fb.resize(n - half, Vec3::zeros());
-    tb.resize(n - half, Vec3::zeros());
+    fa.resize(n, Sum4::default());
+    ta.resize(n, Sum4::default());
+    fb.resize(n - half, Sum4::default());
+    tb.resize(n - half, Sum4::default());
     // A's sums cover every body: A writes them (its pairs' j reach into B's
     // bodies) and B's totals read B's bodies' entries once A's pairs are
     // done (`a_done`), through this pointer.
@@ -1270,8 +1318,8 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
                   wsl: &mut [WallSlot],
                   wr: &mut [ContactResult],
                   list: &mut [u32],
-                  fb: &[Vec3],
-                  tb: &[Vec3]| {
+                  fb: &[Sum4],
+                  tb: &[Sum4]| {
         for q in 0..fo.len() {
             let i = a0 + q;
             // SAFETY: i < n, the length of A's sums, which A has finished
@@ -1280,7 +1328,10 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
             let (mut f, mut t) = if i < half {
                 (fai, tai)
             } else {
-                ((mass[i] * w.gravity + fai) + fb[i - half], tai + tb[i - half])
+                (
+                    (mass[i] * w.gravity + fai) + fb[i - half].vec(),
+                    tai + tb[i - half].vec(),
+                )
             };
             if FULL && nw > 0 {
                 let c = q * nw;
@@ -1333,10 +1384,10 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
             // before `a_done`, and these slices end before it is set.
             let (fa, ta) = unsafe { sums_a.slices(n) };
             for (f, m) in fa.iter_mut().zip(&mass[..half]) {
-                *f = *m * w.gravity;
+                *f = Sum4::of(*m * w.gravity);
             }
-            fa[half..].fill(Vec3::zeros());
-            ta.fill(Vec3::zeros());
+            fa[half..].fill(Sum4::default());
+            ta.fill(Sum4::default());
             pairs_pass::<FULL>(
                 cx,
                 0,
@@ -1348,14 +1399,10 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
                 rec_a,
                 touch_a,
                 found_a,
-                |_, i, j, sl| {
-                    // SAFETY: i < j < n (check_pairs) and both sums have n entries.
-                    unsafe {
-                        *fa.get_unchecked_mut(i) += sl.force;
-                        *ta.get_unchecked_mut(i) += sl.torque_i;
-                        *fa.get_unchecked_mut(j) -= sl.force;
-                        *ta.get_unchecked_mut(j) += sl.torque_j;
-                    }
+                &mut Sums {
+                    force: fa,
+                    torque: ta,
+                    base: 0,
                 },
             )
         };
@@ -1364,8 +1411,8 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
         tally
     };
     let mut part_b = move || {
-        fb.fill(Vec3::zeros());
-        tb.fill(Vec3::zeros());
+        fb.fill(Sum4::default());
+        tb.fill(Sum4::default());
         let tally = pairs_pass::<FULL>(
             cx,
             half,
@@ -1377,14 +1424,10 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
             rec_b,
             touch_b,
             found_b,
-            |_, i, j, sl| {
-                // SAFETY: half ≤ i < j < n and both sums have n − half entries.
-                unsafe {
-                    *fb.get_unchecked_mut(i - half) += sl.force;
-                    *tb.get_unchecked_mut(i - half) += sl.torque_i;
-                    *fb.get_unchecked_mut(j - half) -= sl.force;
-                    *tb.get_unchecked_mut(j - half) += sl.torque_j;
-                }
+            &mut Sums {
+                force: fb,
+                torque: tb,
+                base: half,
             },
         );
         // B's totals need A's sums of B's bodies (on one thread A has run).
@@ -1406,8 +1449,8 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
 /// [`passes`] (written by A, then read by B's totals after A's flag).
 #[derive(Clone, Copy)]
 struct SharedSums {
-    force: *mut Vec3,
-    torque: *mut Vec3,
+    force: *mut Sum4,
+    torque: *mut Sum4,
 }
 
 impl SharedSums {
@@ -1417,7 +1460,7 @@ impl SharedSums {
     /// i is below the sums' length, and no one writes them meanwhile.
     #[inline(always)]
     unsafe fn at(&self, i: usize) -> (Vec3, Vec3) {
-        (*self.force.add(i), *self.torque.add(i))
+        ((*self.force.add(i)).vec(), (*self.torque.add(i)).vec())
     }
 
     /// The sums as slices of length `n`, for their writer.
@@ -1425,7 +1468,7 @@ impl SharedSums {
     /// # Safety
     /// `n` is their length, and no one else reads or writes them meanwhile.
     #[allow(clippy::mut_from_ref)]
-    unsafe fn slices<'a>(&self, n: usize) -> (&'a mut [Vec3], &'a mut [Vec3]) {
+    unsafe fn slices<'a>(&self, n: usize) -> (&'a mut [Sum4], &'a mut [Sum4]) {
         (
             std::slice::from_raw_parts_mut(self.force, n),
             std::slice::from_raw_parts_mut(self.torque, n),

@@ -25,7 +25,7 @@
 
 use std::arch::x86_64::*;
 
-use super::{emit, Cx, Slot, Tally};
+use super::{Cx, Sums, Tally};
 use crate::contact::ContactState;
 use crate::fused_lanes::{self, Lanes, L};
 use crate::particles::Vec3;
@@ -148,7 +148,7 @@ pub(super) unsafe fn pass(
     found: &mut Found,
     tally: &mut Tally,
     b: &mut Lanes,
-    sink: &mut impl FnMut(usize, usize, usize, &Slot),
+    sums: &mut Sums,
 ) {
     let np = pairs.len();
     let mut have = 0;
@@ -157,7 +157,7 @@ pub(super) unsafe fn pass(
         let end = (k + CHUNK).min(np);
         have = compact(cx, pairs, k, end, ps, ph, found, have);
         let whole = if end == np { have } else { have / L * L };
-        compute(cx, found, whole, ps, ph, tally, b, sink);
+        compute(cx, found, whole, ps, ph, tally, b, sums);
         found.shift(whole, have - whole);
         have -= whole;
         k = end;
@@ -282,7 +282,7 @@ unsafe fn compute(
     ph: &mut [[Vec3; 2]],
     tally: &mut Tally,
     b: &mut Lanes,
-    sink: &mut impl FnMut(usize, usize, usize, &Slot),
+    sums: &mut Sums,
 ) {
     if m == 0 {
         return;
@@ -357,7 +357,114 @@ unsafe fn compute(
             }
         }
         fused_lanes::run_lanes(b, &cx.pairs);
-        emit(cx, b, lanes, &ka, &ia, &ja, tally, ps, ph, sink);
+        emit(cx, b, lanes, &ka, &ia, &ja, tally, ps, ph, sums);
         c += L;
+    }
+}
+
+/// The x, y, z rows `a` of eight lanes as eight (x, y, z, 0) quadruples,
+/// lane l at `out[4 l..4 l + 4]`.
+#[inline]
+#[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
+unsafe fn quads(a: &[[f64; L]; 3], out: &mut [f64; 4 * L]) {
+    let (x, y, z) = (
+        _mm512_loadu_pd(a[0].as_ptr()),
+        _mm512_loadu_pd(a[1].as_ptr()),
+        _mm512_loadu_pd(a[2].as_ptr()),
+    );
+    let zero = _mm512_setzero_pd();
+    // (x0 y0 | x2 y2 | x4 y4 | x6 y6), (x1 y1 | …), (z0 0 | z2 0 | …), (z1 0 | …)
+    let (xy_even, xy_odd) = (_mm512_unpacklo_pd(x, y), _mm512_unpackhi_pd(x, y));
+    let (z_even, z_odd) = (_mm512_unpacklo_pd(z, zero), _mm512_unpackhi_pd(z, zero));
+    let lo = _mm512_setr_epi64(0, 1, 8, 9, 2, 3, 10, 11);
+    let hi = _mm512_setr_epi64(4, 5, 12, 13, 6, 7, 14, 15);
+    // Lanes (0, 2), (1, 3), (4, 6), (5, 7).
+    let l02 = _mm512_permutex2var_pd(xy_even, lo, z_even);
+    let l13 = _mm512_permutex2var_pd(xy_odd, lo, z_odd);
+    let l46 = _mm512_permutex2var_pd(xy_even, hi, z_even);
+    let l57 = _mm512_permutex2var_pd(xy_odd, hi, z_odd);
+    let o = out.as_mut_ptr();
+    _mm512_storeu_pd(o, _mm512_shuffle_f64x2::<0b01_00_01_00>(l02, l13));
+    _mm512_storeu_pd(o.add(8), _mm512_shuffle_f64x2::<0b11_10_11_10>(l02, l13));
+    _mm512_storeu_pd(o.add(16), _mm512_shuffle_f64x2::<0b01_00_01_00>(l46, l57));
+    _mm512_storeu_pd(o.add(24), _mm512_shuffle_f64x2::<0b11_10_11_10>(l46, l57));
+}
+
+/// [`super::emit`] with AVX-512: the first `m` lanes of a computed batch
+/// handed on in order, with the same operations — states counted and
+/// tallied, each pair's force and torques added to the sums (one 256-bit
+/// addition a vector: x, y and z as `Vec3`'s, the padding's 0 + 0), state
+/// and history written at its index `k[l]`. The largest overlap ratio is
+/// looked for lane by lane only in a batch that has one above the largest
+/// so far (the same first maximum).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+#[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
+unsafe fn emit(
+    cx: &Cx,
+    b: &Lanes,
+    m: usize,
+    k: &[u32; L],
+    i: &[u32; L],
+    j: &[u32; L],
+    tally: &mut Tally,
+    ps: &mut [ContactState],
+    ph: &mut [[Vec3; 2]],
+    sums: &mut Sums,
+) {
+    let friction = cx.pairs.friction;
+    let sticking = if friction {
+        b.sticks[..m].iter().map(|&s| s as usize).sum()
+    } else {
+        0
+    };
+    tally.counts.static_ += sticking;
+    tally.counts.sliding += m - sticking;
+    let above = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(
+        first(m),
+        _mm512_loadu_pd(b.overlap_ratio.as_ptr()),
+        _mm512_set1_pd(tally.worst.0),
+    );
+    if above != 0 {
+        for l in 0..m {
+            if b.overlap_ratio[l] > tally.worst.0 {
+                tally.worst = (b.overlap_ratio[l], i[l] as usize);
+            }
+        }
+    }
+    for l in 0..m {
+        tally.energy += b.energy[l];
+    }
+    let mut q = [[0.0; 4 * L]; 4];
+    quads(&b.force, &mut q[0]);
+    quads(&b.torque_i, &mut q[1]);
+    quads(&b.torque_j, &mut q[2]);
+    quads(&b.history, &mut q[3]);
+    let (f, t, base) = (
+        sums.force.as_mut_ptr() as *mut f64,
+        sums.torque.as_mut_ptr() as *mut f64,
+        sums.base,
+    );
+    let (psm, phm) = (ps.as_mut_ptr(), ph.as_mut_ptr() as *mut f64);
+    macro_rules! lane {
+        ($a:expr, $l:expr) => {
+            _mm256_loadu_pd($a.as_ptr().add(4 * $l))
+        };
+    }
+    for l in 0..m {
+        let (kl, il, jl) = (k[l] as usize, 4 * (i[l] as usize - base), 4 * (j[l] as usize - base));
+        let force = lane!(q[0], l);
+        _mm256_store_pd(f.add(il), _mm256_add_pd(_mm256_load_pd(f.add(il)), force));
+        _mm256_store_pd(t.add(il), _mm256_add_pd(_mm256_load_pd(t.add(il)), lane!(q[1], l)));
+        _mm256_store_pd(f.add(jl), _mm256_sub_pd(_mm256_load_pd(f.add(jl)), force));
+        _mm256_store_pd(t.add(jl), _mm256_add_pd(_mm256_load_pd(t.add(jl)), lane!(q[2], l)));
+        *psm.add(kl) = if friction && b.sticks[l] {
+            ContactState::Static
+        } else {
+            ContactState::Sliding
+        };
+        // History (x, y, z) and its zero half.
+        _mm256_storeu_pd(phm.add(6 * kl), lane!(q[3], l));
+        _mm_storeu_pd(phm.add(6 * kl + 4), _mm_setzero_pd());
     }
 }
