@@ -89,6 +89,9 @@ pub struct Scratch {
     row: Vec<u32>,
     /// Neighbour builds the `row` index was made for.
     row_builds: u64,
+    /// One past the largest body the first half's pairs reach (at least
+    /// n/2): the first-half sums of bodies from there on stay zero.
+    reach_a: usize,
     /// Neighbour builds whose pairs [`check_pairs`] has checked.
     checked_builds: u64,
     /// The touching candidates of the current row (first half, second half).
@@ -128,6 +131,7 @@ impl Default for Scratch {
             torque: Vec::new(),
             row: Vec::new(),
             row_builds: u64::MAX,
+            reach_a: 0,
             checked_builds: u64::MAX,
             touching: Vec::new(),
             touching_b: Vec::new(),
@@ -834,6 +838,12 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         s.touching.resize(longest.max(n / 2), 0);
         s.touching_b.clear();
         s.touching_b.resize(longest.max(n - n / 2), 0);
+        s.reach_a = pairs[..s.row[n / 2] as usize]
+            .iter()
+            .map(|p| p[1] as usize + 1)
+            .max()
+            .unwrap_or(0)
+            .max(n / 2);
         s.row_builds = w.neighbours.builds;
     }
     let tally = passes::<FULL>(
@@ -844,6 +854,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
             force_b: &mut s.force_b,
             torque_b: &mut s.torque_b,
             row: &s.row,
+            reach_a: s.reach_a,
             touching: &mut s.touching,
             touching_b: &mut s.touching_b,
             found: &mut s.found,
@@ -909,6 +920,7 @@ struct PassOut<'a> {
     force_b: &'a mut Vec<Sum4>,
     torque_b: &'a mut Vec<Sum4>,
     row: &'a [u32],
+    reach_a: usize,
     touching: &'a mut [u32],
     touching_b: &'a mut [u32],
     found: &'a mut Found,
@@ -1277,9 +1289,9 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
     ta.resize(n, Sum4::default());
     fb.resize(n - half, Sum4::default());
     tb.resize(n - half, Sum4::default());
-    // A's sums cover every body: A writes them (its pairs' j reach into B's
-    // bodies) and B's totals read B's bodies' entries once A's pairs are
-    // done (`a_done`), through this pointer.
+    // A's sums cover the bodies its pairs reach (`reach_a`: A's own and the
+    // first few of B's, its pairs' j) and B's totals read B's bodies'
+    // entries once A's pairs are done (`a_done`), through this pointer.
     let sums_a = SharedSums {
         force: fa.as_mut_ptr(),
         torque: ta.as_mut_ptr(),
@@ -1288,6 +1300,8 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
     let mass = &w.particles.mass[..];
     let npairs = w.neighbours.pairs.len();
     let row = &o.row[..n + 1];
+    let reach_a = o.reach_a;
+    assert!(half <= reach_a && reach_a <= n);
     let kh = row[half] as usize;
     let (ps_a, ps_b) = o.ps[..npairs].split_at_mut(kh);
     let (ph_a, ph_b) = o.ph[..npairs].split_at_mut(kh);
@@ -1322,9 +1336,16 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
                   tb: &[Sum4]| {
         for q in 0..fo.len() {
             let i = a0 + q;
-            // SAFETY: i < n, the length of A's sums, which A has finished
-            // writing (this is A after its pairs, or B after `a_done`).
-            let (fai, tai) = unsafe { sums_a.at(i) };
+            // A's pairs reach no body from `reach_a` on: its sums there are
+            // zero (and were not written).
+            let (fai, tai) = if i < reach_a {
+                // SAFETY: i < reach_a ≤ n, the length of A's sums, which A
+                // has finished writing (this is A after its pairs, or B after
+                // `a_done`).
+                unsafe { sums_a.at(i) }
+            } else {
+                (Vec3::zeros(), Vec3::zeros())
+            };
             let (mut f, mut t) = if i < half {
                 (fai, tai)
             } else {
@@ -1380,9 +1401,10 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
     let (totals, a_done) = (&totals, &a_done);
     let mut part_a = move || {
         let tally = {
-            // SAFETY: the pointers span A's n sums; nothing else reads them
-            // before `a_done`, and these slices end before it is set.
-            let (fa, ta) = unsafe { sums_a.slices(n) };
+            // SAFETY: the pointers span A's n ≥ reach_a sums; nothing else
+            // reads them before `a_done`, and these slices end before it is
+            // set.
+            let (fa, ta) = unsafe { sums_a.slices(reach_a) };
             for (f, m) in fa.iter_mut().zip(&mass[..half]) {
                 *f = Sum4::of(*m * w.gravity);
             }
