@@ -219,12 +219,23 @@ pub fn series_csv(series: &[Observation]) -> String {
 /// The rows of `particles.csv` (final state).
 pub fn particles_csv(world: &World) -> String {
     let p = &world.particles;
-    let mut s = String::from("id,x,y,z,vx,vy,vz,wx,wy,wz,qw,qx,qy,qz,radius,mass,material\n");
+    // Without `output.orientation` the orientations were not tracked.
+    let q_columns = world.track_orientation;
+    let mut s = String::from(if q_columns {
+        "id,x,y,z,vx,vy,vz,wx,wy,wz,qw,qx,qy,qz,radius,mass,material\n"
+    } else {
+        "id,x,y,z,vx,vy,vz,wx,wy,wz,radius,mass,material\n"
+    });
     for i in 0..p.len() {
         let (x, v, w, q) = (p.position[i], p.velocity[i], p.angular_velocity[i], p.orientation[i]);
+        let q = if q_columns {
+            format!("{:.12},{:.12},{:.12},{:.12},", q.w, q.i, q.j, q.k)
+        } else {
+            String::new()
+        };
         s.push_str(&format!(
-            "{i},{:.12e},{:.12e},{:.12e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.12},{:.12},{:.12},{:.12},{:.9e},{:.9e},{}\n",
-            x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z, q.w, q.i, q.j, q.k, p.radius[i], p.mass[i], p.material[i]
+            "{i},{:.12e},{:.12e},{:.12e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{q}{:.9e},{:.9e},{}\n",
+            x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z, p.radius[i], p.mass[i], p.material[i]
         ));
     }
     s

@@ -270,6 +270,12 @@ pub struct OutputSpec {
     /// Keep the energy ledger. Default true.
     #[serde(default = "default_true")]
     pub ledger: bool,
+    /// Track the orientations (Omelyan's quaternion leap-frog, §I2) and
+    /// write them (`particles.csv`'s qw, qx, qy, qz). Default true; false
+    /// skips the update, which nothing else reads (a sphere's forces do not
+    /// depend on its orientation), and leaves the columns out (§P3).
+    #[serde(default = "default_true")]
+    pub orientation: bool,
 }
 
 fn default_rows() -> u64 {
@@ -285,6 +291,7 @@ impl Default for OutputSpec {
             rows: default_rows(),
             interior_samples: default_samples(),
             ledger: true,
+            orientation: true,
         }
     }
 }
@@ -502,6 +509,7 @@ impl Scene {
         };
         let mut world = World::new(materials, law, gravity, 1.0, integrator, 0.0);
         world.ledger_enabled = self.output.ledger;
+        world.track_orientation = self.output.orientation;
         if !(self.limits.max_overlap_fraction > 0.0 && self.limits.max_overlap_fraction < 1.0) {
             return Err(Error::input(
                 "limits.max_overlap_fraction",

@@ -89,6 +89,10 @@ pub struct World {
     pub ledger: Ledger,
     /// Keep the energy ledger (costs per-particle work accumulators).
     pub ledger_enabled: bool,
+    /// Advance the orientations (§I2). Nothing in the dynamics reads them
+    /// (spheres), so a driver that writes none may switch it off (§P3);
+    /// they then stay where they were.
+    pub track_orientation: bool,
     /// Largest overlap allowed, as a fraction of the smaller radius (§S).
     pub max_overlap_fraction: f64,
     pub container: Option<CylinderContainer>,
@@ -134,6 +138,7 @@ impl World {
             wall_history: Vec::new(),
             ledger: Ledger::default(),
             ledger_enabled: true,
+            track_orientation: true,
             max_overlap_fraction: 0.05,
             container: None,
             potential_zero_z: None,

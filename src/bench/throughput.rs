@@ -109,6 +109,9 @@ pub fn scene_with(particles: &[[f64; 4]], steps: u64, ledger: bool, edit: impl F
     );
     s["limits"]["max_overlap_fraction"] = json!((1.25 * h_max / radius).clamp(0.05, 0.5));
     s["output"]["ledger"] = json!(ledger);
+    // Nothing here reads an orientation, and the peers track none (their
+    // spheres carry ω only): the update is a §P3 row (`p3/orientation`).
+    s["output"]["orientation"] = json!(false);
     edit(&mut s);
     Scene::from_json(&s.to_string(), "settle_cylinder/scene.json")
 }
@@ -643,7 +646,7 @@ fn p3_rows(quick: bool, log: &impl Fn(&str)) -> Result<Vec<Row>> {
     log(&format!("§P3 variants, N = {}, {steps} steps each", particles.len()));
     let (base, _) = run_ours("settle_cylinder", &particles, &ph, 1, false, |_| {})?;
     let base = base[0].clone();
-    let variants: [(&str, bool, &str, Box<dyn Fn(&mut Value)>); 4] = [
+    let variants: [(&str, bool, &str, Box<dyn Fn(&mut Value)>); 5] = [
         (
             "p3/reference_stage",
             false,
@@ -663,6 +666,12 @@ fn p3_rows(quick: bool, log: &impl Fn(&str)) -> Result<Vec<Row>> {
             Box::new(|s| s["contact"]["mu_r"] = json!(0.1)),
         ),
         (
+            "p3/orientation",
+            false,
+            "orientations tracked (quaternion leap-frog each step, as `run` does for particles.csv)",
+            Box::new(|s| s["output"]["orientation"] = json!(true)),
+        ),
+        (
             "p3/frictionless",
             false,
             "mu = 0: no tangential terms, no history, no torque, no rotation",
@@ -671,7 +680,7 @@ fn p3_rows(quick: bool, log: &impl Fn(&str)) -> Result<Vec<Row>> {
     ];
     let mut base_row = base.clone();
     base_row.scene = "p3/base".into();
-    base_row.note = "settle scene as benchmarked (hertz_history, no rolling, no ledger)".into();
+    base_row.note = "settle scene as benchmarked (hertz_history, no rolling, no ledger, no orientations)".into();
     out.push(base_row);
     for (name, ledger, note, edit) in variants {
         let (r, _) = if name == "p3/reference_stage" {

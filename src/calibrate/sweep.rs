@@ -150,6 +150,8 @@ pub fn run_point(exp: &Experiment, point: &Point) -> Result<PointResult> {
     let built = scene.build()?;
     let mut world = built.world;
     world.ledger_enabled = false;
+    // The point reads void ratios and wall loads, never an orientation.
+    world.track_orientation = false;
     let e_model = world.materials[world.particles.material[0] as usize].youngs_modulus;
     let nu = world.materials[world.particles.material[0] as usize].poisson_ratio;
     let c = &exp.compression;

@@ -176,7 +176,8 @@ crate::simd::simd_versions! {
 pub fn drift(world: &mut World, forces: &mut Forces, tau: f64) {
     forces.drifted += tau;
     let p = &mut world.particles;
-    let rotate = forces.has_torque || p.angular_velocity.iter().any(|w| *w != Vec3::zeros());
+    let rotate =
+        world.track_orientation && (forces.has_torque || p.angular_velocity.iter().any(|w| *w != Vec3::zeros()));
     // Orientations eight at a time in SIMD lanes (the scalar call's bits).
     let body = |x: &mut [Vec3], q: &mut [nalgebra::Quaternion<f64>], v: &[Vec3], w: &[Vec3]| {
         drift_simd(flat_mut(x), flat(v), tau);
