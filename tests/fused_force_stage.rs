@@ -223,3 +223,61 @@ fn fused_stage_is_bit_identical_on_any_thread_count_with_or_without_records() {
         assert_eq!(r.touching(), full.0.pair_state[k] != ContactState::Open, "pair {k}");
     }
 }
+
+/// Two grain materials (every other particle stiffer and lighter, the
+/// walls of a third): each lane takes its pair's own law constants. The
+/// AVX-512 pass against the portable one bit for bit, and the fused stage
+/// against the reference stage to round-off, after the bed has formed
+/// contacts of all three kinds of material pair.
+#[test]
+fn fused_stage_with_several_materials() {
+    let steps = 1500;
+    let run = |gather: bool| {
+        let p = throughput::positions(1, 21);
+        let scene = throughput::scene_with(&p, steps, false, |s| {
+            let grain = s["materials"]["grain"].clone();
+            let mut hard = grain.clone();
+            hard["youngs_modulus"] = serde_json::json!(2e7);
+            hard["density"] = serde_json::json!(1500.0);
+            let mut wall = grain.clone();
+            wall["youngs_modulus"] = serde_json::json!(1e7);
+            s["materials"]["hard"] = hard;
+            s["materials"]["steel"] = wall;
+            let list = s["particles"][0]["source"]["particles"].as_array().unwrap().clone();
+            let group = |material: &str, odd: usize| {
+                let mine: Vec<_> = list.iter().skip(odd).step_by(2).cloned().collect();
+                serde_json::json!({"material": material, "source": {"kind": "explicit", "particles": mine, "allow_overlap": true}})
+            };
+            s["particles"] = serde_json::json!([group("grain", 0), group("hard", 1)]);
+            s["container"]["material"] = serde_json::json!("steel");
+        })
+        .unwrap();
+        let mut w = scene.build().unwrap().world;
+        assert_eq!(w.materials.len(), 3);
+        let mut st = Stepper::new();
+        st.forces.fused.full_results = false;
+        st.forces.fused.gather = gather;
+        st.prime(&mut w).unwrap();
+        for _ in 0..steps {
+            st.step(&mut w).unwrap();
+        }
+        let contacts = st.forces.counts.total();
+        (w, st, contacts)
+    };
+    let avx = run(true);
+    assert!(avx.2 > 1000, "{} contacts", avx.2);
+    // Pairs of every material pair touch.
+    let (w, m) = (&avx.0, &avx.0.particles.material);
+    let mut kinds = std::collections::BTreeSet::new();
+    for (k, p) in w.neighbours.pairs.iter().enumerate() {
+        if w.pair_state[k] != ContactState::Open {
+            kinds.insert((
+                m[p[0] as usize].min(m[p[1] as usize]),
+                m[p[0] as usize].max(m[p[1] as usize]),
+            ));
+        }
+    }
+    assert_eq!(kinds.len(), 3, "{kinds:?}");
+    assert_same(&avx, &run(false), "several materials, portable pair pass");
+    compare_one_evaluation(&avx.0, &avx.1, 1e-12);
+}

@@ -300,7 +300,11 @@ unsafe fn compute(
     let three = _mm256_set1_epi32(3);
     let six = _mm256_set1_epi32(6);
     let one_law = cx.nm == 1;
-    let law0 = cx.law_of(0, 0);
+    if one_law {
+        for (q, x) in cx.law_of(0, 0).into_iter().enumerate() {
+            b.law[q] = [x; L];
+        }
+    }
     let mut c = 0;
     while c < m {
         let lanes = (m - c).min(L);
@@ -343,17 +347,16 @@ unsafe fn compute(
         _mm256_storeu_si256(ia.as_mut_ptr() as *mut __m256i, iv);
         _mm256_storeu_si256(ja.as_mut_ptr() as *mut __m256i, jv);
         _mm256_storeu_si256(ka.as_mut_ptr() as *mut __m256i, kv);
-        for l in 0..L {
-            let law = if one_law {
-                law0
-            } else {
-                cx.law_of(
+        // One material: the lanes' constants, set before the loop, stay.
+        if !one_law {
+            for l in 0..L {
+                let law = cx.law_of(
                     at!(p.material, ia[l] as usize) as usize,
                     at!(p.material, ja[l] as usize) as usize,
-                )
-            };
-            for (q, x) in law.into_iter().enumerate() {
-                b.law[q][l] = x;
+                );
+                for (q, x) in law.into_iter().enumerate() {
+                    b.law[q][l] = x;
+                }
             }
         }
         fused_lanes::run_lanes(b, &cx.pairs);
