@@ -289,7 +289,7 @@ unsafe fn compute(
     }
     // Lanes past the last pair repeat the last batch's first (results
     // ignored); a whole last batch leaves the entries after it alone.
-    if m % L != 0 {
+    if !m.is_multiple_of(L) {
         found.pad(m / L * L, m);
     }
     assert!(found.k.len() >= m + L);
@@ -429,14 +429,14 @@ unsafe fn emit(
         _mm512_set1_pd(tally.worst.0),
     );
     if above != 0 {
-        for l in 0..m {
-            if b.overlap_ratio[l] > tally.worst.0 {
-                tally.worst = (b.overlap_ratio[l], i[l] as usize);
+        for (&ratio, &il) in b.overlap_ratio[..m].iter().zip(&i[..m]) {
+            if ratio > tally.worst.0 {
+                tally.worst = (ratio, il as usize);
             }
         }
     }
-    for l in 0..m {
-        tally.energy += b.energy[l];
+    for &e in &b.energy[..m] {
+        tally.energy += e;
     }
     let mut q = [[0.0; 4 * L]; 4];
     quads(&b.force, &mut q[0]);
