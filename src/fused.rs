@@ -734,6 +734,19 @@ impl Tally {
         }
         self.energy += energy;
     }
+    /// Counts the states of a computed batch's lanes (`sticks`, the first
+    /// `m`): static where a lane sticks (with friction), else sliding —
+    /// without a branch on each lane (which lanes stick is unpredictable).
+    #[inline(always)]
+    fn count_lanes(&mut self, friction: bool, sticks: &[bool]) {
+        let sticking = if friction {
+            sticks.iter().map(|&s| s as usize).sum()
+        } else {
+            0
+        };
+        self.counts.static_ += sticking;
+        self.counts.sliding += sticks.len() - sticking;
+    }
     /// `other` follows `self` in pair order.
     fn then(mut self, other: Tally) -> Tally {
         let (a, b) = (&mut self.counts, other.counts);
@@ -1059,12 +1072,21 @@ impl Batch {
     }
 }
 
+/// A computed pair lane's contact state (see [`Tally::count_lanes`]).
+#[inline(always)]
+fn lane_state(friction: bool, sticks: bool) -> ContactState {
+    if friction && sticks {
+        ContactState::Static
+    } else {
+        ContactState::Sliding
+    }
+}
+
 /// Hands on the first `m` lanes of a computed batch, in order: their
-/// states counted (without a branch on each lane's state: which lanes stick
-/// is unpredictable) and tallied, each pair's state and history written to
-/// `ps`, `ph` at its index `k[l]`, and its contribution handed to
-/// added to `sums`. The portable batch uses it (the AVX-512 pass has its
-/// own, `gather::emit`, with the same operations).
+/// states counted ([`Tally::count_lanes`]) and tallied, each pair's state
+/// and history written to `ps`, `ph` at its index `k[l]`, and its
+/// contribution added to `sums`. The portable batch uses it (the AVX-512
+/// pass has its own, `gather::emit`, with the same operations).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn emit(
@@ -1080,20 +1102,10 @@ fn emit(
     sums: &mut Sums,
 ) {
     let friction = cx.pairs.friction;
-    let sticking = if friction {
-        b.sticks[..m].iter().map(|&s| s as usize).sum()
-    } else {
-        0
-    };
-    tally.counts.static_ += sticking;
-    tally.counts.sliding += m - sticking;
+    tally.count_lanes(friction, &b.sticks[..m]);
     let g = |a: &[[f64; fused_lanes::L]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
     for l in 0..m {
-        let state = if friction && b.sticks[l] {
-            ContactState::Static
-        } else {
-            ContactState::Sliding
-        };
+        let state = lane_state(friction, b.sticks[l]);
         let (kl, il) = (k[l] as usize, i[l] as usize);
         tally.add_uncounted(b.overlap_ratio[l], il, b.energy[l]);
         let slot = Slot {

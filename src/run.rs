@@ -227,16 +227,18 @@ pub fn particles_csv(world: &World) -> String {
         "id,x,y,z,vx,vy,vz,wx,wy,wz,radius,mass,material\n"
     });
     for i in 0..p.len() {
+        use std::fmt::Write;
         let (x, v, w, q) = (p.position[i], p.velocity[i], p.angular_velocity[i], p.orientation[i]);
-        let q = if q_columns {
-            format!("{:.12},{:.12},{:.12},{:.12},", q.w, q.i, q.j, q.k)
-        } else {
-            String::new()
-        };
-        s.push_str(&format!(
-            "{i},{:.12e},{:.12e},{:.12e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{q}{:.9e},{:.9e},{}\n",
-            x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z, p.radius[i], p.mass[i], p.material[i]
-        ));
+        // Writing to a String cannot fail.
+        let _ = write!(
+            s,
+            "{i},{:.12e},{:.12e},{:.12e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},",
+            x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z
+        );
+        if q_columns {
+            let _ = write!(s, "{:.12},{:.12},{:.12},{:.12},", q.w, q.i, q.j, q.k);
+        }
+        let _ = writeln!(s, "{:.9e},{:.9e},{}", p.radius[i], p.mass[i], p.material[i]);
     }
     s
 }

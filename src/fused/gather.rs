@@ -25,7 +25,7 @@
 
 use std::arch::x86_64::*;
 
-use super::{Cx, Sums, Tally};
+use super::{lane_state, Cx, Sums, Tally};
 use crate::contact::ContactState;
 use crate::fused_lanes::{self, Lanes, L};
 use crate::particles::Vec3;
@@ -267,7 +267,7 @@ unsafe fn compact(
 }
 
 /// Computes the first `m` touching pairs of `found` eight at a time in
-/// `b`, each batch handed on by [`super::emit`] as the portable batch's is.
+/// `b`, each batch handed on by [`emit`] (the portable batch's operations).
 ///
 /// # Safety
 /// As [`compact`]; `found`'s first `m` entries are what [`compact`] wrote
@@ -400,6 +400,10 @@ unsafe fn quads(a: &[[f64; L]; 3], out: &mut [f64; 4 * L]) {
 /// and history written at its index `k[l]`. The largest overlap ratio is
 /// looked for lane by lane only in a batch that has one above the largest
 /// so far (the same first maximum).
+///
+/// # Safety
+/// As [`compute`]; the lanes' i and j are bodies of `sums` (check_pairs and
+/// the part's bounds, as for [`Sums::add`]), their k entries of `ps`, `ph`.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
@@ -416,13 +420,7 @@ unsafe fn emit(
     sums: &mut Sums,
 ) {
     let friction = cx.pairs.friction;
-    let sticking = if friction {
-        b.sticks[..m].iter().map(|&s| s as usize).sum()
-    } else {
-        0
-    };
-    tally.counts.static_ += sticking;
-    tally.counts.sliding += m - sticking;
+    tally.count_lanes(friction, &b.sticks[..m]);
     let above = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(
         first(m),
         _mm512_loadu_pd(b.overlap_ratio.as_ptr()),
@@ -461,11 +459,7 @@ unsafe fn emit(
         _mm256_store_pd(t.add(il), _mm256_add_pd(_mm256_load_pd(t.add(il)), lane!(q[1], l)));
         _mm256_store_pd(f.add(jl), _mm256_sub_pd(_mm256_load_pd(f.add(jl)), force));
         _mm256_store_pd(t.add(jl), _mm256_add_pd(_mm256_load_pd(t.add(jl)), lane!(q[2], l)));
-        *psm.add(kl) = if friction && b.sticks[l] {
-            ContactState::Static
-        } else {
-            ContactState::Sliding
-        };
+        *psm.add(kl) = lane_state(friction, b.sticks[l]);
         // History (x, y, z) and its zero half.
         _mm256_storeu_pd(phm.add(6 * kl), lane!(q[3], l));
         _mm_storeu_pd(phm.add(6 * kl + 4), _mm_setzero_pd());
