@@ -734,6 +734,21 @@ impl Tally {
         }
         self.energy += energy;
     }
+    /// The worst overlap with particle i's contact of overlap `h` between
+    /// radii `ri`, `rj`: the ratio h / min(R_i, R_j), as the scalar stage
+    /// takes it, divided out only where it can exceed the worst so far
+    /// ([`may_exceed`]). The same first maximum, without a division a
+    /// contact.
+    #[inline(always)]
+    fn overlap(&mut self, h: f64, ri: f64, rj: f64, i: usize) {
+        let r = ri.min(rj);
+        if h > may_exceed(self.worst.0, r) {
+            let ratio = h / r;
+            if ratio > self.worst.0 {
+                self.worst = (ratio, i);
+            }
+        }
+    }
     /// Counts the states of a computed batch's lanes (`sticks`, the first
     /// `m`): static where a lane sticks (with friction), else sliding —
     /// without a branch on each lane (which lanes stick is unpredictable).
@@ -760,6 +775,16 @@ impl Tally {
         self.energy += other.energy;
         self
     }
+}
+
+/// A bound below which an overlap h cannot have h / r > `worst`: if the
+/// rounded quotient h / r exceeds `worst`, then h ≥ worst · r (1 − 2⁻⁵³),
+/// while this product, rounded twice, stays below worst · r (1 − 10⁻¹²)
+/// (1 + 2⁻⁵³)², which is smaller (normal numbers). So skipping the
+/// division at h ≤ the bound never skips a new maximum.
+#[inline(always)]
+fn may_exceed(worst: f64, r: f64) -> f64 {
+    worst * r * (1.0 - 1e-12)
 }
 
 fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: &HertzHistory) -> Result<()> {
@@ -1107,7 +1132,8 @@ fn emit(
     for l in 0..m {
         let state = lane_state(friction, b.sticks[l]);
         let (kl, il) = (k[l] as usize, i[l] as usize);
-        tally.add_uncounted(b.overlap_ratio[l], il, b.energy[l]);
+        tally.overlap(b.overlap[l], b.ri[l], b.rj[l], il);
+        tally.energy += b.energy[l];
         let slot = Slot {
             force: g(&b.force, l),
             torque_i: g(&b.torque_i, l),

@@ -186,8 +186,9 @@ pub(crate) struct Lanes {
     pub history: [[f64; L]; 3],
     pub sticks: [bool; L],
     pub energy: [f64; L],
-    /// Overlap / smaller radius.
-    pub overlap_ratio: [f64; L],
+    /// Overlap h, m (its ratio to the smaller radius is taken only where
+    /// it can be the largest so far: see `fused::Tally::overlap`).
+    pub overlap: [f64; L],
 }
 
 /// Lanes `m..` of every row take lane 0's value.
@@ -257,7 +258,7 @@ fn lane(b: &mut Lanes, l: usize, c: &Consts) {
     }
     b.sticks[l] = o.sticks;
     b.energy[l] = o.energy;
-    b.overlap_ratio[l] = h / b.ri[l].min(b.rj[l]);
+    b.overlap[l] = h;
 }
 
 /// All [`L`] lanes, compiled for the caller's SIMD width.

@@ -397,9 +397,9 @@ unsafe fn quads(a: &[[f64; L]; 3], out: &mut [f64; 4 * L]) {
 /// handed on in order, with the same operations — states counted and
 /// tallied, each pair's force and torques added to the sums (one 256-bit
 /// addition a vector: x, y and z as `Vec3`'s, the padding's 0 + 0), state
-/// and history written at its index `k[l]`. The largest overlap ratio is
-/// looked for lane by lane only in a batch that has one above the largest
-/// so far (the same first maximum).
+/// and history written at its index `k[l]`. The overlap ratios are divided
+/// out, lane by lane, only in a batch with a lane that may exceed the
+/// largest so far (`Tally::overlap`; the same first maximum).
 ///
 /// # Safety
 /// As [`compute`]; the lanes' i and j are bodies of `sums` (check_pairs and
@@ -421,16 +421,17 @@ unsafe fn emit(
 ) {
     let friction = cx.pairs.friction;
     tally.count_lanes(friction, &b.sticks[..m]);
-    let above = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(
-        first(m),
-        _mm512_loadu_pd(b.overlap_ratio.as_ptr()),
-        _mm512_set1_pd(tally.worst.0),
+    // `may_exceed` on all lanes at once: a batch with no lane above it
+    // takes no division.
+    let r = _mm512_min_pd(_mm512_loadu_pd(b.ri.as_ptr()), _mm512_loadu_pd(b.rj.as_ptr()));
+    let bound = _mm512_mul_pd(
+        _mm512_mul_pd(_mm512_set1_pd(tally.worst.0), r),
+        _mm512_set1_pd(1.0 - 1e-12),
     );
+    let above = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(first(m), _mm512_loadu_pd(b.overlap.as_ptr()), bound);
     if above != 0 {
-        for (&ratio, &il) in b.overlap_ratio[..m].iter().zip(&i[..m]) {
-            if ratio > tally.worst.0 {
-                tally.worst = (ratio, il as usize);
-            }
+        for l in 0..m {
+            tally.overlap(b.overlap[l], b.ri[l], b.rj[l], i[l] as usize);
         }
     }
     for &e in &b.energy[..m] {
