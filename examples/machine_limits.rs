@@ -1,0 +1,147 @@
+// The machine's limits that bound the AVX-512 pair pass (docs/performance.md,
+// "What limits it"), measured on this core, one thread:
+// - the clock, from a chain of dependent 512-bit additions (4 cycles each on
+//   the Intel cores that have AVX-512; the VM's reported clock is not the
+//   one it runs at);
+// - the throughput of 512-bit divisions and square roots (eight independent
+//   chains), in cycles of that clock;
+// - eight scattered 3-vectors into x, y, z registers: three gathers against
+//   eight loads and a transpose, indices spread over 40 particles around a
+//   moving centre as a packed bed's neighbours are, 5000 particles.
+// No arguments. Prints one line per figure.
+fn main() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512 F.
+            unsafe { x86::run() };
+            return;
+        }
+    }
+    println!("this CPU has no AVX-512 F: nothing to measure");
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use std::arch::x86_64::*;
+    use std::hint::black_box;
+    use std::time::Instant;
+
+    #[target_feature(enable = "avx512f")]
+    unsafe fn add_chain(n: usize) -> f64 {
+        let mut a = _mm512_set1_pd(1.0);
+        let b = _mm512_set1_pd(1e-9);
+        for _ in 0..n {
+            for _ in 0..4 {
+                a = _mm512_add_pd(a, b);
+            }
+        }
+        _mm512_reduce_add_pd(a)
+    }
+
+    #[target_feature(enable = "avx512f")]
+    unsafe fn divisions(n: usize) -> f64 {
+        let mut a = [_mm512_set1_pd(1.0); 8];
+        let b = _mm512_set1_pd(1.000_000_1);
+        for _ in 0..n {
+            for x in a.iter_mut() {
+                *x = _mm512_div_pd(*x, b);
+            }
+        }
+        a.iter().map(|x| _mm512_reduce_add_pd(*x)).sum()
+    }
+
+    #[target_feature(enable = "avx512f")]
+    unsafe fn square_roots(n: usize) -> f64 {
+        // Each chain x ← √x + c stays away from 1 (no shortcut).
+        let mut a = [_mm512_set1_pd(3.0); 8];
+        let c = _mm512_set1_pd(0.75);
+        for _ in 0..n {
+            for x in a.iter_mut() {
+                *x = _mm512_add_pd(_mm512_sqrt_pd(*x), c);
+            }
+        }
+        a.iter().map(|x| _mm512_reduce_add_pd(*x)).sum()
+    }
+
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn gathers(pos: &[f64], idx: &[u32], reps: usize) -> f64 {
+        let mut acc = _mm512_setzero_pd();
+        let three = _mm256_set1_epi32(3);
+        for _ in 0..reps {
+            for c in idx.chunks_exact(8) {
+                let i3 = _mm256_mullo_epi32(_mm256_loadu_si256(c.as_ptr() as *const __m256i), three);
+                let x = _mm512_i32gather_pd::<8>(i3, pos.as_ptr());
+                let y = _mm512_i32gather_pd::<8>(i3, pos.as_ptr().add(1));
+                let z = _mm512_i32gather_pd::<8>(i3, pos.as_ptr().add(2));
+                acc = _mm512_add_pd(acc, _mm512_add_pd(x, _mm512_add_pd(y, z)));
+            }
+        }
+        _mm512_reduce_add_pd(acc)
+    }
+
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn loads_and_transpose(pos: &[f64], idx: &[u32], reps: usize) -> f64 {
+        let mut acc = _mm512_setzero_pd();
+        let p = pos.as_ptr();
+        let lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+        let hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+        for _ in 0..reps {
+            for c in idx.chunks_exact(8) {
+                let row = |l: usize| _mm256_loadu_pd(p.add(3 * c[l] as usize));
+                let join = |a: usize, b: usize| _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(row(a)), row(b));
+                let (a0, a1, a2, a3) = (join(0, 4), join(1, 5), join(2, 6), join(3, 7));
+                let (t0, t1) = (_mm512_unpacklo_pd(a0, a1), _mm512_unpackhi_pd(a0, a1));
+                let (t2, t3) = (_mm512_unpacklo_pd(a2, a3), _mm512_unpackhi_pd(a2, a3));
+                let x = _mm512_permutex2var_pd(t0, lo, t2);
+                let z = _mm512_permutex2var_pd(t0, hi, t2);
+                let y = _mm512_permutex2var_pd(t1, lo, t3);
+                acc = _mm512_add_pd(acc, _mm512_add_pd(x, _mm512_add_pd(y, z)));
+            }
+        }
+        _mm512_reduce_add_pd(acc)
+    }
+
+    /// Seconds of the fastest of five calls of `f`.
+    fn best(mut f: impl FnMut() -> f64) -> f64 {
+        (0..5)
+            .map(|_| {
+                let t = Instant::now();
+                black_box(f());
+                t.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// # Safety
+    /// The CPU has AVX-512 F and VL.
+    pub unsafe fn run() {
+        let n = 20_000_000;
+        let ghz = (4 * 4 * n) as f64 / best(|| add_chain(n)) / 1e9;
+        println!("clock: {ghz:.2} GHz (dependent 512-bit additions, 4 cycles each)");
+        let m = 2_000_000;
+        let cycles = |s: f64| s * ghz * 1e9 / (8 * m) as f64;
+        println!(
+            "512-bit division: {:.1} cycles each (throughput)",
+            cycles(best(|| divisions(m)))
+        );
+        println!(
+            "512-bit square root: {:.1} cycles each (throughput; its chain's addition, 1 of 4 cycles, overlaps)",
+            cycles(best(|| square_roots(m)))
+        );
+        let np = 5000;
+        let pos: Vec<f64> = (0..3 * np + 8).map(|i| i as f64 * 1e-3).collect();
+        let mut s = 12345u64;
+        let idx: Vec<u32> = (0..12000)
+            .map(|k| {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                ((k / 3) as u32 + ((s >> 33) % 40) as u32).min(np as u32 - 1)
+            })
+            .collect();
+        let reps = 500;
+        let batches = (idx.len() / 8 * reps) as f64;
+        let g = best(|| gathers(&pos, &idx, reps)) / batches * ghz * 1e9;
+        let t = best(|| loads_and_transpose(&pos, &idx, reps)) / batches * ghz * 1e9;
+        println!("eight 3-vectors: three gathers {g:.1} cycles, eight loads and a transpose {t:.1} cycles");
+    }
+}
