@@ -1269,7 +1269,7 @@ fn pairs_pass<const FULL: bool>(
         // (`check_pairs`), `ps`, `ph` have one entry a pair of the rows, and
         // `found` was made for the pass.
         unsafe {
-            gather::pass(cx, half, ps, ph, found, &mut tally, &mut batch.lanes, sums);
+            gather::pass(cx, half, ps, ph, found, &mut tally, sums);
         }
         return tally;
     }

@@ -147,7 +147,6 @@ pub(super) unsafe fn pass(
     ph: &mut [[Vec3; 2]],
     found: &mut Found,
     tally: &mut Tally,
-    b: &mut Lanes,
     sums: &mut Sums,
 ) {
     let np = pairs.len();
@@ -157,7 +156,7 @@ pub(super) unsafe fn pass(
         let end = (k + CHUNK).min(np);
         have = compact(cx, pairs, k, end, ps, ph, found, have);
         let whole = if end == np { have } else { have / L * L };
-        compute(cx, found, whole, ps, ph, tally, b, sums);
+        compute(cx, found, whole, ps, ph, tally, sums);
         found.shift(whole, have - whole);
         have -= whole;
         k = end;
@@ -267,7 +266,8 @@ unsafe fn compact(
 }
 
 /// Computes the first `m` touching pairs of `found` eight at a time in
-/// `b`, each batch handed on by [`emit`] (the portable batch's operations).
+/// lanes of its own, each batch handed on by [`emit`] (the portable batch's
+/// operations).
 ///
 /// # Safety
 /// As [`compact`]; `found`'s first `m` entries are what [`compact`] wrote
@@ -281,12 +281,16 @@ unsafe fn compute(
     ps: &mut [ContactState],
     ph: &mut [[Vec3; 2]],
     tally: &mut Tally,
-    b: &mut Lanes,
     sums: &mut Sums,
 ) {
     if m == 0 {
         return;
     }
+    // The lanes are this call's own: the compiler may keep what the law
+    // reads and writes in registers instead of memory a caller could see
+    // (A/B 0.965 against lanes borrowed from the caller).
+    let mut lanes = Lanes::default();
+    let b = &mut lanes;
     // Lanes past the last pair repeat the last batch's first (results
     // ignored); a whole last batch leaves the entries after it alone.
     if !m.is_multiple_of(L) {
