@@ -1215,7 +1215,8 @@ impl WallBatch {
         }
         let b = &mut self.lanes;
         b.pad(m);
-        b.run(&cx.walls);
+        // Inlined: [`walls_pass`] compiles it at the CPU's width.
+        fused_lanes::run_wall_lanes(b, &cx.walls);
         let g = |a: &[[f64; fused_lanes::L]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
         for l in 0..m {
             let (q, c) = (self.i[l] as usize - a0, self.c[l] as usize);
@@ -1237,6 +1238,64 @@ impl WallBatch {
         }
         self.m = 0;
     }
+}
+
+/// The walls of a part's bodies `a0..` (`ws` has `nw` states a body), one
+/// after the other, each touching contact computed in lanes and added to
+/// its particle's totals `fo`, `to` at the batch's flush: the same
+/// additions, in the same order, as [`walls_of`] one contact at a time.
+/// `list` is the part's scratch (room for its bodies).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn walls_lanes(
+    cx: &Cx,
+    a0: usize,
+    fo: &mut [Vec3],
+    to: &mut [Vec3],
+    ws: &mut [ContactState],
+    wh: &mut [[Vec3; 2]],
+    wsl: &mut [WallSlot],
+    list: &mut [u32],
+) {
+    let nw = cx.world.walls.len();
+    let mut batch = WallBatch::new();
+    for wi in 0..nw {
+        let (m, opened) = cx.wall_scan(wi, a0, ws, nw, list);
+        let end = list.len() - 1;
+        for r in 0..opened {
+            let c = list[end - r] as usize * nw + wi;
+            ws[c] = ContactState::Open;
+            wh[c] = [Vec3::zeros(); 2];
+        }
+        for &q in &list[..m] {
+            let q = q as usize;
+            let c = q * nw + wi;
+            if let Some((normal, h)) = cx.wall_geometry(a0 + q, wi) {
+                batch.push(cx, a0 + q, wi, c, normal, h, &wh[c][0]);
+                if batch.m == fused_lanes::L {
+                    batch.flush(cx, a0, fo, to, ws, wh, wsl);
+                }
+            }
+        }
+        batch.flush(cx, a0, fo, to, ws, wh, wsl);
+    }
+}
+
+crate::simd::simd_versions! {
+    /// [`walls_lanes`] compiled for the CPU's widest SIMD width: the wall
+    /// lanes' law inlined into it, so that its inputs and results can stay
+    /// in registers (the lanes, one dispatch a batch before, went through
+    /// memory).
+    fn walls_pass, walls_pass_versions(
+        cx: &Cx,
+        a0: usize,
+        fo: &mut [Vec3],
+        to: &mut [Vec3],
+        ws: &mut [ContactState],
+        wh: &mut [[Vec3; 2]],
+        wsl: &mut [WallSlot],
+        list: &mut [u32],
+    ) = walls_lanes;
 }
 
 /// Pass 1 over rows `i0..i1`: each touching pair's contribution, in pair
@@ -1411,30 +1470,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
         if FULL {
             return;
         }
-        // The walls one after the other, each contact computed in lanes and
-        // added to its particle's totals at the batch's flush: the same
-        // additions, in the same order, as with `FULL`.
-        let mut batch = WallBatch::new();
-        for wi in 0..nw {
-            let (m, opened) = cx.wall_scan(wi, a0, ws, nw, list);
-            let end = list.len() - 1;
-            for r in 0..opened {
-                let c = list[end - r] as usize * nw + wi;
-                ws[c] = ContactState::Open;
-                wh[c] = [Vec3::zeros(); 2];
-            }
-            for &q in &list[..m] {
-                let q = q as usize;
-                let c = q * nw + wi;
-                if let Some((normal, h)) = cx.wall_geometry(a0 + q, wi) {
-                    batch.push(cx, a0 + q, wi, c, normal, h, &wh[c][0]);
-                    if batch.m == fused_lanes::L {
-                        batch.flush(cx, a0, fo, to, ws, wh, wsl);
-                    }
-                }
-            }
-            batch.flush(cx, a0, fo, to, ws, wh, wsl);
-        }
+        walls_pass(cx, a0, fo, to, ws, wh, wsl, list);
     };
     let (totals, a_done) = (&totals, &a_done);
     let mut part_a = move || {

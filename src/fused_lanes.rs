@@ -357,25 +357,20 @@ fn wall_lane(b: &mut WallLanes, l: usize, c: &Consts) {
     b.energy[l] = o.energy;
 }
 
+/// All [`L`] lanes, compiled for the caller's SIMD width.
 #[inline(always)]
-fn run_wall_lanes(b: &mut WallLanes, c: &Consts) {
+pub(crate) fn run_wall_lanes(b: &mut WallLanes, c: &Consts) {
     for l in 0..L {
         wall_lane(b, l, c);
     }
 }
 
 crate::simd::simd_versions! {
-    /// [`run_wall_lanes`] at the CPU's widest SIMD width.
+    /// [`run_wall_lanes`] at the CPU's widest SIMD width, for the tests of
+    /// each width (the stage inlines it into `fused::walls_pass`, compiled
+    /// at the CPU's width there).
+    #[allow(dead_code)]
     fn run_walls, wall_versions(b: &mut WallLanes, c: &Consts) = run_wall_lanes;
-}
-
-impl WallLanes {
-    /// Computes all [`L`] lanes (unused lanes must hold a valid touching
-    /// contact, e.g. a copy of lane 0; their results are ignored).
-    #[inline]
-    pub(crate) fn run(&mut self, c: &Consts) {
-        run_walls(self, c)
-    }
 }
 
 impl Lanes {

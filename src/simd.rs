@@ -46,8 +46,9 @@ macro_rules! simd_versions {
                 $body($($arg),*)
             }
 
+            // Not every kernel's tests run each width through it.
             #[cfg(test)]
-            #[allow(clippy::type_complexity)]
+            #[allow(clippy::type_complexity, dead_code)]
             pub(super) fn all() -> Vec<fn($($ty),*)> {
                 #[allow(unused_mut)]
                 let mut v: Vec<fn($($ty),*)> = vec![$body];
