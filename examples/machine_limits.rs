@@ -39,26 +39,14 @@ mod x86 {
         _mm512_reduce_add_pd(a)
     }
 
+    /// `n` rounds of `op` on eight independent chains from `x0`: the
+    /// throughput of `op` when its latency is under eight of it.
     #[target_feature(enable = "avx512f")]
-    unsafe fn divisions(n: usize) -> f64 {
-        let mut a = [_mm512_set1_pd(1.0); 8];
-        let b = _mm512_set1_pd(1.000_000_1);
+    unsafe fn chains(n: usize, x0: f64, op: impl Fn(__m512d) -> __m512d) -> f64 {
+        let mut a = [_mm512_set1_pd(x0); 8];
         for _ in 0..n {
             for x in a.iter_mut() {
-                *x = _mm512_div_pd(*x, b);
-            }
-        }
-        a.iter().map(|x| _mm512_reduce_add_pd(*x)).sum()
-    }
-
-    #[target_feature(enable = "avx512f")]
-    unsafe fn square_roots(n: usize) -> f64 {
-        // Each chain x ← √x + c stays away from 1 (no shortcut).
-        let mut a = [_mm512_set1_pd(3.0); 8];
-        let c = _mm512_set1_pd(0.75);
-        for _ in 0..n {
-            for x in a.iter_mut() {
-                *x = _mm512_add_pd(_mm512_sqrt_pd(*x), c);
+                *x = op(*x);
             }
         }
         a.iter().map(|x| _mm512_reduce_add_pd(*x)).sum()
@@ -121,13 +109,15 @@ mod x86 {
         println!("clock: {ghz:.2} GHz (dependent 512-bit additions, 4 cycles each)");
         let m = 2_000_000;
         let cycles = |s: f64| s * ghz * 1e9 / (8 * m) as f64;
-        println!(
-            "512-bit division: {:.1} cycles each (throughput)",
-            cycles(best(|| divisions(m)))
-        );
+        let b = _mm512_set1_pd(1.000_000_1);
+        let division = best(|| chains(m, 1.0, |x| _mm512_div_pd(x, b)));
+        println!("512-bit division: {:.1} cycles each (throughput)", cycles(division));
+        // Each chain x ← √x + c stays away from 1 (no shortcut).
+        let c = _mm512_set1_pd(0.75);
+        let root = best(|| chains(m, 3.0, |x| _mm512_add_pd(_mm512_sqrt_pd(x), c)));
         println!(
             "512-bit square root: {:.1} cycles each (throughput; its chain's addition, 1 of 4 cycles, overlaps)",
-            cycles(best(|| square_roots(m)))
+            cycles(root)
         );
         let np = 5000;
         let pos: Vec<f64> = (0..3 * np + 8).map(|i| i as f64 * 1e-3).collect();

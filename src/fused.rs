@@ -721,14 +721,10 @@ impl Tally {
             energy: 0.0,
         }
     }
+    /// One contact of particle i, its overlap ratio computed.
     #[inline(always)]
     fn add(&mut self, state: ContactState, ratio: f64, i: usize, energy: f64) {
         self.counts.add(state);
-        self.add_uncounted(ratio, i, energy);
-    }
-    /// [`Self::add`] without the count (the caller counts the states).
-    #[inline(always)]
-    fn add_uncounted(&mut self, ratio: f64, i: usize, energy: f64) {
         if ratio > self.worst.0 {
             self.worst = (ratio, i);
         }
@@ -784,8 +780,11 @@ impl Tally {
 /// division at h ≤ the bound never skips a new maximum.
 #[inline(always)]
 fn may_exceed(worst: f64, r: f64) -> f64 {
-    worst * r * (1.0 - 1e-12)
+    worst * r * MAY_EXCEED
 }
+
+/// [`may_exceed`]'s factor 1 − 10⁻¹² (also in `gather::emit`'s vector form).
+const MAY_EXCEED: f64 = 1.0 - 1e-12;
 
 fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: &HertzHistory) -> Result<()> {
     forces.has_torque = law.has_friction() || law.has_rolling();

@@ -430,7 +430,7 @@ unsafe fn emit(
     let r = _mm512_min_pd(_mm512_loadu_pd(b.ri.as_ptr()), _mm512_loadu_pd(b.rj.as_ptr()));
     let bound = _mm512_mul_pd(
         _mm512_mul_pd(_mm512_set1_pd(tally.worst.0), r),
-        _mm512_set1_pd(1.0 - 1e-12),
+        _mm512_set1_pd(super::MAY_EXCEED),
     );
     let above = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(first(m), _mm512_loadu_pd(b.overlap.as_ptr()), bound);
     if above != 0 {
