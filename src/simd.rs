@@ -36,12 +36,14 @@ macro_rules! simd_versions {
 
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx512f")]
+            #[allow(clippy::too_many_arguments)]
             pub(super) unsafe fn avx512($($arg: $ty),*) {
                 $body($($arg),*)
             }
 
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx2")]
+            #[allow(clippy::too_many_arguments)]
             pub(super) unsafe fn avx2($($arg: $ty),*) {
                 $body($($arg),*)
             }
@@ -68,6 +70,7 @@ macro_rules! simd_versions {
         }
 
         $(#[$meta])*
+        #[allow(clippy::too_many_arguments)]
         $vis fn $name($($arg: $ty),*) {
             match $crate::simd::width() {
                 // SAFETY: the CPU has the feature (checked at run time).

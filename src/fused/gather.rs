@@ -434,8 +434,9 @@ unsafe fn emit(
     );
     let above = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(first(m), _mm512_loadu_pd(b.overlap.as_ptr()), bound);
     if above != 0 {
-        for l in 0..m {
-            tally.overlap(b.overlap[l], b.ri[l], b.rj[l], i[l] as usize);
+        let lanes = b.overlap.iter().zip(&b.ri).zip(&b.rj).zip(i).take(m);
+        for (((&h, &ri), &rj), &il) in lanes {
+            tally.overlap(h, ri, rj, il as usize);
         }
     }
     for &e in &b.energy[..m] {
