@@ -52,7 +52,7 @@ fn main() {
         }
     });
     let s = t.elapsed().as_secs_f64();
-    println!("N={} steps={} ledger={} fused={} full={} threads={} wall={:.3}s  {:.3e} particle-steps/s  builds={} pairs={} contacts={} wall_contacts={}", p.len(), steps, ledger, fused, full, rayon::current_num_threads(), s, p.len() as f64*steps as f64/s, w.neighbours.builds, w.neighbours.pairs.len(), st.forces.counts.total(), st.forces.counts.wall);
+    println!("N={} steps={} ledger={} fused={} full={} threads={} wall={:.3}s  {:.3e} particle-steps/s  builds={} pairs={} contacts={} wall_contacts={} sliding={}", p.len(), steps, ledger, fused, full, rayon::current_num_threads(), s, p.len() as f64*steps as f64/s, w.neighbours.builds, w.neighbours.pairs.len(), st.forces.counts.total(), st.forces.counts.wall, st.forces.counts.sliding);
     if save != "-" {
         let mut f = std::fs::File::create(&save).unwrap();
         let q = &w.particles;

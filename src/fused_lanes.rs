@@ -64,6 +64,19 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     ]
 }
 
+/// The tangential spring of [`core_trial`], before the Coulomb cap is
+/// applied: projected ξ, its force −k_t ξ, the damping −γ_t v_t, the cap
+/// μ|F^n| and |F^t|², and whether it slides (|F^t| > cap).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Spring {
+    xi: [f64; 3],
+    f: [f64; 3],
+    td: [f64; 3],
+    cap: f64,
+    f2: f64,
+    pub slides: bool,
+}
+
 /// One contact of overlap `h` > 0 along the unit normal `n` (from j or the
 /// wall to i): `vrel` = v_i − v_j, `spin` = R'_i ω_i + R'_j ω_j, `hist` the
 /// spring ξ of the last evaluation; `law` = (k_n/a, c_n, k_t/a, c_t) of
@@ -73,6 +86,8 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 /// ξ ← ξ + v_t Δt projected on the tangent plane, F^t = −k_t ξ with
 /// k_t = 8G* a, capped at μ|F^n| (then ξ = −F^t/k_t, sliding), else
 /// F^t − γ_t v_t with γ_t = c_t √(m* a).
+///
+/// [`core_trial`], then [`core_finish`] with [`slide_ratio`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn core(
@@ -86,6 +101,25 @@ pub(crate) fn core(
     law: [f64; 4],
     c: &Consts,
 ) -> Out {
+    let (o, s) = core_trial(n, h, r_star, m_star, vrel, spin, hist, law, c);
+    core_finish(o, n, &s, slide_ratio(&s), c)
+}
+
+/// [`core`] up to the Coulomb test: the normal force and the energy in the
+/// result (its tangential parts still zero), and the trial spring.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn core_trial(
+    n: [f64; 3],
+    h: f64,
+    r_star: f64,
+    m_star: f64,
+    vrel: [f64; 3],
+    spin: [f64; 3],
+    hist: [f64; 3],
+    law: [f64; 4],
+    c: &Consts,
+) -> (Out, Spring) {
     let [kn, cn, kt, ct] = law;
     let a = (r_star * h).sqrt();
     let s = (m_star * a).sqrt();
@@ -93,12 +127,13 @@ pub(crate) fn core(
     let elastic = kn * a * h;
     let d0 = -(cn * s) * vn;
     let damping = if c.limit && elastic + d0 < 0.0 { -elastic } else { d0 };
-    let mut o = Out {
+    let o = Out {
         elastic,
         damping,
         energy: 0.4 * elastic * h,
         ..Default::default()
     };
+    let mut sp = Spring::default();
     if c.friction {
         let w = cross(spin, n);
         let rel = [vrel[0] - w[0], vrel[1] - w[1], vrel[2] - w[2]];
@@ -110,19 +145,37 @@ pub(crate) fn core(
             hist[2] + slip[2] * c.advance,
         ];
         let xn = dot(xa, n);
-        let xi = [xa[0] - xn * n[0], xa[1] - xn * n[1], xa[2] - xn * n[2]];
+        sp.xi = [xa[0] - xn * n[0], xa[1] - xn * n[1], xa[2] - xn * n[2]];
         let k = -(kt * a);
-        let f = [k * xi[0], k * xi[1], k * xi[2]];
-        let cap = c.mu * (elastic + damping).abs();
-        let f2 = dot(f, f);
-        let slides = f2 > cap * cap;
-        let ratio = cap / f2.sqrt();
+        sp.f = [k * sp.xi[0], k * sp.xi[1], k * sp.xi[2]];
+        sp.cap = c.mu * (elastic + damping).abs();
+        sp.f2 = dot(sp.f, sp.f);
+        sp.slides = sp.f2 > sp.cap * sp.cap;
         let g = -(ct * s);
-        let td = [g * slip[0], g * slip[1], g * slip[2]];
+        sp.td = [g * slip[0], g * slip[1], g * slip[2]];
+    }
+    (o, sp)
+}
+
+/// The factor μ|F^n| / |F^t| by which a sliding spring and its force are
+/// scaled back to the cap (a square root and a division: used only where
+/// the spring slides).
+#[inline(always)]
+pub(crate) fn slide_ratio(s: &Spring) -> f64 {
+    s.cap / s.f2.sqrt()
+}
+
+/// [`core`] after the Coulomb test: the tangential force, spring and
+/// state, and n̂ × F^t; `ratio` is [`slide_ratio`] where the spring slides
+/// and is not read where it sticks.
+#[inline(always)]
+pub(crate) fn core_finish(mut o: Out, n: [f64; 3], sp: &Spring, ratio: f64, c: &Consts) -> Out {
+    if c.friction {
+        let slides = sp.slides;
         for q in 0..3 {
-            o.history[q] = if slides { xi[q] * ratio } else { xi[q] };
-            o.tangential[q] = if slides { f[q] * ratio } else { f[q] + td[q] };
-            o.tangential_damping[q] = if slides { 0.0 } else { td[q] };
+            o.history[q] = if slides { sp.xi[q] * ratio } else { sp.xi[q] };
+            o.tangential[q] = if slides { sp.f[q] * ratio } else { sp.f[q] + sp.td[q] };
+            o.tangential_damping[q] = if slides { 0.0 } else { sp.td[q] };
         }
         o.sticks = !slides;
     }
@@ -149,6 +202,44 @@ pub(crate) fn pair(
     law: [f64; 4],
     c: &Consts,
 ) -> ([f64; 3], f64, f64, f64, Out) {
+    let t = pair_trial(d, dist2, ri, rj, mi, mj, vrel, wi, wj, hist, law, c);
+    (
+        t.n,
+        t.h,
+        t.li,
+        t.lj,
+        core_finish(t.o, t.n, &t.spring, slide_ratio(&t.spring), c),
+    )
+}
+
+/// [`pair`] up to the Coulomb test ([`core_trial`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Trial {
+    n: [f64; 3],
+    h: f64,
+    li: f64,
+    lj: f64,
+    o: Out,
+    spring: Spring,
+}
+
+/// [`pair`] before [`core_finish`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn pair_trial(
+    d: [f64; 3],
+    dist2: f64,
+    ri: f64,
+    rj: f64,
+    mi: f64,
+    mj: f64,
+    vrel: [f64; 3],
+    wi: [f64; 3],
+    wj: [f64; 3],
+    hist: [f64; 3],
+    law: [f64; 4],
+    c: &Consts,
+) -> Trial {
     let reach = ri + rj;
     let dist = dist2.sqrt();
     let h = reach - dist;
@@ -160,8 +251,15 @@ pub(crate) fn pair(
         li * wi[1] + lj * wj[1],
         li * wi[2] + lj * wj[2],
     ];
-    let o = core(n, h, ri * rj / reach, mi * mj / (mi + mj), vrel, spin, hist, law, c);
-    (n, h, li, lj, o)
+    let (o, spring) = core_trial(n, h, ri * rj / reach, mi * mj / (mi + mj), vrel, spin, hist, law, c);
+    Trial {
+        n,
+        h,
+        li,
+        lj,
+        o,
+        spring,
+    }
 }
 
 /// A batch of up to [`L`] touching pairs, structure of arrays.
@@ -224,11 +322,24 @@ impl Lanes {
     }
 
     /// [`pair`] on lane `l`'s inputs.
-    #[inline(always)]
+    #[cfg(test)]
     fn pair_of(&self, l: usize, c: &Consts) -> ([f64; 3], f64, f64, f64, Out) {
+        let t = self.trial_of(l, c);
+        (
+            t.n,
+            t.h,
+            t.li,
+            t.lj,
+            core_finish(t.o, t.n, &t.spring, slide_ratio(&t.spring), c),
+        )
+    }
+
+    /// [`pair_trial`] on lane `l`'s inputs.
+    #[inline(always)]
+    fn trial_of(&self, l: usize, c: &Consts) -> Trial {
         let g3 = |v: &[[f64; L]; 3]| [v[0][l], v[1][l], v[2][l]];
         let d = g3(&self.d);
-        pair(
+        pair_trial(
             d,
             dot(d, d),
             self.ri[l],
@@ -245,10 +356,11 @@ impl Lanes {
     }
 }
 
-/// One lane of [`Lanes::run`].
+/// Lane `l`'s results from its trial and slide ratio.
 #[inline(always)]
-fn lane(b: &mut Lanes, l: usize, c: &Consts) {
-    let (n, h, li, lj, o) = b.pair_of(l, c);
+fn lane(b: &mut Lanes, l: usize, t: &Trial, ratio: f64, c: &Consts) {
+    let (n, li, lj) = (t.n, t.li, t.lj);
+    let o = core_finish(t.o, n, &t.spring, ratio, c);
     let fnorm = o.elastic + o.damping;
     for q in 0..3 {
         b.force[q][l] = fnorm * n[q] + o.tangential[q];
@@ -258,15 +370,102 @@ fn lane(b: &mut Lanes, l: usize, c: &Consts) {
     }
     b.sticks[l] = o.sticks;
     b.energy[l] = o.energy;
-    b.overlap[l] = h;
+    b.overlap[l] = t.h;
 }
 
-/// All [`L`] lanes, compiled for the caller's SIMD width.
+/// [`Trial`]s of [`L`] lanes, structure of arrays (so that a loop over the
+/// lanes that writes or reads them compiles to SIMD code; an array of
+/// `Trial`s does not).
+#[derive(Default)]
+struct Trials {
+    n: [[f64; L]; 3],
+    h: [f64; L],
+    li: [f64; L],
+    lj: [f64; L],
+    elastic: [f64; L],
+    damping: [f64; L],
+    energy: [f64; L],
+    xi: [[f64; L]; 3],
+    f: [[f64; L]; 3],
+    td: [[f64; L]; 3],
+    cap: [f64; L],
+    f2: [f64; L],
+    slides: [bool; L],
+}
+
+impl Trials {
+    #[inline(always)]
+    fn put(&mut self, l: usize, t: &Trial) {
+        for q in 0..3 {
+            self.n[q][l] = t.n[q];
+            self.xi[q][l] = t.spring.xi[q];
+            self.f[q][l] = t.spring.f[q];
+            self.td[q][l] = t.spring.td[q];
+        }
+        self.h[l] = t.h;
+        self.li[l] = t.li;
+        self.lj[l] = t.lj;
+        self.elastic[l] = t.o.elastic;
+        self.damping[l] = t.o.damping;
+        self.energy[l] = t.o.energy;
+        self.cap[l] = t.spring.cap;
+        self.f2[l] = t.spring.f2;
+        self.slides[l] = t.spring.slides;
+    }
+
+    #[inline(always)]
+    fn get(&self, l: usize) -> Trial {
+        let g3 = |v: &[[f64; L]; 3]| [v[0][l], v[1][l], v[2][l]];
+        Trial {
+            n: g3(&self.n),
+            h: self.h[l],
+            li: self.li[l],
+            lj: self.lj[l],
+            o: Out {
+                elastic: self.elastic[l],
+                damping: self.damping[l],
+                energy: self.energy[l],
+                ..Default::default()
+            },
+            spring: Spring {
+                xi: g3(&self.xi),
+                f: g3(&self.f),
+                td: g3(&self.td),
+                cap: self.cap[l],
+                f2: self.f2[l],
+                slides: self.slides[l],
+            },
+        }
+    }
+}
+
+/// All [`L`] lanes of `$b`, in two loops that compile to SIMD code: each
+/// lane's trial (`$b.trial_of(l, $c)`), then `$finish($b, l, &trial,
+/// ratio, $c)` with its slide ratio, whose square root and division are
+/// taken only in a batch where some lane slides (rare once a bed has
+/// settled: 152 of the 11950 contacts of the settled N = 4893). The same
+/// bits as [`core`] on each lane, since a lane that sticks does not read
+/// the ratio. (A macro: the same as a generic function taking closures
+/// ran the loops one lane at a time, twice as slow.)
+macro_rules! by_trials {
+    ($b:expr, $c:expr, $finish:ident) => {{
+        let mut trials = Trials::default();
+        for l in 0..L {
+            trials.put(l, &$b.trial_of(l, $c));
+        }
+        let any = trials.slides.iter().any(|&s| s);
+        for l in 0..L {
+            let t = trials.get(l);
+            let ratio = if any { slide_ratio(&t.spring) } else { 1.0 };
+            $finish($b, l, &t, ratio, $c);
+        }
+    }};
+}
+
+/// All [`L`] lanes, compiled for the caller's SIMD width (`by_trials!`).
 #[inline(always)]
 pub(crate) fn run_lanes(b: &mut Lanes, c: &Consts) {
-    for l in 0..L {
-        lane(b, l, c);
-    }
+    by_trials!(b, c, lane)
 }
 
 crate::simd::simd_versions! {
@@ -321,14 +520,23 @@ impl WallLanes {
 
     /// [`core`] on lane `l`'s inputs, as the scalar wall contact calls it
     /// (lever R' = R − h/2, spin R' ω): the lever and the result.
-    #[inline(always)]
+    #[cfg(test)]
     fn contact_of(&self, l: usize, c: &Consts) -> (f64, Out) {
+        let t = self.trial_of(l, c);
+        (t.li, core_finish(t.o, t.n, &t.spring, slide_ratio(&t.spring), c))
+    }
+
+    /// [`core_trial`] on lane `l`'s inputs, as a [`Trial`] (its lever
+    /// R'_j unused).
+    #[inline(always)]
+    fn trial_of(&self, l: usize, c: &Consts) -> Trial {
         let g3 = |v: &[[f64; L]; 3]| [v[0][l], v[1][l], v[2][l]];
         let (h, r) = (self.h[l], self.r[l]);
         let li = r - 0.5 * h;
         let w = g3(&self.w);
-        let o = core(
-            g3(&self.n),
+        let n = g3(&self.n);
+        let (o, spring) = core_trial(
+            n,
             h,
             r,
             self.m[l],
@@ -338,18 +546,25 @@ impl WallLanes {
             [self.law[0][l], self.law[1][l], self.law[2][l], self.law[3][l]],
             c,
         );
-        (li, o)
+        Trial {
+            n,
+            h,
+            li,
+            lj: 0.0,
+            o,
+            spring,
+        }
     }
 }
 
-/// One lane of [`WallLanes::run`].
+/// Lane `l`'s results from its trial and slide ratio.
 #[inline(always)]
-fn wall_lane(b: &mut WallLanes, l: usize, c: &Consts) {
-    let (li, o) = b.contact_of(l, c);
+fn wall_lane(b: &mut WallLanes, l: usize, t: &Trial, ratio: f64, c: &Consts) {
+    let o = core_finish(t.o, t.n, &t.spring, ratio, c);
     let fnorm = o.elastic + o.damping;
     for q in 0..3 {
-        b.force[q][l] = fnorm * b.n[q][l] + o.tangential[q];
-        b.torque[q][l] = -li * o.cross[q];
+        b.force[q][l] = fnorm * t.n[q] + o.tangential[q];
+        b.torque[q][l] = -t.li * o.cross[q];
         b.history[q][l] = o.history[q];
     }
     b.normal_load[l] = fnorm;
@@ -357,12 +572,10 @@ fn wall_lane(b: &mut WallLanes, l: usize, c: &Consts) {
     b.energy[l] = o.energy;
 }
 
-/// All [`L`] lanes, compiled for the caller's SIMD width.
+/// All [`L`] lanes, compiled for the caller's SIMD width (`by_trials!`).
 #[inline(always)]
 pub(crate) fn run_wall_lanes(b: &mut WallLanes, c: &Consts) {
-    for l in 0..L {
-        wall_lane(b, l, c);
-    }
+    by_trials!(b, c, wall_lane)
 }
 
 crate::simd::simd_versions! {
@@ -387,11 +600,13 @@ mod tests {
     use super::*;
 
     /// Every lane gives the bits of the scalar call, with every SIMD width
-    /// this CPU has.
+    /// this CPU has: in a batch where some lanes slide, and in one where
+    /// all stick (which skips the slide ratio).
     #[test]
     fn lanes_equal_the_scalar_law() {
         for run in pair_versions::all() {
-            check_width(run);
+            check_width(run, true);
+            check_width(run, false);
         }
     }
 
@@ -445,7 +660,7 @@ mod tests {
         }
     }
 
-    fn check_width(run: fn(&mut Lanes, &Consts)) {
+    fn check_width(run: fn(&mut Lanes, &Consts), some_slide: bool) {
         let mut b = Lanes::default();
         let c = Consts {
             advance: 1e-5,
@@ -467,7 +682,8 @@ mod tests {
                 b.wi[q][l] = 3.0 * (q as f64 - x);
                 b.wj[q][l] = 0.5 * x;
                 // Large springs slide, small ones stick: both branches.
-                b.hist[q][l] = if l % 2 == 0 { 1e-4 } else { 1e-9 } * (q as f64 + 1.0);
+                let large = some_slide && l % 2 == 0;
+                b.hist[q][l] = if large { 1e-4 } else { 1e-9 } * (q as f64 + 1.0);
             }
             b.law[0][l] = 6.0e6;
             b.law[1][l] = 30.0;
@@ -488,6 +704,10 @@ mod tests {
             assert_eq!(b.sticks[l], o.sticks);
             sticks += o.sticks as usize;
         }
-        assert!(sticks > 0 && sticks < L, "{sticks} of {L} stick: both branches tested");
+        if some_slide {
+            assert!(sticks > 0 && sticks < L, "{sticks} of {L} stick: both branches tested");
+        } else {
+            assert_eq!(sticks, L, "all lanes stick");
+        }
     }
 }
