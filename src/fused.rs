@@ -35,7 +35,9 @@
 //! Walls: each wall keeps the particles that can touch it before the next
 //! neighbour build ([`near_walls`]); those are tested without a branch and
 //! the touching ones computed in lanes too ([`fused_lanes::WallLanes`]),
-//! each added to its particle's total in wall order, as one at a time.
+//! each added to its particle's total in wall order, as one at a time. On
+//! CPUs with AVX-512 the pass of `fused/gather_walls.rs` does it with
+//! gathers, as the pairs' (same bits).
 //!
 //! Threads: the rows are cut in two halves (`passes`). Each half's pairs
 //! are scattered straight into sums of their own (the first half's into
@@ -76,9 +78,10 @@ pub struct Scratch {
     /// at each evaluation (observers read them). A driver that observes
     /// rarely clears it and sets it for the evaluation before it observes.
     pub full_results: bool,
-    /// Take the AVX-512 pair pass (`fused/gather.rs`) where the CPU has it
-    /// (default); false takes the portable batch everywhere (for
-    /// comparisons: both give the same bits).
+    /// Take the AVX-512 pair and walls' passes (`fused/gather.rs`,
+    /// `fused/gather_walls.rs`) where the CPU has them (default); false
+    /// takes the portable batches everywhere (for comparisons: both give
+    /// the same bits).
     pub gather: bool,
     /// Per body: sum of the pairs whose i is in the first half (m g first
     /// for a body of the first half), N.
@@ -284,6 +287,8 @@ macro_rules! at {
 #[cfg(target_arch = "x86_64")]
 mod gather;
 #[cfg(target_arch = "x86_64")]
+mod gather_walls;
+#[cfg(target_arch = "x86_64")]
 use gather::Found;
 /// The AVX-512 pass's scratch; nothing elsewhere.
 #[cfg(not(target_arch = "x86_64"))]
@@ -301,6 +306,8 @@ struct Cx<'a> {
     walls: fused_lanes::Consts,
     /// Take the AVX-512 pair pass ([`Scratch::gather`], and the CPU has it).
     gather: bool,
+    /// Take the AVX-512 walls' pass (the same, and its indices fit).
+    gather_walls: bool,
     /// Per wall: the particles that can touch it ([`near_walls`]).
     wall_near: &'a [Vec<u32>],
 }
@@ -548,6 +555,20 @@ impl Cx<'_> {
             ph[k] = [Vec3::zeros(); 2];
         }
         m
+    }
+}
+
+/// Whether the AVX-512 walls' pass can run: the CPU has its instructions
+/// and its 32-bit indices reach the n particles' `nw` wall contacts.
+fn gather_walls_available(n: usize, nw: usize) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        gather::available() && gather_walls::indices_fit(n, nw)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (n, nw);
+        false
     }
 }
 
@@ -853,6 +874,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         pairs: consts(law.mu),
         walls: consts(law.mu_wall),
         gather: s.gather && gather_available(n, npairs),
+        gather_walls: s.gather && gather_walls_available(n, nw),
         wall_near: &s.wall_near,
     };
     let pairs = &w.neighbours.pairs[..];
@@ -1428,6 +1450,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
                   wsl: &mut [WallSlot],
                   wr: &mut [ContactResult],
                   list: &mut [u32],
+                  found: &mut Found,
                   fb: &[Sum4],
                   tb: &[Sum4]| {
         for q in 0..fo.len() {
@@ -1469,6 +1492,15 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
         if FULL {
             return;
         }
+        #[cfg(target_arch = "x86_64")]
+        if cx.gather_walls {
+            // SAFETY: `cx.gather_walls` holds only where the CPU has the
+            // features and the indices fit; the part's wall arrays have nw
+            // entries a body, and the lists hold particles (`near_walls`).
+            unsafe { gather_walls::pass(cx, a0, fo, to, ws, wh, wsl, found) };
+            return;
+        }
+        let _ = &found;
         walls_pass(cx, a0, fo, to, ws, wh, wsl, list);
     };
     let (totals, a_done) = (&totals, &a_done);
@@ -1502,7 +1534,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
             )
         };
         a_done.store(true, std::sync::atomic::Ordering::Release);
-        totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, touch_a, &[], &[]);
+        totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, touch_a, found_a, &[], &[]);
         tally
     };
     let mut part_b = move || {
@@ -1529,7 +1561,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
         while !a_done.load(std::sync::atomic::Ordering::Acquire) {
             std::hint::spin_loop();
         }
-        totals(half, fo_b, to_b, ws_b, wh_b, wsl_b, wr_b, touch_b, fb, tb);
+        totals(half, fo_b, to_b, ws_b, wh_b, wsl_b, wr_b, touch_b, found_b, fb, tb);
         tally
     };
     let (tally_a, tally_b) = if parallel {

@@ -19,7 +19,8 @@ use granudem::step::Stepper;
 use granudem::world::World;
 
 /// Runs `steps` steps; `fused` picks the stage, `full` the per-contact
-/// records, `gather` the AVX-512 pair pass where the CPU has it; `snap` is
+/// records, `gather` the AVX-512 pair and walls' passes where the CPU has
+/// them; `snap` is
 /// called every `every` steps with the state.
 #[allow(clippy::too_many_arguments)]
 fn run_with(

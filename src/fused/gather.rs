@@ -51,7 +51,7 @@ pub(super) fn indices_fit(n: usize, npairs: usize) -> bool {
 
 /// Mask of the first `m` ≤ 8 lanes.
 #[inline(always)]
-fn first(m: usize) -> __mmask8 {
+pub(super) fn first(m: usize) -> __mmask8 {
     (((1u32 << m) - 1) & 0xff) as __mmask8
 }
 
@@ -65,9 +65,10 @@ macro_rules! gather3 {
         ]
     };
 }
+pub(super) use gather3;
 
 /// Candidates tested by one call of [`compact`].
-const CHUNK: usize = 256;
+pub(super) const CHUNK: usize = 256;
 
 /// What [`compact`] found of each touching pair, in pair order, structure of
 /// arrays: the pair's index, i, j, d = x_i − x_j and both radii (the
@@ -99,7 +100,34 @@ impl Default for Found {
     }
 }
 
+/// Raw pointers to the fields of a [`Found`] (for the walls' pass, which
+/// fills them with its own meaning: see `gather_walls::compact`).
+pub(super) struct FoundPtrs {
+    pub(super) k: *mut u32,
+    pub(super) i: *mut u32,
+    pub(super) d: [*mut f64; 3],
+    pub(super) ri: *mut f64,
+    pub(super) rj: *mut f64,
+}
+
 impl Found {
+    /// Entries each field has room for.
+    pub(super) fn room(&self) -> usize {
+        self.k.len()
+    }
+
+    /// The fields' pointers, but j's.
+    pub(super) fn ptrs(&mut self) -> FoundPtrs {
+        let [d0, d1, d2] = &mut self.d;
+        FoundPtrs {
+            k: self.k.as_mut_ptr(),
+            i: self.i.as_mut_ptr(),
+            d: [d0.as_mut_ptr(), d1.as_mut_ptr(), d2.as_mut_ptr()],
+            ri: self.ri.as_mut_ptr(),
+            rj: self.rj.as_mut_ptr(),
+        }
+    }
+
     /// `f` applied to each field (the u32 ones, then the f64 ones).
     fn each(&mut self, f32: impl Fn(&mut [u32]), f64: impl Fn(&mut [f64])) {
         for a in [&mut self.k, &mut self.i, &mut self.j] {
@@ -113,7 +141,7 @@ impl Found {
 
     /// Entries `from..from + m` moved to the front (the pairs a chunk left
     /// for the next one's first batch).
-    fn shift(&mut self, from: usize, m: usize) {
+    pub(super) fn shift(&mut self, from: usize, m: usize) {
         self.each(
             |a| a.copy_within(from..from + m, 0),
             |a| a.copy_within(from..from + m, 0),
@@ -122,7 +150,7 @@ impl Found {
 
     /// Entries `m..m + L` copy entry `c` (a touching pair whose results,
     /// in the lanes past the last pair, are ignored).
-    fn pad(&mut self, c: usize, m: usize) {
+    pub(super) fn pad(&mut self, c: usize, m: usize) {
         fn rep<T: Copy>(a: &mut [T], c: usize, m: usize) {
             let x = a[c];
             a[m..m + L].fill(x);
