@@ -6,7 +6,25 @@
 //! O(N) (counting sort into cells, 27 neighbouring cells per particle);
 //! there is no O(N²) path. A lone particle never builds anything.
 
-use crate::particles::Vec3;
+use crate::particles::{flat, Vec3};
+
+/// Whether some body of `x` (three numbers a body) is farther than √`limit`
+/// from its place in `x0`, into `moved`.
+#[inline(always)]
+fn moved_lanes(x: &[f64], x0: &[f64], limit: f64, moved: &mut bool) {
+    assert_eq!(x.len(), x0.len(), "one reference a position");
+    let mut m = false;
+    for (a, b) in x.chunks_exact(3).zip(x0.chunks_exact(3)) {
+        let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+        m |= d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > limit;
+    }
+    *moved = m;
+}
+
+crate::simd::simd_versions! {
+    /// [`moved_lanes`] at the CPU's widest SIMD width.
+    fn moved_simd, moved_versions(x: &[f64], x0: &[f64], limit: f64, moved: &mut bool) = moved_lanes;
+}
 
 /// Verlet list with skin, pairs sorted by (i, j), and the incidence of each
 /// particle (which pairs it belongs to, in pair order) for gathering forces
@@ -42,11 +60,11 @@ impl VerletList {
         }
         let limit = 0.25 * self.skin * self.skin;
         // Blocks without an early exit inside (the loop then compiles to
-        // SIMD code), on both threads for large N.
+        // SIMD code, at the CPU's width), on both threads for large N.
         let moved = |(x, x0): (&[Vec3], &[Vec3])| {
-            x.iter()
-                .zip(x0)
-                .fold(false, |m, (x, x0)| m | ((x - x0).norm_squared() > limit))
+            let mut m = false;
+            moved_simd(flat(x), flat(x0), limit, &mut m);
+            m
         };
         const BLOCK: usize = 256;
         if position.len() >= 4096 && rayon::current_num_threads() > 1 {
@@ -209,6 +227,30 @@ fn build_pairs(position: &[Vec3], radius: &[f64], skin: f64) -> Vec<[u32; 2]> {
 mod tests {
     use super::*;
     use crate::rng::SplitMix64;
+
+    /// Each SIMD width finds a body moved past the limit wherever it is in
+    /// the block (the lanes and the remainder), and none when all stay
+    /// within it, including one exactly at it.
+    #[test]
+    fn moved_lanes_find_the_one_body_past_the_limit() {
+        let n = 3 * 8 + 5;
+        let x0: Vec<Vec3> = (0..n).map(|b| Vec3::new(b as f64, -0.5 * b as f64, 1.0)).collect();
+        let limit = 0.25;
+        for version in moved_versions::all() {
+            let mut x = x0.clone();
+            // 0.5 exactly: d² = limit, not past it.
+            x[3].y += 0.5;
+            let mut m = true;
+            version(flat(&x), flat(&x0), limit, &mut m);
+            assert!(!m, "no body past the limit");
+            for b in 0..n {
+                let mut y = x.clone();
+                y[b].z += 0.51;
+                version(flat(&y), flat(&x0), limit, &mut m);
+                assert!(m, "body {b} moved past the limit");
+            }
+        }
+    }
 
     #[test]
     fn cell_list_finds_exactly_the_brute_force_pairs() {
