@@ -118,6 +118,12 @@ pub struct Scratch {
     wall_near_any: Vec<u32>,
     /// Neighbour builds `wall_near` was made for.
     wall_near_builds: u64,
+    /// Positions when the AVX-512 pass last listed the near candidates
+    /// (`gather::pass`), the neighbour build and the margin it listed them
+    /// for.
+    near_ref: Vec<Vec3>,
+    near_builds: u64,
+    near_margin: f64,
     /// Law constants of each ordered pair of materials, row-major.
     laws: Vec<PairLaw>,
     /// The law and material count `laws` was made for.
@@ -147,6 +153,9 @@ impl Default for Scratch {
             wall_near_shape: Vec::new(),
             wall_near_any: Vec::new(),
             wall_near_builds: u64::MAX,
+            near_ref: Vec::new(),
+            near_builds: u64::MAX,
+            near_margin: 0.0,
             laws: Vec::new(),
             laws_for: None,
         }
@@ -308,9 +317,30 @@ struct Cx<'a> {
     gather: bool,
     /// Take the AVX-512 walls' pass (the same, and its indices fit).
     gather_walls: bool,
+    /// The AVX-512 pair pass's near lists.
+    near: NearLists,
     /// Per wall: the particles that can touch it ([`near_walls`]).
     wall_near: &'a [Vec<u32>],
 }
+
+/// Which candidates the AVX-512 pair pass tests (see `gather::pass`).
+#[derive(Debug, Clone, Copy)]
+struct NearLists {
+    /// Only the near ones listed by the last pass over all of them (still
+    /// valid: same neighbour build and margin, and no particle has moved
+    /// half the margin since).
+    use_list: bool,
+    /// Gap below which a candidate is listed as near, m.
+    margin: f64,
+}
+
+/// The near lists' margin, as a fraction of the neighbour skin. Smaller
+/// lists fewer candidates, but the lists are made again sooner. CPU time
+/// of the settle scene (N = 4893, one thread; settled: 3000 steps from the
+/// settled bed; falling: the first 20000 steps), against 0.1: 0.05 takes
+/// 0.963 settled and 0.998 falling; 0.02 then 0.990 and 1.029 of 0.05's;
+/// 0.25 took 1.012 settled and 1.008 falling of 0.1's.
+const NEAR_MARGIN: f64 = 0.05;
 
 /// What one touching contact produced (the compiler drops what a caller
 /// does not read).
@@ -858,6 +888,17 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         mu,
     };
     near_walls(s, world);
+    let gather = s.gather && gather_available(n, npairs);
+    let margin = NEAR_MARGIN * world.neighbours.skin;
+    // A listed near candidate's gap was below the margin: while no particle
+    // has moved more than 0.49 of it (0.5 less a round-off's allowance),
+    // one not listed has a gap above zero (see `gather::pass`).
+    let use_list = gather
+        && !FULL
+        && s.near_builds == world.neighbours.builds
+        && s.near_margin.to_bits() == margin.to_bits()
+        && s.near_ref.len() == n
+        && !crate::neighbours::moved_past(&world.particles.position, &s.near_ref, (0.49 * margin).powi(2));
     let w: &World = world;
     let cx = Cx {
         world: w,
@@ -873,8 +914,9 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         nm,
         pairs: consts(law.mu),
         walls: consts(law.mu_wall),
-        gather: s.gather && gather_available(n, npairs),
+        gather,
         gather_walls: s.gather && gather_walls_available(n, nw),
+        near: NearLists { use_list, margin },
         wall_near: &s.wall_near,
     };
     let pairs = &w.neighbours.pairs[..];
@@ -930,6 +972,16 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         },
         parallel,
     );
+    if !(gather && !FULL) {
+        // The lists' record of which candidates touched is now stale.
+        s.near_builds = u64::MAX;
+    } else if !use_list {
+        // The passes listed the near candidates afresh.
+        s.near_ref.clear();
+        s.near_ref.extend_from_slice(&w.particles.position);
+        s.near_builds = w.neighbours.builds;
+        s.near_margin = margin;
+    }
 
     // Serial reductions over the walls, in (particle, wall) order.
     forces.wall_mech.clear();

@@ -26,6 +26,25 @@ crate::simd::simd_versions! {
     fn moved_simd, moved_versions(x: &[f64], x0: &[f64], limit: f64, moved: &mut bool) = moved_lanes;
 }
 
+/// Whether some body of `x` is farther than √`limit` from its place in
+/// `x0`: blocks without an early exit inside (the loop then compiles to
+/// SIMD code, at the CPU's width), on both threads for large N.
+pub(crate) fn moved_past(x: &[Vec3], x0: &[Vec3], limit: f64) -> bool {
+    assert_eq!(x.len(), x0.len(), "one reference a position");
+    let moved = |(x, x0): (&[Vec3], &[Vec3])| {
+        let mut m = false;
+        moved_simd(flat(x), flat(x0), limit, &mut m);
+        m
+    };
+    const BLOCK: usize = 256;
+    if x.len() >= 4096 && rayon::current_num_threads() > 1 {
+        use rayon::prelude::*;
+        x.par_chunks(BLOCK).zip(x0.par_chunks(BLOCK)).any(moved)
+    } else {
+        x.chunks(BLOCK).zip(x0.chunks(BLOCK)).any(moved)
+    }
+}
+
 /// Verlet list with skin, pairs sorted by (i, j), and the incidence of each
 /// particle (which pairs it belongs to, in pair order) for gathering forces
 /// in a fixed order.
@@ -59,23 +78,7 @@ impl VerletList {
             return true;
         }
         let limit = 0.25 * self.skin * self.skin;
-        // Blocks without an early exit inside (the loop then compiles to
-        // SIMD code, at the CPU's width), on both threads for large N.
-        let moved = |(x, x0): (&[Vec3], &[Vec3])| {
-            let mut m = false;
-            moved_simd(flat(x), flat(x0), limit, &mut m);
-            m
-        };
-        const BLOCK: usize = 256;
-        if position.len() >= 4096 && rayon::current_num_threads() > 1 {
-            use rayon::prelude::*;
-            position
-                .par_chunks(BLOCK)
-                .zip(self.reference.par_chunks(BLOCK))
-                .any(moved)
-        } else {
-            position.chunks(BLOCK).zip(self.reference.chunks(BLOCK)).any(moved)
-        }
+        moved_past(position, &self.reference, limit)
     }
 
     /// Rebuilds the list. Returns, for each new pair, the index of the same

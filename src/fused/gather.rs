@@ -21,7 +21,10 @@
 //!   state, history, tally);
 //! - [`pass`]: the two over a part's candidates, [`CHUNK`] at a time, so
 //!   that what `compact` writes is still in the first-level cache when
-//!   `compute` reads it.
+//!   `compute` reads it; over all of them, or, while it holds, only the
+//!   near list the last pass over all of them made (candidates whose gap
+//!   was below a margin: in the settled bed of N = 4893, 12327 of the
+//!   20116 candidates at the margin of 0.05 skins, for 11951 touching).
 
 use std::arch::x86_64::*;
 
@@ -83,6 +86,15 @@ pub(super) struct Found {
     d: [Vec<f64>; 3],
     ri: Vec<f64>,
     rj: Vec<f64>,
+    /// The part's near candidates (see [`pass`]): the pair (i, j) and its
+    /// index, `near_len` of them, in pair order, with room for one
+    /// vector's store past them.
+    near_pairs: Vec<[u32; 2]>,
+    near_k: Vec<u32>,
+    /// 1 where the near candidate touched at the last evaluation (so that
+    /// its contact state, not stored in pair order, need not be read).
+    near_was: Vec<u8>,
+    near_len: usize,
 }
 
 impl Default for Found {
@@ -96,6 +108,10 @@ impl Default for Found {
             d: [f(), f(), f()],
             ri: f(),
             rj: f(),
+            near_pairs: Vec::new(),
+            near_k: Vec::new(),
+            near_was: Vec::new(),
+            near_len: 0,
         }
     }
 }
@@ -164,6 +180,17 @@ impl Found {
 /// [`compact`] and each chunk's whole batches computed before the next is
 /// tested (the last chunk's remainder with it).
 ///
+/// The candidates tested are all of `pairs`, or, with `cx.near.use_list`,
+/// only the part's near candidates listed by the last pass over all of
+/// them: those whose gap was below the margin `cx.near.margin` then. A
+/// pass over all of them lists them afresh. A pair not listed cannot touch
+/// while no particle has moved half the margin since (checked by the
+/// caller), and its contact state is open (that pass reset it), so both
+/// passes find the same touching pairs in the same order: the same bits.
+/// Whether a listed one touched at the last evaluation is kept in the list
+/// (its state is then not open), so the lists hold only while every
+/// evaluation takes this pass (the caller sees to that).
+///
 /// # Safety
 /// As [`compact`].
 #[allow(clippy::too_many_arguments)]
@@ -177,12 +204,28 @@ pub(super) unsafe fn pass(
     tally: &mut Tally,
     sums: &mut Sums,
 ) {
-    let np = pairs.len();
+    let from_near = cx.near.use_list;
+    let np = if from_near {
+        found.near_len
+    } else {
+        // Room for every candidate and one vector's store past them.
+        if found.near_k.len() < pairs.len() + L {
+            found.near_k.resize(pairs.len() + L, 0);
+            found.near_pairs.resize(pairs.len() + L, [0; 2]);
+            found.near_was.resize(pairs.len() + L, 0);
+        }
+        found.near_len = 0;
+        pairs.len()
+    };
     let mut have = 0;
     let mut k = 0;
     while k < np {
         let end = (k + CHUNK).min(np);
-        have = compact(cx, pairs, k, end, ps, ph, found, have);
+        have = if from_near {
+            compact::<true>(cx, pairs, k, end, ps, ph, found, have)
+        } else {
+            compact::<false>(cx, pairs, k, end, ps, ph, found, have)
+        };
         let whole = if end == np { have } else { have / L * L };
         compute(cx, found, whole, ps, ph, tally, sums);
         found.shift(whole, have - whole);
@@ -191,17 +234,20 @@ pub(super) unsafe fn pass(
     }
 }
 
-/// Tests the candidates `pairs[k0..k1]` and appends the touching ones to
-/// `found` after its first `have` entries, in pair order; pairs that
-/// opened since the last evaluation are reset to open with zero history.
-/// Returns the new count.
+/// Tests the candidates `k0..k1` — of `pairs`, or with `FROM_NEAR` of the
+/// near list (see [`pass`]) — and appends the touching ones to `found`
+/// after its first `have` entries, in pair order; pairs that opened since
+/// the last evaluation are reset to open with zero history. Without
+/// `FROM_NEAR`, the near candidates are listed too. Returns the new count.
 ///
 /// # Safety
 /// [`available`] and [`indices_fit`] hold, every index of `pairs` is below
-/// the length of the particle fields, `ps` and `ph` have an entry a pair.
+/// the length of the particle fields, `ps` and `ph` have an entry a pair;
+/// with `FROM_NEAR`, the near list is the one the last pass without it
+/// made for these `pairs`.
 #[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
-unsafe fn compact(
+unsafe fn compact<const FROM_NEAR: bool>(
     cx: &Cx,
     pairs: &[[u32; 2]],
     k0: usize,
@@ -213,11 +259,21 @@ unsafe fn compact(
 ) -> usize {
     let np = pairs.len();
     // Checked always: the stores below are unchecked.
-    assert!(k0 <= k1 && k1 <= np && ps.len() == np && ph.len() == np);
+    assert!(ps.len() == np && ph.len() == np);
+    if FROM_NEAR {
+        assert!(k0 <= k1 && k1 <= found.near_len && found.near_len <= np);
+    } else {
+        assert!(k0 <= k1 && k1 <= np);
+        assert!(found.near_k.len() >= np + L && found.near_pairs.len() >= np + L && found.near_was.len() >= np + L);
+    }
     assert!(found.k.len() >= have + (k1 - k0) + L && found.k.len() < i32::MAX as usize);
     let pos = cx.p.position.as_ptr() as *const f64;
     let rad = cx.p.radius.as_ptr();
-    let pp = pairs.as_ptr() as *const i64;
+    let pp = if FROM_NEAR {
+        found.near_pairs.as_ptr() as *const i64
+    } else {
+        pairs.as_ptr() as *const i64
+    };
     // Raw pointers for reads and writes alike (no reference outlives a write).
     let (psm, phm) = (ps.as_mut_ptr(), ph.as_mut_ptr());
     let st = psm as *const i8;
@@ -228,6 +284,10 @@ unsafe fn compact(
         found.d[2].as_mut_ptr(),
     ];
     let (fri, frj) = (found.ri.as_mut_ptr(), found.rj.as_mut_ptr());
+    let (nk, np_out) = (found.near_k.as_mut_ptr(), found.near_pairs.as_mut_ptr() as *mut i64);
+    let nwas = found.near_was.as_mut_ptr() as *mut i8;
+    let mut near_len = found.near_len;
+    let margin = _mm512_set1_pd(cx.near.margin);
     let three = _mm256_set1_epi32(3);
     let step = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     let mut m = have;
@@ -253,9 +313,22 @@ unsafe fn compact(
         let rj = _mm512_mask_i32gather_pd::<8>(_mm512_setzero_pd(), valid, jv, rad);
         let reach = _mm512_add_pd(ri, rj);
         let touching = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(valid, d2, _mm512_mul_pd(reach, reach));
-        let s8 = _mm_maskz_loadu_epi8(valid as __mmask16, st.add(k));
-        let was = _mm_test_epi8_mask(s8, s8) as __mmask8;
-        let ks = _mm256_add_epi32(_mm256_set1_epi32(k as i32), step);
+        let ks = if FROM_NEAR {
+            _mm256_maskz_loadu_epi32(valid, found.near_k.as_ptr().add(k) as *const i32)
+        } else {
+            _mm256_add_epi32(_mm256_set1_epi32(k as i32), step)
+        };
+        if !FROM_NEAR {
+            // Near: gap below the margin, (R_i + R_j + margin)² ≥ the
+            // reach², so every touching pair is near.
+            let wide = _mm512_add_pd(reach, margin);
+            let near = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(valid, d2, _mm512_mul_pd(wide, wide));
+            _mm512_storeu_epi64(np_out.add(near_len), _mm512_maskz_compress_epi64(near, v));
+            _mm256_storeu_si256(nk.add(near_len) as *mut __m256i, _mm256_maskz_compress_epi32(near, ks));
+            let touched = _mm256_maskz_compress_epi32(near, _mm256_maskz_set1_epi32(touching, 1));
+            _mm_storel_epi64(nwas.add(near_len) as *mut __m128i, _mm256_cvtepi32_epi8(touched));
+            near_len += near.count_ones() as usize;
+        }
         // The touching lanes, packed to the front, stored whole (the lanes
         // past them are overwritten by the next store or ignored).
         macro_rules! put32 {
@@ -281,15 +354,34 @@ unsafe fn compact(
         put64!(frj, rj);
         m += touching.count_ones() as usize;
         // An open pair's history is zero (rare: a branch that predicts).
+        let was = if FROM_NEAR {
+            // The listed pairs' states are not consecutive: whether each
+            // touched at the last evaluation is kept beside them instead.
+            let w8 = _mm_maskz_loadu_epi8(valid as __mmask16, nwas.add(k));
+            _mm_mask_storeu_epi8(
+                nwas.add(k),
+                valid as __mmask16,
+                _mm_maskz_set1_epi8(touching as __mmask16, 1),
+            );
+            _mm_test_epi8_mask(w8, w8) as __mmask8
+        } else {
+            let s8 = _mm_maskz_loadu_epi8(valid as __mmask16, st.add(k));
+            _mm_test_epi8_mask(s8, s8) as __mmask8
+        };
         let mut opened = (!touching & was & valid) as u32;
-        while opened != 0 {
-            let q = k + opened.trailing_zeros() as usize;
-            *psm.add(q) = ContactState::Open;
-            *phm.add(q) = [Vec3::zeros(); 2];
-            opened &= opened - 1;
+        if opened != 0 {
+            let mut ka = [0u32; L];
+            _mm256_storeu_si256(ka.as_mut_ptr() as *mut __m256i, ks);
+            while opened != 0 {
+                let q = ka[opened.trailing_zeros() as usize] as usize;
+                *psm.add(q) = ContactState::Open;
+                *phm.add(q) = [Vec3::zeros(); 2];
+                opened &= opened - 1;
+            }
         }
         k += L;
     }
+    found.near_len = near_len;
     m
 }
 
