@@ -99,6 +99,69 @@ pub fn kick(world: &mut World, forces: &Forces, tau: f64) {
     }
 }
 
+/// [`kick`] by `tau_kick`, then [`drift`] by `tau_drift`, in one sweep over
+/// the bodies, a block at a time: each block's velocities are kicked and
+/// then drift its positions while they are in the first-level cache (the
+/// two apart read every velocity twice from memory). The same operations
+/// on each body as the two calls, hence the same bits. With the ledger on,
+/// the two calls.
+pub fn kick_drift(world: &mut World, forces: &mut Forces, tau_kick: f64, tau_drift: f64) {
+    if world.ledger_enabled {
+        kick(world, forces, tau_kick);
+        drift(world, forces, tau_drift);
+        return;
+    }
+    forces.drifted += tau_drift;
+    let torque = forces.has_torque;
+    let p = &mut world.particles;
+    // As in `drift`, with the angular velocities after the kick.
+    let turn = world.track_orientation && (torque || p.angular_velocity.iter().any(|w| *w != Vec3::zeros()));
+    /// Bodies a block (their velocities: 6 kB).
+    const BLOCK: usize = 256;
+    let block = |x: &mut [Vec3],
+                 q: &mut [nalgebra::Quaternion<f64>],
+                 v: &mut [Vec3],
+                 w: &mut [Vec3],
+                 (f, t): (&[Vec3], &[Vec3]),
+                 (m, i): (&[f64], &[f64])| {
+        kick_simd(flat_mut(v), flat(f), m, tau_kick);
+        if torque {
+            kick_simd(flat_mut(w), flat(t), i, tau_kick);
+        }
+        drift_simd(flat_mut(x), flat(v), tau_drift);
+        if turn {
+            omelyan_quaternion::advance_all(q, w, tau_drift);
+        }
+    };
+    if p.len() >= PARALLEL_MIN && rayon::current_num_threads() > 1 {
+        p.position
+            .par_chunks_mut(BLOCK)
+            .zip(p.orientation.par_chunks_mut(BLOCK))
+            .zip(p.velocity.par_chunks_mut(BLOCK))
+            .zip(p.angular_velocity.par_chunks_mut(BLOCK))
+            .zip(p.force.par_chunks(BLOCK).zip(p.torque.par_chunks(BLOCK)))
+            .zip(p.mass.par_chunks(BLOCK).zip(p.inertia.par_chunks(BLOCK)))
+            .for_each(|(((((x, q), v), w), ft), mi)| block(x, q, v, w, ft, mi));
+    } else {
+        let n = p.len();
+        for a in (0..n).step_by(BLOCK) {
+            let r = a..(a + BLOCK).min(n);
+            block(
+                &mut p.position[r.clone()],
+                &mut p.orientation[r.clone()],
+                &mut p.velocity[r.clone()],
+                &mut p.angular_velocity[r.clone()],
+                (&p.force[r.clone()], &p.torque[r.clone()]),
+                (&p.mass[r.clone()], &p.inertia[r]),
+            );
+        }
+    }
+    for wall in &mut world.walls {
+        wall.advance(tau_drift);
+    }
+    world.time += tau_drift;
+}
+
 /// u += a (τ/m) for each body (u, a: three numbers a body; m: one), as
 /// nalgebra's `u += a * (τ / m)` evaluates it: the quotient once a body,
 /// then the product and the sum of each component. Eight bodies at a time
