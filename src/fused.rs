@@ -972,7 +972,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         },
         parallel,
     );
-    if !(gather && !FULL) {
+    if !gather || FULL {
         // The lists' record of which candidates touched is now stale.
         s.near_builds = u64::MAX;
     } else if !use_list {

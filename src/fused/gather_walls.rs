@@ -304,8 +304,8 @@ unsafe fn compute(
         _mm256_storeu_si256(ca.as_mut_ptr() as *mut __m256i, cv);
         _mm512_storeu_pd(ratio.as_mut_ptr(), _mm512_div_pd(h, r));
         if !one_law {
-            for l in 0..L {
-                let law = cx.law_of(at!(p.material, ia[l] as usize) as usize, wall.material as usize);
+            for (l, &il) in ia.iter().enumerate() {
+                let law = cx.law_of(at!(p.material, il as usize) as usize, wall.material as usize);
                 for (q, x) in law.into_iter().enumerate() {
                     b.law[q][l] = x;
                 }
