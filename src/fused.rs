@@ -588,31 +588,22 @@ impl Cx<'_> {
     }
 }
 
-/// Whether the AVX-512 walls' pass can run: the CPU has its instructions
-/// and its 32-bit indices reach the n particles' `nw` wall contacts.
-fn gather_walls_available(n: usize, nw: usize) -> bool {
+/// Whether the AVX-512 pair and walls' passes can run: the CPU has their
+/// instructions and their 32-bit indices reach n particles, `npairs` pairs
+/// and the particles' `nw` wall contacts.
+fn gather_available(n: usize, npairs: usize, nw: usize) -> (bool, bool) {
     #[cfg(target_arch = "x86_64")]
     {
-        gather::available() && gather_walls::indices_fit(n, nw)
+        let cpu = gather::available();
+        (
+            cpu && gather::indices_fit(n, npairs),
+            cpu && gather_walls::indices_fit(n, nw),
+        )
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        let _ = (n, nw);
-        false
-    }
-}
-
-/// Whether the AVX-512 pair pass can run: the CPU has its instructions
-/// and its 32-bit indices reach n particles and `npairs` pairs.
-fn gather_available(n: usize, npairs: usize) -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        gather::available() && gather::indices_fit(n, npairs)
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        let _ = (n, npairs);
-        false
+        let _ = (n, npairs, nw);
+        (false, false)
     }
 }
 
@@ -888,7 +879,8 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         mu,
     };
     near_walls(s, world);
-    let gather = s.gather && gather_available(n, npairs);
+    let (pairs_fit, walls_fit) = gather_available(n, npairs, nw);
+    let gather = s.gather && pairs_fit;
     let margin = NEAR_MARGIN * world.neighbours.skin;
     // A listed near candidate's gap was below the margin: while no particle
     // has moved more than 0.49 of it (0.5 less a round-off's allowance),
@@ -915,7 +907,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         pairs: consts(law.mu),
         walls: consts(law.mu_wall),
         gather,
-        gather_walls: s.gather && gather_walls_available(n, nw),
+        gather_walls: s.gather && walls_fit,
         near: NearLists { use_list, margin },
         wall_near: &s.wall_near,
     };

@@ -203,13 +203,7 @@ pub(crate) fn pair(
     c: &Consts,
 ) -> ([f64; 3], f64, f64, f64, Out) {
     let t = pair_trial(d, dist2, ri, rj, mi, mj, vrel, wi, wj, hist, law, c);
-    (
-        t.n,
-        t.h,
-        t.li,
-        t.lj,
-        core_finish(t.o, t.n, &t.spring, slide_ratio(&t.spring), c),
-    )
+    (t.n, t.h, t.li, t.lj, t.finish(c))
 }
 
 /// [`pair`] up to the Coulomb test ([`core_trial`]).
@@ -221,6 +215,14 @@ pub(crate) struct Trial {
     lj: f64,
     o: Out,
     spring: Spring,
+}
+
+impl Trial {
+    /// [`core_finish`] with the slide ratio taken (the scalar call).
+    #[inline(always)]
+    fn finish(&self, c: &Consts) -> Out {
+        core_finish(self.o, self.n, &self.spring, slide_ratio(&self.spring), c)
+    }
 }
 
 /// [`pair`] before [`core_finish`].
@@ -325,13 +327,7 @@ impl Lanes {
     #[cfg(test)]
     fn pair_of(&self, l: usize, c: &Consts) -> ([f64; 3], f64, f64, f64, Out) {
         let t = self.trial_of(l, c);
-        (
-            t.n,
-            t.h,
-            t.li,
-            t.lj,
-            core_finish(t.o, t.n, &t.spring, slide_ratio(&t.spring), c),
-        )
+        (t.n, t.h, t.li, t.lj, t.finish(c))
     }
 
     /// [`pair_trial`] on lane `l`'s inputs.
@@ -523,7 +519,7 @@ impl WallLanes {
     #[cfg(test)]
     fn contact_of(&self, l: usize, c: &Consts) -> (f64, Out) {
         let t = self.trial_of(l, c);
-        (t.li, core_finish(t.o, t.n, &t.spring, slide_ratio(&t.spring), c))
+        (t.li, t.finish(c))
     }
 
     /// [`core_trial`] on lane `l`'s inputs, as a [`Trial`] (its lever
