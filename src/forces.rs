@@ -266,23 +266,8 @@ impl Forces {
         let n = world.particles.len();
         let nw = world.walls.len();
         // Neighbours; contact state and history follow their pairs.
-        if n >= 2 && world.neighbours.needs_rebuild(&world.particles.position) {
-            let map = world
-                .neighbours
-                .rebuild(&world.particles.position, &world.particles.radius);
-            let (old_state, old_hist) = (
-                std::mem::take(&mut world.pair_state),
-                std::mem::take(&mut world.pair_history),
-            );
-            world.pair_state = map
-                .iter()
-                .map(|m| m.map_or(ContactState::Open, |k| old_state[k as usize]))
-                .collect();
-            world.pair_history = map
-                .iter()
-                .map(|m| m.map_or([Vec3::zeros(); 2], |k| old_hist[k as usize]))
-                .collect();
-        }
+        world.refresh_neighbours();
+        world.neighbours.make_incidence(n);
         let npairs = world.neighbours.pairs.len();
         if world.wall_state.len() != n * nw {
             world.wall_state = vec![ContactState::Open; n * nw];

@@ -625,27 +625,6 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, law: &HertzHistory) -> R
     }
 }
 
-/// Neighbours; contact state and history follow their pairs (as the reference stage).
-pub(crate) fn refresh_neighbours(world: &mut World) {
-    if world.particles.len() >= 2 && world.neighbours.needs_rebuild(&world.particles.position) {
-        let map = world
-            .neighbours
-            .rebuild(&world.particles.position, &world.particles.radius);
-        let (old_state, old_hist) = (
-            std::mem::take(&mut world.pair_state),
-            std::mem::take(&mut world.pair_history),
-        );
-        world.pair_state = map
-            .iter()
-            .map(|m| m.map_or(ContactState::Open, |k| old_state[k as usize]))
-            .collect();
-        world.pair_history = map
-            .iter()
-            .map(|m| m.map_or([Vec3::zeros(); 2], |k| old_hist[k as usize]))
-            .collect();
-    }
-}
-
 /// Lists, per wall, the particles that can touch it before the next
 /// neighbour build: those within 1.5 skins of contact. Between builds no
 /// particle moves more than half a skin from where the pairs were listed
@@ -832,7 +811,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     forces.has_torque = law.has_friction() || law.has_rolling();
     let n = world.particles.len();
     let nw = world.walls.len();
-    refresh_neighbours(world);
+    world.refresh_neighbours();
     let npairs = world.neighbours.pairs.len();
     if forces.fused.checked_builds != world.neighbours.builds {
         check_pairs(world);

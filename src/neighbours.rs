@@ -45,9 +45,9 @@ pub(crate) fn moved_past(x: &[Vec3], x0: &[Vec3], limit: f64) -> bool {
     }
 }
 
-/// Verlet list with skin, pairs sorted by (i, j), and the incidence of each
-/// particle (which pairs it belongs to, in pair order) for gathering forces
-/// in a fixed order.
+/// Verlet list with skin, pairs sorted by (i, j), and, on demand, the
+/// incidence of each particle (which pairs it belongs to, in pair order)
+/// for gathering forces in a fixed order.
 #[derive(Debug, Clone, Default)]
 pub struct VerletList {
     /// Skin distance added to the contact distance, m.
@@ -57,9 +57,11 @@ pub struct VerletList {
     /// Positions at the last build.
     reference: Vec<Vec3>,
     /// CSR offsets into `incidence`, one row per particle.
-    pub incidence_offsets: Vec<u32>,
+    incidence_offsets: Vec<u32>,
     /// 2 × pair index + side (0 when the particle is the pair's i, 1 for j).
-    pub incidence: Vec<u32>,
+    incidence: Vec<u32>,
+    /// Builds the incidence was made for (`u64::MAX`: none yet).
+    incidence_builds: u64,
     /// Number of builds so far.
     pub builds: u64,
 }
@@ -68,6 +70,7 @@ impl VerletList {
     pub fn new(skin: f64) -> Self {
         VerletList {
             skin,
+            incidence_builds: u64::MAX,
             ..Default::default()
         }
     }
@@ -83,15 +86,37 @@ impl VerletList {
 
     /// Rebuilds the list. Returns, for each new pair, the index of the same
     /// pair in the old list (so that per-contact history can be carried).
+    /// The incidence is not made here: only the stages that read it pay
+    /// for it, through [`Self::make_incidence`].
     pub fn rebuild(&mut self, position: &[Vec3], radius: &[f64]) -> Vec<Option<u32>> {
         let old = std::mem::take(&mut self.pairs);
         let n = position.len();
         self.builds += 1;
-        self.reference = position.to_vec();
+        self.reference.clear();
+        self.reference.extend_from_slice(position);
         if n >= 2 {
             self.pairs = build_pairs(position, radius, self.skin);
         }
-        // Incidence (CSR), filled in pair order: deterministic gathering.
+        // Map new pairs to old ones (both sorted): two-pointer merge.
+        let mut map = vec![None; self.pairs.len()];
+        let mut o = 0usize;
+        for (k, p) in self.pairs.iter().enumerate() {
+            while o < old.len() && old[o] < *p {
+                o += 1;
+            }
+            if o < old.len() && old[o] == *p {
+                map[k] = Some(o as u32);
+            }
+        }
+        map
+    }
+
+    /// Makes the incidence of the current pairs (CSR, filled in pair order:
+    /// deterministic gathering) for `n` particles, unless it is made already.
+    pub fn make_incidence(&mut self, n: usize) {
+        if self.incidence_builds == self.builds && self.incidence_offsets.len() == n + 1 {
+            return;
+        }
         let mut counts = vec![0u32; n + 1];
         for p in &self.pairs {
             counts[p[0] as usize + 1] += 1;
@@ -111,25 +136,16 @@ impl VerletList {
         }
         self.incidence_offsets = counts;
         self.incidence = incidence;
-        // Map new pairs to old ones (both sorted): two-pointer merge.
-        let mut map = vec![None; self.pairs.len()];
-        let mut o = 0usize;
-        for (k, p) in self.pairs.iter().enumerate() {
-            while o < old.len() && old[o] < *p {
-                o += 1;
-            }
-            if o < old.len() && old[o] == *p {
-                map[k] = Some(o as u32);
-            }
-        }
-        map
+        self.incidence_builds = self.builds;
     }
 
     /// Pairs incident on particle `a`, as (pair index, side); none when the
-    /// list was never built (fewer than two particles).
+    /// list was never built (fewer than two particles). Needs
+    /// [`Self::make_incidence`] after the last build.
     #[inline]
     pub fn incident_or_empty(&self, a: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
         let (s, e) = if a + 1 < self.incidence_offsets.len() {
+            self.assert_incidence();
             (
                 self.incidence_offsets[a] as usize,
                 self.incidence_offsets[a + 1] as usize,
@@ -142,9 +158,11 @@ impl VerletList {
             .map(|&x| ((x >> 1) as usize, (x & 1) as usize))
     }
 
-    /// Pairs incident on particle `a`, as (pair index, side).
+    /// Pairs incident on particle `a`, as (pair index, side). Needs
+    /// [`Self::make_incidence`] after the last build.
     #[inline]
     pub fn incident(&self, a: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.assert_incidence();
         let (s, e) = (
             self.incidence_offsets[a] as usize,
             self.incidence_offsets[a + 1] as usize,
@@ -153,77 +171,237 @@ impl VerletList {
             .iter()
             .map(|&x| ((x >> 1) as usize, (x & 1) as usize))
     }
+
+    #[inline]
+    fn assert_incidence(&self) {
+        assert_eq!(
+            self.incidence_builds, self.builds,
+            "the incidence is read after a neighbour build without make_incidence"
+        );
+    }
+}
+
+/// Particles at or above this many build their pairs on all threads.
+const PARALLEL_BUILD_MIN: usize = 4096;
+
+/// The particles sorted into cells (counting sort, stable: each cell's
+/// members in order of index), with their coordinates and radii copied in
+/// that order, one array each.
+struct Cells {
+    /// Cells along x, y, z.
+    dims: [usize; 3],
+    /// Cell of each particle, by index.
+    coords: Vec<[u32; 3]>,
+    /// Members of cell c: `start[c]..start[c + 1]` of the sorted arrays.
+    start: Vec<u32>,
+    /// Particle index, x, y, z and radius of each sorted entry.
+    id: Vec<u32>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    r: Vec<f64>,
+}
+
+impl Cells {
+    /// The grid of cell size ≥ 2 R_max + `skin` over the particles' box.
+    fn new(position: &[Vec3], radius: &[f64], skin: f64) -> Self {
+        let n = position.len();
+        let r_max = radius.iter().cloned().fold(0.0, f64::max);
+        let mut lo = position[0];
+        let mut hi = position[0];
+        for x in position {
+            lo = lo.inf(x);
+            hi = hi.sup(x);
+        }
+        let extent = hi - lo;
+        let mut cell = 2.0 * r_max + skin;
+        // Bound the grid to O(N) cells even if a particle has flown far away.
+        let max_cells = (4 * n).max(64) as f64;
+        loop {
+            let cells: f64 = (0..3).map(|k| (extent[k] / cell).floor() + 1.0).product();
+            if cells <= max_cells {
+                break;
+            }
+            cell *= 1.5;
+        }
+        let dims = [0, 1, 2].map(|k| ((extent[k] / cell).floor() as usize) + 1);
+        let coords: Vec<[u32; 3]> = position
+            .iter()
+            .map(|x| [0, 1, 2].map(|k| (((x[k] - lo[k]) / cell) as usize).min(dims[k] - 1) as u32))
+            .collect();
+        let ncell = dims[0] * dims[1] * dims[2];
+        let index = |c: &[u32; 3]| (c[2] as usize * dims[1] + c[1] as usize) * dims[0] + c[0] as usize;
+        let mut start = vec![0u32; ncell + 1];
+        for c in &coords {
+            start[index(c) + 1] += 1;
+        }
+        for c in 0..ncell {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut id = vec![0u32; n];
+        for (i, c) in coords.iter().enumerate() {
+            let c = index(c);
+            id[fill[c] as usize] = i as u32;
+            fill[c] += 1;
+        }
+        let along = |k: usize| id.iter().map(|&i| position[i as usize][k]).collect();
+        Cells {
+            dims,
+            start,
+            x: along(0),
+            y: along(1),
+            z: along(2),
+            r: id.iter().map(|&i| radius[i as usize]).collect(),
+            coords,
+            id,
+        }
+    }
+
+    /// The sorted entries of the cells x0..=x1 of row (y, z): one run, the
+    /// cells along x being next to each other.
+    #[inline(always)]
+    fn run(&self, x0: usize, x1: usize, y: usize, z: usize) -> (usize, usize) {
+        let c = (z * self.dims[1] + y) * self.dims[0];
+        (self.start[c + x0] as usize, self.start[c + x1 + 1] as usize)
+    }
+
+    /// The rows of particles `from..to`: each i's partners j > i within
+    /// reach, sorted, found in the nine runs around its cell by `scan`
+    /// (which appends a run's partners to the row after `found` of them and
+    /// returns the new count; the row has room for the whole run).
+    #[inline(always)]
+    fn rows_with<S>(&self, position: &[Vec3], radius: &[f64], from: usize, to: usize, scan: S) -> Vec<[u32; 2]>
+    where
+        S: Fn(&Cells, (usize, usize), u32, &Vec3, f64, &mut [u32], usize) -> usize,
+    {
+        let d = self.dims;
+        let mut pairs = Vec::with_capacity(5 * (to - from));
+        let mut row: Vec<u32> = Vec::new();
+        for i in from..to {
+            let [cx, cy, cz] = self.coords[i].map(|c| c as usize);
+            let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(d[0] - 1));
+            let mut found = 0usize;
+            for z in cz.saturating_sub(1)..=(cz + 1).min(d[2] - 1) {
+                for y in cy.saturating_sub(1)..=(cy + 1).min(d[1] - 1) {
+                    let (a, b) = self.run(x0, x1, y, z);
+                    if row.len() < found + (b - a) {
+                        row.resize(found + (b - a), 0);
+                    }
+                    found = scan(self, (a, b), i as u32, &position[i], radius[i], &mut row, found);
+                }
+            }
+            let row = &mut row[..found];
+            row.sort_unstable();
+            pairs.extend(row.iter().map(|&j| [i as u32, j]));
+        }
+        pairs
+    }
+
+    /// [`Self::rows_with`], one candidate at a time. Each is tested without
+    /// a branch (about one in six passes, unpredictably): written to the
+    /// row, kept by advancing the count. The distance is nalgebra's
+    /// `norm_squared` of the difference, (dx² + dy²) + dz², and the reach
+    /// (R_i + R_j) + s.
+    fn rows(&self, position: &[Vec3], radius: &[f64], skin: f64, from: usize, to: usize) -> Vec<[u32; 2]> {
+        let scan =
+            |c: &Cells, (a, b): (usize, usize), i: u32, xi: &Vec3, ri: f64, row: &mut [u32], mut found: usize| {
+                for k in a..b {
+                    let (dx, dy, dz) = (xi.x - c.x[k], xi.y - c.y[k], xi.z - c.z[k]);
+                    let reach = ri + c.r[k] + skin;
+                    let near = dx * dx + dy * dy + dz * dz < reach * reach;
+                    let j = c.id[k];
+                    row[found] = j;
+                    found += (near & (j > i)) as usize;
+                }
+                found
+            };
+        self.rows_with(position, radius, from, to, scan)
+    }
+
+    /// [`Self::rows`] eight candidates at a time, with the same operations
+    /// (so the same pairs, bit for bit at the boundary); the partners are
+    /// compressed into the row.
+    ///
+    /// # Safety
+    /// The CPU has AVX-512 F and VL.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn rows_avx512(
+        &self,
+        position: &[Vec3],
+        radius: &[f64],
+        skin: f64,
+        from: usize,
+        to: usize,
+    ) -> Vec<[u32; 2]> {
+        use std::arch::x86_64::*;
+        let scan = |c: &Cells, (a, b): (usize, usize), i: u32, xi: &Vec3, ri: f64, row: &mut [u32], found: usize| {
+            // SAFETY: AVX-512 F and VL (the caller's); the loads are
+            // masked to a..b, within the sorted arrays (`run`); the row has
+            // room for b − a entries after `found` (`rows_with`), and a
+            // compressed store writes only the kept ones.
+            unsafe {
+                let (px, py, pz) = (_mm512_set1_pd(xi.x), _mm512_set1_pd(xi.y), _mm512_set1_pd(xi.z));
+                let (ri, skin) = (_mm512_set1_pd(ri), _mm512_set1_pd(skin));
+                let above = _mm256_set1_epi32(i as i32);
+                let mut found = found;
+                let mut k = a;
+                while k < b {
+                    let m = (((1u32 << (b - k).min(8)) - 1) & 0xff) as __mmask8;
+                    let dx = _mm512_sub_pd(px, _mm512_maskz_loadu_pd(m, c.x.as_ptr().add(k)));
+                    let dy = _mm512_sub_pd(py, _mm512_maskz_loadu_pd(m, c.y.as_ptr().add(k)));
+                    let dz = _mm512_sub_pd(pz, _mm512_maskz_loadu_pd(m, c.z.as_ptr().add(k)));
+                    let d2 = _mm512_add_pd(
+                        _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                        _mm512_mul_pd(dz, dz),
+                    );
+                    let reach = _mm512_add_pd(_mm512_add_pd(ri, _mm512_maskz_loadu_pd(m, c.r.as_ptr().add(k))), skin);
+                    let near = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(m, d2, _mm512_mul_pd(reach, reach));
+                    let j = _mm256_maskz_loadu_epi32(m, c.id.as_ptr().add(k) as *const i32);
+                    let keep = _mm256_mask_cmpgt_epu32_mask(near, j, above);
+                    _mm256_mask_compressstoreu_epi32(row.as_mut_ptr().add(found) as *mut i32, keep, j);
+                    found += keep.count_ones() as usize;
+                    k += 8;
+                }
+                found
+            }
+        };
+        self.rows_with(position, radius, from, to, scan)
+    }
 }
 
 /// All pairs with gap below `skin`, by a cell list of cell size ≥ 2 R_max + skin.
+///
+/// Rows (one particle i, its partners j > i sorted) come in order of i, so
+/// the list is the same on any number of threads and at any SIMD width.
+/// Each particle's candidates are the nine runs of three cells along x
+/// around its own ([`Cells`]).
 fn build_pairs(position: &[Vec3], radius: &[f64], skin: f64) -> Vec<[u32; 2]> {
     let n = position.len();
-    let r_max = radius.iter().cloned().fold(0.0, f64::max);
-    let mut lo = position[0];
-    let mut hi = position[0];
-    for x in position {
-        lo = lo.inf(x);
-        hi = hi.sup(x);
-    }
-    let extent = hi - lo;
-    let mut cell = 2.0 * r_max + skin;
-    // Bound the grid to O(N) cells even if a particle has flown far away.
-    let max_cells = (4 * n).max(64) as f64;
-    loop {
-        let cells: f64 = (0..3).map(|k| (extent[k] / cell).floor() + 1.0).product();
-        if cells <= max_cells {
-            break;
+    let cells = Cells::new(position, radius, skin);
+    #[cfg(target_arch = "x86_64")]
+    let wide = is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512vl");
+    let rows = |from: usize, to: usize| {
+        #[cfg(target_arch = "x86_64")]
+        if wide {
+            // SAFETY: the CPU has the features.
+            return unsafe { cells.rows_avx512(position, radius, skin, from, to) };
         }
-        cell *= 1.5;
+        cells.rows(position, radius, skin, from, to)
+    };
+    let threads = rayon::current_num_threads();
+    if n >= PARALLEL_BUILD_MIN && threads > 1 {
+        use rayon::prelude::*;
+        let chunk = n.div_ceil(4 * threads);
+        let parts: Vec<Vec<[u32; 2]>> = (0..n.div_ceil(chunk))
+            .into_par_iter()
+            .map(|c| rows(c * chunk, ((c + 1) * chunk).min(n)))
+            .collect();
+        parts.concat()
+    } else {
+        rows(0, n)
     }
-    let dims = [0, 1, 2].map(|k| ((extent[k] / cell).floor() as usize) + 1);
-    let cell_of = |x: &Vec3| -> [usize; 3] { [0, 1, 2].map(|k| (((x[k] - lo[k]) / cell) as usize).min(dims[k] - 1)) };
-    let index = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
-    let ncell = dims[0] * dims[1] * dims[2];
-    // Counting sort of particles into cells.
-    let mut start = vec![0u32; ncell + 1];
-    let cells: Vec<usize> = position.iter().map(|x| index(cell_of(x))).collect();
-    for &c in &cells {
-        start[c + 1] += 1;
-    }
-    for c in 0..ncell {
-        start[c + 1] += start[c];
-    }
-    let mut fill = start.clone();
-    let mut members = vec![0u32; n];
-    for (i, &c) in cells.iter().enumerate() {
-        members[fill[c] as usize] = i as u32;
-        fill[c] += 1;
-    }
-    let mut pairs = Vec::with_capacity(4 * n);
-    let mut row: Vec<u32> = Vec::with_capacity(64);
-    for i in 0..n {
-        let ci = cell_of(&position[i]);
-        row.clear();
-        for dz in -1i64..=1 {
-            for dy in -1i64..=1 {
-                for dx in -1i64..=1 {
-                    let c = [ci[0] as i64 + dx, ci[1] as i64 + dy, ci[2] as i64 + dz];
-                    if (0..3).any(|k| c[k] < 0 || c[k] >= dims[k] as i64) {
-                        continue;
-                    }
-                    let c = index([c[0] as usize, c[1] as usize, c[2] as usize]);
-                    for &j in &members[start[c] as usize..start[c + 1] as usize] {
-                        if j as usize <= i {
-                            continue;
-                        }
-                        let reach = radius[i] + radius[j as usize] + skin;
-                        if (position[i] - position[j as usize]).norm_squared() < reach * reach {
-                            row.push(j);
-                        }
-                    }
-                }
-            }
-        }
-        row.sort_unstable();
-        pairs.extend(row.iter().map(|&j| [i as u32, j]));
-    }
-    pairs
 }
 
 #[cfg(test)]
@@ -266,6 +444,7 @@ mod tests {
         let skin = 0.001;
         let mut list = VerletList::new(skin);
         list.rebuild(&pos, &rad);
+        list.make_incidence(n);
         let mut brute = Vec::new();
         for i in 0..n {
             for j in i + 1..n {
@@ -279,5 +458,52 @@ mod tests {
         // Incidence covers every pair twice.
         let total: usize = (0..n).map(|a| list.incident(a).count()).sum();
         assert_eq!(total, 2 * brute.len());
+    }
+
+    /// Both widths and any number of threads give the brute-force pairs,
+    /// including pairs exactly at the reach (a row of spacing 2⁻⁷ m with
+    /// radii 2⁻⁹ m and a skin of 2⁻⁸ m, all exact in binary): those are not
+    /// in the list.
+    #[test]
+    fn every_width_and_thread_count_lists_the_same_pairs() {
+        let mut rng = SplitMix64::new(11);
+        let mut pos: Vec<Vec3> = (0..6000)
+            .map(|_| Vec3::new(rng.range(0.0, 0.12), rng.range(0.0, 0.12), rng.range(0.0, 0.06)))
+            .collect();
+        let mut rad: Vec<f64> = (0..pos.len()).map(|_| rng.range(0.002, 0.003)).collect();
+        let (r, skin, spacing) = (2f64.powi(-9), 2f64.powi(-8), 2f64.powi(-7));
+        for k in 0..8 {
+            pos.push(Vec3::new(0.125 + k as f64 * spacing, 0.0625, 0.03125));
+            rad.push(r);
+        }
+        let n = pos.len();
+        let mut brute = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                let reach = rad[i] + rad[j] + skin;
+                if (pos[i] - pos[j]).norm_squared() < reach * reach {
+                    brute.push([i as u32, j as u32]);
+                }
+            }
+        }
+        assert!(brute.len() > 2 * n, "a dense enough test: {} pairs", brute.len());
+        let lattice = (n - 8) as u32..n as u32;
+        assert!(
+            !brute.iter().any(|p| lattice.contains(&p[0]) && p[1] == p[0] + 1),
+            "exactly at reach is out"
+        );
+        let cells = Cells::new(&pos, &rad, skin);
+        assert_eq!(cells.rows(&pos, &rad, skin, 0, n), brute, "one at a time");
+        #[cfg(target_arch = "x86_64")]
+        if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512vl") {
+            // SAFETY: the CPU has the features.
+            let wide = unsafe { cells.rows_avx512(&pos, &rad, skin, 0, n) };
+            assert_eq!(wide, brute, "eight at a time");
+        }
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let pairs = pool.install(|| build_pairs(&pos, &rad, skin));
+            assert_eq!(pairs, brute, "{threads} threads");
+        }
     }
 }

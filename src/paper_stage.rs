@@ -84,7 +84,7 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     let n = world.particles.len();
     let nw = world.walls.len();
     let builds = world.neighbours.builds;
-    crate::fused::refresh_neighbours(world);
+    world.refresh_neighbours();
     let npairs = world.neighbours.pairs.len();
     let mut all_records = world.neighbours.builds != builds
         || forces.paper.records_at != Some(forces.evaluations)

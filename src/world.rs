@@ -145,6 +145,29 @@ impl World {
         }
     }
 
+    /// Rebuilds the neighbours when some particle has moved half the skin
+    /// ([`VerletList::needs_rebuild`]); each pair's contact state and
+    /// history follow it to the new list, a new pair starts open.
+    pub fn refresh_neighbours(&mut self) {
+        if self.particles.len() >= 2 && self.neighbours.needs_rebuild(&self.particles.position) {
+            let map = self
+                .neighbours
+                .rebuild(&self.particles.position, &self.particles.radius);
+            let (old_state, old_hist) = (
+                std::mem::take(&mut self.pair_state),
+                std::mem::take(&mut self.pair_history),
+            );
+            self.pair_state = map
+                .iter()
+                .map(|m| m.map_or(ContactState::Open, |k| old_state[k as usize]))
+                .collect();
+            self.pair_history = map
+                .iter()
+                .map(|m| m.map_or([Vec3::zeros(); 2], |k| old_hist[k as usize]))
+                .collect();
+        }
+    }
+
     /// E* of materials `a` and `b`, Pa.
     #[inline]
     pub fn e_star(&self, a: u16, b: u16) -> f64 {
