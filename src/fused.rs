@@ -1580,11 +1580,30 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
                 base: half,
             },
         );
-        // B's totals need A's sums of B's bodies (on one thread A has run).
+        // B's totals of the bodies A's pairs reach need A's sums of them
+        // (on one thread A has run): the others' first, while A may still
+        // be at its pairs. Each body's total is its own, so the order of
+        // bodies does not change a bit.
+        let near = reach_a - half;
+        let (fo_near, fo_far) = fo_b.split_at_mut(near);
+        let (to_near, to_far) = to_b.split_at_mut(near);
+        let (ws_near, ws_far) = ws_b.split_at_mut(near * nw);
+        let (wh_near, wh_far) = wh_b.split_at_mut(near * nw);
+        let (wsl_near, wsl_far) = wsl_b.split_at_mut(near * nw);
+        let (wr_near, wr_far): (&mut [ContactResult], &mut [ContactResult]) = if FULL {
+            wr_b.split_at_mut(near * nw)
+        } else {
+            (&mut [], &mut [])
+        };
+        totals(
+            reach_a, fo_far, to_far, ws_far, wh_far, wsl_far, wr_far, touch_b, found_b, fb, tb,
+        );
         while !a_done.load(std::sync::atomic::Ordering::Acquire) {
             std::hint::spin_loop();
         }
-        totals(half, fo_b, to_b, ws_b, wh_b, wsl_b, wr_b, touch_b, found_b, fb, tb);
+        totals(
+            half, fo_near, to_near, ws_near, wh_near, wsl_near, wr_near, touch_b, found_b, fb, tb,
+        );
         tally
     };
     let (tally_a, tally_b) = if parallel {
