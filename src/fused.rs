@@ -321,6 +321,8 @@ struct Cx<'a> {
     near: NearLists,
     /// Per wall: the particles that can touch it ([`near_walls`]).
     wall_near: &'a [Vec<u32>],
+    /// The particles that can touch some wall, in order.
+    wall_near_any: &'a [u32],
 }
 
 /// Which candidates the AVX-512 pair pass tests (see `gather::pass`).
@@ -889,6 +891,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         gather_walls: s.gather && walls_fit,
         near: NearLists { use_list, margin },
         wall_near: &s.wall_near,
+        wall_near_any: &s.wall_near_any,
     };
     let pairs = &w.neighbours.pairs[..];
     s.wall.resize(n * nw, WallSlot::default());
@@ -918,7 +921,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
             .max(n / 2);
         s.row_builds = w.neighbours.builds;
     }
-    let tally = passes::<FULL>(
+    let (tally, on_walls) = passes::<FULL>(
         &cx,
         &mut PassOut {
             force: &mut s.force,
@@ -954,35 +957,11 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         s.near_margin = margin;
     }
 
-    // Serial reductions over the walls, in (particle, wall) order.
     forces.wall_mech.clear();
     forces.wall_total.clear();
-    for wall in world.walls.iter_mut() {
-        wall.force = Vec3::zeros();
-        wall.normal_load = 0.0;
-    }
-    let mut counts = tally.counts;
-    let mut worst = tally.worst;
-    let mut energy = tally.energy;
-    // Only particles near a wall can touch one (`near_walls`).
-    for &i in &s.wall_near_any {
-        let i = i as usize;
-        for (wi, wall) in world.walls.iter_mut().enumerate() {
-            let c = i * nw + wi;
-            let state = ws[c];
-            if state == ContactState::Open {
-                continue;
-            }
-            let r = &s.wall[c];
-            energy += r.energy;
-            counts.add(state);
-            counts.wall += 1;
-            wall.force -= r.force;
-            wall.normal_load += r.normal_load;
-            if r.overlap_ratio > worst.0 {
-                worst = (r.overlap_ratio, i);
-            }
-        }
+    for (wall, (force, load)) in world.walls.iter_mut().zip(on_walls) {
+        wall.force = force;
+        wall.normal_load = load;
     }
     world.pair_state = ps;
     world.pair_history = ph;
@@ -992,7 +971,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     world.particles.torque = torque;
     forces.pair = pair_records;
     forces.wall = wall_records;
-    forces.finish(world, energy, counts, worst)
+    forces.finish(world, tally.energy, tally.counts, tally.worst)
 }
 
 /// What the passes write.
@@ -1412,14 +1391,17 @@ fn pairs_pass<const FULL: bool>(
 ///   B into `force_b`/`torque_b` (bodies of B only, from 0);
 /// - pass 2, by halves: a body of A totals `force` + its walls; a body of B
 ///   totals (m g + `force`) + `force_b` + its walls. Each part runs its
-///   pass 2 right after its pass 1 (one join a step, not two); B's waits
-///   until A's pass 1 has finished writing `force` (a flag), since B's
-///   bodies receive A's pairs with j ≥ half.
+///   pass 2 right after its pass 1 (one join a step, not two). B's bodies
+///   from `reach_a` on receive none of A's pairs: B totals them first,
+///   then waits until A's pass 1 has finished writing `force` (a flag) to
+///   total those below `reach_a`, which receive A's pairs with j ≥ half;
+/// - then each part reduces its bodies' wall contacts ([`wall_sums`]).
 ///
 /// Each sum runs in pair order within its part, so one thread (A then B)
-/// and two (A beside B) perform the same additions. Returns the pairs'
-/// tally, A's then B's.
-fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
+/// and two (A beside B) perform the same additions. Returns the tally,
+/// A's pairs, B's pairs, A's walls, B's walls in that order, and per wall
+/// the force on it and its normal load, A's sum plus B's.
+fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally, Vec<(Vec3, f64)>) {
     let w = cx.world;
     let n = w.particles.len();
     let nw = w.walls.len();
@@ -1558,7 +1540,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
         };
         a_done.store(true, std::sync::atomic::Ordering::Release);
         totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, touch_a, found_a, &[], &[]);
-        tally
+        (tally, wall_sums(cx, 0, ws_a, wsl_a))
     };
     let mut part_b = move || {
         fb.fill(Sum4::default());
@@ -1604,14 +1586,66 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> Tally {
         totals(
             half, fo_near, to_near, ws_near, wh_near, wsl_near, wr_near, touch_b, found_b, fb, tb,
         );
-        tally
+        (tally, wall_sums(cx, half, ws_b, wsl_b))
     };
-    let (tally_a, tally_b) = if parallel {
+    let ((tally_a, walls_a), (tally_b, walls_b)) = if parallel {
         rayon::join(part_a, part_b)
     } else {
         (part_a(), part_b())
     };
-    tally_a.then(tally_b)
+    let on_walls = walls_a
+        .on
+        .iter()
+        .zip(&walls_b.on)
+        .map(|(a, b)| (a.0 + b.0, a.1 + b.1))
+        .collect();
+    (tally_a.then(tally_b).then(walls_a.tally).then(walls_b.tally), on_walls)
+}
+
+/// A part's wall contacts, reduced in (particle, wall) order.
+struct WallSums {
+    /// Their counts, worst overlap and elastic energy.
+    tally: Tally,
+    /// Per wall, the force on it (N) and its normal load (N).
+    on: Vec<(Vec3, f64)>,
+}
+
+/// The wall contacts of the part's bodies a0.. (`ws`, `wsl`: their
+/// entries, nw a body), on the part's thread: only particles near a wall
+/// can touch one (`near_walls`).
+fn wall_sums(cx: &Cx, a0: usize, ws: &[ContactState], wsl: &[WallSlot]) -> WallSums {
+    let nw = cx.world.walls.len();
+    let mut sums = WallSums {
+        tally: Tally::new(),
+        on: vec![(Vec3::zeros(), 0.0); nw],
+    };
+    if nw == 0 {
+        return sums;
+    }
+    let len = ws.len() / nw;
+    let any = cx.wall_near_any;
+    let any = &any[any.partition_point(|&i| (i as usize) < a0)..any.partition_point(|&i| (i as usize) < a0 + len)];
+    let t = &mut sums.tally;
+    for &i in any {
+        let q = i as usize - a0;
+        for (wi, on) in sums.on.iter_mut().enumerate() {
+            let c = q * nw + wi;
+            let state = ws[c];
+            if state == ContactState::Open {
+                continue;
+            }
+            let r = &wsl[c];
+            t.energy += r.energy;
+            t.counts.add(state);
+            t.counts.wall += 1;
+            on.0 -= r.force;
+            on.1 += r.normal_load;
+            if r.overlap_ratio > t.worst.0 {
+                t.worst = (r.overlap_ratio, i as usize);
+            }
+        }
+    }
+    sums
 }
 
 /// A's force and torque sums, shared between the two parts of
