@@ -435,28 +435,67 @@ pub fn stored_peers() -> Vec<Row> {
     best
 }
 
+/// Scene name of granudem's runs again after each peer (see [`fill_ratios`]).
+pub const BRACKET: &str = "settle_cylinder/bracket";
+
 /// Fills each granudem settle row's ratios from the peer rows of the same N,
 /// phase and steps (measured in this run when there are any, else stored).
+///
+/// The machine's speed can change by a factor of two within minutes (other
+/// tenants share its cores), and the peers run for minutes after ours. So
+/// `measure` runs granudem again, one thread, right after each peer
+/// ([`BRACKET`] rows): a one-thread row's ratio to a measured peer is then
+/// the geometric mean of granudem's figures just before and just after
+/// that peer over the peer's figure (`ratio_source` `measured, bracketed`),
+/// and its note gives both figures and how far they differ.
 pub fn fill_ratios(rows: &mut [Row]) {
-    let peers: Vec<Row> = rows.iter().filter(|r| r.code != "granudem").cloned().collect();
-    for r in rows
-        .iter_mut()
-        .filter(|r| r.code == "granudem" && r.scene == "settle_cylinder")
-    {
+    let same = |a: &Row, b: &Row| a.n == b.n && a.phase == b.phase && a.steps == b.steps;
+    let ours = |r: &Row| r.code == "granudem" && r.threads == 1 && (r.scene == "settle_cylinder" || r.scene == BRACKET);
+    let mut filled = Vec::new();
+    for (k, r) in rows.iter().enumerate() {
+        if r.code != "granudem" || r.scene != "settle_cylinder" {
+            continue;
+        }
+        let mut ratios = [f64::NAN; 2];
         let mut sources = Vec::new();
-        for (peer, slot) in [("liggghts", &mut r.ratio_liggghts), ("lammps", &mut r.ratio_lammps)] {
-            let m = |src: &str| {
-                peers.iter().find(|p| {
-                    p.code == peer && p.n == r.n && p.phase == r.phase && p.steps == r.steps && p.source == src
-                })
+        let mut notes = Vec::new();
+        for (q, peer) in ["liggghts", "lammps"].into_iter().enumerate() {
+            let find = |src: &str| {
+                rows.iter()
+                    .position(|p| p.code == peer && same(p, r) && p.source == src)
             };
-            if let Some(p) = m("measured").or_else(|| m("stored")) {
-                *slot = r.particle_steps_per_s / p.particle_steps_per_s;
-                sources.push(p.source.clone());
+            let Some(at) = find("measured").or_else(|| find("stored")) else {
+                continue;
+            };
+            let p = &rows[at];
+            let before = rows[..at].iter().rposition(|g| ours(g) && same(g, r));
+            let after = rows[at..].iter().position(|g| ours(g) && same(g, r)).map(|d| at + d);
+            match (r.threads, p.source.as_str(), before, after) {
+                (1, "measured", Some(b), Some(a)) => {
+                    let (fb, fa) = (rows[b].particle_steps_per_s, rows[a].particle_steps_per_s);
+                    ratios[q] = (fb * fa).sqrt() / p.particle_steps_per_s;
+                    sources.push("measured, bracketed".to_string());
+                    notes.push(format!(
+                        "x {}: granudem {fb:.3e} before, {fa:.3e} after ({:+.0} %)",
+                        p.code,
+                        100.0 * (fa / fb - 1.0)
+                    ));
+                }
+                _ => {
+                    ratios[q] = r.particle_steps_per_s / p.particle_steps_per_s;
+                    sources.push(p.source.clone());
+                }
             }
         }
         sources.dedup();
-        r.ratio_source = sources.join("+");
+        filled.push((k, ratios, sources.join("+"), notes.join("; ")));
+    }
+    for (k, [l, m], source, note) in filled {
+        let r = &mut rows[k];
+        (r.ratio_liggghts, r.ratio_lammps, r.ratio_source) = (l, m, source);
+        if !note.is_empty() {
+            r.note = note;
+        }
     }
 }
 
@@ -594,7 +633,34 @@ pub fn measure(quick: bool, work: &Path, log: impl Fn(&str), save: impl Fn(&[Row
                 settled,
                 &work.join(format!("{}_N{n}", p.name())),
             ) {
-                Ok(r) => rows.extend(r),
+                Ok(r) => {
+                    rows.extend(r);
+                    // granudem again, right after the peer (`fill_ratios`).
+                    log(&format!("granudem N = {n}, 1 thread, again after {}", p.name()));
+                    let (mut again, _) = run_ours(BRACKET, &particles, &phases, 1, false, |_| {})?;
+                    for g in &mut again {
+                        g.note = format!("granudem again, after {}", p.name());
+                        let before = rows.iter().rev().find(|r| {
+                            (r.scene == "settle_cylinder" || r.scene == BRACKET)
+                                && r.code == "granudem"
+                                && r.threads == 1
+                                && r.n == n
+                                && r.phase == g.phase
+                        });
+                        if let Some(f) = before {
+                            let drift = g.particle_steps_per_s / f.particle_steps_per_s - 1.0;
+                            if drift.abs() > 0.1 {
+                                log(&format!(
+                                    "the machine's speed changed while {} ran: granudem's {} phase ran {:+.0} % against its run just before; the bracketed ratio is uncertain by about that much",
+                                    p.name(),
+                                    g.phase,
+                                    100.0 * drift
+                                ));
+                            }
+                        }
+                    }
+                    rows.extend(again);
+                }
                 Err(e) => log(&format!("{} failed: {e}", p.name())),
             }
             partial(&rows)?;
@@ -767,5 +833,49 @@ mod tests {
         assert_eq!(ours.len(), 4893);
         assert_eq!(ours, stored);
         assert_eq!(layers_for(20000), 86);
+    }
+
+    /// A one-thread row's ratio to a measured peer is the geometric mean of
+    /// granudem's runs just before and just after that peer over the
+    /// peer's; two threads and stored peers take the row's own figure.
+    #[test]
+    fn ratios_are_bracketed_by_the_runs_around_each_peer() {
+        let row = |scene: &str, code: &str, threads: usize, seconds: f64| {
+            Row::new(scene, code, 1000, threads, "settled", 1000, seconds)
+        };
+        // 1e6 particle-steps over `seconds`.
+        let mut rows = vec![
+            row("settle_cylinder", "granudem", 1, 0.1),
+            row("settle_cylinder", "granudem", 2, 0.05),
+            row("settle_cylinder", "liggghts", 1, 0.4),
+            row(BRACKET, "granudem", 1, 0.4),
+            row("settle_cylinder", "lammps", 1, 1.0),
+            row(BRACKET, "granudem", 1, 0.25),
+        ];
+        fill_ratios(&mut rows);
+        let r = &rows[0];
+        // LIGGGHTS: √(1e7 · 2.5e6) / 2.5e6 = 2; LAMMPS: √(2.5e6 · 4e6) / 1e6.
+        assert!((r.ratio_liggghts - 2.0).abs() < 1e-12, "{}", r.ratio_liggghts);
+        assert!((r.ratio_lammps - 10f64.sqrt()).abs() < 1e-12, "{}", r.ratio_lammps);
+        assert_eq!(r.ratio_source, "measured, bracketed");
+        assert!(r.note.contains("(-75 %)") && r.note.contains("(+60 %)"), "{}", r.note);
+        let two = &rows[1];
+        assert!((two.ratio_liggghts - 8.0).abs() < 1e-12 && (two.ratio_lammps - 20.0).abs() < 1e-12);
+        assert_eq!(two.ratio_source, "measured");
+        // Without the run after a peer (a partial save), the row's own figure.
+        let mut partial = rows[..3].to_vec();
+        fill_ratios(&mut partial);
+        assert!((partial[0].ratio_liggghts - 4.0).abs() < 1e-12);
+        assert_eq!(partial[0].ratio_source, "measured");
+        // Stored peers are not bracketed.
+        let mut stored = vec![
+            row("settle_cylinder", "granudem", 1, 0.1),
+            row("settle_cylinder", "lammps", 1, 0.5),
+        ];
+        stored[1].source = "stored".into();
+        stored.push(row(BRACKET, "granudem", 1, 0.2));
+        fill_ratios(&mut stored);
+        assert!((stored[0].ratio_lammps - 5.0).abs() < 1e-12);
+        assert_eq!(stored[0].ratio_source, "stored");
     }
 }
