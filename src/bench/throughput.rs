@@ -146,7 +146,9 @@ pub struct Row {
     /// granudem rows: our particle-steps/s over LIGGGHTS's / LAMMPS's on the same N and phase.
     pub ratio_liggghts: f64,
     pub ratio_lammps: f64,
-    /// Which peer figures the ratios use (`measured`, `stored`, or empty).
+    /// Which peer figures the ratios use (`measured`; `bracketed`: measured,
+    /// against our runs just before and after the peer, see [`fill_ratios`];
+    /// `stored`; or empty).
     pub ratio_source: String,
     /// Free-form: what the row shows.
     pub note: String,
@@ -446,7 +448,7 @@ pub const BRACKET: &str = "settle_cylinder/bracket";
 /// `measure` runs granudem again, one thread, right after each peer
 /// ([`BRACKET`] rows): a one-thread row's ratio to a measured peer is then
 /// the geometric mean of granudem's figures just before and just after
-/// that peer over the peer's figure (`ratio_source` `measured, bracketed`),
+/// that peer over the peer's figure (`ratio_source` `bracketed`),
 /// and its note gives both figures and how far they differ.
 pub fn fill_ratios(rows: &mut [Row]) {
     let same = |a: &Row, b: &Row| a.n == b.n && a.phase == b.phase && a.steps == b.steps;
@@ -474,7 +476,7 @@ pub fn fill_ratios(rows: &mut [Row]) {
                 (1, "measured", Some(b), Some(a)) => {
                     let (fb, fa) = (rows[b].particle_steps_per_s, rows[a].particle_steps_per_s);
                     ratios[q] = (fb * fa).sqrt() / p.particle_steps_per_s;
-                    sources.push("measured, bracketed".to_string());
+                    sources.push("bracketed".to_string());
                     notes.push(format!(
                         "x {}: granudem {fb:.3e} before, {fa:.3e} after ({:+.0} %)",
                         p.code,
@@ -857,8 +859,18 @@ mod tests {
         // LIGGGHTS: √(1e7 · 2.5e6) / 2.5e6 = 2; LAMMPS: √(2.5e6 · 4e6) / 1e6.
         assert!((r.ratio_liggghts - 2.0).abs() < 1e-12, "{}", r.ratio_liggghts);
         assert!((r.ratio_lammps - 10f64.sqrt()).abs() < 1e-12, "{}", r.ratio_lammps);
-        assert_eq!(r.ratio_source, "measured, bracketed");
+        assert_eq!(r.ratio_source, "bracketed");
         assert!(r.note.contains("(-75 %)") && r.note.contains("(+60 %)"), "{}", r.note);
+        // Every line of the CSV has the header's fields (notes are quoted).
+        let text = csv(&rows);
+        let fields = |l: &str| {
+            l.split('"')
+                .step_by(2)
+                .map(|part| part.matches(',').count())
+                .sum::<usize>()
+        };
+        let header = fields(text.lines().next().unwrap());
+        assert!(text.lines().all(|l| fields(l) == header), "{text}");
         let two = &rows[1];
         assert!((two.ratio_liggghts - 8.0).abs() < 1e-12 && (two.ratio_lammps - 20.0).abs() < 1e-12);
         assert_eq!(two.ratio_source, "measured");
