@@ -813,7 +813,24 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     forces.has_torque = law.has_friction() || law.has_rolling();
     let n = world.particles.len();
     let nw = world.walls.len();
-    world.refresh_neighbours();
+    // The near lists (see `gather::pass`) can hold only from the same
+    // neighbour build and margin; whether a particle has moved past their
+    // allowance since is tested in the neighbours' sweep over the positions.
+    // A listed near candidate's gap was below the margin: while no particle
+    // has moved more than 0.49 of it (0.5 less a round-off's allowance),
+    // one not listed has a gap above zero.
+    let margin = NEAR_MARGIN * world.neighbours.skin;
+    let near = &forces.fused;
+    let near_may_hold = !FULL
+        && near.near_builds == world.neighbours.builds
+        && near.near_margin.to_bits() == margin.to_bits()
+        && near.near_ref.len() == n;
+    let near_moved = if near_may_hold {
+        world.refresh_neighbours_or_moved(&near.near_ref, (0.49 * margin).powi(2))
+    } else {
+        world.refresh_neighbours();
+        true
+    };
     let npairs = world.neighbours.pairs.len();
     if forces.fused.checked_builds != world.neighbours.builds {
         check_pairs(world);
@@ -862,16 +879,8 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     near_walls(s, world);
     let (pairs_fit, walls_fit) = gather_available(n, npairs, nw);
     let gather = s.gather && pairs_fit;
-    let margin = NEAR_MARGIN * world.neighbours.skin;
-    // A listed near candidate's gap was below the margin: while no particle
-    // has moved more than 0.49 of it (0.5 less a round-off's allowance),
-    // one not listed has a gap above zero (see `gather::pass`).
-    let use_list = gather
-        && !FULL
-        && s.near_builds == world.neighbours.builds
-        && s.near_margin.to_bits() == margin.to_bits()
-        && s.near_ref.len() == n
-        && !crate::neighbours::moved_past(&world.particles.position, &s.near_ref, (0.49 * margin).powi(2));
+    // (`near_builds` is reset whenever a pass does not list them.)
+    let use_list = gather && near_may_hold && !near_moved && s.near_builds == world.neighbours.builds;
     let w: &World = world;
     let cx = Cx {
         world: w,
@@ -921,7 +930,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
             .max(n / 2);
         s.row_builds = w.neighbours.builds;
     }
-    let (tally, on_walls) = passes::<FULL>(
+    let (mut tally, wall_sums) = passes::<FULL>(
         &cx,
         &mut PassOut {
             force: &mut s.force,
@@ -959,9 +968,12 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
 
     forces.wall_mech.clear();
     forces.wall_total.clear();
-    for (wall, (force, load)) in world.walls.iter_mut().zip(on_walls) {
-        wall.force = force;
-        wall.normal_load = load;
+    for wall in world.walls.iter_mut() {
+        wall.force = Vec3::zeros();
+        wall.normal_load = 0.0;
+    }
+    for part in &wall_sums {
+        part.add_to(&mut tally, &mut world.walls);
     }
     world.pair_state = ps;
     world.pair_history = ph;
@@ -1395,13 +1407,13 @@ fn pairs_pass<const FULL: bool>(
 ///   from `reach_a` on receive none of A's pairs: B totals them first,
 ///   then waits until A's pass 1 has finished writing `force` (a flag) to
 ///   total those below `reach_a`, which receive A's pairs with j ≥ half;
-/// - then each part reduces its bodies' wall contacts ([`wall_sums`]).
+/// - then each part lists its bodies' touching wall contacts
+///   ([`wall_sums`]).
 ///
 /// Each sum runs in pair order within its part, so one thread (A then B)
-/// and two (A beside B) perform the same additions. Returns the tally,
-/// A's pairs, B's pairs, A's walls, B's walls in that order, and per wall
-/// the force on it and its normal load, A's sum plus B's.
-fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally, Vec<(Vec3, f64)>) {
+/// and two (A beside B) perform the same additions. Returns the pairs'
+/// tally, A's then B's, and the two parts' wall contacts.
+fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally, [WallSums; 2]) {
     let w = cx.world;
     let n = w.particles.len();
     let nw = w.walls.len();
@@ -1593,21 +1605,42 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
     } else {
         (part_a(), part_b())
     };
-    let on_walls = walls_a
-        .on
-        .iter()
-        .zip(&walls_b.on)
-        .map(|(a, b)| (a.0 + b.0, a.1 + b.1))
-        .collect();
-    (tally_a.then(tally_b).then(walls_a.tally).then(walls_b.tally), on_walls)
+    (tally_a.then(tally_b), [walls_a, walls_b])
 }
 
-/// A part's wall contacts, reduced in (particle, wall) order.
+/// A part's touching wall contacts, gathered on its thread in (particle,
+/// wall) order, for [`WallSums::add_to`].
 struct WallSums {
-    /// Their counts, worst overlap and elastic energy.
+    /// Their counts and worst overlap (the energy is in `touching`).
     tally: Tally,
-    /// Per wall, the force on it (N) and its normal load (N).
-    on: Vec<(Vec3, f64)>,
+    /// Each one's wall, elastic energy (J), force on the particle (N) and
+    /// normal load (N).
+    touching: Vec<(usize, f64, Vec3, f64)>,
+}
+
+impl WallSums {
+    /// Adds the part's contacts to the running `tally` (the pairs', then
+    /// the parts' in order) and to the walls' force and load, one contact
+    /// at a time in (particle, wall) order: the additions of one serial
+    /// loop over all the wall contacts, so the same bits. What is left
+    /// serial is a sweep over a short list; finding the touching contacts
+    /// among the near-wall particles' slots ran on the parts' threads.
+    fn add_to(&self, tally: &mut Tally, walls: &mut [crate::walls::Wall]) {
+        let t = &self.tally;
+        let c = &mut tally.counts;
+        c.static_ += t.counts.static_;
+        c.rolling += t.counts.rolling;
+        c.sliding += t.counts.sliding;
+        c.wall += t.counts.wall;
+        if t.worst.0 > tally.worst.0 {
+            tally.worst = t.worst;
+        }
+        for &(wi, energy, force, load) in &self.touching {
+            tally.energy += energy;
+            walls[wi].force -= force;
+            walls[wi].normal_load += load;
+        }
+    }
 }
 
 /// The wall contacts of the part's bodies a0.. (`ws`, `wsl`: their
@@ -1617,7 +1650,7 @@ fn wall_sums(cx: &Cx, a0: usize, ws: &[ContactState], wsl: &[WallSlot]) -> WallS
     let nw = cx.world.walls.len();
     let mut sums = WallSums {
         tally: Tally::new(),
-        on: vec![(Vec3::zeros(), 0.0); nw],
+        touching: Vec::new(),
     };
     if nw == 0 {
         return sums;
@@ -1628,18 +1661,16 @@ fn wall_sums(cx: &Cx, a0: usize, ws: &[ContactState], wsl: &[WallSlot]) -> WallS
     let t = &mut sums.tally;
     for &i in any {
         let q = i as usize - a0;
-        for (wi, on) in sums.on.iter_mut().enumerate() {
+        for wi in 0..nw {
             let c = q * nw + wi;
             let state = ws[c];
             if state == ContactState::Open {
                 continue;
             }
             let r = &wsl[c];
-            t.energy += r.energy;
+            sums.touching.push((wi, r.energy, r.force, r.normal_load));
             t.counts.add(state);
             t.counts.wall += 1;
-            on.0 -= r.force;
-            on.1 += r.normal_load;
             if r.overlap_ratio > t.worst.0 {
                 t.worst = (r.overlap_ratio, i as usize);
             }

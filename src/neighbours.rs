@@ -26,6 +26,54 @@ crate::simd::simd_versions! {
     fn moved_simd, moved_versions(x: &[f64], x0: &[f64], limit: f64, moved: &mut bool) = moved_lanes;
 }
 
+/// [`moved_lanes`] against two references at once, `x0` within √`limit`
+/// and `x1` within √`limit1`, into `moved` (one read of `x` for both).
+#[inline(always)]
+fn moved_two_lanes(x: &[f64], x0: &[f64], limit: f64, x1: &[f64], limit1: f64, moved: &mut [bool; 2]) {
+    assert!(x.len() == x0.len() && x.len() == x1.len(), "one reference a position");
+    let (mut m0, mut m1) = (false, false);
+    for ((a, b), c) in x.chunks_exact(3).zip(x0.chunks_exact(3)).zip(x1.chunks_exact(3)) {
+        let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+        m0 |= d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > limit;
+        let e = [a[0] - c[0], a[1] - c[1], a[2] - c[2]];
+        m1 |= e[0] * e[0] + e[1] * e[1] + e[2] * e[2] > limit1;
+    }
+    *moved = [m0, m1];
+}
+
+crate::simd::simd_versions! {
+    /// [`moved_two_lanes`] at the CPU's widest SIMD width.
+    fn moved_two_simd, moved_two_versions(x: &[f64], x0: &[f64], limit: f64, x1: &[f64], limit1: f64, moved: &mut [bool; 2]) = moved_two_lanes;
+}
+
+/// [`moved_past`] against two references in one sweep: whether some body
+/// of `x` is farther than √`limit` from `x0`, and whether some is farther
+/// than √`limit1` from `x1`.
+pub(crate) fn moved_past_two(x: &[Vec3], x0: &[Vec3], limit: f64, x1: &[Vec3], limit1: f64) -> [bool; 2] {
+    assert!(x.len() == x0.len() && x.len() == x1.len(), "one reference a position");
+    let moved = |((x, x0), x1): ((&[Vec3], &[Vec3]), &[Vec3])| {
+        let mut m = [false; 2];
+        moved_two_simd(flat(x), flat(x0), limit, flat(x1), limit1, &mut m);
+        m
+    };
+    let or = |a: [bool; 2], b: [bool; 2]| [a[0] | b[0], a[1] | b[1]];
+    const BLOCK: usize = 256;
+    if x.len() >= 4096 && rayon::current_num_threads() > 1 {
+        use rayon::prelude::*;
+        x.par_chunks(BLOCK)
+            .zip(x0.par_chunks(BLOCK))
+            .zip(x1.par_chunks(BLOCK))
+            .map(moved)
+            .reduce(|| [false; 2], or)
+    } else {
+        x.chunks(BLOCK)
+            .zip(x0.chunks(BLOCK))
+            .zip(x1.chunks(BLOCK))
+            .map(moved)
+            .fold([false; 2], or)
+    }
+}
+
 /// Whether some body of `x` is farther than √`limit` from its place in
 /// `x0`: blocks without an early exit inside (the loop then compiles to
 /// SIMD code, at the CPU's width), on both threads for large N.
@@ -82,6 +130,17 @@ impl VerletList {
         }
         let limit = 0.25 * self.skin * self.skin;
         moved_past(position, &self.reference, limit)
+    }
+
+    /// [`Self::needs_rebuild`], and in the same sweep whether a particle is
+    /// farther than √`limit` from its place in `other` (one a particle;
+    /// true whenever the list needs a rebuild).
+    pub(crate) fn needs_rebuild_or_moved(&self, position: &[Vec3], other: &[Vec3], limit: f64) -> [bool; 2] {
+        if self.reference.len() != position.len() || other.len() != position.len() {
+            return [self.needs_rebuild(position), true];
+        }
+        let [rebuild, moved] = moved_past_two(position, &self.reference, 0.25 * self.skin * self.skin, other, limit);
+        [rebuild, moved || rebuild]
     }
 
     /// Rebuilds the list. Returns, for each new pair, the index of the same
@@ -429,6 +488,33 @@ mod tests {
                 y[b].z += 0.51;
                 version(flat(&y), flat(&x0), limit, &mut m);
                 assert!(m, "body {b} moved past the limit");
+            }
+        }
+    }
+
+    /// Each SIMD width gives both flags of the two-reference test as the
+    /// one-reference test gives each, wherever the one moved body is.
+    #[test]
+    fn moved_two_lanes_agree_with_one_reference_at_a_time() {
+        let n = 3 * 8 + 5;
+        let x0: Vec<Vec3> = (0..n).map(|b| Vec3::new(b as f64, -0.5 * b as f64, 1.0)).collect();
+        let x1: Vec<Vec3> = x0.iter().map(|x| x + Vec3::new(0.0, 0.0, 0.3)).collect();
+        let (limit, limit1) = (0.25, 0.01);
+        for version in moved_two_versions::all() {
+            for b in 0..n {
+                for shift in [0.0, 0.09, 0.2, 0.31, 0.51, 0.81] {
+                    let mut y = x0.clone();
+                    y[b].z += shift;
+                    let mut m = [true; 2];
+                    version(flat(&y), flat(&x0), limit, flat(&x1), limit1, &mut m);
+                    let one = |r: &[Vec3], l: f64| {
+                        let mut o = false;
+                        moved_lanes(flat(&y), flat(r), l, &mut o);
+                        o
+                    };
+                    assert_eq!(m, [one(&x0, limit), one(&x1, limit1)], "body {b} moved {shift}");
+                    assert_eq!(moved_past_two(&y, &x0, limit, &x1, limit1), m);
+                }
             }
         }
     }

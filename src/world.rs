@@ -150,22 +150,44 @@ impl World {
     /// history follow it to the new list, a new pair starts open.
     pub fn refresh_neighbours(&mut self) {
         if self.particles.len() >= 2 && self.neighbours.needs_rebuild(&self.particles.position) {
-            let map = self
-                .neighbours
-                .rebuild(&self.particles.position, &self.particles.radius);
-            let (old_state, old_hist) = (
-                std::mem::take(&mut self.pair_state),
-                std::mem::take(&mut self.pair_history),
-            );
-            self.pair_state = map
-                .iter()
-                .map(|m| m.map_or(ContactState::Open, |k| old_state[k as usize]))
-                .collect();
-            self.pair_history = map
-                .iter()
-                .map(|m| m.map_or([Vec3::zeros(); 2], |k| old_hist[k as usize]))
-                .collect();
+            self.rebuild_neighbours();
         }
+    }
+
+    /// [`Self::refresh_neighbours`], and in the same sweep over the
+    /// positions whether some particle is farther than √`limit` from its
+    /// place in `other` (one a particle): true also when the neighbours
+    /// were rebuilt or `other` does not fit.
+    pub(crate) fn refresh_neighbours_or_moved(&mut self, other: &[Vec3], limit: f64) -> bool {
+        if self.particles.len() < 2 {
+            return true;
+        }
+        let [rebuild, moved] = self
+            .neighbours
+            .needs_rebuild_or_moved(&self.particles.position, other, limit);
+        if rebuild {
+            self.rebuild_neighbours();
+        }
+        moved
+    }
+
+    /// Rebuilds the neighbours; contact state and history follow their pairs.
+    fn rebuild_neighbours(&mut self) {
+        let map = self
+            .neighbours
+            .rebuild(&self.particles.position, &self.particles.radius);
+        let (old_state, old_hist) = (
+            std::mem::take(&mut self.pair_state),
+            std::mem::take(&mut self.pair_history),
+        );
+        self.pair_state = map
+            .iter()
+            .map(|m| m.map_or(ContactState::Open, |k| old_state[k as usize]))
+            .collect();
+        self.pair_history = map
+            .iter()
+            .map(|m| m.map_or([Vec3::zeros(); 2], |k| old_hist[k as usize]))
+            .collect();
     }
 
     /// E* of materials `a` and `b`, Pa.

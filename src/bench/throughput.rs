@@ -437,6 +437,48 @@ pub fn stored_peers() -> Vec<Row> {
     best
 }
 
+/// Scene name of the two one-thread runs at once ([`two_at_once`]).
+pub const TWO_AT_ONCE: &str = "settle_cylinder/two_at_once";
+
+/// Steps of the first of the fall that [`two_at_once`] runs.
+const CEILING_STEPS: u64 = 5000;
+
+/// What the machine gives two independent one-thread runs at once, as a
+/// speed-up over one alone: the bound of any two-thread figure measured at
+/// the same time, on a machine whose cores other tenants share. The first
+/// `steps` of the fall run alone, then twice at once (each on its own
+/// thread with a pool of one), then alone again; the speed-up is 2 × the
+/// geometric mean of the two lone times over the slower of the two at once.
+/// Returns it and the rows (peak RSS is the process's, not each run's).
+pub fn two_at_once(particles: &[[f64; 4]], steps: u64) -> Result<(f64, Vec<Row>)> {
+    let phases = [("falling", steps)];
+    let once = || run_ours(TWO_AT_ONCE, particles, &phases, 1, false, |_| {}).map(|(r, _)| r);
+    let mut before = once()?;
+    let both = std::thread::scope(|scope| {
+        let a = scope.spawn(once);
+        let b = once();
+        let a = a
+            .join()
+            .map_err(|_| Error::Failed("a run of two_at_once panicked".into()))?;
+        Ok::<_, Error>([a?, b?])
+    })?;
+    let mut after = once()?;
+    let lone = (before[0].wall_seconds * after[0].wall_seconds).sqrt();
+    let slower = both.iter().map(|r| r[0].wall_seconds).fold(0.0, f64::max);
+    let ceiling = 2.0 * lone / slower;
+    let n = before[0].n;
+    let mut together = Row::new(TWO_AT_ONCE, "granudem", n, 2, "falling", steps, slower);
+    together.particle_steps_per_s *= 2.0;
+    together.peak_rss = peak_rss();
+    together.note = format!(
+        "two one-thread runs at once, {:.3} s and {:.3} s: x{ceiling:.2} of one alone",
+        both[0][0].wall_seconds, both[1][0].wall_seconds
+    );
+    before[0].note = "one thread alone, before the two at once".into();
+    after[0].note = "one thread alone, after the two at once".into();
+    Ok((ceiling, vec![before.remove(0), together, after.remove(0)]))
+}
+
 /// Scene name of granudem's runs again after each peer (see [`fill_ratios`]).
 pub const BRACKET: &str = "settle_cylinder/bracket";
 
@@ -615,16 +657,22 @@ pub fn measure(quick: bool, work: &Path, log: impl Fn(&str), save: impl Fn(&[Row
         }
         if prints.len() > 1 {
             let same = prints.iter().all(|p| p.1 == prints[0].1);
+            log(&format!(
+                "granudem N = {n}: what the machine gives two one-thread runs at once"
+            ));
+            let (ceiling, at_once) = two_at_once(&particles, CEILING_STEPS)?;
             for r in rows
                 .iter_mut()
                 .filter(|r| r.code == "granudem" && r.n == n && r.threads > 1)
             {
                 r.note = format!(
-                    "{} to 1 thread after {} steps",
+                    "{} to 1 thread after {} steps; the machine gave two one-thread runs at once x{ceiling:.2} of one alone ({TWO_AT_ONCE} row)",
                     if same { "bit-identical" } else { "DIFFERENT" },
                     falling + settled
                 );
             }
+            rows.extend(at_once);
+            partial(&rows)?;
         }
         for &p in &peers {
             log(&format!("{} N = {n}, {falling} + {settled} steps", p.name()));
