@@ -1626,15 +1626,9 @@ impl WallSums {
     /// serial is a sweep over a short list; finding the touching contacts
     /// among the near-wall particles' slots ran on the parts' threads.
     fn add_to(&self, tally: &mut Tally, walls: &mut [crate::walls::Wall]) {
-        let t = &self.tally;
-        let c = &mut tally.counts;
-        c.static_ += t.counts.static_;
-        c.rolling += t.counts.rolling;
-        c.sliding += t.counts.sliding;
-        c.wall += t.counts.wall;
-        if t.worst.0 > tally.worst.0 {
-            tally.worst = t.worst;
-        }
+        // Counts and worst overlap as `Tally::then` merges them (the
+        // part's energy is zero: its energies are added below, in order).
+        *tally = tally.then(self.tally);
         for &(wi, energy, force, load) in &self.touching {
             tally.energy += energy;
             walls[wi].force -= force;

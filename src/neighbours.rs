@@ -519,6 +519,21 @@ mod tests {
         }
     }
 
+    /// Every pair i < j with gap below `skin`, by testing all of them.
+    fn brute_force(pos: &[Vec3], rad: &[f64], skin: f64) -> Vec<[u32; 2]> {
+        let n = pos.len();
+        let mut brute = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                let reach = rad[i] + rad[j] + skin;
+                if (pos[i] - pos[j]).norm_squared() < reach * reach {
+                    brute.push([i as u32, j as u32]);
+                }
+            }
+        }
+        brute
+    }
+
     #[test]
     fn cell_list_finds_exactly_the_brute_force_pairs() {
         let mut rng = SplitMix64::new(3);
@@ -531,15 +546,7 @@ mod tests {
         let mut list = VerletList::new(skin);
         list.rebuild(&pos, &rad);
         list.make_incidence(n);
-        let mut brute = Vec::new();
-        for i in 0..n {
-            for j in i + 1..n {
-                let reach = rad[i] + rad[j] + skin;
-                if (pos[i] - pos[j]).norm_squared() < reach * reach {
-                    brute.push([i as u32, j as u32]);
-                }
-            }
-        }
+        let brute = brute_force(&pos, &rad, skin);
         assert_eq!(list.pairs, brute);
         // Incidence covers every pair twice.
         let total: usize = (0..n).map(|a| list.incident(a).count()).sum();
@@ -563,15 +570,7 @@ mod tests {
             rad.push(r);
         }
         let n = pos.len();
-        let mut brute = Vec::new();
-        for i in 0..n {
-            for j in i + 1..n {
-                let reach = rad[i] + rad[j] + skin;
-                if (pos[i] - pos[j]).norm_squared() < reach * reach {
-                    brute.push([i as u32, j as u32]);
-                }
-            }
-        }
+        let brute = brute_force(&pos, &rad, skin);
         assert!(brute.len() > 2 * n, "a dense enough test: {} pairs", brute.len());
         let lattice = (n - 8) as u32..n as u32;
         assert!(
