@@ -437,46 +437,126 @@ pub fn stored_peers() -> Vec<Row> {
     best
 }
 
-/// Scene name of the two one-thread runs at once ([`two_at_once`]).
-pub const TWO_AT_ONCE: &str = "settle_cylinder/two_at_once";
+/// Scene name of the alternated runs of [`paired_threads`].
+pub const PAIRED: &str = "settle_cylinder/paired";
 
-/// Steps of the first of the fall that [`two_at_once`] runs.
-const CEILING_STEPS: u64 = 5000;
+/// Rounds of [`paired_threads`] and steps of each of its runs.
+const PAIRED_ROUNDS: usize = 6;
+const PAIRED_STEPS: u64 = 2000;
 
-/// What the machine gives two independent one-thread runs at once, as a
-/// speed-up over one alone: the bound of any two-thread figure measured at
-/// the same time, on a machine whose cores other tenants share. The first
-/// `steps` of the fall run alone, then twice at once (each on its own
-/// thread with a pool of one), then alone again; the speed-up is 2 × the
-/// geometric mean of the two lone times over the slower of the two at once.
-/// Returns it and the rows (peak RSS is the process's, not each run's).
-pub fn two_at_once(particles: &[[f64; 4]], steps: u64) -> Result<(f64, Vec<Row>)> {
-    let phases = [("falling", steps)];
-    let once = || run_ours(TWO_AT_ONCE, particles, &phases, 1, false, |_| {}).map(|(r, _)| r);
-    let mut before = once()?;
-    let both = std::thread::scope(|scope| {
-        let a = scope.spawn(once);
-        let b = once();
-        let a = a
-            .join()
-            .map_err(|_| Error::Failed("a run of two_at_once panicked".into()))?;
-        Ok::<_, Error>([a?, b?])
-    })?;
-    let mut after = once()?;
-    let lone = (before[0].wall_seconds * after[0].wall_seconds).sqrt();
-    let slower = both.iter().map(|r| r[0].wall_seconds).fold(0.0, f64::max);
-    let ceiling = 2.0 * lone / slower;
-    let n = before[0].n;
-    let mut together = Row::new(TWO_AT_ONCE, "granudem", n, 2, "falling", steps, slower);
-    together.particle_steps_per_s *= 2.0;
-    together.peak_rss = peak_rss();
-    together.note = format!(
-        "two one-thread runs at once, {:.3} s and {:.3} s: x{ceiling:.2} of one alone",
-        both[0][0].wall_seconds, both[1][0].wall_seconds
+/// The two-thread speed-up on the settled phase, measured so that the
+/// machine's drift cancels: one thread's and two threads' full runs are
+/// minutes apart, and this machine's speed can change twofold within
+/// minutes (other tenants share its cores). From one settled state
+/// (`world`), `rounds` rounds of three runs of `steps` steps each, in an
+/// order that rotates from round to round: one thread, two threads, and two
+/// one-thread runs at once (each on its own thread with a pool of one: what
+/// the machine gives two independent runs at that moment, the ceiling of
+/// any two-thread figure). Each round gives the speed-up t₁/t₂ and the
+/// ceiling 2 t₁/(the slower of the two at once); both are quoted as median
+/// and range over the rounds. Every run must end in the one-thread run's
+/// state, bit for bit.
+///
+/// Returns the rows: per kind of run its median wall time over the rounds
+/// (the two at once as their summed throughput), notes giving the figures.
+pub fn paired_threads(world: &World, rounds: usize, steps: u64) -> Result<Vec<Row>> {
+    let n = world.particles.len();
+    let run = |threads: usize| -> Result<(f64, u64)> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| Error::Failed(format!("thread pool: {e}")))?;
+        pool.install(|| {
+            let mut w = world.clone();
+            let mut stepper = Stepper::new();
+            stepper.forces.fused.full_results = false;
+            stepper.prime(&mut w)?;
+            let t = Instant::now();
+            for _ in 0..steps {
+                stepper.step(&mut w)?;
+            }
+            Ok((t.elapsed().as_secs_f64(), fingerprint(&w)))
+        })
+    };
+    let both = || {
+        std::thread::scope(|scope| {
+            let a = scope.spawn(|| run(1));
+            let b = run(1)?;
+            let a = a
+                .join()
+                .map_err(|_| Error::Failed("a run of paired_threads panicked".into()))??;
+            Ok::<_, Error>((a.0.max(b.0), [a.1, b.1]))
+        })
+    };
+    let (mut one, mut two, mut at_once) = (Vec::new(), Vec::new(), Vec::new());
+    let mut prints = Vec::new();
+    for round in 0..rounds {
+        for k in 0..3 {
+            match (round + k) % 3 {
+                0 => {
+                    let (s, p) = run(1)?;
+                    one.push(s);
+                    prints.push(p);
+                }
+                1 => {
+                    let (s, p) = run(2)?;
+                    two.push(s);
+                    prints.push(p);
+                }
+                _ => {
+                    let (s, p) = both()?;
+                    at_once.push(s);
+                    prints.extend(p);
+                }
+            }
+        }
+    }
+    if prints.iter().any(|p| *p != prints[0]) {
+        return Err(Error::Failed(format!(
+            "paired_threads: the runs from one state at N = {n} did not all end in the same state (fingerprints {prints:x?})"
+        )));
+    }
+    let speedup: Vec<f64> = one.iter().zip(&two).map(|(a, b)| a / b).collect();
+    let ceiling: Vec<f64> = one.iter().zip(&at_once).map(|(a, b)| 2.0 * a / b).collect();
+    let spread = |v: &[f64]| {
+        let (lo, hi) = (
+            v.iter().copied().fold(f64::INFINITY, f64::min),
+            v.iter().copied().fold(0.0, f64::max),
+        );
+        format!("x{:.2} (x{lo:.2}..x{hi:.2})", median(v))
+    };
+    let summary = format!(
+        "{rounds} rounds from one settled state: two threads {} of one thread; two one-thread runs at once {} of one alone; all runs bit-identical",
+        spread(&speedup),
+        spread(&ceiling)
     );
-    before[0].note = "one thread alone, before the two at once".into();
-    after[0].note = "one thread alone, after the two at once".into();
-    Ok((ceiling, vec![before.remove(0), together, after.remove(0)]))
+    let mut rows = Vec::new();
+    for (threads, walls, what) in [
+        (1, &one, "one thread"),
+        (2, &two, "two threads"),
+        (2, &at_once, "two one-thread runs at once, the slower"),
+    ] {
+        let mut r = Row::new(PAIRED, "granudem", n, threads, "settled", steps, median(walls));
+        if what.starts_with("two one-thread") {
+            r.particle_steps_per_s *= 2.0;
+        }
+        r.peak_rss = peak_rss();
+        r.note = format!("{what}, median wall of {rounds}: {summary}");
+        rows.push(r);
+    }
+    Ok(rows)
+}
+
+/// The median of a non-empty list.
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let m = s.len() / 2;
+    if s.len() % 2 == 1 {
+        s[m]
+    } else {
+        0.5 * (s[m - 1] + s[m])
+    }
 }
 
 /// Scene name of granudem's runs again after each peer (see [`fill_ratios`]).
@@ -648,30 +728,33 @@ pub fn measure(quick: bool, work: &Path, log: impl Fn(&str), save: impl Fn(&[Row
             phases.push(("settled", settled));
         }
         let mut prints = Vec::new();
+        let mut settled_world = None;
         for &t in threads {
             log(&format!("granudem N = {n}, {t} thread(s), {falling} + {settled} steps"));
             let (r, w) = run_ours("settle_cylinder", &particles, &phases, t, false, |_| {})?;
             prints.push((t, fingerprint(&w)));
+            settled_world.get_or_insert(w);
             rows.extend(r);
             partial(&rows)?;
         }
-        if prints.len() > 1 {
+        if let (true, Some(w)) = (prints.len() > 1, &settled_world) {
             let same = prints.iter().all(|p| p.1 == prints[0].1);
             log(&format!(
-                "granudem N = {n}: what the machine gives two one-thread runs at once"
+                "granudem N = {n}: one and two threads and two one-thread runs at once, in turn, {PAIRED_ROUNDS} rounds of {PAIRED_STEPS} settled steps"
             ));
-            let (ceiling, at_once) = two_at_once(&particles, CEILING_STEPS)?;
+            let paired = paired_threads(w, PAIRED_ROUNDS, PAIRED_STEPS)?;
             for r in rows
                 .iter_mut()
                 .filter(|r| r.code == "granudem" && r.n == n && r.threads > 1)
             {
                 r.note = format!(
-                    "{} to 1 thread after {} steps; the machine gave two one-thread runs at once x{ceiling:.2} of one alone ({TWO_AT_ONCE} row)",
+                    "{} to 1 thread after {} steps; the speed-up without the drift between runs minutes apart: {PAIRED} rows",
                     if same { "bit-identical" } else { "DIFFERENT" },
                     falling + settled
                 );
             }
-            rows.extend(at_once);
+            log(&paired[0].note);
+            rows.extend(paired);
             partial(&rows)?;
         }
         for &p in &peers {
@@ -864,6 +947,30 @@ fn run_reference_stage(particles: &[[f64; 4]], steps: u64) -> Result<(Vec<Row>, 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The alternated runs start from one state and end in one (the two-
+    /// thread pass runs from N = 2048), and the rows carry their medians:
+    /// the speed-up quoted is that of the walls in the rows.
+    #[test]
+    fn paired_runs_end_alike_and_quote_their_medians() {
+        let particles = positions(1, 10);
+        assert!(particles.len() > 2048, "N = {}", particles.len());
+        let mut w = world(&particles, 40, false).unwrap();
+        let mut stepper = Stepper::new();
+        for _ in 0..20 {
+            stepper.step(&mut w).unwrap();
+        }
+        let rows = paired_threads(&w, 3, 20).unwrap();
+        assert_eq!(rows.len(), 3);
+        assert_eq!(rows.iter().map(|r| r.threads).collect::<Vec<_>>(), [1, 2, 2]);
+        assert!(rows
+            .iter()
+            .all(|r| r.scene == PAIRED && r.steps == 20 && r.wall_seconds > 0.0));
+        let note = &rows[0].note;
+        assert!(note.contains("3 rounds") && note.contains("bit-identical"), "{note}");
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
+    }
 
     #[test]
     fn positions_are_the_peers_bit_for_bit() {
