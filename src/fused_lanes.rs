@@ -264,8 +264,12 @@ fn pair_trial(
     }
 }
 
-/// A batch of up to [`L`] touching pairs, structure of arrays.
+/// A batch of up to [`L`] touching pairs, structure of arrays; 64-byte
+/// aligned, and every row of eight numbers a multiple of 64 bytes from its
+/// start (`sticks` last), so that each 512-bit load or store of a row stays
+/// within one cache line.
 #[derive(Debug, Clone, Default)]
+#[repr(C, align(64))]
 pub(crate) struct Lanes {
     pub d: [[f64; L]; 3],
     pub ri: [f64; L],
@@ -284,11 +288,11 @@ pub(crate) struct Lanes {
     pub torque_i: [[f64; L]; 3],
     pub torque_j: [[f64; L]; 3],
     pub history: [[f64; L]; 3],
-    pub sticks: [bool; L],
     pub energy: [f64; L],
     /// Overlap h, m (its ratio to the smaller radius is taken only where
     /// it can be the largest so far: see `fused::Tally::overlap`).
     pub overlap: [f64; L],
+    pub sticks: [bool; L],
 }
 
 /// Lanes `m..` of every row take lane 0's value.
@@ -471,8 +475,9 @@ crate::simd::simd_versions! {
 
 /// A batch of up to [`L`] touching particle–wall contacts, structure of
 /// arrays: the wall's geometry is done (normal `n` from the wall to the
-/// particle, overlap `h`).
+/// particle, overlap `h`). Aligned as [`Lanes`].
 #[derive(Debug, Clone, Default)]
+#[repr(C, align(64))]
 pub(crate) struct WallLanes {
     pub n: [[f64; L]; 3],
     pub h: [f64; L],
@@ -490,8 +495,8 @@ pub(crate) struct WallLanes {
     pub history: [[f64; L]; 3],
     /// Normal force (elastic + damping), N.
     pub normal_load: [f64; L],
-    pub sticks: [bool; L],
     pub energy: [f64; L],
+    pub sticks: [bool; L],
 }
 
 impl WallLanes {

@@ -562,7 +562,11 @@ unsafe fn emit(
     for &e in &b.energy[..m] {
         tally.energy += e;
     }
-    let mut q = [[0.0; 4 * L]; 4];
+    // 64-byte aligned: each of `quads`' stores within one cache line.
+    #[repr(C, align(64))]
+    struct Quads([[f64; 4 * L]; 4]);
+    let mut q = Quads([[0.0; 4 * L]; 4]);
+    let q = &mut q.0;
     quads(&b.force, &mut q[0]);
     quads(&b.torque_i, &mut q[1]);
     quads(&b.torque_j, &mut q[2]);
