@@ -264,6 +264,12 @@ fn pair_trial(
     }
 }
 
+/// A value 64-byte aligned: a lane array on the stack that 256- or 512-bit
+/// stores fill, each within one cache line.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+pub(crate) struct Aligned<T>(pub T);
+
 /// A batch of up to [`L`] touching pairs, structure of arrays; 64-byte
 /// aligned, and every row of eight numbers a multiple of 64 bytes from its
 /// start (`sticks` last), so that each 512-bit load or store of a row stays

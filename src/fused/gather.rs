@@ -30,7 +30,7 @@ use std::arch::x86_64::*;
 
 use super::{lane_state, Cx, Sums, Tally};
 use crate::contact::ContactState;
-use crate::fused_lanes::{self, Lanes, L};
+use crate::fused_lanes::{self, Aligned, Lanes, L};
 use crate::particles::Vec3;
 
 /// Whether this CPU has what the pass uses (decided once).
@@ -370,7 +370,8 @@ unsafe fn compact<const FROM_NEAR: bool>(
         };
         let mut opened = (!touching & was & valid) as u32;
         if opened != 0 {
-            let mut ka = [0u32; L];
+            let mut ka = Aligned([0u32; L]);
+            let ka = &mut ka.0;
             _mm256_storeu_si256(ka.as_mut_ptr() as *mut __m256i, ks);
             while opened != 0 {
                 let q = ka[opened.trailing_zeros() as usize] as usize;
@@ -467,7 +468,8 @@ unsafe fn compute(
         put!(b.rj, load64!(found.rj));
         put!(b.mi, _mm512_i32gather_pd::<8>(iv, p.mass.as_ptr()));
         put!(b.mj, _mm512_i32gather_pd::<8>(jv, p.mass.as_ptr()));
-        let (mut ia, mut ja, mut ka) = ([0u32; L], [0u32; L], [0u32; L]);
+        let mut ijk = Aligned([[0u32; L]; 3]);
+        let [ia, ja, ka] = &mut ijk.0;
         _mm256_storeu_si256(ia.as_mut_ptr() as *mut __m256i, iv);
         _mm256_storeu_si256(ja.as_mut_ptr() as *mut __m256i, jv);
         _mm256_storeu_si256(ka.as_mut_ptr() as *mut __m256i, kv);
@@ -563,9 +565,7 @@ unsafe fn emit(
         tally.energy += e;
     }
     // 64-byte aligned: each of `quads`' stores within one cache line.
-    #[repr(C, align(64))]
-    struct Quads([[f64; 4 * L]; 4]);
-    let mut q = Quads([[0.0; 4 * L]; 4]);
+    let mut q = Aligned([[0.0; 4 * L]; 4]);
     let q = &mut q.0;
     quads(&b.force, &mut q[0]);
     quads(&b.torque_i, &mut q[1]);
