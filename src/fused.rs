@@ -879,8 +879,8 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     near_walls(s, world);
     let (pairs_fit, walls_fit) = gather_available(n, npairs, nw);
     let gather = s.gather && pairs_fit;
-    // (`near_builds` is reset whenever a pass does not list them.)
-    let use_list = gather && near_may_hold && !near_moved && s.near_builds == world.neighbours.builds;
+    // (`near_moved` is true whenever the neighbours were rebuilt.)
+    let use_list = gather && near_may_hold && !near_moved;
     let w: &World = world;
     let cx = Cx {
         world: w,

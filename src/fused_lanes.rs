@@ -264,8 +264,8 @@ fn pair_trial(
     }
 }
 
-/// A value 64-byte aligned: a lane array on the stack that 256- or 512-bit
-/// stores fill, each within one cache line.
+/// A value 64-byte aligned: a lane array on the stack that 512-bit stores
+/// fill, each within one cache line (`gather::emit`'s transposed results).
 #[derive(Debug, Clone, Copy, Default)]
 #[repr(C, align(64))]
 pub(crate) struct Aligned<T>(pub T);

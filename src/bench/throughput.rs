@@ -223,6 +223,23 @@ pub fn reset_peak_rss() {
     let _ = std::fs::write("/proc/self/clear_refs", "5");
 }
 
+/// A pool of `threads` threads for one benchmark run.
+fn pool(threads: usize) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::Failed(format!("thread pool: {e}")))
+}
+
+/// `steps` steps of `world`, timed (wall seconds).
+fn timed_steps(stepper: &mut Stepper, world: &mut World, steps: u64) -> Result<f64> {
+    let t = Instant::now();
+    for _ in 0..steps {
+        stepper.step(world)?;
+    }
+    Ok(t.elapsed().as_secs_f64())
+}
+
 /// granudem on the settle scene: `phases` = [(name, steps)], one after the
 /// other from the peers' initial positions. Runs in a pool of `threads`.
 /// Returns one row per phase and the final world.
@@ -236,11 +253,7 @@ pub fn run_ours(
 ) -> Result<(Vec<Row>, World)> {
     let total: u64 = phases.iter().map(|p| p.1).sum();
     let scene = scene_with(particles, total, ledger, edit)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| Error::Failed(format!("thread pool: {e}")))?;
-    pool.install(|| {
+    pool(threads)?.install(|| {
         reset_peak_rss();
         let mut world = scene.build()?.world;
         let mut stepper = Stepper::new();
@@ -250,11 +263,7 @@ pub fn run_ours(
         let mut rows = Vec::new();
         let n = world.particles.len();
         for &(name, steps) in phases.iter().filter(|p| p.1 > 0) {
-            let t = Instant::now();
-            for _ in 0..steps {
-                stepper.step(&mut world)?;
-            }
-            let wall = t.elapsed().as_secs_f64();
+            let wall = timed_steps(&mut stepper, &mut world, steps)?;
             let mut r = Row::new(scene_name, "granudem", n, threads, name, steps, wall);
             r.peak_rss = peak_rss();
             r.contacts_per_particle = stepper.forces.counts.total() as f64 / n as f64;
@@ -462,20 +471,13 @@ const PAIRED_STEPS: u64 = 2000;
 pub fn paired_threads(world: &World, rounds: usize, steps: u64) -> Result<Vec<Row>> {
     let n = world.particles.len();
     let run = |threads: usize| -> Result<(f64, u64)> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(|e| Error::Failed(format!("thread pool: {e}")))?;
-        pool.install(|| {
+        pool(threads)?.install(|| {
             let mut w = world.clone();
             let mut stepper = Stepper::new();
             stepper.forces.fused.full_results = false;
             stepper.prime(&mut w)?;
-            let t = Instant::now();
-            for _ in 0..steps {
-                stepper.step(&mut w)?;
-            }
-            Ok((t.elapsed().as_secs_f64(), fingerprint(&w)))
+            let wall = timed_steps(&mut stepper, &mut w, steps)?;
+            Ok((wall, fingerprint(&w)))
         })
     };
     let both = || {
@@ -913,30 +915,15 @@ fn p3_rows(quick: bool, log: &impl Fn(&str)) -> Result<Vec<Row>> {
 /// The settle scene with the fused stage switched off (reference stage).
 fn run_reference_stage(particles: &[[f64; 4]], steps: u64) -> Result<(Vec<Row>, World)> {
     let scene = scene(particles, steps, false)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .map_err(|e| Error::Failed(format!("thread pool: {e}")))?;
-    pool.install(|| {
+    pool(1)?.install(|| {
         reset_peak_rss();
         let mut world = scene.build()?.world;
         let mut stepper = Stepper::new();
         stepper.forces.fused.enabled = false;
         stepper.prime(&mut world)?;
-        let t = Instant::now();
-        for _ in 0..steps {
-            stepper.step(&mut world)?;
-        }
+        let wall = timed_steps(&mut stepper, &mut world, steps)?;
         let n = world.particles.len();
-        let mut r = Row::new(
-            "p3/reference_stage",
-            "granudem",
-            n,
-            1,
-            "falling",
-            steps,
-            t.elapsed().as_secs_f64(),
-        );
+        let mut r = Row::new("p3/reference_stage", "granudem", n, 1, "falling", steps, wall);
         r.peak_rss = peak_rss();
         r.contacts_per_particle = stepper.forces.counts.total() as f64 / n as f64;
         r.neighbours_per_particle = world.neighbours.pairs.len() as f64 / n as f64;

@@ -370,8 +370,7 @@ unsafe fn compact<const FROM_NEAR: bool>(
         };
         let mut opened = (!touching & was & valid) as u32;
         if opened != 0 {
-            let mut ka = Aligned([0u32; L]);
-            let ka = &mut ka.0;
+            let mut ka = [0u32; L];
             _mm256_storeu_si256(ka.as_mut_ptr() as *mut __m256i, ks);
             while opened != 0 {
                 let q = ka[opened.trailing_zeros() as usize] as usize;
@@ -468,8 +467,7 @@ unsafe fn compute(
         put!(b.rj, load64!(found.rj));
         put!(b.mi, _mm512_i32gather_pd::<8>(iv, p.mass.as_ptr()));
         put!(b.mj, _mm512_i32gather_pd::<8>(jv, p.mass.as_ptr()));
-        let mut ijk = Aligned([[0u32; L]; 3]);
-        let [ia, ja, ka] = &mut ijk.0;
+        let (mut ia, mut ja, mut ka) = ([0u32; L], [0u32; L], [0u32; L]);
         _mm256_storeu_si256(ia.as_mut_ptr() as *mut __m256i, iv);
         _mm256_storeu_si256(ja.as_mut_ptr() as *mut __m256i, jv);
         _mm256_storeu_si256(ka.as_mut_ptr() as *mut __m256i, kv);

@@ -27,7 +27,7 @@ use std::arch::x86_64::*;
 use super::gather::{first, gather3, Found, CHUNK};
 use super::{Cx, WallSlot};
 use crate::contact::ContactState;
-use crate::fused_lanes::{self, Aligned, WallLanes, L};
+use crate::fused_lanes::{self, WallLanes, L};
 use crate::particles::Vec3;
 use crate::walls::WallShape;
 
@@ -299,8 +299,7 @@ unsafe fn compute(
         put!(b.h, h);
         put!(b.r, r);
         put!(b.m, _mm512_i32gather_pd::<8>(iv, p.mass.as_ptr()));
-        let (mut ic, mut ratio) = (Aligned([[0u32; L]; 2]), Aligned([0.0; L]));
-        let ([ia, ca], ratio) = (&mut ic.0, &mut ratio.0);
+        let (mut ia, mut ca, mut ratio) = ([0u32; L], [0u32; L], [0.0; L]);
         _mm256_storeu_si256(ia.as_mut_ptr() as *mut __m256i, iv);
         _mm256_storeu_si256(ca.as_mut_ptr() as *mut __m256i, cv);
         _mm512_storeu_pd(ratio.as_mut_ptr(), _mm512_div_pd(h, r));
