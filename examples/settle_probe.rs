@@ -42,13 +42,13 @@ fn main() {
     let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
     let t = std::time::Instant::now();
     pool.install(|| {
-        for _ in 0..steps {
-            if stage_only {
+        if stage_only {
+            for _ in 0..steps {
                 let dt = w.dt;
                 st.forces.evaluate(&mut w, dt).unwrap();
-            } else {
-                st.step(&mut w).unwrap();
             }
+        } else {
+            st.steps(&mut w, steps).unwrap();
         }
     });
     let s = t.elapsed().as_secs_f64();

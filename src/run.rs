@@ -72,9 +72,7 @@ pub fn run_scene(scene: &Scene, progress: bool) -> Result<RunOutcome> {
     let mut done = 0u64;
     while done < steps {
         let chunk = every.min(steps - done);
-        for _ in 0..chunk {
-            stepper.step(&mut world)?;
-        }
+        stepper.steps(&mut world, chunk)?;
         done += chunk;
         if let Some(b) = &bar {
             b.set_position(done);

@@ -59,6 +59,34 @@ impl Stepper {
         Ok(())
     }
 
+    /// Advances the world by `count` steps of `world.dt`: the same bits and
+    /// the same checks as `count` calls of [`Stepper::step`], in fewer passes
+    /// over the particles where the integrator allows (velocity Verlet
+    /// without the ledger: [`verlet::steps`]). For runs that do nothing to
+    /// the world between the steps.
+    pub fn steps(&mut self, world: &mut World, count: u64) -> Result<()> {
+        if !self.primed {
+            self.prime(world)?;
+        }
+        if world.integrator != Integrator::Verlet || world.ledger_enabled {
+            for _ in 0..count {
+                self.step(world)?;
+            }
+            return Ok(());
+        }
+        let mut left = count;
+        while left > 0 {
+            // Up to the next check, which needs the whole step's velocities.
+            let run = left.min(CHECK_EVERY - world.step % CHECK_EVERY);
+            verlet::steps(world, &mut self.forces, run)?;
+            left -= run;
+            if world.step % CHECK_EVERY == 0 {
+                self.check(world)?;
+            }
+        }
+        Ok(())
+    }
+
     /// §S: stop on non-finite state, energy growth beyond the ledger, or a
     /// particle that left its container.
     pub fn check(&self, world: &World) -> Result<()> {
@@ -96,5 +124,59 @@ impl Stepper {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::throughput;
+    use crate::particles::Vec3;
+
+    fn bits(v: &[Vec3]) -> Vec<[u64; 3]> {
+        v.iter()
+            .map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
+            .collect()
+    }
+
+    /// `steps` in uneven runs, across the stability checks, gives the bits
+    /// of as many calls of `step`: positions, velocities, spins,
+    /// orientations, forces, the step count and the time; with the ledger
+    /// on (one step at a time) as well. From a bed whose layers have met.
+    #[test]
+    fn runs_of_steps_equal_steps_one_at_a_time() {
+        let particles = throughput::positions(3, 3);
+        for ledger in [false, true] {
+            let mut one = throughput::world(&particles, 2140, ledger).unwrap();
+            one.track_orientation = true;
+            let mut s1 = Stepper::new();
+            for _ in 0..2000 {
+                s1.step(&mut one).unwrap();
+            }
+            assert!(s1.forces.counts.total() > particles.len(), "the layers have met");
+            let mut runs = one.clone();
+            let mut s2 = s1.clone();
+            for _ in 0..140 {
+                s1.step(&mut one).unwrap();
+            }
+            for count in [7, 43, 1, 0, 49, 40] {
+                s2.steps(&mut runs, count).unwrap();
+            }
+            let (a, b) = (&one.particles, &runs.particles);
+            assert!(s1.forces.has_torque, "the test's bed has friction torques");
+            assert_eq!(bits(&a.position), bits(&b.position), "positions, ledger {ledger}");
+            assert_eq!(bits(&a.velocity), bits(&b.velocity), "velocities, ledger {ledger}");
+            assert_eq!(bits(&a.angular_velocity), bits(&b.angular_velocity), "spins");
+            assert_eq!(bits(&a.force), bits(&b.force), "forces");
+            let q = |p: &crate::particles::Particles| -> Vec<[u64; 4]> {
+                p.orientation
+                    .iter()
+                    .map(|q| q.coords.map(f64::to_bits).into())
+                    .collect()
+            };
+            assert_eq!(q(a), q(b), "orientations");
+            assert_eq!((one.step, one.time.to_bits()), (runs.step, runs.time.to_bits()));
+            assert_eq!(one.step, 2140);
+        }
     }
 }

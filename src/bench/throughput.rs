@@ -234,9 +234,7 @@ fn pool(threads: usize) -> Result<rayon::ThreadPool> {
 /// `steps` steps of `world`, timed (wall seconds).
 fn timed_steps(stepper: &mut Stepper, world: &mut World, steps: u64) -> Result<f64> {
     let t = Instant::now();
-    for _ in 0..steps {
-        stepper.step(world)?;
-    }
+    stepper.steps(world, steps)?;
     Ok(t.elapsed().as_secs_f64())
 }
 

@@ -74,9 +74,9 @@ pub fn kick(world: &mut World, forces: &Forces, tau: f64) {
         return;
     }
     let chunk = |v: &mut [Vec3], w: &mut [Vec3], f: &[Vec3], t: &[Vec3], m: &[f64], i: &[f64]| {
-        kick_simd(flat_mut(v), flat(f), m, tau);
+        kick_simd(flat_mut(v), flat(f), m, [tau]);
         if rotate {
-            kick_simd(flat_mut(w), flat(t), i, tau);
+            kick_simd(flat_mut(w), flat(t), i, [tau]);
         }
     };
     if p.len() >= PARALLEL_MIN && rayon::current_num_threads() > 1 {
@@ -106,15 +106,28 @@ pub fn kick(world: &mut World, forces: &Forces, tau: f64) {
 /// on each body as the two calls, hence the same bits. With the ledger on,
 /// the two calls.
 pub fn kick_drift(world: &mut World, forces: &mut Forces, tau_kick: f64, tau_drift: f64) {
+    kicks_drift(world, forces, [tau_kick], tau_drift);
+}
+
+/// [`kick`] by `taus[0]`, then by `taus[1]`, … with the same forces, then
+/// [`drift`] by `tau_drift`, in one sweep over the bodies, a block at a
+/// time: the same operations on each body as the calls one after the other,
+/// hence the same bits. Velocity Verlet's closing half-kick of one step and
+/// the next step's first half-kick use the same forces, so a run of steps
+/// needs one sweep between two force evaluations instead of two
+/// ([`verlet::steps`]). With the ledger on, the calls one after the other.
+pub fn kicks_drift<const K: usize>(world: &mut World, forces: &mut Forces, taus: [f64; K], tau_drift: f64) {
     if world.ledger_enabled {
-        kick(world, forces, tau_kick);
+        for tau in taus {
+            kick(world, forces, tau);
+        }
         drift(world, forces, tau_drift);
         return;
     }
     forces.drifted += tau_drift;
     let torque = forces.has_torque;
     let p = &mut world.particles;
-    // As in `drift`, with the angular velocities after the kick.
+    // As in `drift`, with the angular velocities after the kicks.
     let turn = world.track_orientation && (torque || p.angular_velocity.iter().any(|w| *w != Vec3::zeros()));
     /// Bodies a block (their velocities: 6 kB).
     const BLOCK: usize = 256;
@@ -124,9 +137,9 @@ pub fn kick_drift(world: &mut World, forces: &mut Forces, tau_kick: f64, tau_dri
                  w: &mut [Vec3],
                  (f, t): (&[Vec3], &[Vec3]),
                  (m, i): (&[f64], &[f64])| {
-        kick_simd(flat_mut(v), flat(f), m, tau_kick);
+        kick_simd(flat_mut(v), flat(f), m, taus);
         if torque {
-            kick_simd(flat_mut(w), flat(t), i, tau_kick);
+            kick_simd(flat_mut(w), flat(t), i, taus);
         }
         drift_simd(flat_mut(x), flat(v), tau_drift);
         if turn {
@@ -164,26 +177,29 @@ pub fn kick_drift(world: &mut World, forces: &mut Forces, tau_kick: f64, tau_dri
 
 /// u += a (τ/m) for each body (u, a: three numbers a body; m: one), as
 /// nalgebra's `u += a * (τ / m)` evaluates it: the quotient once a body,
-/// then the product and the sum of each component. Eight bodies at a time
-/// with AVX-512 where the CPU has it (the same IEEE operations: the same
-/// bits, unit test below), one at a time elsewhere.
-fn kick_simd(u: &mut [f64], a: &[f64], m: &[f64], tau: f64) {
+/// then the product and the sum of each component; once for each τ of
+/// `taus`, in order. Eight bodies at a time with AVX-512 where the CPU has
+/// it (the same IEEE operations: the same bits, unit test below), one at a
+/// time elsewhere.
+fn kick_simd<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus: [f64; K]) {
     assert!(u.len() == 3 * m.len() && a.len() == u.len(), "three numbers a body");
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
     if crate::simd::width() == 2 {
         // SAFETY: the CPU has AVX-512 F; the lengths were checked.
-        done = unsafe { kick_avx512(u, a, m, tau) };
+        done = unsafe { kick_avx512(u, a, m, taus) };
     }
-    kick_scalar(&mut u[3 * done..], &a[3 * done..], &m[done..], tau);
+    kick_scalar(&mut u[3 * done..], &a[3 * done..], &m[done..], taus);
 }
 
 /// [`kick_simd`] one body at a time.
-fn kick_scalar(u: &mut [f64], a: &[f64], m: &[f64], tau: f64) {
+fn kick_scalar<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus: [f64; K]) {
     for ((u, a), m) in u.chunks_exact_mut(3).zip(a.chunks_exact(3)).zip(m) {
-        let s = tau / m;
-        for e in 0..3 {
-            u[e] += a[e] * s;
+        for tau in taus {
+            let s = tau / m;
+            for e in 0..3 {
+                u[e] += a[e] * s;
+            }
         }
     }
 }
@@ -195,7 +211,7 @@ fn kick_scalar(u: &mut [f64], a: &[f64], m: &[f64], tau: f64) {
 /// The CPU has AVX-512 F; `u` and `a` have three numbers for each of `m`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn kick_avx512(u: &mut [f64], a: &[f64], m: &[f64], tau: f64) -> usize {
+unsafe fn kick_avx512<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus: [f64; K]) -> usize {
     use std::arch::x86_64::*;
     let blocks = m.len() / 8;
     // Each body's quotient, spread over its three components.
@@ -204,14 +220,17 @@ unsafe fn kick_avx512(u: &mut [f64], a: &[f64], m: &[f64], tau: f64) -> usize {
         _mm512_setr_epi64(2, 3, 3, 3, 4, 4, 4, 5),
         _mm512_setr_epi64(5, 5, 6, 6, 6, 7, 7, 7),
     ];
-    let t = _mm512_set1_pd(tau);
     let (up, ap, mp) = (u.as_mut_ptr(), a.as_ptr(), m.as_ptr());
     for b in 0..blocks {
-        let s = _mm512_div_pd(t, _mm512_loadu_pd(mp.add(8 * b)));
+        let mass = _mm512_loadu_pd(mp.add(8 * b));
+        let s = taus.map(|tau| _mm512_div_pd(_mm512_set1_pd(tau), mass));
         for (c, idx) in spread.iter().enumerate() {
             let e = 24 * b + 8 * c;
-            let q = _mm512_permutexvar_pd(*idx, s);
-            let x = _mm512_add_pd(_mm512_loadu_pd(up.add(e)), _mm512_mul_pd(_mm512_loadu_pd(ap.add(e)), q));
+            let a = _mm512_loadu_pd(ap.add(e));
+            let mut x = _mm512_loadu_pd(up.add(e));
+            for s in &s {
+                x = _mm512_add_pd(x, _mm512_mul_pd(a, _mm512_permutexvar_pd(*idx, *s)));
+            }
             _mm512_storeu_pd(up.add(e), x);
         }
     }
@@ -286,15 +305,45 @@ mod tests {
         let tau = 0.5e-5;
         let expected: Vec<Vec3> = u0.iter().zip(&a).zip(&m).map(|((u, a), m)| u + a * (tau / m)).collect();
         let mut u = u0.clone();
-        kick_simd(flat_mut(&mut u), flat(&a), &m, tau);
+        kick_simd(flat_mut(&mut u), flat(&a), &m, [tau]);
         let mut s = u0.clone();
-        kick_scalar(flat_mut(&mut s), flat(&a), &m, tau);
+        kick_scalar(flat_mut(&mut s), flat(&a), &m, [tau]);
         for b in 0..n {
             for e in 0..3 {
                 assert_eq!(u[b][e].to_bits(), expected[b][e].to_bits(), "kick, body {b}");
                 assert_eq!(s[b][e].to_bits(), expected[b][e].to_bits(), "scalar kick, body {b}");
             }
         }
+        // Two kicks in one call: the two calls' bits (and not those of one
+        // kick by their sum, which rounds differently).
+        let taus = [tau, 0.7 * tau];
+        let mut twice = u0.clone();
+        kick_simd(flat_mut(&mut twice), flat(&a), &m, taus);
+        let mut scalar_twice = u0.clone();
+        kick_scalar(flat_mut(&mut scalar_twice), flat(&a), &m, taus);
+        let mut apart = u0.clone();
+        for t in taus {
+            kick_simd(flat_mut(&mut apart), flat(&a), &m, [t]);
+        }
+        let mut differs_from_sum = false;
+        for b in 0..n {
+            let summed = u0[b] + a[b] * ((taus[0] + taus[1]) / m[b]);
+            for e in 0..3 {
+                let expected = (u0[b][e] + a[b][e] * (taus[0] / m[b])) + a[b][e] * (taus[1] / m[b]);
+                assert_eq!(twice[b][e].to_bits(), expected.to_bits(), "two kicks, body {b}");
+                assert_eq!(
+                    scalar_twice[b][e].to_bits(),
+                    expected.to_bits(),
+                    "scalar two kicks, body {b}"
+                );
+                assert_eq!(apart[b][e].to_bits(), expected.to_bits(), "kicks apart, body {b}");
+                differs_from_sum |= summed[e].to_bits() != expected.to_bits();
+            }
+        }
+        assert!(
+            differs_from_sum,
+            "the test's data tell two kicks from one kick by their sum"
+        );
         let moved: Vec<Vec3> = u0.iter().zip(&a).map(|(x, v)| x + v * tau).collect();
         for version in drift_versions::all() {
             let mut x = u0.clone();
