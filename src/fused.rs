@@ -118,12 +118,17 @@ pub struct Scratch {
     wall_near_any: Vec<u32>,
     /// Neighbour builds `wall_near` was made for.
     wall_near_builds: u64,
-    /// Positions when the AVX-512 pass last listed the near candidates
-    /// (`gather::pass`), the neighbour build and the margin it listed them
-    /// for.
+    /// The portable pass's near candidates (first half, second half; the
+    /// AVX-512 pass keeps its own in `found`, `found_b`).
+    near_a: NearList,
+    near_b: NearList,
+    /// Positions when a pair pass last listed the near candidates
+    /// (`gather::pass`, [`rows_pass`]), the neighbour build and the margin
+    /// it listed them for, and whether the AVX-512 pass listed them.
     near_ref: Vec<Vec3>,
     near_builds: u64,
     near_margin: f64,
+    near_by_gather: bool,
     /// Law constants of each ordered pair of materials, row-major.
     laws: Vec<PairLaw>,
     /// The law and material count `laws` was made for.
@@ -153,9 +158,12 @@ impl Default for Scratch {
             wall_near_shape: Vec::new(),
             wall_near_any: Vec::new(),
             wall_near_builds: u64::MAX,
+            near_a: NearList::default(),
+            near_b: NearList::default(),
             near_ref: Vec::new(),
             near_builds: u64::MAX,
             near_margin: 0.0,
+            near_by_gather: false,
             laws: Vec::new(),
             laws_for: None,
         }
@@ -317,7 +325,7 @@ struct Cx<'a> {
     gather: bool,
     /// Take the AVX-512 walls' pass (the same, and its indices fit).
     gather_walls: bool,
-    /// The AVX-512 pair pass's near lists.
+    /// The pair passes' near lists.
     near: NearLists,
     /// Per wall: the particles that can touch it ([`near_walls`]).
     wall_near: &'a [Vec<u32>],
@@ -325,7 +333,8 @@ struct Cx<'a> {
     wall_near_any: &'a [u32],
 }
 
-/// Which candidates the AVX-512 pair pass tests (see `gather::pass`).
+/// Which candidates the pair passes test (see `gather::pass`,
+/// [`rows_pass`]).
 #[derive(Debug, Clone, Copy)]
 struct NearLists {
     /// Only the near ones listed by the last pass over all of them (still
@@ -343,6 +352,18 @@ struct NearLists {
 /// 0.963 settled and 0.998 falling; 0.02 then 0.990 and 1.029 of 0.05's;
 /// 0.25 took 1.012 settled and 1.008 falling of 0.1's.
 const NEAR_MARGIN: f64 = 0.05;
+
+/// The portable pair pass's near candidates of one part (see
+/// [`rows_pass`]): `len` of them in pair order, each its pair (i, j), its
+/// index in the part's pairs, and 1 where it touched at the last
+/// evaluation (its contact state is then not open).
+#[derive(Debug, Clone, Default)]
+struct NearList {
+    pairs: Vec<[u32; 2]>,
+    k: Vec<u32>,
+    was: Vec<u8>,
+    len: usize,
+}
 
 /// What one touching contact produced (the compiler drops what a caller
 /// does not read).
@@ -581,6 +602,61 @@ impl Cx<'_> {
             }
         }
         // An open pair's history is zero.
+        for q in 0..opened {
+            let k = out[out.len() - 1 - q] as usize;
+            ps[k] = ContactState::Open;
+            ph[k] = [Vec3::zeros(); 2];
+        }
+        m
+    }
+
+    /// [`Cx::touching_of_row`] without records, also listing the row's near
+    /// candidates (gap below `self.near.margin`: |d|² < (R_i + R_j +
+    /// margin)², so every touching one is near) at the end of `near`, with
+    /// whether each touched.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn touching_of_row_listed(
+        &self,
+        i: usize,
+        k0: usize,
+        k1: usize,
+        pairs: &[[u32; 2]],
+        ps: &mut [ContactState],
+        ph: &mut [[Vec3; 2]],
+        out: &mut [u32],
+        near: &mut NearList,
+    ) -> usize {
+        let p = &self.p;
+        let (xi, ri) = (at!(p.position, i), at!(p.radius, i));
+        let margin = self.near.margin;
+        let (mut m, mut opened, mut nl) = (0, 0, near.len);
+        assert!(k1 <= pairs.len() && pairs.len() <= near.k.len());
+        assert!(near.pairs.len() == near.k.len() && near.was.len() == near.k.len());
+        for k in k0..k1 {
+            let j = at!(pairs, k)[1] as usize;
+            let d = xi - at!(p.position, j);
+            let reach = ri + at!(p.radius, j);
+            let d2 = d.norm_squared();
+            let touching = d2 < reach * reach;
+            let wide = reach + margin;
+            let was = at!(ps, k) != ContactState::Open;
+            // SAFETY: `out` has room for the longest row (see `evaluate_with`),
+            // and m + opened never exceeds the row's length; `near` has room
+            // for every candidate of the part (asserted), and nl counts at
+            // most the candidates before k.
+            unsafe {
+                *out.get_unchecked_mut(m) = k as u32;
+                *out.get_unchecked_mut(out.len() - 1 - opened) = k as u32;
+                *near.pairs.get_unchecked_mut(nl) = [i as u32, j as u32];
+                *near.k.get_unchecked_mut(nl) = k as u32;
+                *near.was.get_unchecked_mut(nl) = touching as u8;
+            }
+            m += touching as usize;
+            opened += (!touching & was) as usize;
+            nl += (d2 < wide * wide) as usize;
+        }
+        near.len = nl;
         for q in 0..opened {
             let k = out[out.len() - 1 - q] as usize;
             ps[k] = ContactState::Open;
@@ -879,8 +955,9 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     near_walls(s, world);
     let (pairs_fit, walls_fit) = gather_available(n, npairs, nw);
     let gather = s.gather && pairs_fit;
-    // (`near_moved` is true whenever the neighbours were rebuilt.)
-    let use_list = gather && near_may_hold && !near_moved;
+    // (`near_moved` is true whenever the neighbours were rebuilt.) Each
+    // pass reads only the lists it made.
+    let use_list = near_may_hold && !near_moved && s.near_by_gather == gather;
     let w: &World = world;
     let cx = Cx {
         world: w,
@@ -943,6 +1020,8 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
             touching_b: &mut s.touching_b,
             found: &mut s.found,
             found_b: &mut s.found_b,
+            near_a: &mut s.near_a,
+            near_b: &mut s.near_b,
             ps: &mut ps,
             ph: &mut ph,
             ws: &mut ws,
@@ -955,7 +1034,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         },
         parallel,
     );
-    if !gather || FULL {
+    if FULL {
         // The lists' record of which candidates touched is now stale.
         s.near_builds = u64::MAX;
     } else if !use_list {
@@ -964,6 +1043,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         s.near_ref.extend_from_slice(&w.particles.position);
         s.near_builds = w.neighbours.builds;
         s.near_margin = margin;
+        s.near_by_gather = gather;
     }
 
     forces.wall_mech.clear();
@@ -998,6 +1078,8 @@ struct PassOut<'a> {
     touching_b: &'a mut [u32],
     found: &'a mut Found,
     found_b: &'a mut Found,
+    near_a: &'a mut NearList,
+    near_b: &'a mut NearList,
     ps: &'a mut [ContactState],
     ph: &'a mut [[Vec3; 2]],
     ws: &'a mut [ContactState],
@@ -1126,7 +1208,8 @@ impl Batch {
             return;
         }
         self.lanes.pad(m);
-        self.lanes.run(&cx.pairs);
+        // Inlined: [`rows_pass`] compiles it at the CPU's width.
+        fused_lanes::run_lanes(&mut self.lanes, &cx.pairs);
         emit(cx, &self.lanes, m, &self.k, &self.i, &self.j, tally, ps, ph, sums);
         self.m = 0;
     }
@@ -1336,6 +1419,8 @@ crate::simd::simd_versions! {
 /// Pass 1 over rows `i0..i1`: each touching pair's contribution, in pair
 /// order, to `sums`; its state and history into `ps`, `ph`
 /// (indexed from the rows' first pair `kb`, as `rec`). Returns the tally.
+/// With `FULL` one pair at a time with its record; otherwise the AVX-512
+/// pass where it runs, else [`rows_pass`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn pairs_pass<const FULL: bool>(
@@ -1349,22 +1434,26 @@ fn pairs_pass<const FULL: bool>(
     rec: &mut [ContactResult],
     touching: &mut [u32],
     found: &mut Found,
+    near: &mut NearList,
     sums: &mut Sums,
 ) -> Tally {
-    let pairs = &cx.world.neighbours.pairs[kb..];
+    let pairs = &cx.world.neighbours.pairs[kb..row[i1] as usize];
     let radius = cx.p.radius;
     let mut tally = Tally::new();
-    let mut batch = Batch::new();
-    #[cfg(target_arch = "x86_64")]
-    if !FULL && cx.gather {
-        let half = &pairs[..row[i1] as usize - kb];
-        // SAFETY: `cx.gather` holds only where the CPU has the features and
-        // the indices fit (see `evaluate_with`); pair indices were checked
-        // (`check_pairs`), `ps`, `ph` have one entry a pair of the rows, and
-        // `found` was made for the pass.
-        unsafe {
-            gather::pass(cx, half, ps, ph, found, &mut tally, sums);
+    if !FULL {
+        #[cfg(target_arch = "x86_64")]
+        if cx.gather {
+            // SAFETY: `cx.gather` holds only where the CPU has the features and
+            // the indices fit (see `evaluate_with`); pair indices were checked
+            // (`check_pairs`), `ps`, `ph` have one entry a pair of the rows, and
+            // `found` was made for the pass.
+            unsafe {
+                gather::pass(cx, pairs, ps, ph, found, &mut tally, sums);
+            }
+            return tally;
         }
+        let _ = &found;
+        rows_pass(cx, i0, i1, row, kb, pairs, ps, ph, touching, near, &mut tally, sums);
         return tally;
     }
     for i in i0..i1 {
@@ -1374,24 +1463,117 @@ fn pairs_pass<const FULL: bool>(
         for q in 0..m {
             let k = at!(touching, q) as usize;
             let j = at!(pairs, k)[1] as usize;
-            if FULL {
-                // One at a time, with the full record (same bits as a lane).
-                let c = cx.pair(i, j, xi - at!(cx.p.position, j), &ph[k][0]);
-                let sl = pair_slot(&c, i, at!(radius, i), at!(radius, j), &mut tally);
-                sums.add(i, j, &sl);
-                ps[k] = c.state;
-                ph[k] = [c.history, Vec3::zeros()];
-                rec[k] = c.record();
-            } else {
+            // One at a time, with the full record (same bits as a lane).
+            let c = cx.pair(i, j, xi - at!(cx.p.position, j), &ph[k][0]);
+            let sl = pair_slot(&c, i, at!(radius, i), at!(radius, j), &mut tally);
+            sums.add(i, j, &sl);
+            ps[k] = c.state;
+            ph[k] = [c.history, Vec3::zeros()];
+            rec[k] = c.record();
+        }
+    }
+    tally
+}
+
+/// The portable pair pass over rows `i0..i1` (their candidates `pairs`,
+/// indexed from the rows' first pair `kb`): the touching pairs gathered
+/// into batches of [`fused_lanes::L`] lanes ([`Batch`]), computed and
+/// handed on in pair order.
+///
+/// The candidates tested are those of each row in turn, or, with
+/// `cx.near.use_list`, only the part's near candidates that the last pass
+/// over the rows listed in `near` (gap below `cx.near.margin`, as
+/// `gather::pass` lists its own): a pair not listed cannot touch while no
+/// particle has moved half the margin since (checked by the caller), and
+/// its state is open (that pass reset it), so both find the same touching
+/// pairs in the same order: the same bits. In the settled bed nearly every
+/// listed candidate touches, so the list's test is a branch that predicts.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn rows_lanes(
+    cx: &Cx,
+    i0: usize,
+    i1: usize,
+    row: &[u32],
+    kb: usize,
+    pairs: &[[u32; 2]],
+    ps: &mut [ContactState],
+    ph: &mut [[Vec3; 2]],
+    touching: &mut [u32],
+    near: &mut NearList,
+    tally: &mut Tally,
+    sums: &mut Sums,
+) {
+    let p = &cx.p;
+    let mut batch = Batch::new();
+    if cx.near.use_list {
+        let NearList {
+            pairs: np,
+            k: nk,
+            was,
+            len,
+        } = near;
+        for ((&[i, j], &k), was) in np.iter().zip(&*nk).zip(was.iter_mut()).take(*len) {
+            let (i, j, k) = (i as usize, j as usize, k as usize);
+            let xi = at!(p.position, i);
+            let d = xi - at!(p.position, j);
+            let reach = at!(p.radius, i) + at!(p.radius, j);
+            let touches = d.norm_squared() < reach * reach;
+            if touches {
                 batch.push(cx, k, i, j, xi, &ph[k][0]);
                 if batch.m == fused_lanes::L {
-                    batch.flush(cx, &mut tally, ps, ph, sums);
+                    batch.flush(cx, tally, ps, ph, sums);
+                }
+            } else if *was != 0 {
+                // Opened since the last evaluation: an open pair's history
+                // is zero.
+                ps[k] = ContactState::Open;
+                ph[k] = [Vec3::zeros(); 2];
+            }
+            *was = touches as u8;
+        }
+    } else {
+        // Room for every candidate of the part.
+        if near.k.len() < pairs.len() {
+            near.pairs.resize(pairs.len(), [0; 2]);
+            near.k.resize(pairs.len(), 0);
+            near.was.resize(pairs.len(), 0);
+        }
+        near.len = 0;
+        for i in i0..i1 {
+            let (k0, k1) = (row[i] as usize - kb, row[i + 1] as usize - kb);
+            let m = cx.touching_of_row_listed(i, k0, k1, pairs, ps, ph, touching, near);
+            let xi = at!(p.position, i);
+            for q in 0..m {
+                let k = at!(touching, q) as usize;
+                let j = at!(pairs, k)[1] as usize;
+                batch.push(cx, k, i, j, xi, &ph[k][0]);
+                if batch.m == fused_lanes::L {
+                    batch.flush(cx, tally, ps, ph, sums);
                 }
             }
         }
     }
-    batch.flush(cx, &mut tally, ps, ph, sums);
-    tally
+    batch.flush(cx, tally, ps, ph, sums);
+}
+
+crate::simd::simd_versions! {
+    /// [`rows_lanes`] compiled for the CPU's widest SIMD width, the lanes'
+    /// law inlined into it (as the walls' [`walls_pass`]).
+    fn rows_pass, rows_versions(
+        cx: &Cx,
+        i0: usize,
+        i1: usize,
+        row: &[u32],
+        kb: usize,
+        pairs: &[[u32; 2]],
+        ps: &mut [ContactState],
+        ph: &mut [[Vec3; 2]],
+        touching: &mut [u32],
+        near: &mut NearList,
+        tally: &mut Tally,
+        sums: &mut Sums,
+    ) = rows_lanes;
 }
 
 /// The passes, on one thread or two with the same bits. The rows are cut
@@ -1447,6 +1629,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
     };
     let (touch_a, touch_b) = (&mut *o.touching, &mut *o.touching_b);
     let (found_a, found_b) = (&mut *o.found, &mut *o.found_b);
+    let (near_a, near_b) = (&mut *o.near_a, &mut *o.near_b);
     let (ws_a, ws_b) = o.ws[..n * nw].split_at_mut(half * nw);
     let (wh_a, wh_b) = o.wh[..n * nw].split_at_mut(half * nw);
     let (wsl_a, wsl_b) = o.wall[..n * nw].split_at_mut(half * nw);
@@ -1543,6 +1726,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
                 rec_a,
                 touch_a,
                 found_a,
+                near_a,
                 &mut Sums {
                     force: fa,
                     torque: ta,
@@ -1568,6 +1752,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
             rec_b,
             touch_b,
             found_b,
+            near_b,
             &mut Sums {
                 force: fb,
                 torque: tb,

@@ -475,7 +475,10 @@ pub(crate) fn run_lanes(b: &mut Lanes, c: &Consts) {
 }
 
 crate::simd::simd_versions! {
-    /// [`run_lanes`] at the CPU's widest SIMD width.
+    /// [`run_lanes`] at the CPU's widest SIMD width, for the tests of each
+    /// width (the stage inlines it into `fused::rows_pass`, compiled at the
+    /// CPU's width there, and into the AVX-512 pass).
+    #[allow(dead_code)]
     fn run_pairs, pair_versions(b: &mut Lanes, c: &Consts) = run_lanes;
 }
 
@@ -591,15 +594,6 @@ crate::simd::simd_versions! {
     /// at the CPU's width there).
     #[allow(dead_code)]
     fn run_walls, wall_versions(b: &mut WallLanes, c: &Consts) = run_wall_lanes;
-}
-
-impl Lanes {
-    /// Computes all [`L`] lanes (unused lanes must hold a valid touching
-    /// pair, e.g. a copy of lane 0; their results are ignored).
-    #[inline]
-    pub(crate) fn run(&mut self, c: &Consts) {
-        run_pairs(self, c)
-    }
 }
 
 #[cfg(test)]
