@@ -1157,16 +1157,26 @@ struct Batch {
     i: [u32; fused_lanes::L],
     j: [u32; fused_lanes::L],
     m: usize,
+    /// One material: the lanes' law constants, set once, stay.
+    one_law: bool,
 }
 
 impl Batch {
-    fn new() -> Self {
+    fn new(cx: &Cx) -> Self {
+        let mut lanes = fused_lanes::Lanes::default();
+        let one_law = cx.nm == 1;
+        if one_law {
+            for (q, x) in cx.law_of(0, 0).into_iter().enumerate() {
+                lanes.law[q] = [x; fused_lanes::L];
+            }
+        }
         Batch {
-            lanes: fused_lanes::Lanes::default(),
+            lanes,
             k: [0; fused_lanes::L],
             i: [0; fused_lanes::L],
             j: [0; fused_lanes::L],
             m: 0,
+            one_law,
         }
     }
 
@@ -1188,9 +1198,11 @@ impl Batch {
         b.rj[l] = at!(p.radius, j);
         b.mi[l] = at!(p.mass, i);
         b.mj[l] = at!(p.mass, j);
-        let law = cx.law_of(at!(p.material, i) as usize, at!(p.material, j) as usize);
-        for (q, x) in law.into_iter().enumerate() {
-            b.law[q][l] = x;
+        if !self.one_law {
+            let law = cx.law_of(at!(p.material, i) as usize, at!(p.material, j) as usize);
+            for (q, x) in law.into_iter().enumerate() {
+                b.law[q][l] = x;
+            }
         }
         self.k[l] = k as u32;
         self.i[l] = i as u32;
@@ -1272,15 +1284,25 @@ struct WallBatch {
     i: [u32; fused_lanes::L],
     c: [u32; fused_lanes::L],
     m: usize,
+    /// One material: the lanes' law constants, set once, stay.
+    one_law: bool,
 }
 
 impl WallBatch {
-    fn new() -> Self {
+    fn new(cx: &Cx) -> Self {
+        let mut lanes = fused_lanes::WallLanes::default();
+        let one_law = cx.nm == 1;
+        if one_law {
+            for (q, x) in cx.law_of(0, 0).into_iter().enumerate() {
+                lanes.law[q] = [x; fused_lanes::L];
+            }
+        }
         WallBatch {
-            lanes: fused_lanes::WallLanes::default(),
+            lanes,
             i: [0; fused_lanes::L],
             c: [0; fused_lanes::L],
             m: 0,
+            one_law,
         }
     }
 
@@ -1303,9 +1325,11 @@ impl WallBatch {
         b.h[l] = h;
         b.r[l] = at!(p.radius, i);
         b.m[l] = at!(p.mass, i);
-        let law = cx.law_of(at!(p.material, i) as usize, wall.material as usize);
-        for (q, x) in law.into_iter().enumerate() {
-            b.law[q][l] = x;
+        if !self.one_law {
+            let law = cx.law_of(at!(p.material, i) as usize, wall.material as usize);
+            for (q, x) in law.into_iter().enumerate() {
+                b.law[q][l] = x;
+            }
         }
         self.i[l] = i as u32;
         self.c[l] = c as u32;
@@ -1376,7 +1400,7 @@ fn walls_lanes(
     list: &mut [u32],
 ) {
     let nw = cx.world.walls.len();
-    let mut batch = WallBatch::new();
+    let mut batch = WallBatch::new(cx);
     for wi in 0..nw {
         let (m, opened) = cx.wall_scan(wi, a0, ws, nw, list);
         let end = list.len() - 1;
@@ -1505,7 +1529,7 @@ fn rows_lanes(
     sums: &mut Sums,
 ) {
     let p = &cx.p;
-    let mut batch = Batch::new();
+    let mut batch = Batch::new(cx);
     if cx.near.use_list {
         let NearList {
             pairs: np,
