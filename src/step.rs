@@ -53,7 +53,7 @@ impl Stepper {
             Integrator::Pefrl => pefrl::step(world, &mut self.forces)?,
         }
         world.step += 1;
-        if world.step % CHECK_EVERY == 0 {
+        if world.step.is_multiple_of(CHECK_EVERY) {
             self.check(world)?;
         }
         Ok(())
@@ -80,7 +80,7 @@ impl Stepper {
             let run = left.min(CHECK_EVERY - world.step % CHECK_EVERY);
             verlet::steps(world, &mut self.forces, run)?;
             left -= run;
-            if world.step % CHECK_EVERY == 0 {
+            if world.step.is_multiple_of(CHECK_EVERY) {
                 self.check(world)?;
             }
         }
