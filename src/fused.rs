@@ -350,7 +350,9 @@ struct NearLists {
 /// of the settle scene (N = 4893, one thread; settled: 3000 steps from the
 /// settled bed; falling: the first 20000 steps), against 0.1: 0.05 takes
 /// 0.963 settled and 0.998 falling; 0.02 then 0.990 and 1.029 of 0.05's;
-/// 0.25 took 1.012 settled and 1.008 falling of 0.1's.
+/// 0.25 took 1.012 settled and 1.008 falling of 0.1's. The portable pass
+/// (AMD EPYC without AVX-512, first 10000 steps for falling): 0.1 took
+/// 1.05 settled and 0.98 falling of 0.05's, 0.025 took 1.02 and 1.05.
 const NEAR_MARGIN: f64 = 0.05;
 
 /// The portable pair pass's near candidates of one part (see
