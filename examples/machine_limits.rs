@@ -8,6 +8,7 @@
 // - eight scattered 3-vectors into x, y, z registers: three gathers against
 //   eight loads and a transpose, indices spread over 40 particles around a
 //   moving centre as a packed bed's neighbours are, 5000 particles.
+// Without AVX-512, the same at AVX2 width in nanoseconds (`avx2::run`).
 // No arguments. Prints one line per figure.
 fn main() {
     #[cfg(target_arch = "x86_64")]
@@ -18,7 +19,131 @@ fn main() {
             return;
         }
     }
-    println!("this CPU has no AVX-512 F: nothing to measure");
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            unsafe { avx2::run() };
+            return;
+        }
+    }
+    println!("this CPU has neither AVX-512 F nor AVX2: nothing to measure");
+}
+
+/// Without AVX-512 (the portable pass's CPUs): the same questions at AVX2
+/// width, in nanoseconds (no clock is assumed): four independent chains
+/// of 256-bit divisions and square roots, and four scattered 3-vectors
+/// into x, y, z registers by three gathers against four loads and a
+/// transpose, with the AVX-512 measurement's indices.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+    use std::hint::black_box;
+    use std::time::Instant;
+
+    /// The four lanes' sum.
+    #[target_feature(enable = "avx2")]
+    unsafe fn sum(x: __m256d) -> f64 {
+        let mut a = [0.0; 4];
+        _mm256_storeu_pd(a.as_mut_ptr(), x);
+        a.iter().sum()
+    }
+
+    /// `n` rounds of a division or, with `root`, of x ← √x + 0.75, on
+    /// eight independent chains.
+    #[target_feature(enable = "avx2")]
+    unsafe fn chains(n: usize, root: bool) -> f64 {
+        let mut a = [_mm256_set1_pd(3.0); 8];
+        let (b, c) = (_mm256_set1_pd(black_box(1.000_000_1)), _mm256_set1_pd(black_box(0.75)));
+        for _ in 0..black_box(n) {
+            for x in a.iter_mut() {
+                *x = if root {
+                    _mm256_add_pd(_mm256_sqrt_pd(*x), c)
+                } else {
+                    _mm256_div_pd(*x, b)
+                };
+            }
+        }
+        a.iter().map(|x| sum(*x)).sum()
+    }
+
+    #[target_feature(enable = "avx2")]
+    unsafe fn gathers(pos: &[f64], idx: &[u32], reps: usize) -> f64 {
+        let mut acc = _mm256_setzero_pd();
+        let three = _mm_set1_epi32(3);
+        for _ in 0..reps {
+            for c in idx.chunks_exact(4) {
+                let i3 = _mm_mullo_epi32(_mm_loadu_si128(c.as_ptr() as *const __m128i), three);
+                let x = _mm256_i32gather_pd::<8>(pos.as_ptr(), i3);
+                let y = _mm256_i32gather_pd::<8>(pos.as_ptr().add(1), i3);
+                let z = _mm256_i32gather_pd::<8>(pos.as_ptr().add(2), i3);
+                acc = _mm256_add_pd(acc, _mm256_add_pd(x, _mm256_add_pd(y, z)));
+            }
+        }
+        sum(acc)
+    }
+
+    #[target_feature(enable = "avx2")]
+    unsafe fn loads_and_transpose(pos: &[f64], idx: &[u32], reps: usize) -> f64 {
+        let mut acc = _mm256_setzero_pd();
+        let p = pos.as_ptr();
+        for _ in 0..reps {
+            for c in idx.chunks_exact(4) {
+                // (x, y, z, next x) of each of the four.
+                let (r0, r1, r2, r3) = (
+                    _mm256_loadu_pd(p.add(3 * c[0] as usize)),
+                    _mm256_loadu_pd(p.add(3 * c[1] as usize)),
+                    _mm256_loadu_pd(p.add(3 * c[2] as usize)),
+                    _mm256_loadu_pd(p.add(3 * c[3] as usize)),
+                );
+                // (x0 x1 | z0 z1), (y0 y1 | · ·), (x2 x3 | z2 z3), (y2 y3 | · ·)
+                let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1));
+                let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
+                let x = _mm256_permute2f128_pd::<0x20>(t0, t2);
+                let z = _mm256_permute2f128_pd::<0x31>(t0, t2);
+                let y = _mm256_permute2f128_pd::<0x20>(t1, t3);
+                acc = _mm256_add_pd(acc, _mm256_add_pd(x, _mm256_add_pd(y, z)));
+            }
+        }
+        sum(acc)
+    }
+
+    /// Seconds of the fastest of five calls of `f`.
+    fn best(mut f: impl FnMut() -> f64) -> f64 {
+        (0..5)
+            .map(|_| {
+                let t = Instant::now();
+                black_box(f());
+                t.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// # Safety
+    /// The CPU has AVX2.
+    pub unsafe fn run() {
+        println!("no AVX-512 F: AVX2 figures, in ns (no clock assumed)");
+        let m = 2_000_000;
+        let each = |s: f64| s * 1e9 / (8 * m) as f64;
+        let division = best(|| chains(m, false));
+        println!("256-bit division: {:.2} ns each (throughput)", each(division));
+        let root = best(|| chains(m, true));
+        println!("256-bit square root: {:.2} ns each (throughput, with its chain's addition)", each(root));
+        let np = 5000;
+        let pos: Vec<f64> = (0..3 * np + 8).map(|i| i as f64 * 1e-3).collect();
+        let mut s = 12345u64;
+        let idx: Vec<u32> = (0..12000)
+            .map(|k| {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                ((k / 3) as u32 + ((s >> 33) % 40) as u32).min(np as u32 - 1)
+            })
+            .collect();
+        let reps = 500;
+        let batches = (idx.len() / 4 * reps) as f64;
+        let g = best(|| gathers(&pos, &idx, reps)) / batches * 1e9;
+        let t = best(|| loads_and_transpose(&pos, &idx, reps)) / batches * 1e9;
+        println!("four 3-vectors: three gathers {g:.2} ns, four loads and a transpose {t:.2} ns");
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
