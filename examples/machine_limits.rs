@@ -128,7 +128,10 @@ mod avx2 {
         let division = best(|| chains(m, false));
         println!("256-bit division: {:.2} ns each (throughput)", each(division));
         let root = best(|| chains(m, true));
-        println!("256-bit square root: {:.2} ns each (throughput, with its chain's addition)", each(root));
+        println!(
+            "256-bit square root: {:.2} ns each (throughput, with its chain's addition)",
+            each(root)
+        );
         let np = 5000;
         let pos: Vec<f64> = (0..3 * np + 8).map(|i| i as f64 * 1e-3).collect();
         let mut s = 12345u64;
