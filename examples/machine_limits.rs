@@ -37,9 +37,9 @@ fn main() {
 /// transpose, with the AVX-512 measurement's indices.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
+    use super::best;
     use std::arch::x86_64::*;
     use std::hint::black_box;
-    use std::time::Instant;
 
     /// The four lanes' sum.
     #[target_feature(enable = "avx2")]
@@ -108,17 +108,6 @@ mod avx2 {
         sum(acc)
     }
 
-    /// Seconds of the fastest of five calls of `f`.
-    fn best(mut f: impl FnMut() -> f64) -> f64 {
-        (0..5)
-            .map(|_| {
-                let t = Instant::now();
-                black_box(f());
-                t.elapsed().as_secs_f64()
-            })
-            .fold(f64::INFINITY, f64::min)
-    }
-
     /// # Safety
     /// The CPU has AVX2.
     pub unsafe fn run() {
@@ -132,15 +121,7 @@ mod avx2 {
             "256-bit square root: {:.2} ns each (throughput, with its chain's addition)",
             each(root)
         );
-        let np = 5000;
-        let pos: Vec<f64> = (0..3 * np + 8).map(|i| i as f64 * 1e-3).collect();
-        let mut s = 12345u64;
-        let idx: Vec<u32> = (0..12000)
-            .map(|k| {
-                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                ((k / 3) as u32 + ((s >> 33) % 40) as u32).min(np as u32 - 1)
-            })
-            .collect();
+        let (pos, idx) = super::bed();
         let reps = 500;
         let batches = (idx.len() / 4 * reps) as f64;
         let g = best(|| gathers(&pos, &idx, reps)) / batches * 1e9;
@@ -149,11 +130,39 @@ mod avx2 {
     }
 }
 
+/// Seconds of the fastest of five calls of `f`.
+#[cfg(target_arch = "x86_64")]
+fn best(mut f: impl FnMut() -> f64) -> f64 {
+    (0..5)
+        .map(|_| {
+            let t = std::time::Instant::now();
+            std::hint::black_box(f());
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// 5000 particles' positions (three numbers each, and room for a 256-bit
+/// load past the last) and 12000 indices into them spread over 40
+/// particles around a moving centre, as a packed bed's neighbours are.
+#[cfg(target_arch = "x86_64")]
+fn bed() -> (Vec<f64>, Vec<u32>) {
+    let np = 5000;
+    let pos: Vec<f64> = (0..3 * np + 8).map(|i| i as f64 * 1e-3).collect();
+    let mut s = 12345u64;
+    let idx: Vec<u32> = (0..12000)
+        .map(|k| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((k / 3) as u32 + ((s >> 33) % 40) as u32).min(np as u32 - 1)
+        })
+        .collect();
+    (pos, idx)
+}
+
 #[cfg(target_arch = "x86_64")]
 mod x86 {
+    use super::best;
     use std::arch::x86_64::*;
-    use std::hint::black_box;
-    use std::time::Instant;
 
     #[target_feature(enable = "avx512f")]
     unsafe fn add_chain(n: usize) -> f64 {
@@ -218,17 +227,6 @@ mod x86 {
         _mm512_reduce_add_pd(acc)
     }
 
-    /// Seconds of the fastest of five calls of `f`.
-    fn best(mut f: impl FnMut() -> f64) -> f64 {
-        (0..5)
-            .map(|_| {
-                let t = Instant::now();
-                black_box(f());
-                t.elapsed().as_secs_f64()
-            })
-            .fold(f64::INFINITY, f64::min)
-    }
-
     /// # Safety
     /// The CPU has AVX-512 F and VL.
     pub unsafe fn run() {
@@ -247,15 +245,7 @@ mod x86 {
             "512-bit square root: {:.1} cycles each (throughput; its chain's addition, 1 of 4 cycles, overlaps)",
             cycles(root)
         );
-        let np = 5000;
-        let pos: Vec<f64> = (0..3 * np + 8).map(|i| i as f64 * 1e-3).collect();
-        let mut s = 12345u64;
-        let idx: Vec<u32> = (0..12000)
-            .map(|k| {
-                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                ((k / 3) as u32 + ((s >> 33) % 40) as u32).min(np as u32 - 1)
-            })
-            .collect();
+        let (pos, idx) = super::bed();
         let reps = 500;
         let batches = (idx.len() / 8 * reps) as f64;
         let g = best(|| gathers(&pos, &idx, reps)) / batches * ghz * 1e9;

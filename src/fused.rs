@@ -419,6 +419,12 @@ impl Cx<'_> {
         [pl.kn, pl.cn, pl.kt, pl.ct]
     }
 
+    /// With one material, the lanes' rows of its law constants (set once,
+    /// they stay); with several, `None` (each lane takes its pair's).
+    fn single_law(&self) -> Option<[[f64; fused_lanes::L]; 4]> {
+        (self.nm == 1).then(|| self.law_of(0, 0).map(|x| [x; fused_lanes::L]))
+    }
+
     /// A [`Touch`] from [`fused_lanes::core`]'s result.
     #[inline(always)]
     fn touch(normal: [f64; 3], h: f64, lever_i: f64, lever_j: f64, o: &fused_lanes::Out) -> Touch {
@@ -564,11 +570,13 @@ impl Cx<'_> {
 
     /// The touching candidates of row `k0..k1` of particle i into `out`
     /// (no branch on the distance test or the state); pairs that opened are
-    /// reset, and with `FULL` the open ones' records written. Returns the
-    /// count.
+    /// reset, and with `FULL` the open ones' records written. With `LIST`,
+    /// the row's near candidates (gap below `self.near.margin`: |d|² <
+    /// (R_i + R_j + margin)², so every touching one is near) are appended
+    /// to `near`, with whether each touched. Returns the count.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn touching_of_row<const FULL: bool>(
+    fn touching_of_row<const FULL: bool, const LIST: bool>(
         &self,
         i: usize,
         k0: usize,
@@ -578,15 +586,22 @@ impl Cx<'_> {
         ph: &mut [[Vec3; 2]],
         rec: &mut [ContactResult],
         out: &mut [u32],
+        near: &mut NearList,
     ) -> usize {
         let p = &self.p;
         let (xi, ri) = (at!(p.position, i), at!(p.radius, i));
-        let (mut m, mut opened) = (0, 0);
+        let margin = self.near.margin;
+        let (mut m, mut opened, mut nl) = (0, 0, near.len);
+        if LIST {
+            assert!(k1 <= pairs.len() && pairs.len() <= near.k.len());
+            assert!(near.pairs.len() == near.k.len() && near.was.len() == near.k.len());
+        }
         for k in k0..k1 {
             let j = at!(pairs, k)[1] as usize;
             let d = xi - at!(p.position, j);
             let reach = ri + at!(p.radius, j);
-            let touching = d.norm_squared() < reach * reach;
+            let d2 = d.norm_squared();
+            let touching = d2 < reach * reach;
             // The touching candidates from the front of `out`, the pairs
             // that opened since the last evaluation from its back: both
             // written every time, the cursors advanced by the tests.
@@ -602,63 +617,22 @@ impl Cx<'_> {
             if FULL && !touching {
                 rec[k] = open();
             }
+            if LIST {
+                let wide = reach + margin;
+                // SAFETY: `near` has room for every candidate of the part
+                // (asserted), and nl counts at most the candidates before k.
+                unsafe {
+                    *near.pairs.get_unchecked_mut(nl) = [i as u32, j as u32];
+                    *near.k.get_unchecked_mut(nl) = k as u32;
+                    *near.was.get_unchecked_mut(nl) = touching as u8;
+                }
+                nl += (d2 < wide * wide) as usize;
+            }
+        }
+        if LIST {
+            near.len = nl;
         }
         // An open pair's history is zero.
-        for q in 0..opened {
-            let k = out[out.len() - 1 - q] as usize;
-            ps[k] = ContactState::Open;
-            ph[k] = [Vec3::zeros(); 2];
-        }
-        m
-    }
-
-    /// [`Cx::touching_of_row`] without records, also listing the row's near
-    /// candidates (gap below `self.near.margin`: |d|² < (R_i + R_j +
-    /// margin)², so every touching one is near) at the end of `near`, with
-    /// whether each touched.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn touching_of_row_listed(
-        &self,
-        i: usize,
-        k0: usize,
-        k1: usize,
-        pairs: &[[u32; 2]],
-        ps: &mut [ContactState],
-        ph: &mut [[Vec3; 2]],
-        out: &mut [u32],
-        near: &mut NearList,
-    ) -> usize {
-        let p = &self.p;
-        let (xi, ri) = (at!(p.position, i), at!(p.radius, i));
-        let margin = self.near.margin;
-        let (mut m, mut opened, mut nl) = (0, 0, near.len);
-        assert!(k1 <= pairs.len() && pairs.len() <= near.k.len());
-        assert!(near.pairs.len() == near.k.len() && near.was.len() == near.k.len());
-        for k in k0..k1 {
-            let j = at!(pairs, k)[1] as usize;
-            let d = xi - at!(p.position, j);
-            let reach = ri + at!(p.radius, j);
-            let d2 = d.norm_squared();
-            let touching = d2 < reach * reach;
-            let wide = reach + margin;
-            let was = at!(ps, k) != ContactState::Open;
-            // SAFETY: `out` has room for the longest row (see `evaluate_with`),
-            // and m + opened never exceeds the row's length; `near` has room
-            // for every candidate of the part (asserted), and nl counts at
-            // most the candidates before k.
-            unsafe {
-                *out.get_unchecked_mut(m) = k as u32;
-                *out.get_unchecked_mut(out.len() - 1 - opened) = k as u32;
-                *near.pairs.get_unchecked_mut(nl) = [i as u32, j as u32];
-                *near.k.get_unchecked_mut(nl) = k as u32;
-                *near.was.get_unchecked_mut(nl) = touching as u8;
-            }
-            m += touching as usize;
-            opened += (!touching & was) as usize;
-            nl += (d2 < wide * wide) as usize;
-        }
-        near.len = nl;
         for q in 0..opened {
             let k = out[out.len() - 1 - q] as usize;
             ps[k] = ContactState::Open;
@@ -1166,11 +1140,10 @@ struct Batch {
 impl Batch {
     fn new(cx: &Cx) -> Self {
         let mut lanes = fused_lanes::Lanes::default();
-        let one_law = cx.nm == 1;
-        if one_law {
-            for (q, x) in cx.law_of(0, 0).into_iter().enumerate() {
-                lanes.law[q] = [x; fused_lanes::L];
-            }
+        let single = cx.single_law();
+        let one_law = single.is_some();
+        if let Some(law) = single {
+            lanes.law = law;
         }
         Batch {
             lanes,
@@ -1293,11 +1266,10 @@ struct WallBatch {
 impl WallBatch {
     fn new(cx: &Cx) -> Self {
         let mut lanes = fused_lanes::WallLanes::default();
-        let one_law = cx.nm == 1;
-        if one_law {
-            for (q, x) in cx.law_of(0, 0).into_iter().enumerate() {
-                lanes.law[q] = [x; fused_lanes::L];
-            }
+        let single = cx.single_law();
+        let one_law = single.is_some();
+        if let Some(law) = single {
+            lanes.law = law;
         }
         WallBatch {
             lanes,
@@ -1484,7 +1456,7 @@ fn pairs_pass<const FULL: bool>(
     }
     for i in i0..i1 {
         let (k0, k1) = (row[i] as usize - kb, row[i + 1] as usize - kb);
-        let m = cx.touching_of_row::<FULL>(i, k0, k1, pairs, ps, ph, rec, touching);
+        let m = cx.touching_of_row::<FULL, false>(i, k0, k1, pairs, ps, ph, rec, touching, near);
         let xi = at!(cx.p.position, i);
         for q in 0..m {
             let k = at!(touching, q) as usize;
@@ -1568,7 +1540,7 @@ fn rows_lanes(
         near.len = 0;
         for i in i0..i1 {
             let (k0, k1) = (row[i] as usize - kb, row[i + 1] as usize - kb);
-            let m = cx.touching_of_row_listed(i, k0, k1, pairs, ps, ph, touching, near);
+            let m = cx.touching_of_row::<false, true>(i, k0, k1, pairs, ps, ph, &mut [], touching, near);
             let xi = at!(p.position, i);
             for q in 0..m {
                 let k = at!(touching, q) as usize;

@@ -423,11 +423,10 @@ unsafe fn compute(
     let all: __mmask8 = 0xff;
     let three = _mm256_set1_epi32(3);
     let six = _mm256_set1_epi32(6);
-    let one_law = cx.nm == 1;
-    if one_law {
-        for (q, x) in cx.law_of(0, 0).into_iter().enumerate() {
-            b.law[q] = [x; L];
-        }
+    let single = cx.single_law();
+    let one_law = single.is_some();
+    if let Some(law) = single {
+        b.law = law;
     }
     let mut c = 0;
     while c < m {
