@@ -820,6 +820,26 @@ impl Tally {
             }
         }
     }
+    /// Whether some lane of a batch may have an overlap ratio above the
+    /// worst so far: [`Tally::overlap`]'s bound on all [`fused_lanes::L`]
+    /// lanes at once (no branch a lane), with the worst at the batch's
+    /// start. The worst only grows along the batch, and the bound with it,
+    /// so a lane below this bound is below its own: where none is above,
+    /// taking `overlap` lane by lane would change nothing.
+    #[inline(always)]
+    fn any_may_exceed(
+        &self,
+        h: &[f64; fused_lanes::L],
+        ri: &[f64; fused_lanes::L],
+        rj: &[f64; fused_lanes::L],
+    ) -> bool {
+        let worst = self.worst.0;
+        let mut any = false;
+        for l in 0..fused_lanes::L {
+            any |= h[l] > may_exceed(worst, ri[l].min(rj[l]));
+        }
+        any
+    }
     /// Counts the states of a computed batch's lanes (`sticks`, the first
     /// `m`): static where a lane sticks (with friction), else sliding —
     /// without a branch on each lane (which lanes stick is unpredictable).
@@ -1173,12 +1193,6 @@ impl Batch {
         b.rj[l] = at!(p.radius, j);
         b.mi[l] = at!(p.mass, i);
         b.mj[l] = at!(p.mass, j);
-        if !self.one_law {
-            let law = cx.law_of(at!(p.material, i) as usize, at!(p.material, j) as usize);
-            for (q, x) in law.into_iter().enumerate() {
-                b.law[q][l] = x;
-            }
-        }
         self.k[l] = k as u32;
         self.i[l] = i as u32;
         self.j[l] = j as u32;
@@ -1193,6 +1207,16 @@ impl Batch {
         let m = self.m;
         if m == 0 {
             return;
+        }
+        if !self.one_law {
+            let p = &cx.p;
+            for l in 0..m {
+                let (i, j) = (self.i[l] as usize, self.j[l] as usize);
+                let law = cx.law_of(at!(p.material, i) as usize, at!(p.material, j) as usize);
+                for (q, x) in law.into_iter().enumerate() {
+                    self.lanes.law[q][l] = x;
+                }
+            }
         }
         self.lanes.pad(m);
         // Inlined: [`rows_pass`] compiles it at the CPU's width.
@@ -1233,11 +1257,15 @@ fn emit(
 ) {
     let friction = cx.pairs.friction;
     tally.count_lanes(friction, &b.sticks[..m]);
+    // The lanes past m repeat lane 0, a valid contact.
+    let may_exceed = tally.any_may_exceed(&b.overlap, &b.ri, &b.rj);
     let g = |a: &[[f64; fused_lanes::L]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
     for l in 0..m {
         let state = lane_state(friction, b.sticks[l]);
         let (kl, il) = (k[l] as usize, i[l] as usize);
-        tally.overlap(b.overlap[l], b.ri[l], b.rj[l], il);
+        if may_exceed {
+            tally.overlap(b.overlap[l], b.ri[l], b.rj[l], il);
+        }
         tally.energy += b.energy[l];
         let slot = Slot {
             force: g(&b.force, l),

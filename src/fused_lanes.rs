@@ -453,6 +453,50 @@ impl Trials {
 /// bits as [`core`] on each lane, since a lane that sticks does not read
 /// the ratio. (A macro: the same as a generic function taking closures
 /// ran the loops one lane at a time, twice as slow.)
+/// `$body` with `$c` a copy of the constants whose switches (`friction`,
+/// `limit`) are literals, one copy of the body for each of their four
+/// values: the lanes' loop then holds no test of them (else the compiler
+/// keeps a select or a masked load of the terms they switch on each lane).
+macro_rules! by_switches {
+    ($c:expr, |$cc:ident| $body:expr) => {{
+        let c0: &Consts = $c;
+        match (c0.friction, c0.limit) {
+            (true, true) => {
+                let $cc = &Consts {
+                    friction: true,
+                    limit: true,
+                    ..*c0
+                };
+                $body
+            }
+            (true, false) => {
+                let $cc = &Consts {
+                    friction: true,
+                    limit: false,
+                    ..*c0
+                };
+                $body
+            }
+            (false, true) => {
+                let $cc = &Consts {
+                    friction: false,
+                    limit: true,
+                    ..*c0
+                };
+                $body
+            }
+            (false, false) => {
+                let $cc = &Consts {
+                    friction: false,
+                    limit: false,
+                    ..*c0
+                };
+                $body
+            }
+        }
+    }};
+}
+
 macro_rules! by_trials {
     ($b:expr, $c:expr, $finish:ident) => {{
         let mut trials = Trials::default();
@@ -471,7 +515,7 @@ macro_rules! by_trials {
 /// All [`L`] lanes, compiled for the caller's SIMD width (`by_trials!`).
 #[inline(always)]
 pub(crate) fn run_lanes(b: &mut Lanes, c: &Consts) {
-    by_trials!(b, c, lane)
+    by_switches!(c, |c| by_trials!(b, c, lane))
 }
 
 crate::simd::simd_versions! {
@@ -585,7 +629,7 @@ fn wall_lane(b: &mut WallLanes, l: usize, t: &Trial, ratio: f64, c: &Consts) {
 /// All [`L`] lanes, compiled for the caller's SIMD width (`by_trials!`).
 #[inline(always)]
 pub(crate) fn run_wall_lanes(b: &mut WallLanes, c: &Consts) {
-    by_trials!(b, c, wall_lane)
+    by_switches!(c, |c| by_trials!(b, c, wall_lane))
 }
 
 crate::simd::simd_versions! {
