@@ -301,9 +301,13 @@ pub(crate) struct Lanes {
     pub sticks: [bool; L],
 }
 
-/// Lanes `m..` of every row take lane 0's value.
+/// Lanes `m..` of every row take lane 0's value (nothing to do in a full
+/// batch, whose walk over the rows is then skipped).
 #[inline(always)]
 fn copy_first(rows: &mut [&mut [[f64; L]]], m: usize) {
+    if m >= L {
+        return;
+    }
     for row in rows.iter_mut().flat_map(|r| r.iter_mut()) {
         let x = row[0];
         row[m..].fill(x);
@@ -445,14 +449,6 @@ impl Trials {
     }
 }
 
-/// All [`L`] lanes of `$b`, in two loops that compile to SIMD code: each
-/// lane's trial (`$b.trial_of(l, $c)`), then `$finish($b, l, &trial,
-/// ratio, $c)` with its slide ratio, whose square root and division are
-/// taken only in a batch where some lane slides (rare once a bed has
-/// settled: 152 of the 11950 contacts of the settled N = 4893). The same
-/// bits as [`core`] on each lane, since a lane that sticks does not read
-/// the ratio. (A macro: the same as a generic function taking closures
-/// ran the loops one lane at a time, twice as slow.)
 /// `$body` with `$c` a copy of the constants whose switches (`friction`,
 /// `limit`) are literals, one copy of the body for each of their four
 /// values: the lanes' loop then holds no test of them (else the compiler
@@ -497,6 +493,14 @@ macro_rules! by_switches {
     }};
 }
 
+/// All [`L`] lanes of `$b`, in two loops that compile to SIMD code: each
+/// lane's trial (`$b.trial_of(l, $c)`), then `$finish($b, l, &trial,
+/// ratio, $c)` with its slide ratio, whose square root and division are
+/// taken only in a batch where some lane slides (rare once a bed has
+/// settled: 152 of the 11950 contacts of the settled N = 4893). The same
+/// bits as [`core`] on each lane, since a lane that sticks does not read
+/// the ratio. (A macro: the same as a generic function taking closures
+/// ran the loops one lane at a time, twice as slow.)
 macro_rules! by_trials {
     ($b:expr, $c:expr, $finish:ident) => {{
         let mut trials = Trials::default();
