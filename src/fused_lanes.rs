@@ -272,7 +272,7 @@ pub(crate) struct Aligned<T>(pub T);
 
 /// A batch of up to [`L`] touching pairs, structure of arrays; 64-byte
 /// aligned, and every row of eight numbers a multiple of 64 bytes from its
-/// start (`sticks` last), so that each 512-bit load or store of a row stays
+/// start (`sticks` after them, then the trials' scratch), so that each 512-bit load or store of a row stays
 /// within one cache line.
 #[derive(Debug, Clone, Default)]
 #[repr(C, align(64))]
@@ -299,6 +299,9 @@ pub(crate) struct Lanes {
     /// it can be the largest so far: see `fused::Tally::overlap`).
     pub overlap: [f64; L],
     pub sticks: [bool; L],
+    /// [`by_trials!`]'s scratch, kept from batch to batch (a fresh one is
+    /// zeroed first: a 1.3 kB `memset` call a batch).
+    trials: Trials,
 }
 
 /// Lanes `m..` of every row take lane 0's value (nothing to do in a full
@@ -386,7 +389,8 @@ fn lane(b: &mut Lanes, l: usize, t: &Trial, ratio: f64, c: &Consts) {
 /// [`Trial`]s of [`L`] lanes, structure of arrays (so that a loop over the
 /// lanes that writes or reads them compiles to SIMD code; an array of
 /// `Trial`s does not).
-#[derive(Default)]
+#[derive(Debug, Clone, Default)]
+#[repr(C, align(64))]
 struct Trials {
     n: [[f64; L]; 3],
     h: [f64; L],
@@ -503,13 +507,13 @@ macro_rules! by_switches {
 /// ran the loops one lane at a time, twice as slow.)
 macro_rules! by_trials {
     ($b:expr, $c:expr, $finish:ident) => {{
-        let mut trials = Trials::default();
         for l in 0..L {
-            trials.put(l, &$b.trial_of(l, $c));
+            let t = $b.trial_of(l, $c);
+            $b.trials.put(l, &t);
         }
-        let any = trials.slides.iter().any(|&s| s);
+        let any = $b.trials.slides.iter().any(|&s| s);
         for l in 0..L {
-            let t = trials.get(l);
+            let t = $b.trials.get(l);
             let ratio = if any { slide_ratio(&t.spring) } else { 1.0 };
             $finish($b, l, &t, ratio, $c);
         }
@@ -554,6 +558,8 @@ pub(crate) struct WallLanes {
     pub normal_load: [f64; L],
     pub energy: [f64; L],
     pub sticks: [bool; L],
+    /// As [`Lanes`]'s.
+    trials: Trials,
 }
 
 impl WallLanes {
