@@ -272,8 +272,8 @@ pub(crate) struct Aligned<T>(pub T);
 
 /// A batch of up to [`L`] touching pairs, structure of arrays; 64-byte
 /// aligned, and every row of eight numbers a multiple of 64 bytes from its
-/// start (`sticks` after them, then the trials' scratch), so that each 512-bit load or store of a row stays
-/// within one cache line.
+/// start (`sticks` after them, then the trials' scratch), so that each
+/// 512-bit load or store of a row stays within one cache line.
 #[derive(Debug, Clone, Default)]
 #[repr(C, align(64))]
 pub(crate) struct Lanes {
