@@ -460,37 +460,22 @@ impl Trials {
 macro_rules! by_switches {
     ($c:expr, |$cc:ident| $body:expr) => {{
         let c0: &Consts = $c;
+        let switched = |friction, limit| Consts { friction, limit, ..*c0 };
         match (c0.friction, c0.limit) {
             (true, true) => {
-                let $cc = &Consts {
-                    friction: true,
-                    limit: true,
-                    ..*c0
-                };
+                let $cc = &switched(true, true);
                 $body
             }
             (true, false) => {
-                let $cc = &Consts {
-                    friction: true,
-                    limit: false,
-                    ..*c0
-                };
+                let $cc = &switched(true, false);
                 $body
             }
             (false, true) => {
-                let $cc = &Consts {
-                    friction: false,
-                    limit: true,
-                    ..*c0
-                };
+                let $cc = &switched(false, true);
                 $body
             }
             (false, false) => {
-                let $cc = &Consts {
-                    friction: false,
-                    limit: false,
-                    ..*c0
-                };
+                let $cc = &switched(false, false);
                 $body
             }
         }

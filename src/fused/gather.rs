@@ -544,15 +544,9 @@ unsafe fn emit(
 ) {
     let friction = cx.pairs.friction;
     tally.count_lanes(friction, &b.sticks[..m]);
-    // `may_exceed` on all lanes at once: a batch with no lane above it
-    // takes no division.
-    let r = _mm512_min_pd(_mm512_loadu_pd(b.ri.as_ptr()), _mm512_loadu_pd(b.rj.as_ptr()));
-    let bound = _mm512_mul_pd(
-        _mm512_mul_pd(_mm512_set1_pd(tally.worst.0), r),
-        _mm512_set1_pd(super::MAY_EXCEED),
-    );
-    let above = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(first(m), _mm512_loadu_pd(b.overlap.as_ptr()), bound);
-    if above != 0 {
+    // A batch with no lane above the bound takes no division (the lanes
+    // past m repeat a pair of the batch: see `compute`).
+    if tally.any_may_exceed(&b.overlap, &b.ri, &b.rj) {
         let lanes = b.overlap.iter().zip(&b.ri).zip(&b.rj).zip(i).take(m);
         for (((&h, &ri), &rj), &il) in lanes {
             tally.overlap(h, ri, rj, il as usize);
