@@ -22,7 +22,8 @@
 //! numbers to round-off). The
 //! peer-compatible law (`hertz_history`, SPEC §M9) is explicit: its second
 //! pass needs no loads, only each contact's spring history, which is kept
-//! in `World::pair_history` / `wall_history` (`[ξ, 0]`, world frame) and
+//! in `World::pair_history` (ξ; the pairs' `pair_moment` stay zero) and
+//! `wall_history` (`[ξ, 0]`), world frame, and
 //! advanced by ξ += v_t τ with τ the time drifted since the previous
 //! evaluation (dt per Verlet step; not at the priming evaluation, as
 //! LIGGGHTS does not at set-up).
@@ -324,14 +325,14 @@ impl Forces {
         // from each contact's previous ones, and twisting torques (eq. 2).
         if law.has_tangential_pass() {
             if L::WARM_START && friction {
-                let (ph, wh) = (&world.pair_history, &world.wall_history);
+                let (ph, pm, wh) = (&world.pair_history, &world.pair_moment, &world.wall_history);
                 let warm = |hist: &[Vec3; 2], out: &mut ContactResult| {
                     if out.touching() {
                         out.tangential = onto_plane(&hist[0], &out.normal);
                         out.moment = onto_plane(&hist[1], &out.normal);
                     }
                 };
-                each(&mut self.pair, parallel, |k, out| warm(&ph[k], out));
+                each(&mut self.pair, parallel, |k, out| warm(&[ph[k], pm[k]], out));
                 each(&mut self.wall, parallel, |k, out| warm(&wh[k], out));
                 let w: &World = world;
                 let (pair, wall) = (&self.pair, &self.wall);
@@ -348,7 +349,7 @@ impl Forces {
             let w: &World = world;
             let body = &self.body;
             let states = &world.pair_state;
-            let (ph, wh) = (&world.pair_history, &world.wall_history);
+            let (ph, pm, wh) = (&world.pair_history, &world.pair_moment, &world.wall_history);
             // Time drifted since the last evaluation, for history laws (ξ is
             // advanced like a position, by the drifts: dt per Verlet step,
             // the drifts between stages for PEFRL, whose stages would
@@ -359,7 +360,7 @@ impl Forces {
             each(&mut self.pair, parallel, |k, out| {
                 if out.touching() {
                     let [i, j] = w.neighbours.pairs[k];
-                    law.pair_tangential(w, i as usize, j as usize, out, states[k], &ph[k], &cx);
+                    law.pair_tangential(w, i as usize, j as usize, out, states[k], &[ph[k], pm[k]], &cx);
                 }
             });
             let wstates = &world.wall_state;
@@ -383,13 +384,16 @@ impl Forces {
                 *h = [Vec3::zeros(); 2];
             }
         };
-        for ((r, s), h) in self
+        for (((r, s), h), m) in self
             .pair
             .iter()
             .zip(world.pair_state.iter_mut())
             .zip(world.pair_history.iter_mut())
+            .zip(world.pair_moment.iter_mut())
         {
-            keep(r, s, h);
+            let mut hm = [*h, *m];
+            keep(r, s, &mut hm);
+            [*h, *m] = hm;
         }
         for ((r, s), h) in self
             .wall

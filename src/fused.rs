@@ -583,7 +583,7 @@ impl Cx<'_> {
         k1: usize,
         pairs: &[[u32; 2]],
         ps: &mut [ContactState],
-        ph: &mut [[Vec3; 2]],
+        ph: &mut [Vec3],
         rec: &mut [ContactResult],
         out: &mut [u32],
         near: &mut NearList,
@@ -636,7 +636,7 @@ impl Cx<'_> {
         for q in 0..opened {
             let k = out[out.len() - 1 - q] as usize;
             ps[k] = ContactState::Open;
-            ph[k] = [Vec3::zeros(); 2];
+            ph[k] = Vec3::zeros();
         }
         m
     }
@@ -773,6 +773,7 @@ fn check_pairs(world: &World) {
     );
     assert_eq!(world.pair_state.len(), world.neighbours.pairs.len());
     assert_eq!(world.pair_history.len(), world.neighbours.pairs.len());
+    assert_eq!(world.pair_moment.len(), world.neighbours.pairs.len());
     let nm = world.materials.len();
     assert!(
         p.material.iter().all(|&m| (m as usize) < nm) && world.walls.iter().all(|w| (w.material as usize) < nm),
@@ -906,6 +907,10 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     let npairs = world.neighbours.pairs.len();
     if forces.fused.checked_builds != world.neighbours.builds {
         check_pairs(world);
+        // The law has no moments: the stage writes none (half the bytes a
+        // pair), and they are zero from each build on, as it would leave
+        // them.
+        world.pair_moment.fill(Vec3::zeros());
         forces.fused.checked_builds = world.neighbours.builds;
     }
     if world.wall_state.len() != n * nw {
@@ -1077,7 +1082,7 @@ struct PassOut<'a> {
     near_a: &'a mut NearList,
     near_b: &'a mut NearList,
     ps: &'a mut [ContactState],
-    ph: &'a mut [[Vec3; 2]],
+    ph: &'a mut [Vec3],
     ws: &'a mut [ContactState],
     wh: &'a mut [[Vec3; 2]],
     wall: &'a mut [WallSlot],
@@ -1203,7 +1208,7 @@ impl Batch {
     /// is tallied, its state and history written to `ps`, `ph`, and its
     /// contribution added to `sums`.
     #[inline(always)]
-    fn flush(&mut self, cx: &Cx, tally: &mut Tally, ps: &mut [ContactState], ph: &mut [[Vec3; 2]], sums: &mut Sums) {
+    fn flush(&mut self, cx: &Cx, tally: &mut Tally, ps: &mut [ContactState], ph: &mut [Vec3], sums: &mut Sums) {
         let m = self.m;
         if m == 0 {
             return;
@@ -1252,7 +1257,7 @@ fn emit(
     j: &[u32; fused_lanes::L],
     tally: &mut Tally,
     ps: &mut [ContactState],
-    ph: &mut [[Vec3; 2]],
+    ph: &mut [Vec3],
     sums: &mut Sums,
 ) {
     let friction = cx.pairs.friction;
@@ -1274,7 +1279,7 @@ fn emit(
         };
         sums.add(il, j[l] as usize, &slot);
         ps[kl] = state;
-        ph[kl] = [g(&b.history, l), Vec3::zeros()];
+        ph[kl] = g(&b.history, l);
     }
 }
 
@@ -1456,7 +1461,7 @@ fn pairs_pass<const FULL: bool>(
     row: &[u32],
     kb: usize,
     ps: &mut [ContactState],
-    ph: &mut [[Vec3; 2]],
+    ph: &mut [Vec3],
     rec: &mut [ContactResult],
     touching: &mut [u32],
     found: &mut Found,
@@ -1490,11 +1495,11 @@ fn pairs_pass<const FULL: bool>(
             let k = at!(touching, q) as usize;
             let j = at!(pairs, k)[1] as usize;
             // One at a time, with the full record (same bits as a lane).
-            let c = cx.pair(i, j, xi - at!(cx.p.position, j), &ph[k][0]);
+            let c = cx.pair(i, j, xi - at!(cx.p.position, j), &ph[k]);
             let sl = pair_slot(&c, i, at!(radius, i), at!(radius, j), &mut tally);
             sums.add(i, j, &sl);
             ps[k] = c.state;
-            ph[k] = [c.history, Vec3::zeros()];
+            ph[k] = c.history;
             rec[k] = c.record();
         }
     }
@@ -1524,7 +1529,7 @@ fn rows_lanes(
     kb: usize,
     pairs: &[[u32; 2]],
     ps: &mut [ContactState],
-    ph: &mut [[Vec3; 2]],
+    ph: &mut [Vec3],
     touching: &mut [u32],
     near: &mut NearList,
     tally: &mut Tally,
@@ -1546,7 +1551,7 @@ fn rows_lanes(
             let reach = at!(p.radius, i) + at!(p.radius, j);
             let touches = d.norm_squared() < reach * reach;
             if touches {
-                batch.push(cx, k, i, j, xi, &ph[k][0]);
+                batch.push(cx, k, i, j, xi, &ph[k]);
                 if batch.m == fused_lanes::L {
                     batch.flush(cx, tally, ps, ph, sums);
                 }
@@ -1554,7 +1559,7 @@ fn rows_lanes(
                 // Opened since the last evaluation: an open pair's history
                 // is zero.
                 ps[k] = ContactState::Open;
-                ph[k] = [Vec3::zeros(); 2];
+                ph[k] = Vec3::zeros();
             }
             *was = touches as u8;
         }
@@ -1573,7 +1578,7 @@ fn rows_lanes(
             for q in 0..m {
                 let k = at!(touching, q) as usize;
                 let j = at!(pairs, k)[1] as usize;
-                batch.push(cx, k, i, j, xi, &ph[k][0]);
+                batch.push(cx, k, i, j, xi, &ph[k]);
                 if batch.m == fused_lanes::L {
                     batch.flush(cx, tally, ps, ph, sums);
                 }
@@ -1594,7 +1599,7 @@ crate::simd::simd_versions! {
         kb: usize,
         pairs: &[[u32; 2]],
         ps: &mut [ContactState],
-        ph: &mut [[Vec3; 2]],
+        ph: &mut [Vec3],
         touching: &mut [u32],
         near: &mut NearList,
         tally: &mut Tally,

@@ -115,6 +115,7 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     // can read the rest of it.
     let mut ps = std::mem::take(&mut world.pair_state);
     let mut ph = std::mem::take(&mut world.pair_history);
+    let mut pm = std::mem::take(&mut world.pair_moment);
     let mut ws = std::mem::take(&mut world.wall_state);
     let mut wh = std::mem::take(&mut world.wall_history);
     let w: &World = world;
@@ -140,7 +141,8 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
             // An open pair's history is already zero.
             if ps[k] != ContactState::Open {
                 ps[k] = ContactState::Open;
-                ph[k] = [Vec3::zeros(); 2];
+                ph[k] = Vec3::zeros();
+                pm[k] = Vec3::zeros();
             }
         }
     }
@@ -178,8 +180,8 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
             for &k in &s.pairs {
                 let k = k as usize;
                 let r = &mut pair[k];
-                r.tangential = onto_plane(&ph[k][0], &r.normal);
-                r.moment = onto_plane(&ph[k][1], &r.normal);
+                r.tangential = onto_plane(&ph[k], &r.normal);
+                r.moment = onto_plane(&pm[k], &r.normal);
                 let [i, j] = pairs[k];
                 add(sum_f, sum_t, i as usize, r, 1.0, r.lever_i, false);
                 add(sum_f, sum_t, j as usize, r, -1.0, r.lever_j, false);
@@ -225,7 +227,7 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
             pair_tangential(w, law, i, j, r, ps[k], body, kick);
         }
         ps[k] = r.state;
-        ph[k] = [r.tangential, r.moment];
+        (ph[k], pm[k]) = (r.tangential, r.moment);
         add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
         add(sum_f, sum_t, j, r, -1.0, r.lever_j, true);
         energy += r.energy;
@@ -274,6 +276,7 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     }
     world.pair_state = ps;
     world.pair_history = ph;
+    world.pair_moment = pm;
     world.wall_state = ws;
     world.wall_history = wh;
     forces.paper.records_at = Some(forces.evaluations + 1);

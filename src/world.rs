@@ -79,9 +79,14 @@ pub struct World {
     pub neighbours: VerletList,
     /// State of each candidate pair of `neighbours.pairs`.
     pub pair_state: Vec<ContactState>,
-    /// Tangential force and moment on i of each candidate pair at the last
-    /// evaluation (world frame): the warm start of the next.
-    pub pair_history: Vec<[Vec3; 2]>,
+    /// Tangential force (or, for `hertz_history`, spring ξ) on i of each
+    /// candidate pair at the last evaluation (world frame): the warm start
+    /// of the next. Apart from the moments (`pair_moment`), so that a law
+    /// without them streams half the bytes a pair.
+    pub pair_history: Vec<Vec3>,
+    /// Rolling and twisting moment on i of each candidate pair at the last
+    /// evaluation (world frame); zero where the law has none.
+    pub pair_moment: Vec<Vec3>,
     /// State of each particle–wall contact, `[particle * walls + wall]`.
     pub wall_state: Vec<ContactState>,
     /// Tangential force and moment of each particle–wall contact.
@@ -134,6 +139,7 @@ impl World {
             neighbours: VerletList::new(skin),
             pair_state: Vec::new(),
             pair_history: Vec::new(),
+            pair_moment: Vec::new(),
             wall_state: Vec::new(),
             wall_history: Vec::new(),
             ledger: Ledger::default(),
@@ -176,18 +182,22 @@ impl World {
         let map = self
             .neighbours
             .rebuild(&self.particles.position, &self.particles.radius);
-        let (old_state, old_hist) = (
+        let (old_state, old_hist, old_moment) = (
             std::mem::take(&mut self.pair_state),
             std::mem::take(&mut self.pair_history),
+            std::mem::take(&mut self.pair_moment),
         );
         self.pair_state = map
             .iter()
             .map(|m| m.map_or(ContactState::Open, |k| old_state[k as usize]))
             .collect();
-        self.pair_history = map
-            .iter()
-            .map(|m| m.map_or([Vec3::zeros(); 2], |k| old_hist[k as usize]))
-            .collect();
+        let follow = |old: &[Vec3]| {
+            map.iter()
+                .map(|m| m.map_or(Vec3::zeros(), |k| old[k as usize]))
+                .collect()
+        };
+        self.pair_history = follow(&old_hist);
+        self.pair_moment = follow(&old_moment);
     }
 
     /// E* of materials `a` and `b`, Pa.

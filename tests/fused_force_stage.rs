@@ -91,8 +91,8 @@ fn assert_same(a: &(World, Stepper, usize), b: &(World, Stepper, usize), what: &
     );
     assert_eq!(wa.pair_state, wb.pair_state, "{what}: pair states");
     assert_eq!(wa.wall_state, wb.wall_state, "{what}: wall states");
-    let h = |w: &World| bits(&w.pair_history.iter().map(|h| h[0]).collect::<Vec<_>>());
-    assert_eq!(h(wa), h(wb), "{what}: pair histories");
+    assert_eq!(bits(&wa.pair_history), bits(&wb.pair_history), "{what}: pair histories");
+    assert_eq!(bits(&wa.pair_moment), bits(&wb.pair_moment), "{what}: pair moments");
     let hw = |w: &World| bits(&w.wall_history.iter().map(|h| h[0]).collect::<Vec<_>>());
     assert_eq!(hw(wa), hw(wb), "{what}: wall histories");
     assert_eq!(
@@ -137,17 +137,14 @@ fn compare_one_evaluation(w: &World, st: &Stepper, tol: f64) -> usize {
     let (wf, sf) = eval(true);
     assert_eq!(wr.pair_state, wf.pair_state, "pair states");
     assert_eq!(wr.wall_state, wf.wall_state, "wall states");
+    // The law has no moments: both stages leave them zero.
+    let zero = |w: &World| w.pair_moment.iter().all(|m| *m == Vec3::zeros());
+    assert!(zero(&wr) && zero(&wf), "pair moments");
     assert_eq!(sr.forces.counts, sf.forces.counts);
     let e = [
         ("forces", rel(&wr.particles.force, &wf.particles.force)),
         ("torques", rel(&wr.particles.torque, &wf.particles.torque)),
-        (
-            "pair histories",
-            rel(
-                &wr.pair_history.iter().map(|h| h[0]).collect::<Vec<_>>(),
-                &wf.pair_history.iter().map(|h| h[0]).collect::<Vec<_>>(),
-            ),
-        ),
+        ("pair histories", rel(&wr.pair_history, &wf.pair_history)),
         (
             "wall histories",
             rel(

@@ -115,7 +115,8 @@ fn assert_same(a: &(World, Stepper, [usize; 4]), b: &(World, Stepper, [usize; 4]
     assert_eq!(wa.pair_state, wb.pair_state, "{what}: pair states");
     assert_eq!(wa.wall_state, wb.wall_state, "{what}: wall states");
     let h = |v: &[[nalgebra::Vector3<f64>; 2]]| bits(&v.iter().flatten().copied().collect::<Vec<_>>());
-    assert_eq!(h(&wa.pair_history), h(&wb.pair_history), "{what}: pair histories");
+    assert_eq!(bits(&wa.pair_history), bits(&wb.pair_history), "{what}: pair histories");
+    assert_eq!(bits(&wa.pair_moment), bits(&wb.pair_moment), "{what}: pair moments");
     assert_eq!(h(&wa.wall_history), h(&wb.wall_history), "{what}: wall histories");
     let (fa, fb) = (&sa.forces, &sb.forces);
     assert_eq!(

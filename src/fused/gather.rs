@@ -46,10 +46,10 @@ pub(super) fn available() -> bool {
 }
 
 /// Whether 32-bit gather indices reach every element: 3 i for positions,
-/// 6 k for histories, 2 k + 1 for the pairs.
+/// 3 k for histories, 2 k + 1 for the pairs.
 pub(super) fn indices_fit(n: usize, npairs: usize) -> bool {
     let max = i32::MAX as usize;
-    n <= max / 3 && npairs < max / 6
+    n <= max / 3 && npairs <= max / 3
 }
 
 /// Mask of the first `m` ≤ 8 lanes.
@@ -199,7 +199,7 @@ pub(super) unsafe fn pass(
     cx: &Cx,
     pairs: &[[u32; 2]],
     ps: &mut [ContactState],
-    ph: &mut [[Vec3; 2]],
+    ph: &mut [Vec3],
     found: &mut Found,
     tally: &mut Tally,
     sums: &mut Sums,
@@ -253,7 +253,7 @@ unsafe fn compact<const FROM_NEAR: bool>(
     k0: usize,
     k1: usize,
     ps: &mut [ContactState],
-    ph: &mut [[Vec3; 2]],
+    ph: &mut [Vec3],
     found: &mut Found,
     have: usize,
 ) -> usize {
@@ -375,7 +375,7 @@ unsafe fn compact<const FROM_NEAR: bool>(
             while opened != 0 {
                 let q = ka[opened.trailing_zeros() as usize] as usize;
                 *psm.add(q) = ContactState::Open;
-                *phm.add(q) = [Vec3::zeros(); 2];
+                *phm.add(q) = Vec3::zeros();
                 opened &= opened - 1;
             }
         }
@@ -399,7 +399,7 @@ unsafe fn compute(
     found: &mut Found,
     m: usize,
     ps: &mut [ContactState],
-    ph: &mut [[Vec3; 2]],
+    ph: &mut [Vec3],
     tally: &mut Tally,
     sums: &mut Sums,
 ) {
@@ -422,7 +422,6 @@ unsafe fn compute(
     let spin = p.angular_velocity.as_ptr() as *const f64;
     let all: __mmask8 = 0xff;
     let three = _mm256_set1_epi32(3);
-    let six = _mm256_set1_epi32(6);
     let single = cx.single_law();
     let one_law = single.is_some();
     if let Some(law) = single {
@@ -449,7 +448,7 @@ unsafe fn compute(
         let wj = gather3!(all, j3, spin);
         // Taken afresh each batch: `emit` below writes through `ph`.
         let hist = ph.as_ptr() as *const f64;
-        let h = gather3!(all, _mm256_mullo_epi32(kv, six), hist);
+        let h = gather3!(all, _mm256_mullo_epi32(kv, three), hist);
         macro_rules! put {
             ($lane:expr, $x:expr) => {
                 _mm512_storeu_pd($lane.as_mut_ptr(), $x)
@@ -539,7 +538,7 @@ unsafe fn emit(
     j: &[u32; L],
     tally: &mut Tally,
     ps: &mut [ContactState],
-    ph: &mut [[Vec3; 2]],
+    ph: &mut [Vec3],
     sums: &mut Sums,
 ) {
     let friction = cx.pairs.friction;
@@ -567,7 +566,7 @@ unsafe fn emit(
         sums.torque.as_mut_ptr() as *mut f64,
         sums.base,
     );
-    let (psm, phm) = (ps.as_mut_ptr(), ph.as_mut_ptr() as *mut f64);
+    let (psm, phm) = (ps.as_mut_ptr(), ph.as_mut_ptr());
     macro_rules! lane {
         ($a:expr, $l:expr) => {
             _mm256_loadu_pd($a.as_ptr().add(4 * $l))
@@ -581,8 +580,8 @@ unsafe fn emit(
         _mm256_store_pd(f.add(jl), _mm256_sub_pd(_mm256_load_pd(f.add(jl)), force));
         _mm256_store_pd(t.add(jl), _mm256_add_pd(_mm256_load_pd(t.add(jl)), lane!(q[2], l)));
         *psm.add(kl) = lane_state(friction, b.sticks[l]);
-        // History (x, y, z) and its zero half.
-        _mm256_storeu_pd(phm.add(6 * kl), lane!(q[3], l));
-        _mm_storeu_pd(phm.add(6 * kl + 4), _mm_setzero_pd());
+        // History (x, y, z; its quad's fourth number is the padding).
+        let h = &q[3][4 * l..4 * l + 3];
+        *phm.add(kl) = Vec3::new(h[0], h[1], h[2]);
     }
 }
