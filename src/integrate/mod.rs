@@ -185,9 +185,12 @@ fn kick_simd<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus: [f64; K]
     assert!(u.len() == 3 * m.len() && a.len() == u.len(), "three numbers a body");
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
-    if crate::simd::width() == 2 {
+    match crate::simd::width() {
         // SAFETY: the CPU has AVX-512 F; the lengths were checked.
-        done = unsafe { kick_avx512(u, a, m, taus) };
+        2 => done = unsafe { kick_avx512(u, a, m, taus) },
+        // SAFETY: the CPU has AVX2; the lengths were checked.
+        1 => done = unsafe { kick_avx2(u, a, m, taus) },
+        _ => {}
     }
     kick_scalar(&mut u[3 * done..], &a[3 * done..], &m[done..], taus);
 }
@@ -235,6 +238,44 @@ unsafe fn kick_avx512<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus:
         }
     }
     8 * blocks
+}
+
+/// [`kick_simd`] on the whole blocks of four bodies, by AVX2 (the
+/// quotients of four bodies in one division instead of four: the scalar
+/// loop waits on the divider); returns how many bodies it did.
+///
+/// # Safety
+/// The CPU has AVX2; `u` and `a` have three numbers for each of `m`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn kick_avx2<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus: [f64; K]) -> usize {
+    use std::arch::x86_64::*;
+    let blocks = m.len() / 4;
+    let (up, ap, mp) = (u.as_mut_ptr(), a.as_ptr(), m.as_ptr());
+    for b in 0..blocks {
+        let mass = _mm256_loadu_pd(mp.add(4 * b));
+        let s = taus.map(|tau| _mm256_div_pd(_mm256_set1_pd(tau), mass));
+        // Each body's quotient over its three components: bodies 0 0 0 1,
+        // 1 1 2 2, 2 3 3 3.
+        let spread = |s: __m256d| {
+            [
+                _mm256_permute4x64_pd::<0b01_00_00_00>(s),
+                _mm256_permute4x64_pd::<0b10_10_01_01>(s),
+                _mm256_permute4x64_pd::<0b11_11_11_10>(s),
+            ]
+        };
+        let s = s.map(spread);
+        for c in 0..3 {
+            let e = 12 * b + 4 * c;
+            let a = _mm256_loadu_pd(ap.add(e));
+            let mut x = _mm256_loadu_pd(up.add(e));
+            for s in &s {
+                x = _mm256_add_pd(x, _mm256_mul_pd(a, s[c]));
+            }
+            _mm256_storeu_pd(up.add(e), x);
+        }
+    }
+    4 * blocks
 }
 
 /// x += v τ, component by component (three numbers a body).
@@ -287,8 +328,9 @@ pub fn drift(world: &mut World, forces: &mut Forces, tau: f64) {
 mod tests {
     use super::*;
 
-    /// The AVX-512 kick gives nalgebra's `u += a * (τ / m)` bits, blocks and
-    /// remainder; so does the position drift at every width.
+    /// The AVX-512 or AVX2 kick (the CPU's widest) gives nalgebra's
+    /// `u += a * (τ / m)` bits, blocks and remainder; so does the position
+    /// drift at every width.
     #[test]
     fn kick_and_drift_lanes_equal_the_scalar_update() {
         let n = 3 * 8 + 5;
