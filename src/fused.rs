@@ -210,8 +210,9 @@ struct Slot {
 }
 
 /// A body's force or torque sum, padded to four numbers (the fourth stays
-/// zero), so that the AVX-512 pass adds a contribution with one 256-bit
-/// load, add and store; the additions of x, y and z are those of `Vec3`.
+/// zero), so that the AVX-512 pass and the portable batch on an AVX CPU
+/// ([`Sums::add_lanes_avx`]) add a contribution with one 256-bit load, add
+/// and store; the additions of x, y and z are those of `Vec3`.
 #[derive(Debug, Clone, Copy, Default)]
 #[repr(C, align(32))]
 pub(crate) struct Sum4(pub(crate) [f64; 4]);
@@ -259,6 +260,75 @@ impl Sums<'_> {
             self.torque.get_unchecked_mut(i).add(&sl.torque_i);
             self.force.get_unchecked_mut(j).sub(&sl.force);
             self.torque.get_unchecked_mut(j).add(&sl.torque_j);
+        }
+    }
+
+    /// [`Self::add`] of the first `m` lanes of a computed batch, in order
+    /// (the same additions), by AVX: each half of the lanes' force and
+    /// torques transposed in registers to one padded 4-vector a lane (the
+    /// fourth number zero: 0 + 0 and 0 − 0 leave the sums' zero), then
+    /// added to the sums with one 256-bit load, operation and store each.
+    ///
+    /// # Safety
+    /// The CPU has AVX; the lanes' i and j are pairs of the part (as `add`).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn add_lanes_avx(
+        &mut self,
+        b: &fused_lanes::Lanes,
+        m: usize,
+        i: &[u32; fused_lanes::L],
+        j: &[u32; fused_lanes::L],
+    ) {
+        use std::arch::x86_64::*;
+        // (Macros, not closures: a closure is not compiled with the
+        // caller's features, and stays a call.)
+        macro_rules! quads {
+            ($a:expr, $h:expr) => {{
+                let row = |q: usize| $a[q][4 * $h..].as_ptr();
+                let (x, y, z) = (
+                    _mm256_loadu_pd(row(0)),
+                    _mm256_loadu_pd(row(1)),
+                    _mm256_loadu_pd(row(2)),
+                );
+                let o = _mm256_setzero_pd();
+                // x0 y0 x2 y2, x1 y1 x3 y3, z0 0 z2 0, z1 0 z3 0.
+                let (xy0, xy1) = (_mm256_unpacklo_pd(x, y), _mm256_unpackhi_pd(x, y));
+                let (z0, z1) = (_mm256_unpacklo_pd(z, o), _mm256_unpackhi_pd(z, o));
+                [
+                    _mm256_permute2f128_pd::<0x20>(xy0, z0),
+                    _mm256_permute2f128_pd::<0x20>(xy1, z1),
+                    _mm256_permute2f128_pd::<0x31>(xy0, z0),
+                    _mm256_permute2f128_pd::<0x31>(xy1, z1),
+                ]
+            }};
+        }
+        let (force, torque) = (
+            self.force.as_mut_ptr() as *mut f64,
+            self.torque.as_mut_ptr() as *mut f64,
+        );
+        macro_rules! apply {
+            ($op:ident, $s:expr, $v:expr) => {{
+                let s = $s;
+                _mm256_store_pd(s, $op(_mm256_load_pd(s), $v));
+            }};
+        }
+        for h in 0..fused_lanes::L / 4 {
+            if 4 * h >= m {
+                break;
+            }
+            let (f, ti, tj) = (quads!(b.force, h), quads!(b.torque_i, h), quads!(b.torque_j, h));
+            for q in 0..4 {
+                let l = 4 * h + q;
+                if l >= m {
+                    break;
+                }
+                let (il, jl) = (4 * (i[l] as usize - self.base), 4 * (j[l] as usize - self.base));
+                apply!(_mm256_add_pd, force.add(il), f[q]);
+                apply!(_mm256_add_pd, torque.add(il), ti[q]);
+                apply!(_mm256_sub_pd, force.add(jl), f[q]);
+                apply!(_mm256_add_pd, torque.add(jl), tj[q]);
+            }
         }
     }
 }
@@ -1265,6 +1335,17 @@ fn emit(
     // The lanes past m repeat lane 0, a valid contact.
     let may_exceed = tally.any_may_exceed(&b.overlap, &b.ri, &b.rj);
     let g = |a: &[[f64; fused_lanes::L]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
+    #[cfg(target_arch = "x86_64")]
+    let avx = crate::simd::width() >= 1;
+    #[cfg(not(target_arch = "x86_64"))]
+    let avx = false;
+    if avx {
+        // SAFETY: the CPU has AVX2, hence AVX; the pairs are the part's.
+        #[cfg(target_arch = "x86_64")]
+        unsafe {
+            sums.add_lanes_avx(b, m, i, j);
+        }
+    }
     for l in 0..m {
         let state = lane_state(friction, b.sticks[l]);
         let (kl, il) = (k[l] as usize, i[l] as usize);
@@ -1272,12 +1353,14 @@ fn emit(
             tally.overlap(b.overlap[l], b.ri[l], b.rj[l], il);
         }
         tally.energy += b.energy[l];
-        let slot = Slot {
-            force: g(&b.force, l),
-            torque_i: g(&b.torque_i, l),
-            torque_j: g(&b.torque_j, l),
-        };
-        sums.add(il, j[l] as usize, &slot);
+        if !avx {
+            let slot = Slot {
+                force: g(&b.force, l),
+                torque_i: g(&b.torque_i, l),
+                torque_j: g(&b.torque_j, l),
+            };
+            sums.add(il, j[l] as usize, &slot);
+        }
         ps[kl] = state;
         ph[kl] = g(&b.history, l);
     }
