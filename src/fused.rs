@@ -59,7 +59,7 @@ use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistor
 use crate::contact::ContactState;
 use crate::error::Result;
 use crate::forces::{ContactResult, Forces, StateCounts};
-use crate::fused_lanes;
+use crate::fused_lanes::{self, LP};
 use crate::particles::Vec3;
 use crate::walls::WallShape;
 use crate::world::World;
@@ -273,13 +273,7 @@ impl Sums<'_> {
     /// The CPU has AVX; the lanes' i and j are pairs of the part (as `add`).
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    unsafe fn add_lanes_avx(
-        &mut self,
-        b: &fused_lanes::Lanes,
-        m: usize,
-        i: &[u32; fused_lanes::L],
-        j: &[u32; fused_lanes::L],
-    ) {
+    unsafe fn add_lanes_avx(&mut self, b: &fused_lanes::Lanes<LP>, m: usize, i: &[u32; LP], j: &[u32; LP]) {
         use std::arch::x86_64::*;
         // (Macros, not closures: a closure is not compiled with the
         // caller's features, and stays a call.)
@@ -313,7 +307,7 @@ impl Sums<'_> {
                 _mm256_store_pd(s, $op(_mm256_load_pd(s), $v));
             }};
         }
-        for h in 0..fused_lanes::L / 4 {
+        for h in 0..LP / 4 {
             if 4 * h >= m {
                 break;
             }
@@ -491,8 +485,8 @@ impl Cx<'_> {
 
     /// With one material, the lanes' rows of its law constants (set once,
     /// they stay); with several, `None` (each lane takes its pair's).
-    fn single_law(&self) -> Option<[[f64; fused_lanes::L]; 4]> {
-        (self.nm == 1).then(|| self.law_of(0, 0).map(|x| [x; fused_lanes::L]))
+    fn single_law<const N: usize>(&self) -> Option<[[f64; N]; 4]> {
+        (self.nm == 1).then(|| self.law_of(0, 0).map(|x| [x; N]))
     }
 
     /// A [`Touch`] from [`fused_lanes::core`]'s result.
@@ -892,21 +886,15 @@ impl Tally {
         }
     }
     /// Whether some lane of a batch may have an overlap ratio above the
-    /// worst so far: [`Tally::overlap`]'s bound on all [`fused_lanes::L`]
-    /// lanes at once (no branch a lane), with the worst at the batch's
+    /// worst so far: [`Tally::overlap`]'s bound on all N lanes at once (no branch a lane), with the worst at the batch's
     /// start. The worst only grows along the batch, and the bound with it,
     /// so a lane below this bound is below its own: where none is above,
     /// taking `overlap` lane by lane would change nothing.
     #[inline(always)]
-    fn any_may_exceed(
-        &self,
-        h: &[f64; fused_lanes::L],
-        ri: &[f64; fused_lanes::L],
-        rj: &[f64; fused_lanes::L],
-    ) -> bool {
+    fn any_may_exceed<const N: usize>(&self, h: &[f64; N], ri: &[f64; N], rj: &[f64; N]) -> bool {
         let worst = self.worst.0;
         let mut any = false;
-        for l in 0..fused_lanes::L {
+        for l in 0..N {
             any |= h[l] > may_exceed(worst, ri[l].min(rj[l]));
         }
         any
@@ -1220,13 +1208,13 @@ fn pair_slot(c: &Touch, i: usize, ri: f64, rj: f64, tally: &mut Tally) -> Slot {
     }
 }
 
-/// Up to [`fused_lanes::L`] touching pairs waiting to be computed together.
+/// Up to [`LP`] touching pairs waiting to be computed together.
 struct Batch {
-    lanes: fused_lanes::Lanes,
+    lanes: fused_lanes::Lanes<LP>,
     /// Pair index (local to the pass's arrays), i and j of each lane.
-    k: [u32; fused_lanes::L],
-    i: [u32; fused_lanes::L],
-    j: [u32; fused_lanes::L],
+    k: [u32; LP],
+    i: [u32; LP],
+    j: [u32; LP],
     m: usize,
     /// One material: the lanes' law constants, set once, stay.
     one_law: bool,
@@ -1234,7 +1222,7 @@ struct Batch {
 
 impl Batch {
     fn new(cx: &Cx) -> Self {
-        let mut lanes = fused_lanes::Lanes::default();
+        let mut lanes = fused_lanes::Lanes::<LP>::default();
         let single = cx.single_law();
         let one_law = single.is_some();
         if let Some(law) = single {
@@ -1242,9 +1230,9 @@ impl Batch {
         }
         Batch {
             lanes,
-            k: [0; fused_lanes::L],
-            i: [0; fused_lanes::L],
-            j: [0; fused_lanes::L],
+            k: [0; LP],
+            i: [0; LP],
+            j: [0; LP],
             m: 0,
             one_law,
         }
@@ -1254,7 +1242,7 @@ impl Batch {
     #[inline(always)]
     fn push(&mut self, cx: &Cx, k: usize, i: usize, j: usize, xi: Vec3, hist: &Vec3) {
         let (l, b, p) = (self.m, &mut self.lanes, &cx.p);
-        let put = |a: &mut [[f64; fused_lanes::L]; 3], v: Vec3| {
+        let put = |a: &mut [[f64; LP]; 3], v: Vec3| {
             a[0][l] = v.x;
             a[1][l] = v.y;
             a[2][l] = v.z;
@@ -1320,11 +1308,11 @@ fn lane_state(friction: bool, sticks: bool) -> ContactState {
 #[inline(always)]
 fn emit(
     cx: &Cx,
-    b: &fused_lanes::Lanes,
+    b: &fused_lanes::Lanes<LP>,
     m: usize,
-    k: &[u32; fused_lanes::L],
-    i: &[u32; fused_lanes::L],
-    j: &[u32; fused_lanes::L],
+    k: &[u32; LP],
+    i: &[u32; LP],
+    j: &[u32; LP],
     tally: &mut Tally,
     ps: &mut [ContactState],
     ph: &mut [Vec3],
@@ -1334,7 +1322,7 @@ fn emit(
     tally.count_lanes(friction, &b.sticks[..m]);
     // The lanes past m repeat lane 0, a valid contact.
     let may_exceed = tally.any_may_exceed(&b.overlap, &b.ri, &b.rj);
-    let g = |a: &[[f64; fused_lanes::L]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
+    let g = |a: &[[f64; LP]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
     #[cfg(target_arch = "x86_64")]
     let avx = crate::simd::width() >= 1;
     #[cfg(not(target_arch = "x86_64"))]
@@ -1366,14 +1354,14 @@ fn emit(
     }
 }
 
-/// Up to [`fused_lanes::L`] touching particle–wall contacts waiting to be
+/// Up to [`LP`] touching particle–wall contacts waiting to be
 /// computed together (the portable and the AVX-512 paths alike; with
 /// `FULL` the walls are computed one at a time by [`walls_of`]).
 struct WallBatch {
-    lanes: fused_lanes::WallLanes,
+    lanes: fused_lanes::WallLanes<LP>,
     /// Particle, and index of the contact in the part's wall arrays.
-    i: [u32; fused_lanes::L],
-    c: [u32; fused_lanes::L],
+    i: [u32; LP],
+    c: [u32; LP],
     m: usize,
     /// One material: the lanes' law constants, set once, stay.
     one_law: bool,
@@ -1381,7 +1369,7 @@ struct WallBatch {
 
 impl WallBatch {
     fn new(cx: &Cx) -> Self {
-        let mut lanes = fused_lanes::WallLanes::default();
+        let mut lanes = fused_lanes::WallLanes::<LP>::default();
         let single = cx.single_law();
         let one_law = single.is_some();
         if let Some(law) = single {
@@ -1389,8 +1377,8 @@ impl WallBatch {
         }
         WallBatch {
             lanes,
-            i: [0; fused_lanes::L],
-            c: [0; fused_lanes::L],
+            i: [0; LP],
+            c: [0; LP],
             m: 0,
             one_law,
         }
@@ -1403,7 +1391,7 @@ impl WallBatch {
     fn push(&mut self, cx: &Cx, i: usize, wi: usize, c: usize, n: Vec3, h: f64, hist: &Vec3) {
         let (l, b, p) = (self.m, &mut self.lanes, &cx.p);
         let wall = &cx.world.walls[wi];
-        let put = |a: &mut [[f64; fused_lanes::L]; 3], v: Vec3| {
+        let put = |a: &mut [[f64; LP]; 3], v: Vec3| {
             a[0][l] = v.x;
             a[1][l] = v.y;
             a[2][l] = v.z;
@@ -1449,7 +1437,7 @@ impl WallBatch {
         b.pad(m);
         // Inlined: [`walls_pass`] compiles it at the CPU's width.
         fused_lanes::run_wall_lanes(b, &cx.walls);
-        let g = |a: &[[f64; fused_lanes::L]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
+        let g = |a: &[[f64; LP]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
         for l in 0..m {
             let (q, c) = (self.i[l] as usize - a0, self.c[l] as usize);
             let force = g(&b.force, l);
@@ -1504,7 +1492,7 @@ fn walls_lanes(
             let c = q * nw + wi;
             if let Some((normal, h)) = cx.wall_geometry(a0 + q, wi) {
                 batch.push(cx, a0 + q, wi, c, normal, h, &wh[c][0]);
-                if batch.m == fused_lanes::L {
+                if batch.m == LP {
                     batch.flush(cx, a0, fo, to, ws, wh, wsl);
                 }
             }
@@ -1591,7 +1579,7 @@ fn pairs_pass<const FULL: bool>(
 
 /// The portable pair pass over rows `i0..i1` (their candidates `pairs`,
 /// indexed from the rows' first pair `kb`): the touching pairs gathered
-/// into batches of [`fused_lanes::L`] lanes ([`Batch`]), computed and
+/// into batches of [`LP`] lanes ([`Batch`]), computed and
 /// handed on in pair order.
 ///
 /// The candidates tested are those of each row in turn, or, with
@@ -1635,7 +1623,7 @@ fn rows_lanes(
             let touches = d.norm_squared() < reach * reach;
             if touches {
                 batch.push(cx, k, i, j, xi, &ph[k]);
-                if batch.m == fused_lanes::L {
+                if batch.m == LP {
                     batch.flush(cx, tally, ps, ph, sums);
                 }
             } else if *was != 0 {
@@ -1662,7 +1650,7 @@ fn rows_lanes(
                 let k = at!(touching, q) as usize;
                 let j = at!(pairs, k)[1] as usize;
                 batch.push(cx, k, i, j, xi, &ph[k]);
-                if batch.m == fused_lanes::L {
+                if batch.m == LP {
                     batch.flush(cx, tally, ps, ph, sums);
                 }
             }

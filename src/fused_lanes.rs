@@ -5,7 +5,7 @@
 //!
 //! [`core`] is one contact after its geometry; [`pair`] adds a pair's
 //! geometry. Both are branch-free (the Coulomb cap is a select), so a loop
-//! of them over [`L`] independent contacts ([`Lanes::run`]) compiles to
+//! of them over N independent contacts ([`run_lanes`]) compiles to
 //! SIMD code: each lane performs the same IEEE operations in the same
 //! order as the scalar call, hence the same bits (no fused multiply–add is
 //! enabled). The SIMD width is picked at run time (AVX-512, AVX2, or the
@@ -16,8 +16,18 @@
 //! cycles of latency; one contact at a time leaves the divider idle most of
 //! that time. Eight contacts share one chain.
 
-/// Contacts per batch.
+/// Contacts per batch of the AVX-512 passes (`fused::gather`,
+/// `fused::gather_walls`): one 512-bit register a row.
 pub(crate) const L: usize = 8;
+
+/// Contacts per batch of the portable passes (`fused::Batch`,
+/// `fused::WallBatch`): two to eight registers a row at the CPU's width,
+/// so that the law's chains of square roots and divisions (see above) of
+/// more contacts overlap. Against 8, on the AMD EPYC without AVX-512 (one
+/// thread, the settled N = 4893 bed, 3000 steps, the settle probe's
+/// clock): 16 took 0.966 of the time (10 alternated pairs, all below 1),
+/// 32 the same as 16 (1.000).
+pub(crate) const LP: usize = 16;
 
 /// Constants of the law for one pair of materials and the evaluation.
 #[derive(Debug, Clone, Copy, Default)]
@@ -270,45 +280,72 @@ fn pair_trial(
 #[repr(C, align(64))]
 pub(crate) struct Aligned<T>(pub T);
 
-/// A batch of up to [`L`] touching pairs, structure of arrays; 64-byte
+/// A batch of up to N touching pairs ([`L`] in the AVX-512 passes, [`LP`]
+/// in the portable ones), structure of arrays; 64-byte
 /// aligned, and every row of eight numbers a multiple of 64 bytes from its
 /// start (`sticks` after them, then the trials' scratch), so that each
 /// 512-bit load or store of a row stays within one cache line.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 #[repr(C, align(64))]
-pub(crate) struct Lanes {
-    pub d: [[f64; L]; 3],
-    pub ri: [f64; L],
-    pub rj: [f64; L],
-    pub mi: [f64; L],
-    pub mj: [f64; L],
-    pub vrel: [[f64; L]; 3],
-    pub wi: [[f64; L]; 3],
-    pub wj: [[f64; L]; 3],
-    pub hist: [[f64; L]; 3],
-    pub law: [[f64; L]; 4],
+pub(crate) struct Lanes<const N: usize = L> {
+    pub d: [[f64; N]; 3],
+    pub ri: [f64; N],
+    pub rj: [f64; N],
+    pub mi: [f64; N],
+    pub mj: [f64; N],
+    pub vrel: [[f64; N]; 3],
+    pub wi: [[f64; N]; 3],
+    pub wj: [[f64; N]; 3],
+    pub hist: [[f64; N]; 3],
+    pub law: [[f64; N]; 4],
     // Results.
     /// Total force on i (−on j), N.
-    pub force: [[f64; L]; 3],
+    pub force: [[f64; N]; 3],
     /// Torques on i and j, N m.
-    pub torque_i: [[f64; L]; 3],
-    pub torque_j: [[f64; L]; 3],
-    pub history: [[f64; L]; 3],
-    pub energy: [f64; L],
+    pub torque_i: [[f64; N]; 3],
+    pub torque_j: [[f64; N]; 3],
+    pub history: [[f64; N]; 3],
+    pub energy: [f64; N],
     /// Overlap h, m (its ratio to the smaller radius is taken only where
     /// it can be the largest so far: see `fused::Tally::overlap`).
-    pub overlap: [f64; L],
-    pub sticks: [bool; L],
+    pub overlap: [f64; N],
+    pub sticks: [bool; N],
     /// [`by_trials!`]'s scratch, kept from batch to batch (a fresh one is
     /// zeroed first: a 1.3 kB `memset` call a batch).
-    trials: Trials,
+    trials: Trials<N>,
+}
+
+impl<const N: usize> Default for Lanes<N> {
+    fn default() -> Self {
+        let (row, rows) = ([0.0; N], [[0.0; N]; 3]);
+        Lanes {
+            d: rows,
+            ri: row,
+            rj: row,
+            mi: row,
+            mj: row,
+            vrel: rows,
+            wi: rows,
+            wj: rows,
+            hist: rows,
+            law: [row; 4],
+            force: rows,
+            torque_i: rows,
+            torque_j: rows,
+            history: rows,
+            energy: row,
+            overlap: row,
+            sticks: [false; N],
+            trials: Trials::default(),
+        }
+    }
 }
 
 /// Lanes `m..` of every row take lane 0's value (nothing to do in a full
 /// batch, whose walk over the rows is then skipped).
 #[inline(always)]
-fn copy_first(rows: &mut [&mut [[f64; L]]], m: usize) {
-    if m >= L {
+fn copy_first<const N: usize>(rows: &mut [&mut [[f64; N]]], m: usize) {
+    if m >= N {
         return;
     }
     for row in rows.iter_mut().flat_map(|r| r.iter_mut()) {
@@ -317,7 +354,7 @@ fn copy_first(rows: &mut [&mut [[f64; L]]], m: usize) {
     }
 }
 
-impl Lanes {
+impl<const N: usize> Lanes<N> {
     /// Fills the lanes past the first `m` with lane 0's inputs: a valid
     /// touching pair, whose results are then ignored.
     #[inline(always)]
@@ -350,7 +387,7 @@ impl Lanes {
     /// [`pair_trial`] on lane `l`'s inputs.
     #[inline(always)]
     fn trial_of(&self, l: usize, c: &Consts) -> Trial {
-        let g3 = |v: &[[f64; L]; 3]| [v[0][l], v[1][l], v[2][l]];
+        let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
         let d = g3(&self.d);
         pair_trial(
             d,
@@ -371,7 +408,7 @@ impl Lanes {
 
 /// Lane `l`'s results from its trial and slide ratio.
 #[inline(always)]
-fn lane(b: &mut Lanes, l: usize, t: &Trial, ratio: f64, c: &Consts) {
+fn lane<const N: usize>(b: &mut Lanes<N>, l: usize, t: &Trial, ratio: f64, c: &Consts) {
     let (n, li, lj) = (t.n, t.li, t.lj);
     let o = core_finish(t.o, n, &t.spring, ratio, c);
     let fnorm = o.elastic + o.damping;
@@ -386,28 +423,49 @@ fn lane(b: &mut Lanes, l: usize, t: &Trial, ratio: f64, c: &Consts) {
     b.overlap[l] = t.h;
 }
 
-/// [`Trial`]s of [`L`] lanes, structure of arrays (so that a loop over the
+/// [`Trial`]s of N lanes, structure of arrays (so that a loop over the
 /// lanes that writes or reads them compiles to SIMD code; an array of
 /// `Trial`s does not).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 #[repr(C, align(64))]
-struct Trials {
-    n: [[f64; L]; 3],
-    h: [f64; L],
-    li: [f64; L],
-    lj: [f64; L],
-    elastic: [f64; L],
-    damping: [f64; L],
-    energy: [f64; L],
-    xi: [[f64; L]; 3],
-    f: [[f64; L]; 3],
-    td: [[f64; L]; 3],
-    cap: [f64; L],
-    f2: [f64; L],
-    slides: [bool; L],
+struct Trials<const N: usize> {
+    n: [[f64; N]; 3],
+    h: [f64; N],
+    li: [f64; N],
+    lj: [f64; N],
+    elastic: [f64; N],
+    damping: [f64; N],
+    energy: [f64; N],
+    xi: [[f64; N]; 3],
+    f: [[f64; N]; 3],
+    td: [[f64; N]; 3],
+    cap: [f64; N],
+    f2: [f64; N],
+    slides: [bool; N],
 }
 
-impl Trials {
+impl<const N: usize> Default for Trials<N> {
+    fn default() -> Self {
+        let (row, rows) = ([0.0; N], [[0.0; N]; 3]);
+        Trials {
+            n: rows,
+            h: row,
+            li: row,
+            lj: row,
+            elastic: row,
+            damping: row,
+            energy: row,
+            xi: rows,
+            f: rows,
+            td: rows,
+            cap: row,
+            f2: row,
+            slides: [false; N],
+        }
+    }
+}
+
+impl<const N: usize> Trials<N> {
     #[inline(always)]
     fn put(&mut self, l: usize, t: &Trial) {
         for q in 0..3 {
@@ -429,7 +487,7 @@ impl Trials {
 
     #[inline(always)]
     fn get(&self, l: usize) -> Trial {
-        let g3 = |v: &[[f64; L]; 3]| [v[0][l], v[1][l], v[2][l]];
+        let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
         Trial {
             n: g3(&self.n),
             h: self.h[l],
@@ -482,7 +540,7 @@ macro_rules! by_switches {
     }};
 }
 
-/// All [`L`] lanes of `$b`, in two loops that compile to SIMD code: each
+/// All `$n` lanes of `$b`, in two loops that compile to SIMD code: each
 /// lane's trial (`$b.trial_of(l, $c)`), then `$finish($b, l, &trial,
 /// ratio, $c)` with its slide ratio, whose square root and division are
 /// taken only in a batch where some lane slides (rare once a bed has
@@ -491,13 +549,13 @@ macro_rules! by_switches {
 /// the ratio. (A macro: the same as a generic function taking closures
 /// ran the loops one lane at a time, twice as slow.)
 macro_rules! by_trials {
-    ($b:expr, $c:expr, $finish:ident) => {{
-        for l in 0..L {
+    ($b:expr, $n:expr, $c:expr, $finish:ident) => {{
+        for l in 0..$n {
             let t = $b.trial_of(l, $c);
             $b.trials.put(l, &t);
         }
         let any = $b.trials.slides.iter().any(|&s| s);
-        for l in 0..L {
+        for l in 0..$n {
             let t = $b.trials.get(l);
             let ratio = if any { slide_ratio(&t.spring) } else { 1.0 };
             $finish($b, l, &t, ratio, $c);
@@ -505,49 +563,90 @@ macro_rules! by_trials {
     }};
 }
 
-/// All [`L`] lanes, compiled for the caller's SIMD width (`by_trials!`).
+/// All N lanes, compiled for the caller's SIMD width (`by_trials!`).
 #[inline(always)]
-pub(crate) fn run_lanes(b: &mut Lanes, c: &Consts) {
-    by_switches!(c, |c| by_trials!(b, c, lane))
+pub(crate) fn run_lanes<const N: usize>(b: &mut Lanes<N>, c: &Consts) {
+    by_switches!(c, |c| by_trials!(b, N, c, lane))
 }
 
+/// [`run_lanes`] on the AVX-512 passes' batch, and on the portable one.
+#[cfg(test)]
+fn run_lanes_l(b: &mut Lanes<L>, c: &Consts) {
+    run_lanes(b, c)
+}
+#[cfg(test)]
+fn run_lanes_lp(b: &mut Lanes<LP>, c: &Consts) {
+    run_lanes(b, c)
+}
+
+#[cfg(test)]
 crate::simd::simd_versions! {
     /// [`run_lanes`] at the CPU's widest SIMD width, for the tests of each
     /// width (the stage inlines it into `fused::rows_pass`, compiled at the
     /// CPU's width there, and into the AVX-512 pass).
     #[allow(dead_code)]
-    fn run_pairs, pair_versions(b: &mut Lanes, c: &Consts) = run_lanes;
+    fn run_pairs, pair_versions(b: &mut Lanes<L>, c: &Consts) = run_lanes_l;
 }
 
-/// A batch of up to [`L`] touching particle–wall contacts, structure of
+#[cfg(test)]
+crate::simd::simd_versions! {
+    /// The same on the portable passes' batch.
+    #[allow(dead_code)]
+    fn run_pairs_lp, pair_versions_lp(b: &mut Lanes<LP>, c: &Consts) = run_lanes_lp;
+}
+
+/// A batch of up to N touching particle–wall contacts, structure of
 /// arrays: the wall's geometry is done (normal `n` from the wall to the
 /// particle, overlap `h`). Aligned as [`Lanes`].
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 #[repr(C, align(64))]
-pub(crate) struct WallLanes {
-    pub n: [[f64; L]; 3],
-    pub h: [f64; L],
-    pub r: [f64; L],
-    pub m: [f64; L],
+pub(crate) struct WallLanes<const N: usize = L> {
+    pub n: [[f64; N]; 3],
+    pub h: [f64; N],
+    pub r: [f64; N],
+    pub m: [f64; N],
     /// v_i − v_wall, m/s.
-    pub vrel: [[f64; L]; 3],
-    pub w: [[f64; L]; 3],
-    pub hist: [[f64; L]; 3],
-    pub law: [[f64; L]; 4],
+    pub vrel: [[f64; N]; 3],
+    pub w: [[f64; N]; 3],
+    pub hist: [[f64; N]; 3],
+    pub law: [[f64; N]; 4],
     // Results.
     /// Total force on the particle, N.
-    pub force: [[f64; L]; 3],
-    pub torque: [[f64; L]; 3],
-    pub history: [[f64; L]; 3],
+    pub force: [[f64; N]; 3],
+    pub torque: [[f64; N]; 3],
+    pub history: [[f64; N]; 3],
     /// Normal force (elastic + damping), N.
-    pub normal_load: [f64; L],
-    pub energy: [f64; L],
-    pub sticks: [bool; L],
+    pub normal_load: [f64; N],
+    pub energy: [f64; N],
+    pub sticks: [bool; N],
     /// As [`Lanes`]'s.
-    trials: Trials,
+    trials: Trials<N>,
 }
 
-impl WallLanes {
+impl<const N: usize> Default for WallLanes<N> {
+    fn default() -> Self {
+        let (row, rows) = ([0.0; N], [[0.0; N]; 3]);
+        WallLanes {
+            n: rows,
+            h: row,
+            r: row,
+            m: row,
+            vrel: rows,
+            w: rows,
+            hist: rows,
+            law: [row; 4],
+            force: rows,
+            torque: rows,
+            history: rows,
+            normal_load: row,
+            energy: row,
+            sticks: [false; N],
+            trials: Trials::default(),
+        }
+    }
+}
+
+impl<const N: usize> WallLanes<N> {
     /// As [`Lanes::pad`]: lanes past the first `m` repeat lane 0's contact.
     #[inline(always)]
     pub(crate) fn pad(&mut self, m: usize) {
@@ -579,7 +678,7 @@ impl WallLanes {
     /// R'_j unused).
     #[inline(always)]
     fn trial_of(&self, l: usize, c: &Consts) -> Trial {
-        let g3 = |v: &[[f64; L]; 3]| [v[0][l], v[1][l], v[2][l]];
+        let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
         let (h, r) = (self.h[l], self.r[l]);
         let li = r - 0.5 * h;
         let w = g3(&self.w);
@@ -608,7 +707,7 @@ impl WallLanes {
 
 /// Lane `l`'s results from its trial and slide ratio.
 #[inline(always)]
-fn wall_lane(b: &mut WallLanes, l: usize, t: &Trial, ratio: f64, c: &Consts) {
+fn wall_lane<const N: usize>(b: &mut WallLanes<N>, l: usize, t: &Trial, ratio: f64, c: &Consts) {
     let o = core_finish(t.o, t.n, &t.spring, ratio, c);
     let fnorm = o.elastic + o.damping;
     for q in 0..3 {
@@ -621,18 +720,36 @@ fn wall_lane(b: &mut WallLanes, l: usize, t: &Trial, ratio: f64, c: &Consts) {
     b.energy[l] = o.energy;
 }
 
-/// All [`L`] lanes, compiled for the caller's SIMD width (`by_trials!`).
+/// All N lanes, compiled for the caller's SIMD width (`by_trials!`).
 #[inline(always)]
-pub(crate) fn run_wall_lanes(b: &mut WallLanes, c: &Consts) {
-    by_switches!(c, |c| by_trials!(b, c, wall_lane))
+pub(crate) fn run_wall_lanes<const N: usize>(b: &mut WallLanes<N>, c: &Consts) {
+    by_switches!(c, |c| by_trials!(b, N, c, wall_lane))
 }
 
+/// [`run_wall_lanes`] on the AVX-512 passes' batch, and on the portable one.
+#[cfg(test)]
+fn run_wall_lanes_l(b: &mut WallLanes<L>, c: &Consts) {
+    run_wall_lanes(b, c)
+}
+#[cfg(test)]
+fn run_wall_lanes_lp(b: &mut WallLanes<LP>, c: &Consts) {
+    run_wall_lanes(b, c)
+}
+
+#[cfg(test)]
 crate::simd::simd_versions! {
     /// [`run_wall_lanes`] at the CPU's widest SIMD width, for the tests of
     /// each width (the stage inlines it into `fused::walls_pass`, compiled
     /// at the CPU's width there).
     #[allow(dead_code)]
-    fn run_walls, wall_versions(b: &mut WallLanes, c: &Consts) = run_wall_lanes;
+    fn run_walls, wall_versions(b: &mut WallLanes<L>, c: &Consts) = run_wall_lanes_l;
+}
+
+#[cfg(test)]
+crate::simd::simd_versions! {
+    /// The same on the portable passes' batch.
+    #[allow(dead_code)]
+    fn run_walls_lp, wall_versions_lp(b: &mut WallLanes<LP>, c: &Consts) = run_wall_lanes_lp;
 }
 
 #[cfg(test)]
@@ -648,21 +765,35 @@ mod tests {
             check_width(run, true);
             check_width(run, false);
         }
+        for run in pair_versions_lp::all() {
+            check_width(run, true);
+            check_width(run, false);
+        }
     }
 
     /// The same for the particle–wall lanes.
     #[test]
     fn wall_lanes_equal_the_scalar_law() {
+        for run in wall_versions::all() {
+            check_wall_width(run);
+        }
+        for run in wall_versions_lp::all() {
+            check_wall_width(run);
+        }
+    }
+
+    fn check_wall_width<const N: usize>(run: fn(&mut WallLanes<N>, &Consts)) {
         let c = Consts {
             advance: 1e-5,
             friction: true,
             limit: true,
             mu: 0.5,
         };
-        for run in wall_versions::all() {
-            let mut b = WallLanes::default();
-            for l in 0..L {
-                let x = l as f64;
+        {
+            let mut b = WallLanes::<N>::default();
+            for l in 0..N {
+                // Over the same range for any N.
+                let x = l as f64 * (L as f64 / N as f64);
                 let t = 0.3 * x;
                 b.n[0][l] = t.cos();
                 b.n[1][l] = t.sin();
@@ -682,7 +813,7 @@ mod tests {
             }
             run(&mut b, &c);
             let mut sticks = 0;
-            for l in 0..L {
+            for l in 0..N {
                 let (li, o) = std::hint::black_box(&b).contact_of(l, &c);
                 let fnorm = o.elastic + o.damping;
                 for q in 0..3 {
@@ -696,20 +827,21 @@ mod tests {
                 assert_eq!(b.sticks[l], o.sticks);
                 sticks += o.sticks as usize;
             }
-            assert!(sticks > 0 && sticks < L, "{sticks} of {L} stick: both branches tested");
+            assert!(sticks > 0 && sticks < N, "{sticks} of {N} stick: both branches tested");
         }
     }
 
-    fn check_width(run: fn(&mut Lanes, &Consts), some_slide: bool) {
-        let mut b = Lanes::default();
+    fn check_width<const N: usize>(run: fn(&mut Lanes<N>, &Consts), some_slide: bool) {
+        let mut b = Lanes::<N>::default();
         let c = Consts {
             advance: 1e-5,
             friction: true,
             limit: false,
             mu: 0.5,
         };
-        for l in 0..L {
-            let x = l as f64;
+        for l in 0..N {
+            // Over the same range for any N: every lane touches.
+            let x = l as f64 * (L as f64 / N as f64);
             b.d[0][l] = 1.9e-3 + 1e-6 * x;
             b.d[1][l] = 1e-4 * (x - 3.0);
             b.d[2][l] = -2e-4;
@@ -732,7 +864,7 @@ mod tests {
         }
         run(&mut b, &c);
         let mut sticks = 0;
-        for l in 0..L {
+        for l in 0..N {
             // The scalar call, one lane at a time (not through a SIMD loop).
             let (n, _, li, _, o) = std::hint::black_box(&b).pair_of(l, &c);
             for q in 0..3 {
@@ -745,9 +877,9 @@ mod tests {
             sticks += o.sticks as usize;
         }
         if some_slide {
-            assert!(sticks > 0 && sticks < L, "{sticks} of {L} stick: both branches tested");
+            assert!(sticks > 0 && sticks < N, "{sticks} of {N} stick: both branches tested");
         } else {
-            assert_eq!(sticks, L, "all lanes stick");
+            assert_eq!(sticks, N, "all lanes stick");
         }
     }
 }
