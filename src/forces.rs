@@ -22,7 +22,8 @@
 //! numbers to round-off). The
 //! peer-compatible law (`hertz_history`, SPEC §M9) is explicit: its second
 //! pass needs no loads, only each contact's spring history, which is kept
-//! in `World::pair_history` (ξ; the pairs' `pair_moment` stay zero) and
+//! in `World::pair_history` (ξ; the pairs' `pair_moment` stay zero, and the
+//! fused stage keeps none) and
 //! `wall_history` (`[ξ, 0]`), world frame, and
 //! advanced by ξ += v_t τ with τ the time drifted since the previous
 //! evaluation (dt per Verlet step; not at the priming evaluation, as
@@ -268,6 +269,7 @@ impl Forces {
         let nw = world.walls.len();
         // Neighbours; contact state and history follow their pairs.
         world.refresh_neighbours();
+        world.keep_pair_moments();
         world.neighbours.make_incidence(n);
         let npairs = world.neighbours.pairs.len();
         if world.wall_state.len() != n * nw {

@@ -837,7 +837,6 @@ fn check_pairs(world: &World) {
     );
     assert_eq!(world.pair_state.len(), world.neighbours.pairs.len());
     assert_eq!(world.pair_history.len(), world.neighbours.pairs.len());
-    assert_eq!(world.pair_moment.len(), world.neighbours.pairs.len());
     let nm = world.materials.len();
     assert!(
         p.material.iter().all(|&m| (m as usize) < nm) && world.walls.iter().all(|w| (w.material as usize) < nm),
@@ -965,11 +964,13 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     let npairs = world.neighbours.pairs.len();
     if forces.fused.checked_builds != world.neighbours.builds {
         check_pairs(world);
-        // The law has no moments: the stage writes none (half the bytes a
-        // pair), and they are zero from each build on, as it would leave
-        // them.
-        world.pair_moment.fill(Vec3::zeros());
         forces.fused.checked_builds = world.neighbours.builds;
+    }
+    // The law has no moments: the stage keeps none (24 bytes a candidate
+    // pair; a stage that reads them starts from zero ones, as this one
+    // would leave them).
+    if !world.pair_moment.is_empty() {
+        world.pair_moment = Vec::new();
     }
     if world.wall_state.len() != n * nw {
         world.wall_state = vec![ContactState::Open; n * nw];

@@ -85,6 +85,7 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     let nw = world.walls.len();
     let builds = world.neighbours.builds;
     world.refresh_neighbours();
+    world.keep_pair_moments();
     let npairs = world.neighbours.pairs.len();
     let mut all_records = world.neighbours.builds != builds
         || forces.paper.records_at != Some(forces.evaluations)

@@ -85,7 +85,9 @@ pub struct World {
     /// without them streams half the bytes a pair.
     pub pair_history: Vec<Vec3>,
     /// Rolling and twisting moment on i of each candidate pair at the last
-    /// evaluation (world frame); zero where the law has none.
+    /// evaluation (world frame), or empty: a stage whose law has none
+    /// (`fused`) keeps none (24 bytes a candidate pair less), and the others
+    /// start from zero moments then ([`World::keep_pair_moments`]).
     pub pair_moment: Vec<Vec3>,
     /// State of each particle–wall contact, `[particle * walls + wall]`.
     pub wall_state: Vec<ContactState>,
@@ -197,7 +199,18 @@ impl World {
                 .collect()
         };
         self.pair_history = follow(&old_hist);
-        self.pair_moment = follow(&old_moment);
+        if !old_moment.is_empty() {
+            self.pair_moment = follow(&old_moment);
+        }
+    }
+
+    /// One moment a candidate pair, zero where none was kept (see
+    /// `pair_moment`): for the stages whose law has moments or reads them.
+    pub fn keep_pair_moments(&mut self) {
+        if self.pair_moment.len() != self.pair_history.len() {
+            assert!(self.pair_moment.is_empty(), "pair moments for other pairs");
+            self.pair_moment = vec![Vec3::zeros(); self.pair_history.len()];
+        }
     }
 
     /// E* of materials `a` and `b`, Pa.

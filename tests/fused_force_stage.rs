@@ -137,9 +137,10 @@ fn compare_one_evaluation(w: &World, st: &Stepper, tol: f64) -> usize {
     let (wf, sf) = eval(true);
     assert_eq!(wr.pair_state, wf.pair_state, "pair states");
     assert_eq!(wr.wall_state, wf.wall_state, "wall states");
-    // The law has no moments: both stages leave them zero.
-    let zero = |w: &World| w.pair_moment.iter().all(|m| *m == Vec3::zeros());
-    assert!(zero(&wr) && zero(&wf), "pair moments");
+    // The law has no moments: the reference stage leaves them zero, the
+    // fused one keeps none.
+    assert!(wr.pair_moment.iter().all(|m| *m == Vec3::zeros()), "pair moments");
+    assert!(wf.pair_moment.is_empty(), "the fused stage keeps no pair moments");
     assert_eq!(sr.forces.counts, sf.forces.counts);
     let e = [
         ("forces", rel(&wr.particles.force, &wf.particles.force)),
