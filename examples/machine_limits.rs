@@ -31,7 +31,8 @@ fn main() {
 }
 
 /// Without AVX-512 (the portable pass's CPUs): the same questions at AVX2
-/// width, in nanoseconds (no clock is assumed): four independent chains
+/// width, in nanoseconds, and the core's clock from a chain of dependent
+/// integer additions (one a cycle): four independent chains
 /// of 256-bit divisions and square roots, and four scattered 3-vectors
 /// into x, y, z registers by three gathers against four loads and a
 /// transpose, with the AVX-512 measurement's indices.
@@ -108,10 +109,26 @@ mod avx2 {
         sum(acc)
     }
 
+    /// `n` rounds of four dependent 64-bit integer additions: one a cycle
+    /// on every x86-64 core, so the rate is the core's clock.
+    fn additions(n: usize) -> f64 {
+        let mut x = black_box(1u64);
+        for _ in 0..black_box(n) {
+            // SAFETY: register arithmetic only.
+            unsafe {
+                std::arch::asm!("add {0}, 1", "add {0}, 1", "add {0}, 1", "add {0}, 1", inout(reg) x);
+            }
+        }
+        x as f64
+    }
+
     /// # Safety
     /// The CPU has AVX2.
     pub unsafe fn run() {
-        println!("no AVX-512 F: AVX2 figures, in ns (no clock assumed)");
+        println!("no AVX-512 F: AVX2 figures, in ns, and the clock");
+        let n = 500_000_000;
+        let clock = 4.0 * n as f64 / best(|| additions(n)) / 1e9;
+        println!("core clock: {clock:.2} GHz (a chain of dependent 64-bit integer additions)");
         let m = 2_000_000;
         let each = |s: f64| s * 1e9 / (8 * m) as f64;
         let division = best(|| chains(m, false));
