@@ -1479,7 +1479,9 @@ fn walls_lanes(
     list: &mut [u32],
 ) {
     let nw = cx.world.walls.len();
-    let mut batch = WallBatch::new(cx);
+    // Made at the first touching contact (a batch is some kilobytes to
+    // set up: a part with none, or a lone particle in flight, pays nothing).
+    let mut batch = None;
     for wi in 0..nw {
         let (m, opened) = cx.wall_scan(wi, a0, ws, nw, list);
         let end = list.len() - 1;
@@ -1488,6 +1490,10 @@ fn walls_lanes(
             ws[c] = ContactState::Open;
             wh[c] = [Vec3::zeros(); 2];
         }
+        if m == 0 {
+            continue;
+        }
+        let batch = batch.get_or_insert_with(|| WallBatch::new(cx));
         for &q in &list[..m] {
             let q = q as usize;
             let c = q * nw + wi;
@@ -1608,6 +1614,15 @@ fn rows_lanes(
     sums: &mut Sums,
 ) {
     let p = &cx.p;
+    // No candidate: no batch to set up (some kilobytes; a lone particle
+    // pays nothing).
+    if cx.near.use_list && near.len == 0 {
+        return;
+    }
+    if !cx.near.use_list && pairs.is_empty() {
+        near.len = 0;
+        return;
+    }
     let mut batch = Batch::new(cx);
     if cx.near.use_list {
         let NearList {
