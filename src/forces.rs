@@ -377,13 +377,11 @@ impl Forces {
         }
 
         // States and histories of this evaluation.
-        let keep = |r: &ContactResult, s: &mut ContactState, h: &mut [Vec3; 2]| {
+        let keep = |r: &ContactResult| {
             if r.touching() {
-                *s = r.state;
-                *h = L::history(r);
+                (r.state, L::history(r))
             } else {
-                *s = ContactState::Open;
-                *h = [Vec3::zeros(); 2];
+                (ContactState::Open, [Vec3::zeros(); 2])
             }
         };
         for (((r, s), h), m) in self
@@ -393,9 +391,7 @@ impl Forces {
             .zip(world.pair_history.iter_mut())
             .zip(world.pair_moment.iter_mut())
         {
-            let mut hm = [*h, *m];
-            keep(r, s, &mut hm);
-            [*h, *m] = hm;
+            (*s, [*h, *m]) = keep(r);
         }
         for ((r, s), h) in self
             .wall
@@ -403,7 +399,7 @@ impl Forces {
             .zip(world.wall_state.iter_mut())
             .zip(world.wall_history.iter_mut())
         {
-            keep(r, s, h);
+            (*s, *h) = keep(r);
         }
 
         // Final gather per particle (force and torque are taken out of the
