@@ -344,8 +344,10 @@ impl Cells {
             for z in cz.saturating_sub(1)..=(cz + 1).min(d[2] - 1) {
                 for y in cy.saturating_sub(1)..=(cy + 1).min(d[1] - 1) {
                     let (a, b) = self.run(x0, x1, y, z);
-                    if row.len() < found + (b - a) {
-                        row.resize(found + (b - a), 0);
+                    // Room for the whole run, and for one 4-entry store
+                    // past it (`rows_avx2`).
+                    if row.len() < found + (b - a) + 4 {
+                        row.resize(found + (b - a) + 4, 0);
                     }
                     found = scan(self, (a, b), i as u32, &position[i], radius[i], &mut row, found);
                 }
@@ -375,6 +377,71 @@ impl Cells {
                 }
                 found
             };
+        self.rows_with(position, radius, from, to, scan)
+    }
+
+    /// [`Self::rows`] four candidates at a time with AVX2, with the same
+    /// operations (so the same pairs, bit for bit at the boundary): the
+    /// four tests' mask picks one of sixteen byte shuffles ([`COMPRESS4`])
+    /// that packs the kept partners to the front of a 4-entry store, and
+    /// the count advances by the kept ones; a run's last one to three
+    /// candidates take masked loads. The whole rebuild, against the scalar
+    /// scan (whose loop keeps a bounds check and a reload of each array's
+    /// address at every candidate), one thread: 6.38–6.68 → 4.34–4.43 ms
+    /// at N = 20038 mid-fall, 1.52 → 1.04 ms on the settled N = 4893
+    /// (`examples/rebuild_probe.rs`, three alternated calls).
+    ///
+    /// # Safety
+    /// The CPU has AVX2 and POPCNT, and every particle index is below 2³¹
+    /// (the partner test compares them as signed 32-bit integers).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,popcnt")]
+    unsafe fn rows_avx2(&self, position: &[Vec3], radius: &[f64], skin: f64, from: usize, to: usize) -> Vec<[u32; 2]> {
+        use std::arch::x86_64::*;
+        let scan = |c: &Cells, (a, b): (usize, usize), i: u32, xi: &Vec3, ri: f64, row: &mut [u32], found: usize| {
+            // SAFETY: AVX2 (the caller's); the full loads read k..k + 4 ≤ b
+            // and the masked ones only lanes below b, within the sorted
+            // arrays (`run`); the row has room for b − a entries after
+            // `found` and one 4-entry store past them (`rows_with`), and
+            // found never passes its start plus the candidates done.
+            unsafe {
+                let (px, py, pz) = (_mm256_set1_pd(xi.x), _mm256_set1_pd(xi.y), _mm256_set1_pd(xi.z));
+                let (ri, skin) = (_mm256_set1_pd(ri), _mm256_set1_pd(skin));
+                let above = _mm_set1_epi32(i as i32);
+                let out = row.as_mut_ptr();
+                let mut found = found;
+                let mut k = a;
+                let mut test = |x: __m256d, y: __m256d, z: __m256d, r: __m256d, j: __m128i, valid: i32| {
+                    let (dx, dy, dz) = (_mm256_sub_pd(px, x), _mm256_sub_pd(py, y), _mm256_sub_pd(pz, z));
+                    let d2 = _mm256_add_pd(
+                        _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                        _mm256_mul_pd(dz, dz),
+                    );
+                    let reach = _mm256_add_pd(_mm256_add_pd(ri, r), skin);
+                    let near = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, _mm256_mul_pd(reach, reach)));
+                    let partner = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(j, above)));
+                    let keep = (near & partner & valid) as usize;
+                    let packed = _mm_shuffle_epi8(j, _mm_load_si128(COMPRESS4[keep].as_ptr() as *const __m128i));
+                    _mm_storeu_si128(out.add(found) as *mut __m128i, packed);
+                    found += keep.count_ones() as usize;
+                };
+                while k + 4 <= b {
+                    let at = |v: &[f64]| _mm256_loadu_pd(v.as_ptr().add(k));
+                    let j = _mm_loadu_si128(c.id.as_ptr().add(k) as *const __m128i);
+                    test(at(&c.x), at(&c.y), at(&c.z), at(&c.r), j, 0xf);
+                    k += 4;
+                }
+                if k < b {
+                    let valid = (1i32 << (b - k)) - 1;
+                    let lanes = _mm_cmpgt_epi32(_mm_set1_epi32(b as i32 - k as i32), _mm_setr_epi32(0, 1, 2, 3));
+                    let wide = _mm256_cvtepi32_epi64(lanes);
+                    let at = |v: &[f64]| _mm256_maskload_pd(v.as_ptr().add(k), wide);
+                    let j = _mm_maskload_epi32(c.id.as_ptr().add(k) as *const i32, lanes);
+                    test(at(&c.x), at(&c.y), at(&c.z), at(&c.r), j, valid);
+                }
+                found
+            }
+        };
         self.rows_with(position, radius, from, to, scan)
     }
 
@@ -430,6 +497,42 @@ impl Cells {
     }
 }
 
+/// For each 4-bit mask, the byte shuffle that moves the 32-bit lanes whose
+/// bit is set to the front, in order (the rest filled with lane 0).
+#[cfg(target_arch = "x86_64")]
+#[repr(C, align(16))]
+struct Compress4([[u8; 16]; 16]);
+
+#[cfg(target_arch = "x86_64")]
+impl std::ops::Index<usize> for Compress4 {
+    type Output = [u8; 16];
+    fn index(&self, m: usize) -> &[u8; 16] {
+        &self.0[m]
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+static COMPRESS4: Compress4 = {
+    let mut t = [[0u8; 16]; 16];
+    let mut m = 0;
+    while m < 16 {
+        let (mut out, mut lane) = (0, 0);
+        while lane < 4 {
+            if m & (1 << lane) != 0 {
+                let mut b = 0;
+                while b < 4 {
+                    t[m][4 * out + b] = (4 * lane + b) as u8;
+                    b += 1;
+                }
+                out += 1;
+            }
+            lane += 1;
+        }
+        m += 1;
+    }
+    Compress4(t)
+};
+
 /// All pairs with gap below `skin`, by a cell list of cell size ≥ 2 R_max + skin.
 ///
 /// Rows (one particle i, its partners j > i sorted) come in order of i, so
@@ -441,11 +544,18 @@ fn build_pairs(position: &[Vec3], radius: &[f64], skin: f64) -> Vec<[u32; 2]> {
     let cells = Cells::new(position, radius, skin);
     #[cfg(target_arch = "x86_64")]
     let wide = is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512vl");
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("popcnt") && n <= i32::MAX as usize;
     let rows = |from: usize, to: usize| {
         #[cfg(target_arch = "x86_64")]
         if wide {
             // SAFETY: the CPU has the features.
             return unsafe { cells.rows_avx512(position, radius, skin, from, to) };
+        }
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: the CPU has the feature, and the indices fit.
+            return unsafe { cells.rows_avx2(position, radius, skin, from, to) };
         }
         cells.rows(position, radius, skin, from, to)
     };
@@ -584,6 +694,12 @@ mod tests {
             // SAFETY: the CPU has the features.
             let wide = unsafe { cells.rows_avx512(&pos, &rad, skin, 0, n) };
             assert_eq!(wide, brute, "eight at a time");
+        }
+        #[cfg(target_arch = "x86_64")]
+        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("popcnt") {
+            // SAFETY: the CPU has the features; n < 2³¹.
+            let four = unsafe { cells.rows_avx2(&pos, &rad, skin, 0, n) };
+            assert_eq!(four, brute, "four at a time");
         }
         for threads in [1, 2, 3] {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
