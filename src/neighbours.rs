@@ -421,7 +421,7 @@ impl Cells {
                     let near = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, _mm256_mul_pd(reach, reach)));
                     let partner = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(j, above)));
                     let keep = (near & partner & valid) as usize;
-                    let packed = _mm_shuffle_epi8(j, _mm_load_si128(COMPRESS4[keep].as_ptr() as *const __m128i));
+                    let packed = _mm_shuffle_epi8(j, _mm_load_si128(COMPRESS4.0[keep].as_ptr() as *const __m128i));
                     _mm_storeu_si128(out.add(found) as *mut __m128i, packed);
                     found += keep.count_ones() as usize;
                 };
@@ -502,14 +502,6 @@ impl Cells {
 #[cfg(target_arch = "x86_64")]
 #[repr(C, align(16))]
 struct Compress4([[u8; 16]; 16]);
-
-#[cfg(target_arch = "x86_64")]
-impl std::ops::Index<usize> for Compress4 {
-    type Output = [u8; 16];
-    fn index(&self, m: usize) -> &[u8; 16] {
-        &self.0[m]
-    }
-}
 
 #[cfg(target_arch = "x86_64")]
 static COMPRESS4: Compress4 = {
