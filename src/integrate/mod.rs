@@ -195,11 +195,29 @@ fn kick_simd<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus: [f64; K]
     kick_scalar(&mut u[3 * done..], &a[3 * done..], &m[done..], taus);
 }
 
+/// Each τ/m of `taus` for one body or block of bodies (`div`), dividing
+/// once for a τ equal to the one before it: the closing and opening half
+/// kicks of a Verlet run share τ = dt/2, and the quotient, once a body,
+/// is the same number (the same bits) the second division would give.
+/// The divider is most of a kick's time on cores that divide slowly.
+#[inline(always)]
+fn quotients<const K: usize, V: Copy>(taus: [f64; K], mut div: impl FnMut(f64) -> V) -> [V; K] {
+    let first = div(taus[0]);
+    let mut s = [first; K];
+    for q in 1..K {
+        if taus[q].to_bits() != taus[q - 1].to_bits() {
+            s[q] = div(taus[q]);
+        } else {
+            s[q] = s[q - 1];
+        }
+    }
+    s
+}
+
 /// [`kick_simd`] one body at a time.
 fn kick_scalar<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus: [f64; K]) {
     for ((u, a), m) in u.chunks_exact_mut(3).zip(a.chunks_exact(3)).zip(m) {
-        for tau in taus {
-            let s = tau / m;
+        for s in quotients(taus, |tau| tau / m) {
             for e in 0..3 {
                 u[e] += a[e] * s;
             }
@@ -226,7 +244,7 @@ unsafe fn kick_avx512<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus:
     let (up, ap, mp) = (u.as_mut_ptr(), a.as_ptr(), m.as_ptr());
     for b in 0..blocks {
         let mass = _mm512_loadu_pd(mp.add(8 * b));
-        let s = taus.map(|tau| _mm512_div_pd(_mm512_set1_pd(tau), mass));
+        let s = quotients(taus, |tau| _mm512_div_pd(_mm512_set1_pd(tau), mass));
         for (c, idx) in spread.iter().enumerate() {
             let e = 24 * b + 8 * c;
             let a = _mm512_loadu_pd(ap.add(e));
@@ -254,7 +272,7 @@ unsafe fn kick_avx2<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus: [
     let (up, ap, mp) = (u.as_mut_ptr(), a.as_ptr(), m.as_ptr());
     for b in 0..blocks {
         let mass = _mm256_loadu_pd(mp.add(4 * b));
-        let s = taus.map(|tau| _mm256_div_pd(_mm256_set1_pd(tau), mass));
+        let s = quotients(taus, |tau| _mm256_div_pd(_mm256_set1_pd(tau), mass));
         // Each body's quotient over its three components: bodies 0 0 0 1,
         // 1 1 2 2, 2 3 3 3.
         let spread = |s: __m256d| {
@@ -357,35 +375,37 @@ mod tests {
             }
         }
         // Two kicks in one call: the two calls' bits (and not those of one
-        // kick by their sum, which rounds differently).
-        let taus = [tau, 0.7 * tau];
-        let mut twice = u0.clone();
-        kick_simd(flat_mut(&mut twice), flat(&a), &m, taus);
-        let mut scalar_twice = u0.clone();
-        kick_scalar(flat_mut(&mut scalar_twice), flat(&a), &m, taus);
-        let mut apart = u0.clone();
-        for t in taus {
-            kick_simd(flat_mut(&mut apart), flat(&a), &m, [t]);
-        }
-        let mut differs_from_sum = false;
-        for b in 0..n {
-            let summed = u0[b] + a[b] * ((taus[0] + taus[1]) / m[b]);
-            for e in 0..3 {
-                let expected = (u0[b][e] + a[b][e] * (taus[0] / m[b])) + a[b][e] * (taus[1] / m[b]);
-                assert_eq!(twice[b][e].to_bits(), expected.to_bits(), "two kicks, body {b}");
-                assert_eq!(
-                    scalar_twice[b][e].to_bits(),
-                    expected.to_bits(),
-                    "scalar two kicks, body {b}"
-                );
-                assert_eq!(apart[b][e].to_bits(), expected.to_bits(), "kicks apart, body {b}");
-                differs_from_sum |= summed[e].to_bits() != expected.to_bits();
+        // kick by their sum, which rounds differently), with two τ and with
+        // one τ twice (a Verlet run's two half kicks, one division).
+        for taus in [[tau, 0.7 * tau], [tau, tau]] {
+            let mut twice = u0.clone();
+            kick_simd(flat_mut(&mut twice), flat(&a), &m, taus);
+            let mut scalar_twice = u0.clone();
+            kick_scalar(flat_mut(&mut scalar_twice), flat(&a), &m, taus);
+            let mut apart = u0.clone();
+            for t in taus {
+                kick_simd(flat_mut(&mut apart), flat(&a), &m, [t]);
             }
+            let mut differs_from_sum = false;
+            for b in 0..n {
+                let summed = u0[b] + a[b] * ((taus[0] + taus[1]) / m[b]);
+                for e in 0..3 {
+                    let expected = (u0[b][e] + a[b][e] * (taus[0] / m[b])) + a[b][e] * (taus[1] / m[b]);
+                    assert_eq!(twice[b][e].to_bits(), expected.to_bits(), "two kicks, body {b}");
+                    assert_eq!(
+                        scalar_twice[b][e].to_bits(),
+                        expected.to_bits(),
+                        "scalar two kicks, body {b}"
+                    );
+                    assert_eq!(apart[b][e].to_bits(), expected.to_bits(), "kicks apart, body {b}");
+                    differs_from_sum |= summed[e].to_bits() != expected.to_bits();
+                }
+            }
+            assert!(
+                differs_from_sum,
+                "the test's data tell two kicks from one kick by their sum, {taus:?}"
+            );
         }
-        assert!(
-            differs_from_sum,
-            "the test's data tell two kicks from one kick by their sum"
-        );
         let moved: Vec<Vec3> = u0.iter().zip(&a).map(|(x, v)| x + v * tau).collect();
         for version in drift_versions::all() {
             let mut x = u0.clone();
