@@ -39,7 +39,8 @@
 //! CPUs with AVX-512 the pass of `fused/gather_walls.rs` does it with
 //! gathers, as the pairs' (same bits).
 //!
-//! Threads: the rows are cut in two halves (`passes`). Each half's pairs
+//! Threads: the rows are cut in two halves of about equal work
+//! (`split_rows`, `passes`). Each half's pairs
 //! are scattered straight into sums of their own (the first half's into
 //! arrays over all bodies, the second half's into arrays over its bodies
 //! only), in pair order; a body's total is then its first-half sum (from
@@ -92,8 +93,11 @@ pub struct Scratch {
     row: Vec<u32>,
     /// Neighbour builds the `row` index was made for.
     row_builds: u64,
+    /// The first row of the second half: the rows' estimated work split
+    /// in two ([`split_rows`]).
+    half: usize,
     /// One past the largest body the first half's pairs reach (at least
-    /// n/2): the first-half sums of bodies from there on stay zero.
+    /// `half`): the first-half sums of bodies from there on stay zero.
     reach_a: usize,
     /// Neighbour builds whose pairs [`check_pairs`] has checked.
     checked_builds: u64,
@@ -145,6 +149,7 @@ impl Default for Scratch {
             torque: Vec::new(),
             row: Vec::new(),
             row_builds: u64::MAX,
+            half: 0,
             reach_a: 0,
             checked_builds: u64::MAX,
             touching: Vec::new(),
@@ -810,6 +815,56 @@ fn near_walls(s: &mut Scratch, world: &World) {
     s.wall_near_builds = world.neighbours.builds;
 }
 
+/// Where [`passes`] cuts the rows in two: the first row of the second
+/// part, chosen so that each part has about half the work, as estimated
+/// from the contacts that touched at the last evaluation (their states
+/// follow their pairs through a neighbour build) at their measured costs
+/// (session 14, settled bed, one thread: ≈ 28 ns a touching pair, ≈ 67 ns
+/// a wall contact, see docs/performance.md), and a few nanoseconds for
+/// each candidate and body. The bottom of a bed, the low indices of a
+/// lattice fill, has the floor's contacts and more pairs a body, and early
+/// in a fall it is the only part that touches: cut at n/2, the first part
+/// took 2.18 times as long as the second over the first 3000 steps of the
+/// fall at N = 4893 (now 1.01), 1.099 times settled at N = 4893 (now
+/// 1.023), 1.009 settled at N = 20038 (now 1.000); the other thread waits
+/// that out. The cut depends on the state alone, never on the threads:
+/// one thread and two run the same additions.
+fn split_rows(row: &[u32], ps: &[ContactState], ws: &[ContactState], nw: usize) -> usize {
+    let n = row.len() - 1;
+    if n < 2 {
+        return n / 2;
+    }
+    const BODY: u64 = 1;
+    const CANDIDATE: u64 = 1;
+    const PAIR: u64 = 10;
+    const WALL: u64 = 24;
+    let touching = |s: &[ContactState]| s.iter().filter(|&&c| c != ContactState::Open).count() as u64;
+    let work = |i: usize| {
+        let (k0, k1) = (row[i] as usize, row[i + 1] as usize);
+        let pairs = if ps.len() >= k1 { touching(&ps[k0..k1]) } else { 0 };
+        let walls = if ws.len() >= (i + 1) * nw {
+            touching(&ws[i * nw..(i + 1) * nw])
+        } else {
+            0
+        };
+        BODY + CANDIDATE * (k1 - k0) as u64 + PAIR * pairs + WALL * walls
+    };
+    let total: u64 = (0..n).map(work).sum();
+    let mut done = 0;
+    for i in 0..n {
+        // Row i goes to the first part while that leaves it at most half.
+        let next = done + work(i);
+        if 2 * next > total {
+            // The nearer of the two cuts around the midpoint; both parts
+            // keep a body.
+            let cut = if 2 * next - total < total - 2 * done { i + 1 } else { i };
+            return cut.clamp(1, n - 1);
+        }
+        done = next;
+    }
+    n - 1
+}
+
 /// The unchecked accesses of the passes rely on this: every pair is (i, j)
 /// with i < j < N, and the per-pair state and history have one entry a pair.
 fn check_pairs(world: &World) {
@@ -1053,18 +1108,26 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         for a in 0..n {
             s.row[a + 1] += s.row[a];
         }
+        // Below PARALLEL_MIN one thread runs both parts, whatever the cut:
+        // n/2 there, the additions of before.
+        let half = if n >= PARALLEL_MIN {
+            split_rows(&s.row, &ps, &ws, nw)
+        } else {
+            n / 2
+        };
         // The portable pass lists one row at a time, the walls' pass the
         // half's particles (the AVX-512 pass has its own `found`).
         s.touching.clear();
-        s.touching.resize(longest.max(n / 2), 0);
+        s.touching.resize(longest.max(half), 0);
         s.touching_b.clear();
-        s.touching_b.resize(longest.max(n - n / 2), 0);
-        s.reach_a = pairs[..s.row[n / 2] as usize]
+        s.touching_b.resize(longest.max(n - half), 0);
+        s.reach_a = pairs[..s.row[half] as usize]
             .iter()
             .map(|p| p[1] as usize + 1)
             .max()
             .unwrap_or(0)
-            .max(n / 2);
+            .max(half);
+        s.half = half;
         s.row_builds = w.neighbours.builds;
     }
     let (mut tally, wall_sums) = passes::<FULL>(
@@ -1075,6 +1138,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
             force_b: &mut s.force_b,
             torque_b: &mut s.torque_b,
             row: &s.row,
+            half: s.half,
             reach_a: s.reach_a,
             touching: &mut s.touching,
             touching_b: &mut s.touching_b,
@@ -1133,6 +1197,7 @@ struct PassOut<'a> {
     force_b: &'a mut Vec<Sum4>,
     torque_b: &'a mut Vec<Sum4>,
     row: &'a [u32],
+    half: usize,
     reach_a: usize,
     touching: &'a mut [u32],
     touching_b: &'a mut [u32],
@@ -1695,7 +1760,8 @@ crate::simd::simd_versions! {
 }
 
 /// The passes, on one thread or two with the same bits. The rows are cut
-/// at `half` = n/2 into two parts, A (rows of i < half) and B:
+/// at `half` (made by [`split_rows`] at each neighbour build) into two
+/// parts, A (rows of i < half) and B:
 ///
 /// - pass 1, A: each pair of A scattered into `force`/`torque` (bodies of A
 ///   start at m g and 0, bodies of B at 0 — they receive only A's pairs
@@ -1717,7 +1783,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
     let w = cx.world;
     let n = w.particles.len();
     let nw = w.walls.len();
-    let half = n / 2;
+    let half = o.half;
     let (fa, ta, fb, tb) = (&mut *o.force, &mut *o.torque, &mut *o.force_b, &mut *o.torque_b);
     // Sized here, filled by each part (its sums' only writer) on its thread.
     fa.resize(n, Sum4::default());
