@@ -828,10 +828,14 @@ fn near_walls(s: &mut Scratch, world: &World) {
 /// fall at N = 4893 (now 1.01), 1.099 times settled at N = 4893 (now
 /// 1.023), 1.009 settled at N = 20038 (now 1.000); the other thread waits
 /// that out. The cut depends on the state alone, never on the threads:
-/// one thread and two run the same additions.
+/// one thread and two run the same additions. Below PARALLEL_MIN one
+/// thread runs both parts whatever the cut, which stays at n/2 there (the
+/// additions of before).
+///
+/// `ps` has one state a pair of `row` (`check_pairs`), `ws` nw a body.
 fn split_rows(row: &[u32], ps: &[ContactState], ws: &[ContactState], nw: usize) -> usize {
     let n = row.len() - 1;
-    if n < 2 {
+    if n < PARALLEL_MIN {
         return n / 2;
     }
     const BODY: u64 = 1;
@@ -841,15 +845,10 @@ fn split_rows(row: &[u32], ps: &[ContactState], ws: &[ContactState], nw: usize) 
     let touching = |s: &[ContactState]| s.iter().filter(|&&c| c != ContactState::Open).count() as u64;
     let work = |i: usize| {
         let (k0, k1) = (row[i] as usize, row[i + 1] as usize);
-        let pairs = if ps.len() >= k1 { touching(&ps[k0..k1]) } else { 0 };
-        let walls = if ws.len() >= (i + 1) * nw {
-            touching(&ws[i * nw..(i + 1) * nw])
-        } else {
-            0
-        };
-        BODY + CANDIDATE * (k1 - k0) as u64 + PAIR * pairs + WALL * walls
+        BODY + CANDIDATE * (k1 - k0) as u64 + PAIR * touching(&ps[k0..k1]) + WALL * touching(&ws[i * nw..(i + 1) * nw])
     };
-    let total: u64 = (0..n).map(work).sum();
+    // Σ work(i) over all rows, from the whole arrays at once.
+    let total = BODY * n as u64 + CANDIDATE * row[n] as u64 + PAIR * touching(ps) + WALL * touching(ws);
     let mut done = 0;
     for i in 0..n {
         // Row i goes to the first part while that leaves it at most half.
@@ -1108,13 +1107,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         for a in 0..n {
             s.row[a + 1] += s.row[a];
         }
-        // Below PARALLEL_MIN one thread runs both parts, whatever the cut:
-        // n/2 there, the additions of before.
-        let half = if n >= PARALLEL_MIN {
-            split_rows(&s.row, &ps, &ws, nw)
-        } else {
-            n / 2
-        };
+        let half = split_rows(&s.row, &ps[..npairs], &ws[..n * nw], nw);
         // The portable pass lists one row at a time, the walls' pass the
         // half's particles (the AVX-512 pass has its own `found`).
         s.touching.clear();

@@ -199,7 +199,6 @@ fn kick_simd<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus: [f64; K]
 /// once for a τ equal to the one before it: the closing and opening half
 /// kicks of a Verlet run share τ = dt/2, and the quotient, once a body,
 /// is the same number (the same bits) the second division would give.
-/// The divider is most of a kick's time on cores that divide slowly.
 #[inline(always)]
 fn quotients<const K: usize, V: Copy>(taus: [f64; K], mut div: impl FnMut(f64) -> V) -> [V; K] {
     let first = div(taus[0]);
