@@ -1519,6 +1519,18 @@ impl WallBatch {
     }
 }
 
+/// How many touching wall contacts ahead [`walls_lanes`] asks for a
+/// contact's history and slot ([`crate::simd::prefetch`]). Those entries of
+/// the (particle, wall) arrays are far apart (about one particle in eight
+/// touches a wall), so each was a cache miss when its turn came: the load
+/// of the history took 35 % of the walls' pass in a profile of the fall at
+/// N = 20038. With 8 ahead, the fall from its mid-point (N = 20038, one
+/// thread) took 0.989 of the time without (median of eight in-process
+/// A/B runs of 2000–3000 steps, 0.972–1.022; the same switch doing nothing
+/// gave 1.005–1.011); 16 ahead, with the particle's velocities and totals
+/// too, was no faster than 8 (1.003–1.011).
+const WALL_AHEAD: usize = 8;
+
 /// The walls of a part's bodies `a0..` (`ws` has `nw` states a body), one
 /// after the other, each touching contact computed in lanes and added to
 /// its particle's totals `fo`, `to` at the batch's flush: the same
@@ -1552,7 +1564,14 @@ fn walls_lanes(
             continue;
         }
         let batch = batch.get_or_insert_with(|| WallBatch::new(cx));
-        for &q in &list[..m] {
+        for (t, &q) in list[..m].iter().enumerate() {
+            // The contacts' history and slot, WALL_AHEAD contacts on: the
+            // (particle, wall) arrays are read here at scattered entries.
+            if let Some(&qa) = list[..m].get(t + WALL_AHEAD) {
+                let ca = qa as usize * nw + wi;
+                crate::simd::prefetch(wh, ca);
+                crate::simd::prefetch(wsl, ca);
+            }
             let q = q as usize;
             let c = q * nw + wi;
             if let Some((normal, h)) = cx.wall_geometry(a0 + q, wi) {

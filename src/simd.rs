@@ -23,6 +23,21 @@ pub(crate) fn width() -> u8 {
     })
 }
 
+/// Asks the CPU to bring element `i` of `s` into its caches ahead of its
+/// use: a hint, which reads nothing, checks no bound and cannot fault (a
+/// no-op off x86_64).
+#[inline(always)]
+pub(crate) fn prefetch<T>(s: &[T], i: usize) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch reads nothing and does not fault, at any address.
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>(s.as_ptr().wrapping_add(i).cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (s, i);
+}
+
 /// `simd_versions! { fn name, versions(args) = body; }` defines
 /// `name(args)`, which runs the plain function `body(args)` compiled for
 /// the widest width the CPU has (AVX-512, AVX2, the baseline), and, for the
