@@ -133,6 +133,11 @@ pub struct Scratch {
     near_builds: u64,
     near_margin: f64,
     near_by_gather: bool,
+    /// The near lists' margin in units of [`NEAR_MARGIN`] (1, 2 or 4,
+    /// [`near_scale`]), and the evaluations the current lists have served
+    /// (counting the pass that made them).
+    near_scale: u32,
+    near_uses: u32,
     /// Law constants of each ordered pair of materials, row-major.
     laws: Vec<PairLaw>,
     /// The law and material count `laws` was made for.
@@ -169,6 +174,8 @@ impl Default for Scratch {
             near_builds: u64::MAX,
             near_margin: 0.0,
             near_by_gather: false,
+            near_scale: 1,
+            near_uses: 0,
             laws: Vec::new(),
             laws_for: None,
         }
@@ -423,6 +430,34 @@ struct NearLists {
 /// (AMD EPYC without AVX-512, first 10000 steps for falling): 0.1 took
 /// 1.05 settled and 0.98 falling of 0.05's, 0.025 took 1.02 and 1.05.
 const NEAR_MARGIN: f64 = 0.05;
+
+/// The near lists' next margin, in units of [`NEAR_MARGIN`], after lists
+/// made at `scale` were outrun by the particles' motion (not ended by a
+/// neighbour build) when they had served `uses` evaluations: doubled (up
+/// to 4) when they lasted at most two, halved when they lasted eight or
+/// more. A list costs a full pass over the candidates to make, about 1.2
+/// evaluations from a list in the settled bed; a wider margin lists more
+/// candidates that do not touch, 3–5 % more time an evaluation at twice
+/// the margin there. So the wider margin pays only while the narrower
+/// one's lists last about two evaluations or less, as they do while the
+/// bed is falling fast. The margin changes nothing but which candidates
+/// are tested (every touching one is listed at any margin): the same bits.
+///
+/// Against the fixed margin, N = 20038 on one thread (in-process A/B,
+/// blocks of 100 steps alternated, the same trajectory): steps 4000–7000
+/// of the fall 0.990, 0.945, 0.926 of the time; the whole 40000-step fall
+/// 0.992, 0.980; from the fall's mid-point, where lists last longer and
+/// the margin stays narrow, 0.996, 1.029, 1.006. Up to 8 instead of 4:
+/// 0.94, 0.94, 0.93 and 0.988, no better.
+fn near_scale(scale: u32, uses: u32) -> u32 {
+    if uses <= 2 {
+        (2 * scale).min(4)
+    } else if uses >= 8 {
+        (scale / 2).max(1)
+    } else {
+        scale
+    }
+}
 
 /// The portable pair pass's near candidates of one part (see
 /// [`rows_pass`]): `len` of them in pair order, each its pair (i, j), its
@@ -1003,18 +1038,23 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     // A listed near candidate's gap was below the margin: while no particle
     // has moved more than 0.49 of it (0.5 less a round-off's allowance),
     // one not listed has a gap above zero.
-    let margin = NEAR_MARGIN * world.neighbours.skin;
+    let base = NEAR_MARGIN * world.neighbours.skin;
     let near = &forces.fused;
+    let margin = base * near.near_scale as f64;
     let near_may_hold = !FULL
         && near.near_builds == world.neighbours.builds
         && near.near_margin.to_bits() == margin.to_bits()
         && near.near_ref.len() == n;
+    let builds = world.neighbours.builds;
     let near_moved = if near_may_hold {
         world.refresh_neighbours_or_moved(&near.near_ref, (0.49 * margin).powi(2))
     } else {
         world.refresh_neighbours();
         true
     };
+    // Lists outrun by the motion alone tell how long lists of this margin
+    // last; the new ones are made at the margin that follows.
+    let outrun = near_may_hold && near_moved && world.neighbours.builds == builds;
     let npairs = world.neighbours.pairs.len();
     if forces.fused.checked_builds != world.neighbours.builds {
         check_pairs(world);
@@ -1072,6 +1112,16 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     // (`near_moved` is true whenever the neighbours were rebuilt.) Each
     // pass reads only the lists it made.
     let use_list = near_may_hold && !near_moved && s.near_by_gather == gather;
+    let margin = if use_list {
+        s.near_uses += 1;
+        margin
+    } else {
+        if outrun {
+            s.near_scale = near_scale(s.near_scale, s.near_uses);
+        }
+        s.near_uses = 1;
+        base * s.near_scale as f64
+    };
     let w: &World = world;
     let cx = Cx {
         world: w,
@@ -2088,3 +2138,65 @@ impl SharedSums {
 // SAFETY: the parts' accesses are ordered by the `a_done` flag (see `passes`).
 unsafe impl Send for SharedSums {}
 unsafe impl Sync for SharedSums {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::throughput;
+    use crate::step::Stepper;
+
+    #[test]
+    fn near_scale_widens_for_short_lists_and_narrows_for_long_ones() {
+        assert_eq!(near_scale(1, 1), 2);
+        assert_eq!(near_scale(2, 2), 4);
+        assert_eq!(near_scale(4, 1), 4);
+        assert_eq!(near_scale(2, 5), 2);
+        assert_eq!(near_scale(4, 8), 2);
+        assert_eq!(near_scale(1, 30), 1);
+    }
+
+    /// A bed of eight layers thrown at the floor at 1 m/s: its lists are
+    /// outrun within two evaluations while it flies (10 µm a step against
+    /// an allowance of 9.8 µm at the narrowest margin), and last longer
+    /// once it has come to rest, so the margin takes all three scales; the
+    /// run is bit for bit the one without lists (the per-contact records
+    /// on: every candidate tested at every evaluation).
+    #[test]
+    fn near_margin_follows_the_motion_and_changes_no_bit() {
+        let p = throughput::positions(1, 8);
+        let run = |full: bool| {
+            let mut w = throughput::world(&p, 10000, false).unwrap();
+            for v in w.particles.velocity.iter_mut() {
+                v.z = -1.0;
+            }
+            // The impact overlaps more than the scene's bound, set from
+            // a fall from rest.
+            w.max_overlap_fraction = 0.25;
+            let mut st = Stepper::new();
+            st.forces.fused.enabled = true;
+            st.forces.fused.full_results = full;
+            st.prime(&mut w).unwrap();
+            let mut scales = vec![];
+            for _ in 0..100 {
+                st.steps(&mut w, 100).unwrap();
+                scales.push(st.forces.fused.near_scale);
+            }
+            (w, scales)
+        };
+        let (lists, scales) = run(false);
+        let (full, _) = run(true);
+        for s in [1, 2, 4] {
+            assert!(scales.contains(&s), "scale {s} never taken: {scales:?}");
+        }
+        let bits = |v: &[Vec3]| {
+            v.iter()
+                .map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
+                .collect::<Vec<_>>()
+        };
+        let (a, b) = (&lists.particles, &full.particles);
+        assert_eq!(bits(&a.position), bits(&b.position), "positions");
+        assert_eq!(bits(&a.velocity), bits(&b.velocity), "velocities");
+        assert_eq!(bits(&a.angular_velocity), bits(&b.angular_velocity), "spins");
+        assert_eq!(bits(&lists.pair_history), bits(&full.pair_history), "pair histories");
+    }
+}
