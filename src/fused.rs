@@ -1575,7 +1575,7 @@ impl WallBatch {
 /// touches a wall), so each was a cache miss when its turn came: the load
 /// of the history took 35 % of the walls' pass in a profile of the fall at
 /// N = 20038. With 8 ahead, the fall from its mid-point (N = 20038, one
-/// thread) took 0.989 of the time without (median of eight in-process
+/// thread) took 0.984 of the time without (median of eight in-process
 /// A/B runs of 2000–3000 steps, 0.972–1.022; the same switch doing nothing
 /// gave 1.005–1.011); 16 ahead, with the particle's velocities and totals
 /// too, was no faster than 8 (1.003–1.011).
