@@ -2143,6 +2143,7 @@ unsafe impl Sync for SharedSums {}
 mod tests {
     use super::*;
     use crate::bench::throughput;
+    use crate::particles::bits;
     use crate::step::Stepper;
 
     #[test]
@@ -2188,11 +2189,6 @@ mod tests {
         for s in [1, 2, 4] {
             assert!(scales.contains(&s), "scale {s} never taken: {scales:?}");
         }
-        let bits = |v: &[Vec3]| {
-            v.iter()
-                .map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
-                .collect::<Vec<_>>()
-        };
         let (a, b) = (&lists.particles, &full.particles);
         assert_eq!(bits(&a.position), bits(&b.position), "positions");
         assert_eq!(bits(&a.velocity), bits(&b.velocity), "velocities");

@@ -131,13 +131,7 @@ impl Stepper {
 mod tests {
     use super::*;
     use crate::bench::throughput;
-    use crate::particles::Vec3;
-
-    fn bits(v: &[Vec3]) -> Vec<[u64; 3]> {
-        v.iter()
-            .map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
-            .collect()
-    }
+    use crate::particles::bits;
 
     /// `steps` in uneven runs, across the stability checks, gives the bits
     /// of as many calls of `step`: positions, velocities, spins,

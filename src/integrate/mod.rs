@@ -195,28 +195,33 @@ fn kick_simd<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus: [f64; K]
     kick_scalar(&mut u[3 * done..], &a[3 * done..], &m[done..], taus);
 }
 
-/// Each τ/m of `taus` for one body or block of bodies (`div`), dividing
-/// once for a τ equal to the one before it: the closing and opening half
-/// kicks of a Verlet run share τ = dt/2, and the quotient, once a body,
-/// is the same number (the same bits) the second division would give.
+/// Which τ of `taus` equal the one before them (the closing and opening
+/// half kicks of a Verlet run share τ = dt/2): [`quotients`] divides once
+/// for such a pair. Found once a call, before the loop over the bodies.
 #[inline(always)]
-fn quotients<const K: usize, V: Copy>(taus: [f64; K], mut div: impl FnMut(f64) -> V) -> [V; K] {
+fn repeats<const K: usize>(taus: [f64; K]) -> [bool; K] {
+    std::array::from_fn(|q| q > 0 && taus[q].to_bits() == taus[q - 1].to_bits())
+}
+
+/// Each τ/m of `taus` for one body or block of bodies (`div`), dividing
+/// once for a τ equal to the one before it (`repeat`, from [`repeats`]):
+/// the quotient, once a body, is the same number (the same bits) the
+/// second division would give.
+#[inline(always)]
+fn quotients<const K: usize, V: Copy>(taus: [f64; K], repeat: [bool; K], mut div: impl FnMut(f64) -> V) -> [V; K] {
     let first = div(taus[0]);
     let mut s = [first; K];
     for q in 1..K {
-        if taus[q].to_bits() != taus[q - 1].to_bits() {
-            s[q] = div(taus[q]);
-        } else {
-            s[q] = s[q - 1];
-        }
+        s[q] = if repeat[q] { s[q - 1] } else { div(taus[q]) };
     }
     s
 }
 
 /// [`kick_simd`] one body at a time.
 fn kick_scalar<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus: [f64; K]) {
+    let repeat = repeats(taus);
     for ((u, a), m) in u.chunks_exact_mut(3).zip(a.chunks_exact(3)).zip(m) {
-        for s in quotients(taus, |tau| tau / m) {
+        for s in quotients(taus, repeat, |tau| tau / m) {
             for e in 0..3 {
                 u[e] += a[e] * s;
             }
@@ -241,9 +246,10 @@ unsafe fn kick_avx512<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus:
         _mm512_setr_epi64(5, 5, 6, 6, 6, 7, 7, 7),
     ];
     let (up, ap, mp) = (u.as_mut_ptr(), a.as_ptr(), m.as_ptr());
+    let repeat = repeats(taus);
     for b in 0..blocks {
         let mass = _mm512_loadu_pd(mp.add(8 * b));
-        let s = quotients(taus, |tau| _mm512_div_pd(_mm512_set1_pd(tau), mass));
+        let s = quotients(taus, repeat, |tau| _mm512_div_pd(_mm512_set1_pd(tau), mass));
         for (c, idx) in spread.iter().enumerate() {
             let e = 24 * b + 8 * c;
             let a = _mm512_loadu_pd(ap.add(e));
@@ -269,9 +275,10 @@ unsafe fn kick_avx2<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus: [
     use std::arch::x86_64::*;
     let blocks = m.len() / 4;
     let (up, ap, mp) = (u.as_mut_ptr(), a.as_ptr(), m.as_ptr());
+    let repeat = repeats(taus);
     for b in 0..blocks {
         let mass = _mm256_loadu_pd(mp.add(4 * b));
-        let s = quotients(taus, |tau| _mm256_div_pd(_mm256_set1_pd(tau), mass));
+        let s = quotients(taus, repeat, |tau| _mm256_div_pd(_mm256_set1_pd(tau), mass));
         // Each body's quotient over its three components: bodies 0 0 0 1,
         // 1 1 2 2, 2 3 3 3.
         let spread = |s: __m256d| {
