@@ -112,8 +112,13 @@ pub struct Scratch {
     /// second half (the first half's pairs go to `force`, `torque`).
     force_b: Vec<Sum4>,
     torque_b: Vec<Sum4>,
-    /// Per particle–wall contact: what the serial wall reduction needs.
+    /// Per particle–wall contact: what the serial wall reduction needs
+    /// (written by the AVX-512 walls' pass and with the records on).
     wall: Vec<WallSlot>,
+    /// The portable walls' pass's touching contacts (first half, second
+    /// half), what the serial wall reduction needs.
+    wall_touched: WallTouched,
+    wall_touched_b: WallTouched,
     /// Per wall: the particles that can touch it before the next neighbour
     /// build (sorted; see [`near_walls`]), and the wall's shape when listed.
     wall_near: Vec<Vec<u32>>,
@@ -164,6 +169,8 @@ impl Default for Scratch {
             force_b: Vec::new(),
             torque_b: Vec::new(),
             wall: Vec::new(),
+            wall_touched: WallTouched::default(),
+            wall_touched_b: WallTouched::default(),
             wall_near: Vec::new(),
             wall_near_shape: Vec::new(),
             wall_near_any: Vec::new(),
@@ -349,6 +356,29 @@ struct WallSlot {
     energy: f64,
     /// Overlap / radius.
     overlap_ratio: f64,
+}
+
+/// One touching particle–wall contact of the portable walls' pass
+/// ([`walls_lanes`]), for the serial reduction: the pass meets them wall
+/// by wall, each wall's in particle order, and writes them here one after
+/// the other instead of into the (particle, wall) slots, whose entries
+/// are far apart (about one particle in eight touches a wall);
+/// [`wall_sums_listed`] puts them back in (particle, wall) order.
+#[derive(Debug, Clone, Copy)]
+struct WallTouch {
+    /// The particle.
+    i: u32,
+    wall: u32,
+    sticks: bool,
+    slot: WallSlot,
+}
+
+/// A part's [`WallTouch`]es, and where each run of one wall's contacts
+/// (one call of [`walls_lanes`], one wall) starts and ends in `list`.
+#[derive(Debug, Clone, Default)]
+struct WallTouched {
+    list: Vec<WallTouch>,
+    runs: Vec<(usize, usize)>,
 }
 
 /// Whether the fused stage computes this world's forces.
@@ -1194,6 +1224,8 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
             ws: &mut ws,
             wh: &mut wh,
             wall: &mut s.wall,
+            wall_touched: &mut s.wall_touched,
+            wall_touched_b: &mut s.wall_touched_b,
             pair_records: &mut pair_records,
             wall_records: &mut wall_records,
             force_out: &mut force,
@@ -1253,6 +1285,8 @@ struct PassOut<'a> {
     ws: &'a mut [ContactState],
     wh: &'a mut [[Vec3; 2]],
     wall: &'a mut [WallSlot],
+    wall_touched: &'a mut WallTouched,
+    wall_touched_b: &'a mut WallTouched,
     pair_records: &'a mut [ContactResult],
     wall_records: &'a mut [ContactResult],
     force_out: &'a mut [Vec3],
@@ -1523,20 +1557,22 @@ impl WallBatch {
         self.m += 1;
     }
 
-    /// Computes the batch (lanes past `m` copy lane 0) and, in order, adds
-    /// each contact to its particle's totals `fo`, `to` (indexed from
-    /// particle `a0`) and writes its slot, state and history.
+    /// Computes the batch (lanes past `m` copy lane 0: contacts with wall
+    /// `wi`) and, in order, adds each contact to its particle's totals
+    /// `fo`, `to` (indexed from particle `a0`), writes its state and
+    /// history, and appends it to `touched`.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn flush(
         &mut self,
         cx: &Cx,
         a0: usize,
+        wi: usize,
         fo: &mut [Vec3],
         to: &mut [Vec3],
         ws: &mut [ContactState],
         wh: &mut [[Vec3; 2]],
-        wsl: &mut [WallSlot],
+        touched: &mut Vec<WallTouch>,
     ) {
         let m = self.m;
         if m == 0 {
@@ -1552,12 +1588,17 @@ impl WallBatch {
             let force = g(&b.force, l);
             fo[q] += force;
             to[q] += g(&b.torque, l);
-            wsl[c] = WallSlot {
-                force,
-                normal_load: b.normal_load[l],
-                energy: b.energy[l],
-                overlap_ratio: b.h[l] / b.r[l],
-            };
+            touched.push(WallTouch {
+                i: self.i[l],
+                wall: wi as u32,
+                sticks: b.sticks[l],
+                slot: WallSlot {
+                    force,
+                    normal_load: b.normal_load[l],
+                    energy: b.energy[l],
+                    overlap_ratio: b.h[l] / b.r[l],
+                },
+            });
             ws[c] = if b.sticks[l] {
                 ContactState::Static
             } else {
@@ -1570,7 +1611,8 @@ impl WallBatch {
 }
 
 /// How many touching wall contacts ahead [`walls_lanes`] asks for a
-/// contact's history and slot ([`crate::simd::prefetch`]). Those entries of
+/// contact's history ([`crate::simd::prefetch`]; until the contacts were
+/// listed in [`WallTouched`], its slot too). Those entries of
 /// the (particle, wall) arrays are far apart (about one particle in eight
 /// touches a wall), so each was a cache miss when its turn came: the load
 /// of the history took 35 % of the walls' pass in a profile of the fall at
@@ -1585,6 +1627,7 @@ const WALL_AHEAD: usize = 8;
 /// after the other, each touching contact computed in lanes and added to
 /// its particle's totals `fo`, `to` at the batch's flush: the same
 /// additions, in the same order, as [`walls_of`] one contact at a time.
+/// The touching contacts are appended to `touched`, a run a wall.
 /// `list` is the part's scratch (room for its bodies).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -1595,7 +1638,7 @@ fn walls_lanes(
     to: &mut [Vec3],
     ws: &mut [ContactState],
     wh: &mut [[Vec3; 2]],
-    wsl: &mut [WallSlot],
+    touched: &mut WallTouched,
     list: &mut [u32],
 ) {
     let nw = cx.world.walls.len();
@@ -1614,24 +1657,24 @@ fn walls_lanes(
             continue;
         }
         let batch = batch.get_or_insert_with(|| WallBatch::new(cx));
+        let start = touched.list.len();
         for (t, &q) in list[..m].iter().enumerate() {
-            // The contacts' history and slot, WALL_AHEAD contacts on: the
-            // (particle, wall) arrays are read here at scattered entries.
+            // The contacts' history, WALL_AHEAD contacts on: the (particle,
+            // wall) array is read here at scattered entries.
             if let Some(&qa) = list[..m].get(t + WALL_AHEAD) {
-                let ca = qa as usize * nw + wi;
-                crate::simd::prefetch(wh, ca);
-                crate::simd::prefetch(wsl, ca);
+                crate::simd::prefetch(wh, qa as usize * nw + wi);
             }
             let q = q as usize;
             let c = q * nw + wi;
             if let Some((normal, h)) = cx.wall_geometry(a0 + q, wi) {
                 batch.push(cx, a0 + q, wi, c, normal, h, &wh[c][0]);
                 if batch.m == LP {
-                    batch.flush(cx, a0, fo, to, ws, wh, wsl);
+                    batch.flush(cx, a0, wi, fo, to, ws, wh, &mut touched.list);
                 }
             }
         }
-        batch.flush(cx, a0, fo, to, ws, wh, wsl);
+        batch.flush(cx, a0, wi, fo, to, ws, wh, &mut touched.list);
+        touched.runs.push((start, touched.list.len()));
     }
 }
 
@@ -1647,7 +1690,7 @@ crate::simd::simd_versions! {
         to: &mut [Vec3],
         ws: &mut [ContactState],
         wh: &mut [[Vec3; 2]],
-        wsl: &mut [WallSlot],
+        touched: &mut WallTouched,
         list: &mut [u32],
     ) = walls_lanes;
 }
@@ -1884,6 +1927,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
     } else {
         (&mut [], &mut [])
     };
+    let (wt_a, wt_b) = (&mut *o.wall_touched, &mut *o.wall_touched_b);
     let (fo_a, fo_b) = o.force_out[..n].split_at_mut(half);
     let (to_a, to_b) = o.torque_out[..n].split_at_mut(half);
     // Pass 2 of a part: totals and walls of its bodies a0.. (`fb`, `tb`:
@@ -1897,6 +1941,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
                   wr: &mut [ContactResult],
                   list: &mut [u32],
                   found: &mut Found,
+                  touched: &mut WallTouched,
                   fb: &[Sum4],
                   tb: &[Sum4]| {
         for q in 0..fo.len() {
@@ -1947,7 +1992,16 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
             return;
         }
         let _ = &found;
-        walls_pass(cx, a0, fo, to, ws, wh, wsl, list);
+        walls_pass(cx, a0, fo, to, ws, wh, touched, list);
+    };
+    // A part's wall contacts for the serial reduction: in its slots where
+    // the records are on or the AVX-512 pass ran, else in its list.
+    let reduce = |a0: usize, ws: &[ContactState], wsl: &[WallSlot], touched: &WallTouched| {
+        if FULL || cx.gather_walls {
+            wall_sums(cx, a0, ws, wsl)
+        } else {
+            wall_sums_listed(touched)
+        }
     };
     let (totals, a_done) = (&totals, &a_done);
     let mut part_a = move || {
@@ -1981,8 +2035,10 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
             )
         };
         a_done.store(true, std::sync::atomic::Ordering::Release);
-        totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, touch_a, found_a, &[], &[]);
-        (tally, wall_sums(cx, 0, ws_a, wsl_a))
+        wt_a.list.clear();
+        wt_a.runs.clear();
+        totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, touch_a, found_a, wt_a, &[], &[]);
+        (tally, reduce(0, ws_a, wsl_a, wt_a))
     };
     let mut part_b = move || {
         fb.fill(Sum4::default());
@@ -2020,16 +2076,18 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
         } else {
             (&mut [], &mut [])
         };
+        wt_b.list.clear();
+        wt_b.runs.clear();
         totals(
-            reach_a, fo_far, to_far, ws_far, wh_far, wsl_far, wr_far, touch_b, found_b, fb, tb,
+            reach_a, fo_far, to_far, ws_far, wh_far, wsl_far, wr_far, touch_b, found_b, wt_b, fb, tb,
         );
         while !a_done.load(std::sync::atomic::Ordering::Acquire) {
             std::hint::spin_loop();
         }
         totals(
-            half, fo_near, to_near, ws_near, wh_near, wsl_near, wr_near, touch_b, found_b, fb, tb,
+            half, fo_near, to_near, ws_near, wh_near, wsl_near, wr_near, touch_b, found_b, wt_b, fb, tb,
         );
-        (tally, wall_sums(cx, half, ws_b, wsl_b))
+        (tally, reduce(half, ws_b, wsl_b, wt_b))
     };
     let ((tally_a, walls_a), (tally_b, walls_b)) = if parallel {
         rayon::join(part_a, part_b)
@@ -2104,6 +2162,49 @@ fn wall_sums(cx: &Cx, a0: usize, ws: &[ContactState], wsl: &[WallSlot]) -> WallS
     sums
 }
 
+/// [`wall_sums`] from a part's listed contacts ([`WallTouched`]): its
+/// runs, one a wall and a call of [`walls_lanes`], each in particle order,
+/// merged into (particle, wall) order, the order in which [`wall_sums`]
+/// meets the same contacts in the slots (so [`WallSums::add_to`] makes
+/// the same additions: the same bits).
+fn wall_sums_listed(touched: &WallTouched) -> WallSums {
+    let mut sums = WallSums {
+        tally: Tally::new(),
+        touching: Vec::with_capacity(touched.list.len()),
+    };
+    let t = &mut sums.tally;
+    let list = &touched.list;
+    let mut heads: Vec<(usize, usize)> = touched.runs.iter().copied().filter(|(a, b)| a < b).collect();
+    let key = |c: &WallTouch| (c.i, c.wall);
+    while !heads.is_empty() {
+        // The run whose next contact comes first (a handful of runs: the
+        // walls, twice for a part that totals its bodies in two calls).
+        let mut r = 0;
+        for s in 1..heads.len() {
+            if key(&list[heads[s].0]) < key(&list[heads[r].0]) {
+                r = s;
+            }
+        }
+        let c = &list[heads[r].0];
+        heads[r].0 += 1;
+        if heads[r].0 == heads[r].1 {
+            heads.swap_remove(r);
+        }
+        let s = &c.slot;
+        sums.touching.push((c.wall as usize, s.energy, s.force, s.normal_load));
+        t.counts.add(if c.sticks {
+            ContactState::Static
+        } else {
+            ContactState::Sliding
+        });
+        t.counts.wall += 1;
+        if s.overlap_ratio > t.worst.0 {
+            t.worst = (s.overlap_ratio, c.i as usize);
+        }
+    }
+    sums
+}
+
 /// A's force and torque sums, shared between the two parts of
 /// [`passes`] (written by A, then read by B's totals after A's flag).
 #[derive(Clone, Copy)]
@@ -2154,6 +2255,45 @@ mod tests {
         assert_eq!(near_scale(2, 5), 2);
         assert_eq!(near_scale(4, 8), 2);
         assert_eq!(near_scale(1, 30), 1);
+    }
+
+    /// The listed wall contacts come out in (particle, wall) order whatever
+    /// the order of their runs (part B lists its far bodies first), with
+    /// the counts and the first of equal worst overlaps.
+    #[test]
+    fn listed_wall_contacts_are_reduced_in_particle_then_wall_order() {
+        let c = |i: u32, wall: u32, sticks: bool, ratio: f64| WallTouch {
+            i,
+            wall,
+            sticks,
+            slot: WallSlot {
+                force: Vec3::new(i as f64, wall as f64, 0.0),
+                normal_load: 1.0,
+                energy: (10 * i + wall) as f64,
+                overlap_ratio: ratio,
+            },
+        };
+        // Far bodies 7, 9 (walls 0 and 1), then near bodies 2, 5.
+        let touched = WallTouched {
+            list: vec![
+                c(7, 0, true, 0.01),
+                c(9, 0, false, 0.03),
+                c(7, 1, false, 0.02),
+                c(2, 0, true, 0.03),
+                c(5, 0, true, 0.0),
+                c(5, 1, false, 0.01),
+            ],
+            runs: vec![(0, 2), (2, 3), (3, 3), (3, 5), (5, 6)],
+        };
+        let sums = wall_sums_listed(&touched);
+        let order: Vec<(usize, f64)> = sums.touching.iter().map(|t| (t.0, t.1)).collect();
+        assert_eq!(
+            order,
+            vec![(0, 20.0), (0, 50.0), (1, 51.0), (0, 70.0), (1, 71.0), (0, 90.0)]
+        );
+        let n = sums.tally.counts;
+        assert_eq!((n.wall, n.static_, n.sliding), (6, 3, 3));
+        assert_eq!(sums.tally.worst, (0.03, 2));
     }
 
     /// A bed of eight layers thrown at the floor at 1 m/s: its lists are
