@@ -1174,7 +1174,14 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         wall_near_any: &s.wall_near_any,
     };
     let pairs = &w.neighbours.pairs[..];
-    s.wall.resize(n * nw, WallSlot::default());
+    // The slots are written only with the records on or by the AVX-512
+    // walls' pass (the portable one lists its contacts in `wall_touched`):
+    // 48 bytes a particle and wall that a run at N = 10^6 need not hold.
+    if FULL || cx.gather_walls {
+        s.wall.resize(n * nw, WallSlot::default());
+    } else {
+        s.wall = Vec::new();
+    }
 
     // First pair of each particle as i.
     if s.row_builds != w.neighbours.builds || s.row.len() != n + 1 {
@@ -1921,7 +1928,12 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
     let (near_a, near_b) = (&mut *o.near_a, &mut *o.near_b);
     let (ws_a, ws_b) = o.ws[..n * nw].split_at_mut(half * nw);
     let (wh_a, wh_b) = o.wh[..n * nw].split_at_mut(half * nw);
-    let (wsl_a, wsl_b) = o.wall[..n * nw].split_at_mut(half * nw);
+    let slots = FULL || cx.gather_walls;
+    let (wsl_a, wsl_b): (&mut [WallSlot], &mut [WallSlot]) = if slots {
+        o.wall[..n * nw].split_at_mut(half * nw)
+    } else {
+        (&mut [], &mut [])
+    };
     let (wr_a, wr_b): (&mut [ContactResult], &mut [ContactResult]) = if FULL {
         o.wall_records[..n * nw].split_at_mut(half * nw)
     } else {
@@ -2070,7 +2082,11 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
         let (to_near, to_far) = to_b.split_at_mut(near);
         let (ws_near, ws_far) = ws_b.split_at_mut(near * nw);
         let (wh_near, wh_far) = wh_b.split_at_mut(near * nw);
-        let (wsl_near, wsl_far) = wsl_b.split_at_mut(near * nw);
+        let (wsl_near, wsl_far): (&mut [WallSlot], &mut [WallSlot]) = if slots {
+            wsl_b.split_at_mut(near * nw)
+        } else {
+            (&mut [], &mut [])
+        };
         let (wr_near, wr_far): (&mut [ContactResult], &mut [ContactResult]) = if FULL {
             wr_b.split_at_mut(near * nw)
         } else {
