@@ -437,6 +437,10 @@ struct Cx<'a> {
     wall_near: &'a [Vec<u32>],
     /// The particles that can touch some wall, in order.
     wall_near_any: &'a [u32],
+    /// Every particle's radius and mass, where all have the same
+    /// ([`one_size`]): the batches hold them once instead of gathering
+    /// them for each lane.
+    one_size: Option<(f64, f64)>,
 }
 
 /// Which candidates the pair passes test (see `gather::pass`,
@@ -1172,6 +1176,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         near: NearLists { use_list, margin },
         wall_near: &s.wall_near,
         wall_near_any: &s.wall_near_any,
+        one_size: one_size(&w.particles.radius, &w.particles.mass),
     };
     let pairs = &w.neighbours.pairs[..];
     // The slots are written only with the records on or by the AVX-512
@@ -1359,6 +1364,18 @@ fn pair_slot(c: &Touch, i: usize, ri: f64, rj: f64, tally: &mut Tally) -> Slot {
 }
 
 /// Up to [`LP`] touching pairs waiting to be computed together.
+/// The radius and mass every body has, if all have the same (bit for bit):
+/// one sweep over both, in blocks without an early exit inside (they then
+/// compile to vector compares).
+fn one_size(radius: &[f64], mass: &[f64]) -> Option<(f64, f64)> {
+    let (&r, &m) = (radius.first()?, mass.first()?);
+    let same = |x: &[f64], v: f64| {
+        x.chunks(64)
+            .all(|b| b.iter().fold(true, |all, y| all & (y.to_bits() == v.to_bits())))
+    };
+    (same(radius, r) && same(mass, m)).then_some((r, m))
+}
+
 struct Batch {
     lanes: fused_lanes::Lanes<LP>,
     /// Pair index (local to the pass's arrays), i and j of each lane.
@@ -1368,6 +1385,9 @@ struct Batch {
     m: usize,
     /// One material: the lanes' law constants, set once, stay.
     one_law: bool,
+    /// One size ([`Cx::one_size`]): the lanes' radii and masses, set once,
+    /// stay.
+    one_size: bool,
 }
 
 impl Batch {
@@ -1378,6 +1398,9 @@ impl Batch {
         if let Some(law) = single {
             lanes.law = law;
         }
+        if let Some((r, m)) = cx.one_size {
+            (lanes.ri, lanes.rj, lanes.mi, lanes.mj) = ([r; LP], [r; LP], [m; LP], [m; LP]);
+        }
         Batch {
             lanes,
             k: [0; LP],
@@ -1385,6 +1408,7 @@ impl Batch {
             j: [0; LP],
             m: 0,
             one_law,
+            one_size: cx.one_size.is_some(),
         }
     }
 
@@ -1402,10 +1426,12 @@ impl Batch {
         put(&mut b.wi, at!(p.angular_velocity, i));
         put(&mut b.wj, at!(p.angular_velocity, j));
         put(&mut b.hist, *hist);
-        b.ri[l] = at!(p.radius, i);
-        b.rj[l] = at!(p.radius, j);
-        b.mi[l] = at!(p.mass, i);
-        b.mj[l] = at!(p.mass, j);
+        if !self.one_size {
+            b.ri[l] = at!(p.radius, i);
+            b.rj[l] = at!(p.radius, j);
+            b.mi[l] = at!(p.mass, i);
+            b.mj[l] = at!(p.mass, j);
+        }
         self.k[l] = k as u32;
         self.i[l] = i as u32;
         self.j[l] = j as u32;
@@ -1515,6 +1541,9 @@ struct WallBatch {
     m: usize,
     /// One material: the lanes' law constants, set once, stay.
     one_law: bool,
+    /// One size ([`Cx::one_size`]): the lanes' radii and masses, set once,
+    /// stay.
+    one_size: bool,
 }
 
 impl WallBatch {
@@ -1525,12 +1554,16 @@ impl WallBatch {
         if let Some(law) = single {
             lanes.law = law;
         }
+        if let Some((r, m)) = cx.one_size {
+            (lanes.r, lanes.m) = ([r; LP], [m; LP]);
+        }
         WallBatch {
             lanes,
             i: [0; LP],
             c: [0; LP],
             m: 0,
             one_law,
+            one_size: cx.one_size.is_some(),
         }
     }
 
@@ -1551,8 +1584,10 @@ impl WallBatch {
         put(&mut b.w, at!(p.angular_velocity, i));
         put(&mut b.hist, *hist);
         b.h[l] = h;
-        b.r[l] = at!(p.radius, i);
-        b.m[l] = at!(p.mass, i);
+        if !self.one_size {
+            b.r[l] = at!(p.radius, i);
+            b.m[l] = at!(p.mass, i);
+        }
         if !self.one_law {
             let law = cx.law_of(at!(p.material, i) as usize, wall.material as usize);
             for (q, x) in law.into_iter().enumerate() {
@@ -2271,6 +2306,26 @@ mod tests {
         assert_eq!(near_scale(2, 5), 2);
         assert_eq!(near_scale(4, 8), 2);
         assert_eq!(near_scale(1, 30), 1);
+    }
+
+    /// One size only where every radius and every mass are the same bits;
+    /// a body that differs anywhere, in either, past a block of 64 too,
+    /// takes the batches back to one radius and mass a lane.
+    #[test]
+    fn one_size_only_where_every_body_has_the_same_radius_and_mass() {
+        let (r, m) = (1e-3, 1.05e-5);
+        let (radius, mass) = (vec![r; 200], vec![m; 200]);
+        assert_eq!(one_size(&radius, &mass), Some((r, m)));
+        for at in [0, 63, 64, 199] {
+            let mut other = radius.clone();
+            other[at] = r * (1.0 + f64::EPSILON);
+            assert_eq!(one_size(&other, &mass), None, "radius {at}");
+            let mut other = mass.clone();
+            other[at] = 2.0 * m;
+            assert_eq!(one_size(&radius, &other), None, "mass {at}");
+        }
+        assert_eq!(one_size(&[], &[]), None);
+        assert_eq!(one_size(&[r], &[m]), Some((r, m)));
     }
 
     /// The listed wall contacts come out in (particle, wall) order whatever
