@@ -1423,9 +1423,13 @@ impl Batch {
         };
         put(&mut b.d, xi - at!(p.position, j));
         put(&mut b.vrel, at!(p.velocity, i) - at!(p.velocity, j));
-        put(&mut b.wi, at!(p.angular_velocity, i));
-        put(&mut b.wj, at!(p.angular_velocity, j));
-        put(&mut b.hist, *hist);
+        // Without friction the law reads no spin and no spring
+        // ([`fused_lanes::core_trial`]): none gathered.
+        if cx.pairs.friction {
+            put(&mut b.wi, at!(p.angular_velocity, i));
+            put(&mut b.wj, at!(p.angular_velocity, j));
+            put(&mut b.hist, *hist);
+        }
         if !self.one_size {
             b.ri[l] = at!(p.radius, i);
             b.rj[l] = at!(p.radius, j);
@@ -1581,8 +1585,11 @@ impl WallBatch {
         };
         put(&mut b.n, n);
         put(&mut b.vrel, at!(p.velocity, i) - wall.velocity);
-        put(&mut b.w, at!(p.angular_velocity, i));
-        put(&mut b.hist, *hist);
+        // As the pairs' (`Batch::push`).
+        if cx.walls.friction {
+            put(&mut b.w, at!(p.angular_velocity, i));
+            put(&mut b.hist, *hist);
+        }
         b.h[l] = h;
         if !self.one_size {
             b.r[l] = at!(p.radius, i);

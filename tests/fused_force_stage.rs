@@ -280,3 +280,42 @@ fn fused_stage_with_several_materials() {
     assert_same(&avx, &run(false), "several materials, portable pair pass");
     compare_one_evaluation(&avx.0, &avx.1, 1e-12);
 }
+
+/// Without friction (μ = 0 between grains and on the walls) the batches
+/// gather no spins and no springs: the law reads neither. From a bed whose
+/// grains all spin (nothing stops them without friction), the lanes
+/// against the pairs and walls one at a time with their records, bit for
+/// bit, and against the reference stage to round-off, after the bed has
+/// formed its contacts.
+#[test]
+fn frictionless_bed_lanes_against_one_at_a_time_and_the_reference() {
+    let steps = 1500;
+    let run = |full: bool| {
+        let p = throughput::positions(1, 21);
+        let scene = throughput::scene_with(&p, steps, false, |s| {
+            s["contact"]["mu"] = serde_json::json!(0.0);
+            s["contact"]["mu_wall"] = serde_json::json!(0.0);
+        })
+        .unwrap();
+        let mut w = scene.build().unwrap().world;
+        for (i, om) in w.particles.angular_velocity.iter_mut().enumerate() {
+            let a = i as f64;
+            *om = Vec3::new((0.7 * a).sin(), (1.3 * a).cos(), (0.3 * a).sin()) * 50.0;
+        }
+        let mut st = Stepper::new();
+        st.forces.fused.full_results = full;
+        st.prime(&mut w).unwrap();
+        let mut most = 0;
+        for _ in 0..steps {
+            st.step(&mut w).unwrap();
+            most = most.max(st.forces.counts.total());
+        }
+        (w, st, most)
+    };
+    let lanes = run(false);
+    assert!(lanes.2 > 1000, "{} contacts", lanes.2);
+    assert!(lanes.1.forces.counts.wall > 0, "{:?}", lanes.1.forces.counts);
+    assert!(lanes.0.particles.angular_velocity.iter().all(|w| w.norm() > 1.0));
+    assert_same(&lanes, &run(true), "frictionless, records on");
+    compare_one_evaluation(&lanes.0, &lanes.1, 1e-12);
+}
