@@ -1363,7 +1363,6 @@ fn pair_slot(c: &Touch, i: usize, ri: f64, rj: f64, tally: &mut Tally) -> Slot {
     }
 }
 
-/// Up to [`LP`] touching pairs waiting to be computed together.
 /// The radius and mass every body has, if all have the same (bit for bit):
 /// one sweep over both, in blocks without an early exit inside (they then
 /// compile to vector compares).
@@ -1376,6 +1375,7 @@ fn one_size(radius: &[f64], mass: &[f64]) -> Option<(f64, f64)> {
     (same(radius, r) && same(mass, m)).then_some((r, m))
 }
 
+/// Up to [`LP`] touching pairs waiting to be computed together.
 struct Batch {
     lanes: fused_lanes::Lanes<LP>,
     /// Pair index (local to the pass's arrays), i and j of each lane.
@@ -2051,7 +2051,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
     // A part's wall contacts for the serial reduction: in its slots where
     // the records are on or the AVX-512 pass ran, else in its list.
     let reduce = |a0: usize, ws: &[ContactState], wsl: &[WallSlot], touched: &WallTouched| {
-        if FULL || cx.gather_walls {
+        if slots {
             wall_sums(cx, a0, ws, wsl)
         } else {
             wall_sums_listed(touched)

@@ -58,6 +58,27 @@ fn run(layers: usize, steps: u64, fused: bool, full: bool, threads: usize) -> (W
     run_with(layers, steps, fused, full, true, threads, u64::MAX, |_, _| {})
 }
 
+/// The fused stage on the settle scene (N = 4893) edited by `edit`, set up
+/// by `setup` before it is primed, then `steps` steps one at a time;
+/// the contacts touching at the end.
+fn run_edited(
+    steps: u64,
+    edit: impl FnOnce(&mut serde_json::Value),
+    setup: impl FnOnce(&mut World, &mut Stepper),
+) -> (World, Stepper, usize) {
+    let p = throughput::positions(1, 21);
+    let scene = throughput::scene_with(&p, steps, false, edit).unwrap();
+    let mut w = scene.build().unwrap().world;
+    let mut st = Stepper::new();
+    setup(&mut w, &mut st);
+    st.prime(&mut w).unwrap();
+    for _ in 0..steps {
+        st.step(&mut w).unwrap();
+    }
+    let contacts = st.forces.counts.total();
+    (w, st, contacts)
+}
+
 fn bits(v: &[Vec3]) -> Vec<[u64; 3]> {
     v.iter()
         .map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
@@ -232,8 +253,7 @@ fn fused_stage_is_bit_identical_on_any_thread_count_with_or_without_records() {
 fn fused_stage_with_several_materials() {
     let steps = 1500;
     let run = |gather: bool| {
-        let p = throughput::positions(1, 21);
-        let scene = throughput::scene_with(&p, steps, false, |s| {
+        let edit = |s: &mut serde_json::Value| {
             let grain = s["materials"]["grain"].clone();
             let mut hard = grain.clone();
             hard["youngs_modulus"] = serde_json::json!(2e7);
@@ -249,19 +269,12 @@ fn fused_stage_with_several_materials() {
             };
             s["particles"] = serde_json::json!([group("grain", 0), group("hard", 1)]);
             s["container"]["material"] = serde_json::json!("steel");
+        };
+        run_edited(steps, edit, |w, st| {
+            assert_eq!(w.materials.len(), 3);
+            st.forces.fused.full_results = false;
+            st.forces.fused.gather = gather;
         })
-        .unwrap();
-        let mut w = scene.build().unwrap().world;
-        assert_eq!(w.materials.len(), 3);
-        let mut st = Stepper::new();
-        st.forces.fused.full_results = false;
-        st.forces.fused.gather = gather;
-        st.prime(&mut w).unwrap();
-        for _ in 0..steps {
-            st.step(&mut w).unwrap();
-        }
-        let contacts = st.forces.counts.total();
-        (w, st, contacts)
     };
     let avx = run(true);
     assert!(avx.2 > 1000, "{} contacts", avx.2);
@@ -291,26 +304,17 @@ fn fused_stage_with_several_materials() {
 fn frictionless_bed_lanes_against_one_at_a_time_and_the_reference() {
     let steps = 1500;
     let run = |full: bool| {
-        let p = throughput::positions(1, 21);
-        let scene = throughput::scene_with(&p, steps, false, |s| {
+        let edit = |s: &mut serde_json::Value| {
             s["contact"]["mu"] = serde_json::json!(0.0);
             s["contact"]["mu_wall"] = serde_json::json!(0.0);
+        };
+        run_edited(steps, edit, |w, st| {
+            for (i, om) in w.particles.angular_velocity.iter_mut().enumerate() {
+                let a = i as f64;
+                *om = Vec3::new((0.7 * a).sin(), (1.3 * a).cos(), (0.3 * a).sin()) * 50.0;
+            }
+            st.forces.fused.full_results = full;
         })
-        .unwrap();
-        let mut w = scene.build().unwrap().world;
-        for (i, om) in w.particles.angular_velocity.iter_mut().enumerate() {
-            let a = i as f64;
-            *om = Vec3::new((0.7 * a).sin(), (1.3 * a).cos(), (0.3 * a).sin()) * 50.0;
-        }
-        let mut st = Stepper::new();
-        st.forces.fused.full_results = full;
-        st.prime(&mut w).unwrap();
-        let mut most = 0;
-        for _ in 0..steps {
-            st.step(&mut w).unwrap();
-            most = most.max(st.forces.counts.total());
-        }
-        (w, st, most)
     };
     let lanes = run(false);
     assert!(lanes.2 > 1000, "{} contacts", lanes.2);
