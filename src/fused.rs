@@ -1400,6 +1400,8 @@ impl Batch {
         }
         if let Some((r, m)) = cx.one_size {
             (lanes.ri, lanes.rj, lanes.mi, lanes.mj) = ([r; LP], [r; LP], [m; LP], [m; LP]);
+            let (r_star, m_star) = (fused_lanes::reduced(r, r), fused_lanes::reduced(m, m));
+            (lanes.r_star, lanes.m_star, lanes.reduced_set) = ([r_star; LP], [m_star; LP], true);
         }
         Batch {
             lanes,

@@ -212,8 +212,27 @@ pub(crate) fn pair(
     law: [f64; 4],
     c: &Consts,
 ) -> ([f64; 3], f64, f64, f64, Out) {
-    let t = pair_trial(d, dist2, ri, rj, mi, mj, vrel, wi, wj, hist, law, c);
+    let t = pair_trial(
+        d,
+        dist2,
+        ri,
+        rj,
+        reduced(ri, rj),
+        reduced(mi, mj),
+        vrel,
+        wi,
+        wj,
+        hist,
+        law,
+        c,
+    );
     (t.n, t.h, t.li, t.lj, t.finish(c))
+}
+
+/// The reduced value a b / (a + b) of two radii (R*) or two masses (m*).
+#[inline(always)]
+pub(crate) fn reduced(a: f64, b: f64) -> f64 {
+    a * b / (a + b)
 }
 
 /// [`pair`] up to the Coulomb test ([`core_trial`]).
@@ -235,7 +254,8 @@ impl Trial {
     }
 }
 
-/// [`pair`] before [`core_finish`].
+/// [`pair`] before [`core_finish`], given R* = `r_star` and m* = `m_star`
+/// ([`reduced`]).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn pair_trial(
@@ -243,8 +263,8 @@ fn pair_trial(
     dist2: f64,
     ri: f64,
     rj: f64,
-    mi: f64,
-    mj: f64,
+    r_star: f64,
+    m_star: f64,
     vrel: [f64; 3],
     wi: [f64; 3],
     wj: [f64; 3],
@@ -263,7 +283,7 @@ fn pair_trial(
         li * wi[1] + lj * wj[1],
         li * wi[2] + lj * wj[2],
     ];
-    let (o, spring) = core_trial(n, h, ri * rj / reach, mi * mj / (mi + mj), vrel, spin, hist, law, c);
+    let (o, spring) = core_trial(n, h, r_star, m_star, vrel, spin, hist, law, c);
     Trial {
         n,
         h,
@@ -293,6 +313,12 @@ pub(crate) struct Lanes<const N: usize = L> {
     pub rj: [f64; N],
     pub mi: [f64; N],
     pub mj: [f64; N],
+    /// R* and m* of each lane ([`reduced`]): [`run_lanes`] takes them from
+    /// the radii and masses, unless `reduced_set` says they are set and
+    /// stay (one size: `fused::one_size`).
+    pub r_star: [f64; N],
+    pub m_star: [f64; N],
+    pub reduced_set: bool,
     pub vrel: [[f64; N]; 3],
     pub wi: [[f64; N]; 3],
     pub wj: [[f64; N]; 3],
@@ -324,6 +350,9 @@ impl<const N: usize> Default for Lanes<N> {
             rj: row,
             mi: row,
             mj: row,
+            r_star: row,
+            m_star: row,
+            reduced_set: false,
             vrel: rows,
             wi: rows,
             wj: rows,
@@ -380,8 +409,12 @@ impl<const N: usize> Lanes<N> {
     /// [`pair`] on lane `l`'s inputs.
     #[cfg(test)]
     fn pair_of(&self, l: usize, c: &Consts) -> ([f64; 3], f64, f64, f64, Out) {
-        let t = self.trial_of(l, c);
-        (t.n, t.h, t.li, t.lj, t.finish(c))
+        let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
+        let d = g3(&self.d);
+        let law = [self.law[0][l], self.law[1][l], self.law[2][l], self.law[3][l]];
+        let (ri, rj, mi, mj) = (self.ri[l], self.rj[l], self.mi[l], self.mj[l]);
+        let (vrel, wi, wj, hist) = (g3(&self.vrel), g3(&self.wi), g3(&self.wj), g3(&self.hist));
+        pair(d, dot(d, d), ri, rj, mi, mj, vrel, wi, wj, hist, law, c)
     }
 
     /// [`pair_trial`] on lane `l`'s inputs.
@@ -394,8 +427,8 @@ impl<const N: usize> Lanes<N> {
             dot(d, d),
             self.ri[l],
             self.rj[l],
-            self.mi[l],
-            self.mj[l],
+            self.r_star[l],
+            self.m_star[l],
             g3(&self.vrel),
             g3(&self.wi),
             g3(&self.wj),
@@ -563,9 +596,17 @@ macro_rules! by_trials {
     }};
 }
 
-/// All N lanes, compiled for the caller's SIMD width (`by_trials!`).
+/// All N lanes, compiled for the caller's SIMD width (`by_trials!`); R*
+/// and m* first, unless they are set ([`Lanes::reduced_set`]: then the
+/// batch takes no division for them).
 #[inline(always)]
 pub(crate) fn run_lanes<const N: usize>(b: &mut Lanes<N>, c: &Consts) {
+    if !b.reduced_set {
+        for l in 0..N {
+            b.r_star[l] = reduced(b.ri[l], b.rj[l]);
+            b.m_star[l] = reduced(b.mi[l], b.mj[l]);
+        }
+    }
     by_switches!(c, |c| by_trials!(b, N, c, lane))
 }
 
