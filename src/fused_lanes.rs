@@ -130,9 +130,33 @@ pub(crate) fn core_trial(
     law: [f64; 4],
     c: &Consts,
 ) -> (Out, Spring) {
-    let [kn, cn, kt, ct] = law;
+    let (a, s) = roots(h, r_star, m_star);
+    core_trial_rooted(n, h, a, s, vrel, spin, hist, law, c)
+}
+
+/// The law's two square roots: a = √(R* h) and s = √(m* a), by which
+/// k_n, k_t and γ_n, γ_t scale ([`core`]).
+#[inline(always)]
+fn roots(h: f64, r_star: f64, m_star: f64) -> (f64, f64) {
     let a = (r_star * h).sqrt();
-    let s = (m_star * a).sqrt();
+    (a, (m_star * a).sqrt())
+}
+
+/// [`core_trial`] given its [`roots`] `a` and `s`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn core_trial_rooted(
+    n: [f64; 3],
+    h: f64,
+    a: f64,
+    s: f64,
+    vrel: [f64; 3],
+    spin: [f64; 3],
+    hist: [f64; 3],
+    law: [f64; 4],
+    c: &Consts,
+) -> (Out, Spring) {
+    let [kn, cn, kt, ct] = law;
     let vn = dot(vrel, n);
     let elastic = kn * a * h;
     let d0 = -(cn * s) * vn;
@@ -272,10 +296,54 @@ fn pair_trial(
     law: [f64; 4],
     c: &Consts,
 ) -> Trial {
-    let reach = ri + rj;
-    let dist = dist2.sqrt();
-    let h = reach - dist;
-    let inv = 1.0 / dist;
+    let g = Geometry::of(dist2, ri + rj, r_star, m_star);
+    pair_trial_rooted(d, &g, ri, rj, vrel, wi, wj, hist, law, c)
+}
+
+/// A touching pair's distance |d|, its inverse, the overlap h and the
+/// law's [`roots`]: every square root and division of [`pair_trial`],
+/// taken for all the lanes of a batch before the rest
+/// ([`Lanes::geometry`]), so that the lanes' chains of them overlap.
+#[derive(Debug, Clone, Copy)]
+struct Geometry {
+    inv: f64,
+    h: f64,
+    a: f64,
+    s: f64,
+}
+
+impl Geometry {
+    /// From |d|² = `dist2`, R_i + R_j = `reach`, R* and m*.
+    #[inline(always)]
+    fn of(dist2: f64, reach: f64, r_star: f64, m_star: f64) -> Self {
+        let dist = dist2.sqrt();
+        let h = reach - dist;
+        let (a, s) = roots(h, r_star, m_star);
+        Geometry {
+            inv: 1.0 / dist,
+            h,
+            a,
+            s,
+        }
+    }
+}
+
+/// [`pair_trial`] given its [`Geometry`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn pair_trial_rooted(
+    d: [f64; 3],
+    g: &Geometry,
+    ri: f64,
+    rj: f64,
+    vrel: [f64; 3],
+    wi: [f64; 3],
+    wj: [f64; 3],
+    hist: [f64; 3],
+    law: [f64; 4],
+    c: &Consts,
+) -> Trial {
+    let (inv, h) = (g.inv, g.h);
     let n = [d[0] * inv, d[1] * inv, d[2] * inv];
     let (li, lj) = (ri - 0.5 * h, rj - 0.5 * h);
     let spin = [
@@ -283,7 +351,7 @@ fn pair_trial(
         li * wi[1] + lj * wj[1],
         li * wi[2] + lj * wj[2],
     ];
-    let (o, spring) = core_trial(n, h, r_star, m_star, vrel, spin, hist, law, c);
+    let (o, spring) = core_trial_rooted(n, h, g.a, g.s, vrel, spin, hist, law, c);
     Trial {
         n,
         h,
@@ -417,18 +485,29 @@ impl<const N: usize> Lanes<N> {
         pair(d, dot(d, d), ri, rj, mi, mj, vrel, wi, wj, hist, law, c)
     }
 
-    /// [`pair_trial`] on lane `l`'s inputs.
+    /// Every lane's [`Geometry`] into the scratch, in a loop of its own:
+    /// its square roots and division are most of a lane's latency, and in
+    /// one short loop the lanes' chains of them overlap (inside the whole
+    /// trial's long body they did not).
+    #[inline(always)]
+    fn geometry(&mut self) {
+        for l in 0..N {
+            let d = [self.d[0][l], self.d[1][l], self.d[2][l]];
+            let g = Geometry::of(dot(d, d), self.ri[l] + self.rj[l], self.r_star[l], self.m_star[l]);
+            self.trials.put_geometry(l, &g);
+        }
+    }
+
+    /// [`pair_trial`] on lane `l`'s inputs, its [`Geometry`] taken by
+    /// [`Self::geometry`].
     #[inline(always)]
     fn trial_of(&self, l: usize, c: &Consts) -> Trial {
         let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
-        let d = g3(&self.d);
-        pair_trial(
-            d,
-            dot(d, d),
+        pair_trial_rooted(
+            g3(&self.d),
+            &self.trials.geometry(l),
             self.ri[l],
             self.rj[l],
-            self.r_star[l],
-            self.m_star[l],
             g3(&self.vrel),
             g3(&self.wi),
             g3(&self.wj),
@@ -462,6 +541,10 @@ fn lane<const N: usize>(b: &mut Lanes<N>, l: usize, t: &Trial, ratio: f64, c: &C
 #[derive(Debug, Clone)]
 #[repr(C, align(64))]
 struct Trials<const N: usize> {
+    /// [`Geometry`], before the trials.
+    inv: [f64; N],
+    a: [f64; N],
+    s: [f64; N],
     n: [[f64; N]; 3],
     h: [f64; N],
     li: [f64; N],
@@ -481,6 +564,9 @@ impl<const N: usize> Default for Trials<N> {
     fn default() -> Self {
         let (row, rows) = ([0.0; N], [[0.0; N]; 3]);
         Trials {
+            inv: row,
+            a: row,
+            s: row,
             n: rows,
             h: row,
             li: row,
@@ -499,6 +585,26 @@ impl<const N: usize> Default for Trials<N> {
 }
 
 impl<const N: usize> Trials<N> {
+    /// Lane `l`'s [`Geometry`] (its overlap in `h`, which [`Self::put`]
+    /// then writes again with the same value).
+    #[inline(always)]
+    fn put_geometry(&mut self, l: usize, g: &Geometry) {
+        self.inv[l] = g.inv;
+        self.h[l] = g.h;
+        self.a[l] = g.a;
+        self.s[l] = g.s;
+    }
+
+    #[inline(always)]
+    fn geometry(&self, l: usize) -> Geometry {
+        Geometry {
+            inv: self.inv[l],
+            h: self.h[l],
+            a: self.a[l],
+            s: self.s[l],
+        }
+    }
+
     #[inline(always)]
     fn put(&mut self, l: usize, t: &Trial) {
         for q in 0..3 {
@@ -583,6 +689,7 @@ macro_rules! by_switches {
 /// ran the loops one lane at a time, twice as slow.)
 macro_rules! by_trials {
     ($b:expr, $n:expr, $c:expr, $finish:ident) => {{
+        $b.geometry();
         for l in 0..$n {
             let t = $b.trial_of(l, $c);
             $b.trials.put(l, &t);
@@ -711,12 +818,40 @@ impl<const N: usize> WallLanes<N> {
     /// (lever R' = R − h/2, spin R' ω): the lever and the result.
     #[cfg(test)]
     fn contact_of(&self, l: usize, c: &Consts) -> (f64, Out) {
-        let t = self.trial_of(l, c);
-        (t.li, t.finish(c))
+        let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
+        let (h, r, w) = (self.h[l], self.r[l], g3(&self.w));
+        let li = r - 0.5 * h;
+        let law = [self.law[0][l], self.law[1][l], self.law[2][l], self.law[3][l]];
+        let spin = [li * w[0], li * w[1], li * w[2]];
+        (
+            li,
+            core(
+                g3(&self.n),
+                h,
+                r,
+                self.m[l],
+                g3(&self.vrel),
+                spin,
+                g3(&self.hist),
+                law,
+                c,
+            ),
+        )
+    }
+
+    /// Every lane's [`roots`] into the scratch, in a loop of its own (as
+    /// [`Lanes::geometry`]).
+    #[inline(always)]
+    fn geometry(&mut self) {
+        for l in 0..N {
+            let (a, s) = roots(self.h[l], self.r[l], self.m[l]);
+            self.trials.a[l] = a;
+            self.trials.s[l] = s;
+        }
     }
 
     /// [`core_trial`] on lane `l`'s inputs, as a [`Trial`] (its lever
-    /// R'_j unused).
+    /// R'_j unused), its [`roots`] taken by [`Self::geometry`].
     #[inline(always)]
     fn trial_of(&self, l: usize, c: &Consts) -> Trial {
         let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
@@ -724,11 +859,11 @@ impl<const N: usize> WallLanes<N> {
         let li = r - 0.5 * h;
         let w = g3(&self.w);
         let n = g3(&self.n);
-        let (o, spring) = core_trial(
+        let (o, spring) = core_trial_rooted(
             n,
             h,
-            r,
-            self.m[l],
+            self.trials.a[l],
+            self.trials.s[l],
             g3(&self.vrel),
             [li * w[0], li * w[1], li * w[2]],
             g3(&self.hist),
