@@ -253,7 +253,9 @@ pub(crate) fn pair(
     (t.n, t.h, t.li, t.lj, t.finish(c))
 }
 
-/// The reduced value a b / (a + b) of two radii (R*) or two masses (m*).
+/// The reduced value a b / (a + b) of two radii (R* = R_i R_j / (R_i +
+/// R_j)) or two masses (m*), as the law takes them
+/// (`contact::hertz_mindlin_liggghts`).
 #[inline(always)]
 pub(crate) fn reduced(a: f64, b: f64) -> f64 {
     a * b / (a + b)
