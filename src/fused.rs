@@ -287,12 +287,22 @@ impl Sums<'_> {
     /// torques transposed in registers to one padded 4-vector a lane (the
     /// fourth number zero: 0 + 0 and 0 − 0 leave the sums' zero), then
     /// added to the sums with one 256-bit load, operation and store each.
+    /// Without `torques` (no friction: every lane's torques are ±0, and a
+    /// sum that starts at +0 stays +0 whether they are added or not) only
+    /// the forces are added: the same bits.
     ///
     /// # Safety
     /// The CPU has AVX; the lanes' i and j are pairs of the part (as `add`).
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    unsafe fn add_lanes_avx(&mut self, b: &fused_lanes::Lanes<LP>, m: usize, i: &[u32; LP], j: &[u32; LP]) {
+    unsafe fn add_lanes_avx(
+        &mut self,
+        b: &fused_lanes::Lanes<LP>,
+        m: usize,
+        i: &[u32; LP],
+        j: &[u32; LP],
+        torques: bool,
+    ) {
         use std::arch::x86_64::*;
         // (Macros, not closures: a closure is not compiled with the
         // caller's features, and stays a call.)
@@ -330,7 +340,17 @@ impl Sums<'_> {
             if 4 * h >= m {
                 break;
             }
-            let (f, ti, tj) = (quads!(b.force, h), quads!(b.torque_i, h), quads!(b.torque_j, h));
+            let f = quads!(b.force, h);
+            if !torques {
+                for (q, f) in f.iter().enumerate().take(m - 4 * h) {
+                    let l = 4 * h + q;
+                    let (il, jl) = (4 * (i[l] as usize - self.base), 4 * (j[l] as usize - self.base));
+                    apply!(_mm256_add_pd, force.add(il), *f);
+                    apply!(_mm256_sub_pd, force.add(jl), *f);
+                }
+                continue;
+            }
+            let (ti, tj) = (quads!(b.torque_i, h), quads!(b.torque_j, h));
             for q in 0..4 {
                 let l = 4 * h + q;
                 if l >= m {
@@ -1513,7 +1533,7 @@ fn emit(
         // SAFETY: the CPU has AVX2, hence AVX; the pairs are the part's.
         #[cfg(target_arch = "x86_64")]
         unsafe {
-            sums.add_lanes_avx(b, m, i, j);
+            sums.add_lanes_avx(b, m, i, j, friction);
         }
     }
     for l in 0..m {
