@@ -336,21 +336,23 @@ impl Sums<'_> {
                 _mm256_store_pd(s, $op(_mm256_load_pd(s), $v));
             }};
         }
-        for h in 0..LP / 4 {
-            if 4 * h >= m {
-                break;
-            }
-            let f = quads!(b.force, h);
-            if !torques {
+        if !torques {
+            for h in 0..m.div_ceil(4) {
+                let f = quads!(b.force, h);
                 for (q, f) in f.iter().enumerate().take(m - 4 * h) {
                     let l = 4 * h + q;
                     let (il, jl) = (4 * (i[l] as usize - self.base), 4 * (j[l] as usize - self.base));
                     apply!(_mm256_add_pd, force.add(il), *f);
                     apply!(_mm256_sub_pd, force.add(jl), *f);
                 }
-                continue;
             }
-            let (ti, tj) = (quads!(b.torque_i, h), quads!(b.torque_j, h));
+            return;
+        }
+        for h in 0..LP / 4 {
+            if 4 * h >= m {
+                break;
+            }
+            let (f, ti, tj) = (quads!(b.force, h), quads!(b.torque_i, h), quads!(b.torque_j, h));
             for q in 0..4 {
                 let l = 4 * h + q;
                 if l >= m {
@@ -1405,9 +1407,6 @@ struct Batch {
     m: usize,
     /// One material: the lanes' law constants, set once, stay.
     one_law: bool,
-    /// One size ([`Cx::one_size`]): the lanes' radii and masses, set once,
-    /// stay.
-    one_size: bool,
 }
 
 impl Batch {
@@ -1419,9 +1418,7 @@ impl Batch {
             lanes.law = law;
         }
         if let Some((r, m)) = cx.one_size {
-            (lanes.ri, lanes.rj, lanes.mi, lanes.mj) = ([r; LP], [r; LP], [m; LP], [m; LP]);
-            let (r_star, m_star) = (fused_lanes::reduced(r, r), fused_lanes::reduced(m, m));
-            (lanes.r_star, lanes.m_star, lanes.reduced_set) = ([r_star; LP], [m_star; LP], true);
+            lanes.set_one_size(r, m);
         }
         Batch {
             lanes,
@@ -1430,7 +1427,6 @@ impl Batch {
             j: [0; LP],
             m: 0,
             one_law,
-            one_size: cx.one_size.is_some(),
         }
     }
 
@@ -1452,7 +1448,7 @@ impl Batch {
             put(&mut b.wj, at!(p.angular_velocity, j));
             put(&mut b.hist, *hist);
         }
-        if !self.one_size {
+        if !b.one_size {
             b.ri[l] = at!(p.radius, i);
             b.rj[l] = at!(p.radius, j);
             b.mi[l] = at!(p.mass, i);

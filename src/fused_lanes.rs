@@ -111,27 +111,9 @@ pub(crate) fn core(
     law: [f64; 4],
     c: &Consts,
 ) -> Out {
-    let (o, s) = core_trial(n, h, r_star, m_star, vrel, spin, hist, law, c);
-    core_finish(o, n, &s, slide_ratio(&s), c)
-}
-
-/// [`core`] up to the Coulomb test: the normal force and the energy in the
-/// result (its tangential parts still zero), and the trial spring.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-pub(crate) fn core_trial(
-    n: [f64; 3],
-    h: f64,
-    r_star: f64,
-    m_star: f64,
-    vrel: [f64; 3],
-    spin: [f64; 3],
-    hist: [f64; 3],
-    law: [f64; 4],
-    c: &Consts,
-) -> (Out, Spring) {
     let (a, s) = roots(h, r_star, m_star);
-    core_trial_rooted(n, h, a, s, vrel, spin, hist, law, c)
+    let (o, sp) = core_trial(n, h, a, s, vrel, spin, hist, law, c);
+    core_finish(o, n, &sp, slide_ratio(&sp), c)
 }
 
 /// The law's two square roots: a = √(R* h) and s = √(m* a), by which
@@ -142,10 +124,12 @@ fn roots(h: f64, r_star: f64, m_star: f64) -> (f64, f64) {
     (a, (m_star * a).sqrt())
 }
 
-/// [`core_trial`] given its [`roots`] `a` and `s`.
+/// [`core`] up to the Coulomb test, given its [`roots`] `a` and `s`: the
+/// normal force and the energy in the result (its tangential parts still
+/// zero), and the trial spring.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn core_trial_rooted(
+pub(crate) fn core_trial(
     n: [f64; 3],
     h: f64,
     a: f64,
@@ -236,20 +220,8 @@ pub(crate) fn pair(
     law: [f64; 4],
     c: &Consts,
 ) -> ([f64; 3], f64, f64, f64, Out) {
-    let t = pair_trial(
-        d,
-        dist2,
-        ri,
-        rj,
-        reduced(ri, rj),
-        reduced(mi, mj),
-        vrel,
-        wi,
-        wj,
-        hist,
-        law,
-        c,
-    );
+    let g = Geometry::of(dist2, ri + rj, reduced(ri, rj), reduced(mi, mj));
+    let t = pair_trial(d, &g, ri, rj, vrel, wi, wj, hist, law, c);
     (t.n, t.h, t.li, t.lj, t.finish(c))
 }
 
@@ -280,30 +252,8 @@ impl Trial {
     }
 }
 
-/// [`pair`] before [`core_finish`], given R* = `r_star` and m* = `m_star`
-/// ([`reduced`]).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn pair_trial(
-    d: [f64; 3],
-    dist2: f64,
-    ri: f64,
-    rj: f64,
-    r_star: f64,
-    m_star: f64,
-    vrel: [f64; 3],
-    wi: [f64; 3],
-    wj: [f64; 3],
-    hist: [f64; 3],
-    law: [f64; 4],
-    c: &Consts,
-) -> Trial {
-    let g = Geometry::of(dist2, ri + rj, r_star, m_star);
-    pair_trial_rooted(d, &g, ri, rj, vrel, wi, wj, hist, law, c)
-}
-
 /// A touching pair's distance |d|, its inverse, the overlap h and the
-/// law's [`roots`]: every square root and division of [`pair_trial`],
+/// law's [`roots`]: every square root and division of [`pair`],
 /// taken for all the lanes of a batch before the rest
 /// ([`Lanes::geometry`]), so that the lanes' chains of them overlap.
 #[derive(Debug, Clone, Copy)]
@@ -330,10 +280,10 @@ impl Geometry {
     }
 }
 
-/// [`pair_trial`] given its [`Geometry`].
+/// [`pair`] before [`core_finish`], given its [`Geometry`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn pair_trial_rooted(
+fn pair_trial(
     d: [f64; 3],
     g: &Geometry,
     ri: f64,
@@ -353,7 +303,7 @@ fn pair_trial_rooted(
         li * wi[1] + lj * wj[1],
         li * wi[2] + lj * wj[2],
     ];
-    let (o, spring) = core_trial_rooted(n, h, g.a, g.s, vrel, spin, hist, law, c);
+    let (o, spring) = core_trial(n, h, g.a, g.s, vrel, spin, hist, law, c);
     Trial {
         n,
         h,
@@ -384,11 +334,12 @@ pub(crate) struct Lanes<const N: usize = L> {
     pub mi: [f64; N],
     pub mj: [f64; N],
     /// R* and m* of each lane ([`reduced`]): [`run_lanes`] takes them from
-    /// the radii and masses, unless `reduced_set` says they are set and
-    /// stay (one size: `fused::one_size`).
+    /// the radii and masses, unless `one_size` holds.
     pub r_star: [f64; N],
     pub m_star: [f64; N],
-    pub reduced_set: bool,
+    /// Every lane's radii, masses, R* and m* set once and kept
+    /// ([`Self::set_one_size`]): the batch writes none of them.
+    pub one_size: bool,
     pub vrel: [[f64; N]; 3],
     pub wi: [[f64; N]; 3],
     pub wj: [[f64; N]; 3],
@@ -422,7 +373,7 @@ impl<const N: usize> Default for Lanes<N> {
             mj: row,
             r_star: row,
             m_star: row,
-            reduced_set: false,
+            one_size: false,
             vrel: rows,
             wi: rows,
             wj: rows,
@@ -454,6 +405,14 @@ fn copy_first<const N: usize>(rows: &mut [&mut [[f64; N]]], m: usize) {
 }
 
 impl<const N: usize> Lanes<N> {
+    /// Every body's radius `r` and mass `m` the same (`fused::one_size`):
+    /// all lanes' radii and masses, and their R* and m*, set once.
+    pub(crate) fn set_one_size(&mut self, r: f64, m: f64) {
+        (self.ri, self.rj, self.mi, self.mj) = ([r; N], [r; N], [m; N], [m; N]);
+        (self.r_star, self.m_star) = ([reduced(r, r); N], [reduced(m, m); N]);
+        self.one_size = true;
+    }
+
     /// Fills the lanes past the first `m` with lane 0's inputs: a valid
     /// touching pair, whose results are then ignored.
     #[inline(always)]
@@ -505,7 +464,7 @@ impl<const N: usize> Lanes<N> {
     #[inline(always)]
     fn trial_of(&self, l: usize, c: &Consts) -> Trial {
         let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
-        pair_trial_rooted(
+        pair_trial(
             g3(&self.d),
             &self.trials.geometry(l),
             self.ri[l],
@@ -706,11 +665,11 @@ macro_rules! by_trials {
 }
 
 /// All N lanes, compiled for the caller's SIMD width (`by_trials!`); R*
-/// and m* first, unless they are set ([`Lanes::reduced_set`]: then the
+/// and m* first, unless they are set ([`Lanes::one_size`]: then the
 /// batch takes no division for them).
 #[inline(always)]
 pub(crate) fn run_lanes<const N: usize>(b: &mut Lanes<N>, c: &Consts) {
-    if !b.reduced_set {
+    if !b.one_size {
         for l in 0..N {
             b.r_star[l] = reduced(b.ri[l], b.rj[l]);
             b.m_star[l] = reduced(b.mi[l], b.mj[l]);
@@ -861,7 +820,7 @@ impl<const N: usize> WallLanes<N> {
         let li = r - 0.5 * h;
         let w = g3(&self.w);
         let n = g3(&self.n);
-        let (o, spring) = core_trial_rooted(
+        let (o, spring) = core_trial(
             n,
             h,
             self.trials.a[l],
