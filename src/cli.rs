@@ -115,9 +115,7 @@ pub fn main() -> Result<i32> {
         }
         Command::Fit { curve, out } => {
             let out = out.unwrap_or_else(|| PathBuf::from("results/fit"));
-            crate::run::check_output_dir(&out)?;
-            let report = crate::fit::fit_curve_file(&curve, &out)?;
-            crate::run::prepare_output_dir(&out, cli.quiet)?;
+            let report = crate::fit::fit_curve_file(&curve, &out, cli.quiet)?;
             if !cli.quiet {
                 println!("{report}");
             }

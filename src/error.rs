@@ -64,6 +64,12 @@ impl Error {
         }
     }
 
+    /// An input file (a scene, an experiment, a curve) that cannot be read:
+    /// bad input, exit code 2, naming the argument and the path.
+    pub fn unreadable(argument: &str, path: &std::path::Path, source: std::io::Error) -> Self {
+        Error::input(argument, path.display(), format!("cannot be read: {source}"))
+    }
+
     /// The process exit code for this error (2 input, 3 instability, 1 other).
     pub fn exit_code(&self) -> i32 {
         match self {

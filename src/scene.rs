@@ -358,7 +358,7 @@ impl Scene {
 
     /// Reads and parses a scene file.
     pub fn load(path: &std::path::Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error::unreadable("SCENE", path, e))?;
         let mut s = Self::from_json(&text, &path.display().to_string())?;
         if s.name.is_empty() {
             s.name = path

@@ -438,7 +438,7 @@ fn degenerate_files_write_no_nan_and_no_partial_output() {
     for (name, text, expected_field) in cases {
         let dir = temp_dir(name);
         let out = dir.join("out");
-        let result = fit_curve_file(&write_csv(&dir, &text), &out);
+        let result = fit_curve_file(&write_csv(&dir, &text), &out, true);
         match (result, expected_field) {
             (Err(Error::Input { field, value, .. }), Some(expected)) => {
                 println!("{name}: `{field}` = {value}");
@@ -475,7 +475,7 @@ fn fit_curve_file_writes_every_key() {
         text.push_str(&format!("{i},{e},{p},{}\n", 4.0 + 0.1 * i as f64));
     }
     let out = dir.join("results").join("fit");
-    let report = fit_curve_file(&write_csv(&dir, &text), &out).unwrap();
+    let report = fit_curve_file(&write_csv(&dir, &text), &out, true).unwrap();
     println!("{report}");
 
     let json = std::fs::read_to_string(out.join("fit.json")).unwrap();
@@ -503,26 +503,33 @@ fn fit_curve_file_writes_every_key() {
     }
     // Within 0.2% noise the fit must be close to the truth.
     assert!(rel(report.bauer.n, DEM_SPHERES.n) < 0.1, "{report:?}");
-    // The temporary file was renamed away.
-    let leftovers: Vec<_> = std::fs::read_dir(&out)
+    // The temporary file was renamed away; the folder is marked as granudem's.
+    let mut leftovers: Vec<_> = std::fs::read_dir(&out)
         .unwrap()
         .map(|e| e.unwrap().file_name())
         .collect();
-    assert_eq!(leftovers, vec![std::ffi::OsString::from("fit.json")]);
+    leftovers.sort();
+    assert_eq!(
+        leftovers,
+        vec![
+            std::ffi::OsString::from(granudem::run::MARKER),
+            std::ffi::OsString::from("fit.json")
+        ]
+    );
 
     // A second run replaces the file, still complete.
-    fit_curve_file(&dir.join("curve.csv"), &out).unwrap();
+    fit_curve_file(&dir.join("curve.csv"), &out, true).unwrap();
     let again: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
     assert_eq!(again, value);
 
     // Missing column and unparsable cell.
-    let missing = fit_curve_file(&write_csv(&dir, "p_pa,void\n1e4,0.9\n"), &dir.join("o2"));
+    let missing = fit_curve_file(&write_csv(&dir, "p_pa,void\n1e4,0.9\n"), &dir.join("o2"), true);
     assert!(
         matches!(&missing, Err(Error::Input { field, .. }) if field == "curve.csv column e"),
         "{missing:?}"
     );
-    let bad = fit_curve_file(&write_csv(&dir, "p_pa,e\n1e4,0.9\n1e5,0.8x\n"), &dir.join("o3"));
+    let bad = fit_curve_file(&write_csv(&dir, "p_pa,e\n1e4,0.9\n1e5,0.8x\n"), &dir.join("o3"), true);
     match bad {
         Err(Error::Input { field, value, .. }) => {
             assert_eq!(field, "curve.csv line 3 column e");

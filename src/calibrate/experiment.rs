@@ -151,7 +151,7 @@ pub struct Point {
 
 impl Experiment {
     pub fn load(path: &std::path::Path) -> Result<Experiment> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error::unreadable("EXPERIMENT", path, e))?;
         Self::from_json(&text)
     }
 

@@ -29,7 +29,7 @@ pub fn command(
 ) -> Result<()> {
     let (exp, text) = match experiment {
         Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?;
+            let text = std::fs::read_to_string(p).map_err(|e| Error::unreadable("EXPERIMENT", p, e))?;
             (Experiment::from_json(&text)?, text)
         }
         None => (

@@ -170,7 +170,7 @@ impl CsvCurve {
 /// `e` (void ratio), in any order; other columns are ignored, blank lines
 /// skipped. Errors name the file, line and column of the bad cell.
 pub fn read_curve_csv(path: &Path) -> Result<CsvCurve> {
-    let text = std::fs::read_to_string(path).map_err(|err| Error::io(path, err))?;
+    let text = std::fs::read_to_string(path).map_err(|err| Error::unreadable("CURVE", path, err))?;
     let file = path
         .file_name()
         .map(|f| f.to_string_lossy().into_owned())

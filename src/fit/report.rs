@@ -1,7 +1,6 @@
 //! The `fit` command: a curve file in, `fit.json` out.
 
 use std::fmt;
-use std::io::Write;
 use std::path::Path;
 
 use serde::Serialize;
@@ -62,11 +61,14 @@ pub struct FitReport {
 
 /// Reads `curve` (CSV with header columns `p_pa,e`, other columns ignored),
 /// fits Bauer's law and the two-point estimate, and writes
-/// `out_dir/fit.json` (creating `out_dir`). The file is written to a
-/// temporary name and renamed, so it is either complete or absent; a
-/// previous `fit.json` of this command is replaced. Bad input gives
-/// [`Error::Input`] naming file, line and column, and writes nothing.
-pub fn fit_curve_file(curve: &Path, out_dir: &Path) -> Result<FitReport> {
+/// `out_dir/fit.json`. The folder follows the `--out` rules of every
+/// command ([`crate::run::prepare_output_dir`]): a fresh or granudem-written
+/// folder is used, a foreign non-empty one is refused before any work.
+/// Bad input gives [`Error::Input`] naming file, line and column, and
+/// writes nothing; `fit.json` is written to a temporary name and renamed,
+/// so it is either complete or absent.
+pub fn fit_curve_file(curve: &Path, out_dir: &Path, quiet: bool) -> Result<FitReport> {
+    crate::run::check_output_dir(out_dir)?;
     let csv = read_curve_csv(curve)?;
     let source = csv.source();
     let checked = Curve::checked(&csv.p_pa, &csv.e, &source)?;
@@ -74,34 +76,12 @@ pub fn fit_curve_file(curve: &Path, out_dir: &Path) -> Result<FitReport> {
         bauer: fit_checked(&checked)?,
         two_point: estimate_checked(&checked, &source).into(),
     };
-    let json =
+    let mut json =
         serde_json::to_string_pretty(&report).map_err(|err| Error::Failed(format!("serialising fit.json: {err}")))?;
-    write_atomically(&out_dir.join("fit.json"), json.as_bytes())?;
+    json.push('\n');
+    crate::run::prepare_output_dir(out_dir, quiet)?;
+    crate::run::write_atomic(&out_dir.join("fit.json"), json.as_bytes())?;
     Ok(report)
-}
-
-/// Writes `bytes` to `path` through a temporary file in the same directory
-/// and a rename, so readers never see a partial file.
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().unwrap_or_else(|| Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|err| Error::io(dir, err))?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".to_string());
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let written = (|| {
-        let mut file = std::fs::File::create(&tmp)?;
-        file.write_all(bytes)?;
-        file.write_all(b"\n")?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(err) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(Error::io(path, err));
-    }
-    Ok(())
 }
 
 fn interval(ci: Option<(f64, f64)>, scale: f64) -> String {

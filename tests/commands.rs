@@ -1,0 +1,163 @@
+//! §C/§S: the commands as a user calls them, through the built binary: exit
+//! codes, the files each writes, and the `--out` rules (a fresh folder
+//! works, granudem's own earlier folder is reused with a note, a foreign
+//! non-empty folder is refused and left untouched).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+struct Ran {
+    code: i32,
+    stdout: String,
+    stderr: String,
+}
+
+fn granudem(args: &[&str]) -> Ran {
+    let out = Command::new(env!("CARGO_BIN_EXE_granudem"))
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    Ran {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("granudem-commands-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A folder of the user's with a file in it: refused, and left as it was.
+fn assert_foreign_folder_refused(args: &[&str], root: &Path) {
+    let foreign = root.join("foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("notes.txt"), "the user's data").unwrap();
+    let mut with_out = args.to_vec();
+    with_out.extend(["--out", s(&foreign)]);
+    let r = granudem(&with_out);
+    assert_eq!(
+        r.code, 2,
+        "{args:?} into a foreign folder: exit {}: {}",
+        r.code, r.stderr
+    );
+    assert!(r.stderr.contains("--out"), "the message names --out: {}", r.stderr);
+    let left: Vec<_> = std::fs::read_dir(&foreign)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(
+        left,
+        vec![std::ffi::OsString::from("notes.txt")],
+        "{args:?} wrote into a foreign folder"
+    );
+    assert_eq!(
+        std::fs::read_to_string(foreign.join("notes.txt")).unwrap(),
+        "the user's data"
+    );
+}
+
+#[test]
+fn fit_works_on_a_fresh_folder_and_reuses_its_own() {
+    let root = scratch("fit");
+    let curve = root.join("curve.csv");
+    // Bauer's law at e0 = 0.9, h_s = 1 GPa, n = 0.3, 12 levels from 10 kPa.
+    let mut text = String::from("p_pa,e\n");
+    for k in 0..12 {
+        let p = 1e4 * 10f64.powf(k as f64 * 3.0 / 11.0);
+        text.push_str(&format!("{p},{}\n", 0.9 * (-(3.0 * p / 1e9).powf(0.3)).exp()));
+    }
+    std::fs::write(&curve, text).unwrap();
+
+    let out = root.join("fresh");
+    let r = granudem(&["fit", s(&curve), "--out", s(&out)]);
+    assert_eq!(r.code, 0, "fit on a fresh folder: {}", r.stderr);
+    assert!(r.stdout.contains("Bauer fit"), "the table is printed: {}", r.stdout);
+    let fit: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+    let n = fit["n"].as_f64().unwrap();
+    let h_s = fit["h_s_pa"].as_f64().unwrap();
+    assert!(
+        (n - 0.3).abs() < 1e-4 && (h_s / 1e9 - 1.0).abs() < 1e-3,
+        "fit.json: n {n}, h_s {h_s}"
+    );
+
+    // The same folder again: reused, with a note on standard error.
+    let r = granudem(&["fit", s(&curve), "--out", s(&out)]);
+    assert_eq!(r.code, 0, "fit into its own folder: {}", r.stderr);
+    assert!(r.stderr.contains("replacing earlier granudem output"), "{}", r.stderr);
+
+    assert_foreign_folder_refused(&["fit", s(&curve)], &root);
+
+    // A bad curve: exit 2 naming the column, nothing written.
+    std::fs::write(root.join("bad.csv"), "p_pa,void\n1e4,0.9\n").unwrap();
+    let bad_out = root.join("bad_out");
+    let r = granudem(&["fit", s(&root.join("bad.csv")), "--out", s(&bad_out)]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("column e"), "{}", r.stderr);
+    assert!(!bad_out.exists(), "a refused curve created its output folder");
+    std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+fn run_writes_its_files_and_keeps_the_out_rules() {
+    let root = scratch("run");
+    let scene = format!("{}/experiments/billiard.json", env!("CARGO_MANIFEST_DIR"));
+    let out = root.join("fresh");
+    let r = granudem(&["--threads", "1", "run", &scene, "--out", s(&out)]);
+    assert_eq!(r.code, 0, "run: {}", r.stderr);
+    for f in ["summary.json", "series.csv", "particles.csv"] {
+        assert!(out.join(f).is_file(), "run did not write {f}");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(
+        summary["timing"]["dt"].as_f64().is_some_and(|dt| dt > 0.0),
+        "summary.json timing.dt: {summary}"
+    );
+    let rows = std::fs::read_to_string(out.join("series.csv")).unwrap().lines().count();
+    assert!(rows > 400, "series.csv has {rows} lines for 450 output rows");
+    let particles = std::fs::read_to_string(out.join("particles.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(particles, 2, "particles.csv: a header and the one sphere");
+
+    let r = granudem(&["--threads", "1", "run", &scene, "--out", s(&out)]);
+    assert_eq!(r.code, 0, "run into its own folder: {}", r.stderr);
+    assert!(r.stderr.contains("replacing earlier granudem output"), "{}", r.stderr);
+
+    assert_foreign_folder_refused(&["run", &scene], &root);
+
+    // A scene that does not exist: exit 2 naming it.
+    let r = granudem(&["run", s(&root.join("missing.json")), "--out", s(&root.join("m"))]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("missing.json"), "{}", r.stderr);
+    std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+fn schema_prints_the_scene_schema() {
+    let r = granudem(&["schema"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let schema: serde_json::Value = serde_json::from_str(&r.stdout).expect("schema is JSON");
+    let text = schema.to_string();
+    for field in ["materials", "contact", "particles", "time", "output"] {
+        assert!(text.contains(&format!("\"{field}\"")), "schema lacks {field}");
+    }
+}
+
+#[test]
+fn bad_flags_exit_2() {
+    let r = granudem(&["--threads", "0", "schema"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("--threads"), "{}", r.stderr);
+    let r = granudem(&["no-such-command"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+}
