@@ -99,4 +99,46 @@ fn small_compression_is_monotone_holds_together_and_fits() {
         "small_compression_summary",
         serde_json::to_string_pretty(&summary).unwrap()
     );
+    // Virgin loading (§E6): the sample was poured at the compression's
+    // gravity, so its own weight is under a tenth of the first level.
+    assert!(
+        r.preparation_stress_pa <= 0.1 * r.curve[0].target_pa,
+        "preparation stress {:.3e} Pa against a first level of {:.3e} Pa",
+        r.preparation_stress_pa,
+        r.curve[0].target_pa
+    );
+
+    // The same sample recorded too early: each level gets a millisecond and
+    // a window of half an inertial time. Most records are then caught
+    // moving, and a record the criteria let through is where the sample,
+    // given its full time, came to rest (within a quarter of the level's
+    // step in e).
+    let mut early = exp.clone();
+    early.compression.max_time_per_level = 1e-3;
+    early.compression.level_inertial_times = None;
+    early.compression.level_time_bound = 1.0;
+    early.compression.record_window_inertial_times = 0.5;
+    let hurried = run_point(&early, &base).unwrap();
+    let flagged = hurried.curve.iter().filter(|c| !c.quasi_static).count();
+    for (c, rested) in hurried.curve.iter().zip(&r.curve) {
+        println!(
+            "early: target {:.3e} e {:.5} (at rest: {:.5}) quasi-static {} fails `{}`",
+            c.target_pa, c.e, rested.e, c.quasi_static, c.not_at_rest
+        );
+        if c.quasi_static && rested.quasi_static {
+            assert!(
+                (c.e - rested.e).abs() <= 0.25 * rested.e_step,
+                "a record taken early passed as at rest at {:.3e} Pa with e = {:.5}, but at rest e = {:.5} (step {:.2e})",
+                c.target_pa,
+                c.e,
+                rested.e,
+                rested.e_step
+            );
+        }
+    }
+    assert!(
+        flagged * 2 >= hurried.curve.len(),
+        "only {flagged} of {} records taken too early were flagged",
+        hurried.curve.len()
+    );
 }

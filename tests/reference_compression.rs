@@ -294,6 +294,10 @@ fn run(out: &Path, perturb: Option<usize>, drag_time: Option<f64>) {
         interior_samples: 0,
         drag_time,
         level_inertial_times: None,
+        gravity: world.gravity,
+        window_inertial_times: 2.0,
+        level_time_bound: 3.0,
+        drift_fraction: 0.02,
     };
     let c = compress(&mut world, &protocol).unwrap();
     let mut csv = String::from(

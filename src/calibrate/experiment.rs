@@ -69,6 +69,50 @@ pub struct CompressionSpec {
     /// allow. Default: none (every level gets `max_time_per_level`).
     #[serde(default)]
     pub level_inertial_times: Option<f64>,
+    /// How the sample is prepared before the first level. Default
+    /// `scaled_gravity`: poured at the compression's gravity g/s, so that
+    /// its own weight stresses it to a fraction of the first level and the
+    /// first level is reached by first (virgin) loading. `real_gravity`:
+    /// poured at the scene's g, a sample prestressed by its own weight
+    /// (about 55 kPa-real at the bottom of the default's 600 grains at
+    /// s = 200), then unloaded to the first level.
+    #[serde(default)]
+    pub preparation: Preparation,
+    /// Length of a record's window in inertial times d √(ρ/p) at the
+    /// level's target: a record is quasi-static only if the window meets
+    /// every criterion (`calibrate::oedometer::AtRest`). Default 2.
+    #[serde(default = "default_window")]
+    pub record_window_inertial_times: f64,
+    /// A level holds past its budget until its record is at rest, up to this
+    /// many budgets in all; a record taken at the bound is named in the
+    /// report and in curves.csv (`bound_hit`). Default 3.
+    #[serde(default = "default_level_bound")]
+    pub level_time_bound: f64,
+    /// Largest net drift of e over a record's window, as a fraction of the
+    /// level's step in e (to the next level). Default 0.02.
+    #[serde(default = "default_drift")]
+    pub drift_fraction: f64,
+}
+
+/// How a calibration sample is prepared (§E6).
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, JsonSchema, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Preparation {
+    /// Poured at the compression's gravity g/s: virgin loading from the first level.
+    #[default]
+    ScaledGravity,
+    /// Poured at the scene's gravity: prestressed by its own weight.
+    RealGravity,
+}
+
+fn default_window() -> f64 {
+    2.0
+}
+fn default_level_bound() -> f64 {
+    3.0
+}
+fn default_drift() -> f64 {
+    0.02
 }
 
 fn default_p_min() -> f64 {
@@ -208,10 +252,19 @@ impl Experiment {
             ("inertial_number", c.inertial_number),
             ("unbalanced_force", c.unbalanced_force),
             ("max_time_per_level", c.max_time_per_level),
+            ("record_window_inertial_times", c.record_window_inertial_times),
+            ("drift_fraction", c.drift_fraction),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(Error::input(format!("compression.{k}"), v, "must be > 0"));
             }
+        }
+        if !(c.level_time_bound.is_finite() && c.level_time_bound >= 1.0) {
+            return Err(Error::input(
+                "compression.level_time_bound",
+                c.level_time_bound,
+                "must be >= 1 (a multiple of the level's budget)",
+            ));
         }
         if let Some(t) = c.drag_time {
             if !(t.is_finite() && t > 0.0) {

@@ -88,6 +88,10 @@ pub fn write_outputs(
     seconds: f64,
     quiet: bool,
 ) -> Result<()> {
+    // Every point is fitted over the same pressures.
+    let mut results = results.to_vec();
+    let window = sweep::refit_on_common_window(&mut results);
+    let results = &results[..];
     write_atomic(
         &out.join("calibration.csv"),
         report::calibration_csv(results).as_bytes(),
@@ -103,13 +107,131 @@ pub fn write_outputs(
     report::void_ratio_svg(results, &out.join("void_ratio.svg"))?;
     report::sensitivity_svg(&rows, &out.join("sensitivity.svg"))?;
     report::hs_n_svg(results, &out.join("hs_n.svg"))?;
-    let text = report_md(exp, results, &rows, &md, seconds);
+    let text = report_md(exp, results, window, &md, seconds);
     write_atomic(&out.join("report.md"), text.as_bytes())?;
     if !quiet {
         println!("{}", summary_table(results));
         println!("wrote {}", out.display());
     }
     Ok(())
+}
+
+/// The records' verdicts: how many are at rest, which criteria failed,
+/// where a level's time bound was hit, and the common fitting window.
+fn records_section(results: &[sweep::PointResult], window: Option<(f64, f64)>, exp: &Experiment) -> String {
+    let levels: usize = results.iter().map(|r| r.curve.len()).sum();
+    let qs: usize = results
+        .iter()
+        .map(|r| r.curve.iter().filter(|c| c.quasi_static).count())
+        .sum();
+    let mut s = format!(
+        "\n## Records at rest\n\n{qs} of {levels} records are quasi-static: on its own window (the last {} inertial \
+         times d √(ρ/p) of its hold) the target pressure held within 1 %, the unbalanced force at most {:.0e} at the record \
+         and on average, wall and Love–Weber pressures within 5 %, e's drift under {:.0} % of the level's step, the \
+         window's inertial number below 1e-3 and the background drag below 1 % of p. Only these are fitted; \
+         curves.csv names the criteria each other record fails (`not_at_rest`).\n\n",
+        exp.compression.record_window_inertial_times,
+        exp.compression.unbalanced_force,
+        100.0 * exp.compression.drift_fraction,
+    );
+    let mut failures: std::collections::BTreeMap<&str, usize> = Default::default();
+    for c in results.iter().flat_map(|r| &r.curve) {
+        for f in c.not_at_rest.split(';').filter(|f| !f.is_empty()) {
+            *failures.entry(f).or_default() += 1;
+        }
+    }
+    if !failures.is_empty() {
+        let list: Vec<String> = failures.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        s.push_str(&format!("Criteria failed (records): {}.\n\n", list.join(", ")));
+    }
+    let bound: Vec<String> = results
+        .iter()
+        .flat_map(|r| {
+            r.curve
+                .iter()
+                .filter(|c| c.bound_hit)
+                .map(move |c| format!("{} at {:.3e} Pa", r.id, c.target_pa))
+        })
+        .collect();
+    s.push_str(&if bound.is_empty() {
+        format!(
+            "No level reached its time bound ({} × its budget).\n\n",
+            exp.compression.level_time_bound
+        )
+    } else {
+        format!(
+            "Levels that reached their time bound ({} × the budget) without coming to rest: {}.\n\n",
+            exp.compression.level_time_bound,
+            bound.join("; ")
+        )
+    });
+    let prep = results.iter().map(|r| r.preparation_stress_pa).fold(0.0, f64::max);
+    s.push_str(&format!(
+        "Preparation ({:?}): the largest own-weight stress of a sample before loading is {prep:.3e} Pa, {:.3} of the first level.\n\n",
+        exp.compression.preparation,
+        prep / exp.compression.p_min_pa
+    ));
+    match window {
+        Some((lo, hi)) => s.push_str(&format!(
+            "Every point is fitted on the same window, {lo:.4e}–{hi:.4e} Pa: the lowest and highest levels at rest at every point.\n\n"
+        )),
+        None => s.push_str("No level is at rest at every point: each point is fitted on its own records.\n\n"),
+    }
+    let flagged = |pick: fn(&sweep::PointResult) -> Option<bool>| -> Vec<&str> {
+        results
+            .iter()
+            .filter(|r| pick(r) == Some(true))
+            .map(|r| r.id.as_str())
+            .collect()
+    };
+    let disagree = flagged(|r| r.two_point_disagrees);
+    let below = flagged(|r| r.e0_below_data);
+    s.push_str(&format!(
+        "Two-point estimate against the fit (flagged beyond ×1.5 in h_s or 0.05 in n): {}.\n\n\
+         Fitted e0 below the lowest record's e by more than two standard errors: {}.\n\n",
+        if disagree.is_empty() {
+            "none flagged".to_string()
+        } else {
+            disagree.join(", ")
+        },
+        if below.is_empty() {
+            "none".to_string()
+        } else {
+            below.join(", ")
+        },
+    ));
+    s
+}
+
+/// What the base point's curves identify: the correlation of the fit's
+/// parameters and the quantities the data pin down, with standard errors.
+fn identified_section(base: &[&sweep::PointResult]) -> String {
+    let mut s = String::from(
+        "## What the curves identify (base point)\n\n| seed | corr(e0, ln h_s) | corr(e0, n) | corr(ln h_s, n) | e(100 kPa) | λ(100 kPa) | λ(1 MPa) |\n|---|---|---|---|---|---|---|\n",
+    );
+    let q = |x: crate::fit::Identified| match x.se {
+        Some(se) => format!("{:.4} ± {:.1e}", x.value, se),
+        None => format!("{:.4}", x.value),
+    };
+    for r in base {
+        let Some(f) = &r.fit else { continue };
+        let c = |i: usize, j: usize| f.correlation.map(|c| format!("{:+.3}", c[i][j])).unwrap_or("–".into());
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} |\n",
+            r.seed,
+            c(0, 1),
+            c(0, 2),
+            c(1, 2),
+            q(f.e_100kpa),
+            q(f.lambda_100kpa),
+            q(f.lambda_1mpa)
+        ));
+    }
+    s.push_str(
+        "\nλ(p) = −de/d ln p of the fitted law; ± one standard error (linearised). Where corr(ln h_s, n) is near −1 \
+         the curve fixes a combination of h_s and n, not each: read e(100 kPa) and λ first.\n\n",
+    );
+    s
 }
 
 fn summary_table(results: &[sweep::PointResult]) -> String {
@@ -140,7 +262,7 @@ fn summary_table(results: &[sweep::PointResult]) -> String {
 fn report_md(
     exp: &Experiment,
     results: &[sweep::PointResult],
-    _rows: &[sensitivity::Sensitivity],
+    window: Option<(f64, f64)>,
     md: &str,
     seconds: f64,
 ) -> String {
@@ -181,14 +303,8 @@ fn report_md(
             s.push_str(&format!("| {} | no fit: {} | | | | | |\n", r.seed, r.fit_message));
         }
     }
-    let qs: usize = results
-        .iter()
-        .map(|r| r.curve.iter().filter(|c| c.quasi_static).count())
-        .sum();
-    let levels: usize = results.iter().map(|r| r.curve.len()).sum();
-    s.push_str(&format!(
-        "\nQuasi-static levels (I < 1e-3, wall and Love–Weber pressures within 5%, background drag below 1% of p; only these are fitted): {qs} of {levels}; per level in curves.csv.\n\n"
-    ));
+    s.push_str(&records_section(results, window, exp));
+    s.push_str(&identified_section(&base));
     s.push_str("## Sensitivity\n\n");
     s.push_str(md);
     s.push_str("\n![sensitivity](sensitivity.svg)\n\n## Void-ratio curves\n\n![void ratio](void_ratio.svg)\n\n## The h_s–n relation\n\n");
@@ -201,4 +317,20 @@ fn report_md(
     }
     s.push_str("![h_s against n](hs_n.svg)\n");
     s
+}
+
+/// f64 fields that may be NaN: JSON has no NaN, so it is written as null
+/// and read back as NaN.
+pub(crate) mod nan_as_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if x.is_finite() {
+            s.serialize_f64(*x)
+        } else {
+            s.serialize_none()
+        }
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
 }

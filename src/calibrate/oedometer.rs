@@ -12,7 +12,7 @@
 //! quasi-static; each point records the inertial number I = ε̇ d √(ρ/p) and
 //! the agreement of wall and contact (Love–Weber) pressures, which say so.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::observe::observe;
@@ -43,39 +43,104 @@ pub struct Protocol {
     /// A level's budget in inertial times d √(ρ/p) at its target: it gets
     /// max(`max_time_per_level`, this × t_i); None: `max_time_per_level`.
     pub level_inertial_times: Option<f64>,
+    /// Gravity during the compression, m/s² (g_real/s: ρ g d/p keeps its
+    /// real value). The world's gravity is ramped to it if it differs.
+    pub gravity: Vec3,
+    /// The record's window, in inertial times d √(ρ/p) at the target: the
+    /// criteria of [`AtRest`] are judged on the last this-many inertial
+    /// times before the record (at least [`MIN_WINDOW_CHECKS`] servo checks).
+    pub window_inertial_times: f64,
+    /// A level may hold past its budget until its record is at rest, up to
+    /// this many budgets in all; a record taken at the bound says so.
+    pub level_time_bound: f64,
+    /// Largest net drift of e over the window, as a fraction of the level's
+    /// step in e (e(p_k) − e(p_{k+1}); the last level: the step to it).
+    pub drift_fraction: f64,
 }
 
-/// One recorded point of the curve.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+/// Fewest servo checks in a record's window.
+pub const MIN_WINDOW_CHECKS: usize = 10;
+
+/// Largest inertial number of a quasi-static record (§E6).
+pub const QUASI_STATIC_INERTIAL_NUMBER: f64 = 1e-3;
+
+/// Largest relative difference of the wall and Love–Weber pressures at rest.
+pub const PRESSURES_AGREE: f64 = 0.05;
+
+/// Largest background-drag stress of a record at rest, as a fraction of p.
+pub const DRAG_FRACTION: f64 = 0.01;
+
+/// One recorded point of the curve (a line of the journal: f64 fields that
+/// may be NaN are written as null).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct CurvePoint {
     /// Target mean pressure, real Pa.
+    #[serde(with = "super::nan_as_null")]
     pub target_pa: f64,
     /// Mean wall pressure p = (σ_v + 2σ_h)/3, real Pa.
+    #[serde(with = "super::nan_as_null")]
     pub p_pa: f64,
     /// σ_v (mean of piston and floor), real Pa.
+    #[serde(with = "super::nan_as_null")]
     pub sigma_v_pa: f64,
     /// σ_h (side wall), real Pa.
+    #[serde(with = "super::nan_as_null")]
     pub sigma_h_pa: f64,
     /// Love–Weber mean stress, real Pa.
+    #[serde(with = "super::nan_as_null")]
     pub p_love_weber_pa: f64,
     /// Global void ratio.
+    #[serde(with = "super::nan_as_null")]
     pub e: f64,
     /// Interior void ratio (≥ 2 d from every wall), if the region is not empty.
     pub e_interior: Option<f64>,
     /// Coordination number.
+    #[serde(with = "super::nan_as_null")]
     pub coordination: f64,
+    /// Inertial number measured in the record's window: the window's mean
+    /// strain rate |Δh|/(h Δt) times d √(ρ/p) at the target.
+    #[serde(with = "super::nan_as_null")]
+    pub inertial_number: f64,
     /// Inertial number of the approach to this level: its mean strain rate
     /// times d √(ρ/p), p the pressure it started from (an upper bound).
-    pub inertial_number: f64,
+    #[serde(with = "super::nan_as_null")]
+    pub approach_inertial_number: f64,
+    /// Unbalanced-force ratio at the record.
+    #[serde(with = "super::nan_as_null")]
     pub unbalanced_force: f64,
+    /// Mean unbalanced-force ratio over the window.
+    #[serde(with = "super::nan_as_null")]
+    pub unbalanced_force_window: f64,
+    /// Largest |p − target|/target of the mean wall pressure in the window.
+    #[serde(with = "super::nan_as_null")]
+    pub pressure_deviation: f64,
+    /// Net change of e over the window (last minus first sample).
+    #[serde(with = "super::nan_as_null")]
+    pub e_drift: f64,
+    /// The level's step in e that the drift is judged against.
+    #[serde(with = "super::nan_as_null")]
+    pub e_step: f64,
+    /// Length of the window, s.
+    #[serde(with = "super::nan_as_null")]
+    pub window_s: f64,
+    /// Simulated time the level took (approach and hold), s.
+    #[serde(with = "super::nan_as_null")]
+    pub level_time_s: f64,
+    /// Whether the level held until its time bound without coming to rest.
+    pub bound_hit: bool,
+    /// The criteria of [`AtRest`] this record fails, `;`-separated (empty: at rest).
+    pub not_at_rest: String,
     /// Stress of the background drag at the record, real Pa: Σ m|v_z|/τ over
     /// the grains, divided by the piston area (0 at rest).
+    #[serde(with = "super::nan_as_null")]
     pub drag_stress_pa: f64,
-    /// Whether the level was reached and relaxed within its time budget.
+    /// Whether the approach reached the target with the unbalanced force
+    /// below its bound within the level's budget.
     pub converged: bool,
-    /// I < 1e-3, wall and Love–Weber pressures within 5%, drag stress < 1% of p.
+    /// Every criterion of [`AtRest`] holds on the record's own window.
     pub quasi_static: bool,
     /// Simulated time at the record, s.
+    #[serde(with = "super::nan_as_null")]
     pub time: f64,
 }
 
@@ -147,27 +212,28 @@ fn apply_drag(world: &mut World, factor: f64) {
 /// Closes the container with a piston just above the packing and compresses
 /// it through the schedule. `world` must be at rest in a cylinder.
 ///
-/// 1. Placement under the pour's gravity: the piston comes down on the
-///    packing (quickly, at inertial number 1e-2, until it carries half the
-///    holding stress, then at the recording limit) until it carries the
+/// 1. Placement under the preparation's gravity: the piston comes down on
+///    the packing (quickly, at inertial number 1e-2, until it carries half
+///    the holding stress, then at the recording limit) until it carries the
 ///    holding stress, the larger of the first level and the packing's weight
-///    per area (the stress gravity gave the bottom of the packing during the
-///    pour: the sample's preparation stress, reported per point).
-/// 2. Gravity is ramped from g to g/s while the servo holds the mean wall
-///    pressure at the holding stress, then held as long again.
-/// 3. The servo unloads to the first level and holds it.
-/// 4. Each level is reached by the servo on the mean wall pressure, the
+///    per area (the sample's preparation stress, reported per point). A
+///    sample poured at the compression's gravity weighs a fraction of the
+///    first level, which it then reaches by first loading.
+/// 2. Gravity is ramped to `protocol.gravity` while the servo holds the mean
+///    wall pressure at the holding stress, then held as long again (only if
+///    the two gravities differ).
+/// 3. The servo brings the pressure to the first level and holds it.
+/// 4. Each level is approached by the servo on the mean wall pressure, the
 ///    piston speed limited to the strain rate of `protocol.inertial_number`
-///    at the pressure the level starts from, then held until the pressure is
-///    within tolerance and the unbalanced force below its bound for three
-///    checks in a row, within the level's budget (`max_time_per_level`, or
+///    at the pressure the level starts from, until the pressure is within
+///    tolerance and the unbalanced force below its bound for three checks in
+///    a row, within the level's budget (`max_time_per_level`, or
 ///    `level_inertial_times` inertial times d √(ρ/p) at the target if that
-///    is longer); then the packing relaxes, the servo still holding the
-///    target, until the drag carries less than 0.2% of p and the pressure
-///    is within tolerance (at most half the budget), and the level is
-///    recorded. (With the piston held instead, a loose packing
-///    at low p kept compacting and lost up to half its stress in 0.2 s: a
-///    record at neither the target nor rest.)
+///    is longer). Then the servo holds the target and the level is recorded
+///    as soon as its last window (`window_inertial_times` inertial times)
+///    meets every criterion of [`AtRest`], or when the level has lasted
+///    `level_time_bound` budgets (`bound_hit`). The verdicts are taken again
+///    at the end with each level's step in e to the next level.
 ///
 /// The servo moves the piston per check by Δz = α (p_target − p) A / k_p,
 /// k_p the stiffness of the piston's contacts and α = 1/2 (k_p bounds the
@@ -180,13 +246,11 @@ fn apply_drag(world: &mut World, factor: f64) {
 /// it the softened packing, released from its weight, comes apart: its
 /// contacts give back their elastic energy as motion and the slow impacts of
 /// eq. 1 are nearly elastic (e → 1 as v → 0), so the grains fly as a gas the
-/// servo cannot catch (measured: coordination 3.4 → 0.2 within 5 ms of the
-/// first level; the same with the LIGGGHTS-type law at e = 0.5, and with
-/// Cundall's local damping 0.2 instead). The drag acts on moving grains
-/// only: a record at rest is an equilibrium of the contact law alone. Each
-/// record therefore carries the drag's stress, Σ m|v_z|/τ over the grains
-/// divided by the piston area, and counts as quasi-static only if it is
-/// below 1% of p (with I < 1e-3 and wall and Love–Weber pressures within 5%).
+/// servo cannot catch (coordination 3.4 → 0.2 within 5 ms of the first
+/// level without it). The drag acts on moving grains only: a record at rest
+/// is an equilibrium of the contact law alone, and a record whose drag
+/// stress (Σ m|v_z|/τ over the grains per piston area) reaches
+/// [`DRAG_FRACTION`] of p is not at rest.
 pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
     let s = protocol.stress_scale;
     let mut c = world.container.expect("compression needs a container");
@@ -265,6 +329,8 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
     let slow = rate(protocol.inertial_number, hold);
     let placement_budget = 3.0 * d_mean / (fast * height(world)) + protocol.max_time_per_level;
     let t0 = world.time;
+    let void_ratio = |w: &World, st: &Stepper| observe(w, st, 0).void_ratio.unwrap_or(f64::NAN);
+    let e_placed = void_ratio(world, &stepper);
     loop {
         let sp = world.walls[piston].normal_load / area;
         if (sp - hold).abs() < 0.1 * hold {
@@ -280,14 +346,17 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
         servo(world, hold - sp, hold, speed);
         advance(world, &mut stepper)?;
     }
-    // 2. Gravity ramped from g to g/s, holding the mean wall pressure.
-    let ramp = (protocol.max_time_per_level / 2.0 / check_time).ceil() as u64;
-    for k in 1..=2 * ramp {
-        let lambda = (k as f64 / ramp as f64).min(1.0);
-        world.gravity = g0 * ((1.0 - lambda) + lambda / s);
-        let (pm, _, _) = wall_pressure(world, piston);
-        servo(world, hold - pm, hold, slow * height(world));
-        advance(world, &mut stepper)?;
+    // 2. Gravity ramped to the compression's, holding the mean wall pressure
+    //    (nothing to ramp after a pour at the compression's gravity).
+    if g0 != protocol.gravity {
+        let ramp = (protocol.max_time_per_level / 2.0 / check_time).ceil() as u64;
+        for k in 1..=2 * ramp {
+            let lambda = (k as f64 / ramp as f64).min(1.0);
+            world.gravity = g0 * (1.0 - lambda) + protocol.gravity * lambda;
+            let (pm, _, _) = wall_pressure(world, piston);
+            servo(world, hold - pm, hold, slow * height(world));
+            advance(world, &mut stepper)?;
+        }
     }
     // 3. Unloading to the first level and holding it.
     let t1 = world.time;
@@ -308,34 +377,47 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
         advance(world, &mut stepper)?;
     }
     // 4. The levels.
-    let mut out = Vec::with_capacity(protocol.schedule_real.len());
+    let at_rest = AtRest {
+        pressure_tolerance: protocol.pressure_tolerance,
+        unbalanced_force: protocol.unbalanced_force,
+        drift_fraction: protocol.drift_fraction,
+    };
+    let schedule = &protocol.schedule_real;
+    let dlnp = if schedule.len() > 1 {
+        (schedule[1] / schedule[0]).ln()
+    } else {
+        1.0
+    };
+    let own_weight = weight / area / 2.0;
+    let mut out: Vec<CurvePoint> = Vec::with_capacity(schedule.len());
     let mut previous = first;
-    for &target_real in &protocol.schedule_real {
+    for &target_real in schedule {
         let target = target_real / s;
         // The level's budget: at least `level_inertial_times` inertial times
         // d √(ρ/p) at its target (the time scale of a grain's rearrangement
         // under p: 2.7 of them in 0.04 s at 10 kPa-real, 87 at 10 MPa-real
         // on the default), never less than `max_time_per_level`.
+        let t_inertial = d_mean * (rho / target).sqrt();
         let budget = protocol.level_inertial_times.map_or(protocol.max_time_per_level, |k| {
-            protocol.max_time_per_level.max(k * d_mean * (rho / target).sqrt())
+            protocol.max_time_per_level.max(k * t_inertial)
         });
+        let window_len = (protocol.window_inertial_times * t_inertial).max(MIN_WINDOW_CHECKS as f64 * check_time);
         let (t0, h0) = (world.time, height(world));
+        let e_start = void_ratio(world, &stepper);
         // The pressure the approach starts from: the speed limit and the
-        // recorded I refer to it, the lowest pressure of a monotone approach,
-        // so that I is not underestimated.
+        // approach's I refer to it, the lowest pressure of a monotone
+        // approach, so that I is not underestimated.
         let p_ref = wall_pressure(world, piston).0.max(previous);
         previous = target;
+        let speed = |w: &World| rate(protocol.inertial_number, p_ref) * height(w);
+        // Approach: until the pressure is within tolerance and the
+        // unbalanced force below its bound for three checks in a row.
         let mut calm = 0;
         let mut converged = false;
         while world.time - t0 < budget {
             let (pm, _, _) = wall_pressure(world, piston);
             let err = (target - pm) / target;
-            servo(
-                world,
-                target - pm,
-                target,
-                rate(protocol.inertial_number, p_ref) * height(world),
-            );
+            servo(world, target - pm, target, speed(world));
             advance(world, &mut stepper)?;
             if err.abs() < protocol.pressure_tolerance
                 && observe(world, &stepper, 0).unbalanced_force < protocol.unbalanced_force
@@ -349,55 +431,193 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
                 calm = 0;
             }
         }
-        // Relaxation at the target stress: the servo keeps the pressure
-        // while the packing creeps, and the record waits until the drag no
-        // longer carries stress (the grains are at rest), at most half a
-        // level's time. A held piston would let the stress relax instead.
-        let h1 = height(world);
-        let strain_rate = ((h0 - h1) / h0).abs() / (world.time - t0).max(f64::MIN_POSITIVE);
-        let t_relax = world.time;
-        while world.time - t_relax < 0.5 * budget {
+        let approach_rate = ((h0 - height(world)) / h0).abs() / (world.time - t0).max(f64::MIN_POSITIVE);
+        // Hold: the servo keeps the target while the packing creeps (a held
+        // piston would let the stress relax instead: a loose packing at low p
+        // lost up to half its stress in 0.2 s), and the level is recorded
+        // once the last window is at rest, or at the level's time bound.
+        let mut samples: Vec<Sample> = Vec::new();
+        let hold_start = world.time;
+        let (record, bound_hit) = loop {
             let (pm, _, _) = wall_pressure(world, piston);
-            if drag_stress(world) < 0.002 * pm && ((target - pm) / target).abs() < protocol.pressure_tolerance {
-                break;
-            }
-            servo(
-                world,
-                target - pm,
-                target,
-                rate(protocol.inertial_number, p_ref) * height(world),
-            );
+            servo(world, target - pm, target, speed(world));
             advance(world, &mut stepper)?;
-        }
+            let obs = observe(world, &stepper, 0);
+            samples.push(Sample {
+                time: world.time,
+                pressure: wall_pressure(world, piston).0,
+                unbalanced_force: obs.unbalanced_force,
+                height: height(world),
+                void_ratio: obs.void_ratio.unwrap_or(f64::NAN),
+            });
+            if world.time - hold_start < window_len {
+                continue;
+            }
+            let from = samples.partition_point(|x| x.time < world.time - window_len);
+            let window = &samples[from..];
+            // The level's step in e for the drift, while the next level is
+            // not known: the step to this level, or at the first level the
+            // step the loading from the own-weight stress predicts per level.
+            let e_now = window[window.len() - 1].void_ratio;
+            let e_step = if out.is_empty() {
+                (e_placed - e_now).abs() * (dlnp / (first / own_weight).ln().abs().max(dlnp))
+            } else {
+                (e_start - e_now).abs()
+            };
+            let point = record_point(
+                world,
+                piston,
+                protocol,
+                window,
+                target,
+                e_step,
+                &obs,
+                drag_stress(world),
+            );
+            if at_rest.failures(&point).is_empty() {
+                break (point, false);
+            }
+            if world.time - t0 >= protocol.level_time_bound * budget {
+                break (point, true);
+            }
+        };
         world.walls[piston].velocity = Vec3::zeros();
         let obs = observe(world, &stepper, protocol.interior_samples);
-        let (pm, sv, sh) = wall_pressure(world, piston);
-        let lw = obs.love_weber_pa.unwrap_or(f64::NAN);
-        let inertial = strain_rate * d_mean * (rho / p_ref).sqrt();
-        let agree = pm > 0.0 && ((lw - pm) / pm).abs() < 0.05;
-        let drag_stress = drag_stress(world);
         out.push(CurvePoint {
-            target_pa: target_real,
-            p_pa: pm * s,
-            sigma_v_pa: sv * s,
-            sigma_h_pa: sh * s,
-            p_love_weber_pa: lw * s,
-            e: obs.void_ratio.unwrap_or(f64::NAN),
             e_interior: obs.void_ratio_interior,
-            coordination: obs.coordination,
-            inertial_number: inertial,
-            unbalanced_force: obs.unbalanced_force,
-            drag_stress_pa: drag_stress * s,
+            approach_inertial_number: approach_rate * d_mean * (rho / p_ref).sqrt(),
             converged,
-            quasi_static: inertial < 1e-3 && agree && drag_stress < 0.01 * pm,
-            time: world.time,
+            level_time_s: world.time - t0,
+            bound_hit,
+            ..record
         });
+    }
+    // The final verdicts, with each level's step to the next (the last:
+    // the step to it).
+    let steps: Vec<f64> = (0..out.len())
+        .map(|k| match (k + 1 < out.len(), k > 0) {
+            (true, _) => (out[k].e - out[k + 1].e).abs(),
+            (false, true) => (out[k - 1].e - out[k].e).abs(),
+            (false, false) => out[k].e_step,
+        })
+        .collect();
+    for (c, step) in out.iter_mut().zip(steps) {
+        c.e_step = step;
+        let failed = at_rest.failures(c);
+        c.quasi_static = failed.is_empty();
+        c.not_at_rest = failed.join(";");
     }
     Ok(Compression {
         curve: out,
         preparation_stress_pa: weight / area * s,
         drag_time: tau,
     })
+}
+
+/// One servo check of a level's hold (model units).
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    time: f64,
+    /// Mean wall pressure, Pa.
+    pressure: f64,
+    unbalanced_force: f64,
+    /// Piston above floor, m.
+    height: f64,
+    void_ratio: f64,
+}
+
+/// A record from the hold's last window and the state at its end; its
+/// verdict fields are left for [`AtRest`].
+#[allow(clippy::too_many_arguments)]
+fn record_point(
+    world: &World,
+    piston: usize,
+    protocol: &Protocol,
+    window: &[Sample],
+    target: f64,
+    e_step: f64,
+    obs: &crate::observe::Observation,
+    drag_stress: f64,
+) -> CurvePoint {
+    let s = protocol.stress_scale;
+    let (first, last) = (window[0], window[window.len() - 1]);
+    let p = &world.particles;
+    let d_mean = 2.0 * p.radius.iter().sum::<f64>() / p.len() as f64;
+    let rho = world.materials[p.material[0] as usize].density;
+    let span = (last.time - first.time).max(f64::MIN_POSITIVE);
+    let strain_rate = ((first.height - last.height) / first.height).abs() / span;
+    let (pm, sv, sh) = wall_pressure(world, piston);
+    CurvePoint {
+        target_pa: target * s,
+        p_pa: pm * s,
+        sigma_v_pa: sv * s,
+        sigma_h_pa: sh * s,
+        p_love_weber_pa: obs.love_weber_pa.unwrap_or(f64::NAN) * s,
+        e: last.void_ratio,
+        e_interior: None,
+        coordination: obs.coordination,
+        inertial_number: strain_rate * d_mean * (rho / target).sqrt(),
+        approach_inertial_number: f64::NAN,
+        unbalanced_force: obs.unbalanced_force,
+        unbalanced_force_window: window.iter().map(|x| x.unbalanced_force).sum::<f64>() / window.len() as f64,
+        pressure_deviation: window
+            .iter()
+            .map(|x| ((x.pressure - target) / target).abs())
+            .fold(0.0, f64::max),
+        e_drift: last.void_ratio - first.void_ratio,
+        e_step,
+        window_s: span,
+        level_time_s: f64::NAN,
+        bound_hit: false,
+        not_at_rest: String::new(),
+        drag_stress_pa: drag_stress * s,
+        converged: false,
+        quasi_static: false,
+        time: world.time,
+    }
+}
+
+/// When a record counts as quasi-static (§E6), judged on what its own
+/// window measured ([`CurvePoint`]'s window fields), never on a setting.
+#[derive(Debug, Clone, Copy)]
+pub struct AtRest {
+    /// Largest |p − target|/target in the window.
+    pub pressure_tolerance: f64,
+    /// Largest unbalanced-force ratio, at the record and as the window's mean.
+    pub unbalanced_force: f64,
+    /// Largest |net drift of e| over the window, as a fraction of `e_step`.
+    pub drift_fraction: f64,
+}
+
+impl AtRest {
+    /// The criteria `c` fails, by name: `pressure` (target not held within
+    /// tolerance), `unbalanced_force`, `pressures_disagree` (wall and
+    /// Love–Weber beyond [`PRESSURES_AGREE`]), `drift` (e still moving),
+    /// `inertial_number` (window's I ≥ [`QUASI_STATIC_INERTIAL_NUMBER`]),
+    /// `drag` (the background drag carries ≥ [`DRAG_FRACTION`] of p).
+    pub fn failures(&self, c: &CurvePoint) -> Vec<&'static str> {
+        // Written as !(ok) so that a NaN measurement fails.
+        let mut failed = Vec::new();
+        if !(c.pressure_deviation <= self.pressure_tolerance) {
+            failed.push("pressure");
+        }
+        if !(c.unbalanced_force <= self.unbalanced_force && c.unbalanced_force_window <= self.unbalanced_force) {
+            failed.push("unbalanced_force");
+        }
+        if !(c.p_pa > 0.0 && ((c.p_love_weber_pa - c.p_pa) / c.p_pa).abs() <= PRESSURES_AGREE) {
+            failed.push("pressures_disagree");
+        }
+        if !(c.e_drift.abs() <= self.drift_fraction * c.e_step) {
+            failed.push("drift");
+        }
+        if !(c.inertial_number < QUASI_STATIC_INERTIAL_NUMBER) {
+            failed.push("inertial_number");
+        }
+        if !(c.drag_stress_pa < DRAG_FRACTION * c.p_pa) {
+            failed.push("drag");
+        }
+        failed
+    }
 }
 
 /// What a compression produced.
@@ -418,4 +638,62 @@ pub fn log_schedule(lo: f64, hi: f64, points: usize) -> Vec<f64> {
     (0..points)
         .map(|k| (a + (b - a) * k as f64 / (points - 1) as f64).exp())
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at_rest_record() -> CurvePoint {
+        CurvePoint {
+            target_pa: 1e5,
+            p_pa: 1.001e5,
+            sigma_v_pa: 1.2e5,
+            sigma_h_pa: 0.9e5,
+            p_love_weber_pa: 1.02e5,
+            e: 0.8,
+            e_interior: None,
+            coordination: 5.0,
+            inertial_number: 1e-6,
+            approach_inertial_number: 1e-4,
+            unbalanced_force: 5e-3,
+            unbalanced_force_window: 6e-3,
+            pressure_deviation: 8e-3,
+            e_drift: -1e-5,
+            e_step: 1e-2,
+            window_s: 1e-2,
+            level_time_s: 5e-2,
+            bound_hit: false,
+            not_at_rest: String::new(),
+            drag_stress_pa: 10.0,
+            converged: true,
+            quasi_static: false,
+            time: 1.0,
+        }
+    }
+
+    #[test]
+    fn each_criterion_fails_alone_and_nan_fails() {
+        let judge = AtRest {
+            pressure_tolerance: 0.01,
+            unbalanced_force: 1e-2,
+            drift_fraction: 0.02,
+        };
+        assert!(judge.failures(&at_rest_record()).is_empty());
+        let cases: [(&str, fn(&mut CurvePoint)); 8] = [
+            ("pressure", |c| c.pressure_deviation = 0.011),
+            ("unbalanced_force", |c| c.unbalanced_force = 0.013),
+            ("unbalanced_force", |c| c.unbalanced_force_window = 0.011),
+            ("pressures_disagree", |c| c.p_love_weber_pa = 1.06e5),
+            ("drift", |c| c.e_drift = 2.1e-4),
+            ("inertial_number", |c| c.inertial_number = 1e-3),
+            ("drag", |c| c.drag_stress_pa = 1.1e3),
+            ("drift", |c| c.e_drift = f64::NAN),
+        ];
+        for (name, spoil) in cases {
+            let mut c = at_rest_record();
+            spoil(&mut c);
+            assert_eq!(judge.failures(&c), vec![name], "{c:?}");
+        }
+    }
 }

@@ -17,83 +17,122 @@ fn opt(x: Option<f64>) -> String {
         .unwrap_or_default()
 }
 
+fn flag(x: Option<bool>) -> String {
+    x.map(|b| b.to_string()).unwrap_or_default()
+}
+
 /// calibration.csv: one row per sweep point.
 pub fn calibration_csv(results: &[PointResult]) -> String {
     let mut s = String::from(
-        "id,seed,base,gamma_n,mu_k,mu_s,tan_theta_r,particles,e_poured,e0,e0_lo,e0_hi,h_s_pa,h_s_lo,h_s_hi,n,n_lo,n_hi,rmse,fit_converged,\
-         h_s_over_e_star,two_point_n,two_point_h_s_pa,billiard_t1_err,billiard_v1_err,billiard_t_rest_err,quasi_static_levels,levels,stress_scale,preparation_stress_pa,wall_seconds\n",
+        "id,seed,base,gamma_n,mu_k,mu_s,tan_theta_r,particles,e_poured,e0,e0_lo,e0_hi,e0_se,h_s_pa,h_s_lo,h_s_hi,n,n_lo,n_hi,rmse,fit_converged,\
+         corr_e0_ln_h_s,corr_e0_n,corr_ln_h_s_n,e_100kpa,e_100kpa_se,lambda_100kpa,lambda_100kpa_se,lambda_1mpa,lambda_1mpa_se,\
+         fit_p_lo_pa,fit_p_hi_pa,fitted_levels,e0_below_data,\
+         h_s_over_e_star,two_point_n,two_point_h_s_pa,two_point_disagrees,billiard_t1_err,billiard_v1_err,billiard_t_rest_err,\
+         quasi_static_levels,levels,bound_hits,stress_scale,preparation_stress_pa,wall_seconds\n",
     );
     for r in results {
         let f = r.fit.as_ref();
-        let ci = |c: Option<(f64, f64)>| (opt(c.map(|x| x.0)), opt(c.map(|x| x.1)));
-        let (e0l, e0h) = ci(f.and_then(|f| f.e0_ci95));
-        let (hl, hh) = ci(f.and_then(|f| f.h_s_ci95));
-        let (nl, nh) = ci(f.and_then(|f| f.n_ci95));
-        let qs = r.curve.iter().filter(|c| c.quasi_static).count();
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{:.6},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.4e},{:.2}\n",
-            r.id,
-            r.seed,
-            r.base,
-            r.values[0],
-            r.values[1],
-            r.values[2],
-            r.values[3],
-            r.particles,
-            r.e_poured,
+        let lo = |c: Option<(f64, f64)>| opt(c.map(|x| x.0));
+        let hi = |c: Option<(f64, f64)>| opt(c.map(|x| x.1));
+        let corr = |i: usize, j: usize| opt(f.and_then(|f| f.correlation).map(|c| c[i][j]));
+        let identified = |q: Option<crate::fit::Identified>| [opt(q.map(|q| q.value)), opt(q.and_then(|q| q.se))];
+        let [e100, e100_se] = identified(f.map(|f| f.e_100kpa));
+        let [l100, l100_se] = identified(f.map(|f| f.lambda_100kpa));
+        let [l1m, l1m_se] = identified(f.map(|f| f.lambda_1mpa));
+        let row = [
+            r.id.clone(),
+            r.seed.to_string(),
+            r.base.to_string(),
+            r.values[0].to_string(),
+            r.values[1].to_string(),
+            r.values[2].to_string(),
+            r.values[3].to_string(),
+            r.particles.to_string(),
+            format!("{:.6}", r.e_poured),
             opt(f.map(|f| f.e0)),
-            e0l,
-            e0h,
+            lo(f.and_then(|f| f.e0_ci95)),
+            hi(f.and_then(|f| f.e0_ci95)),
+            opt(f.and_then(|f| f.e0_se)),
             opt(f.map(|f| f.h_s_pa)),
-            hl,
-            hh,
+            lo(f.and_then(|f| f.h_s_ci95)),
+            hi(f.and_then(|f| f.h_s_ci95)),
             opt(f.map(|f| f.n)),
-            nl,
-            nh,
+            lo(f.and_then(|f| f.n_ci95)),
+            hi(f.and_then(|f| f.n_ci95)),
             opt(f.map(|f| f.rmse)),
-            f.is_some_and(|f| f.converged),
+            f.is_some_and(|f| f.converged).to_string(),
+            corr(0, 1),
+            corr(0, 2),
+            corr(1, 2),
+            e100,
+            e100_se,
+            l100,
+            l100_se,
+            l1m,
+            l1m_se,
+            lo(r.fit_window_pa),
+            hi(r.fit_window_pa),
+            f.map(|f| f.points.to_string()).unwrap_or_default(),
+            flag(r.e0_below_data),
             opt(f.map(|f| f.h_s_pa / r.e_star_real)),
             opt(r.two_point_n),
             opt(r.two_point_h_s_pa),
+            flag(r.two_point_disagrees),
             opt(r.billiard.map(|b| b.t1_rel_error)),
             opt(r.billiard.map(|b| b.v1_rel_error)),
             opt(r.billiard.and_then(|b| b.t_rest_rel_error)),
-            qs,
-            r.curve.len(),
-            r.stress_scale,
-            r.preparation_stress_pa,
-            r.wall_seconds,
-        ));
+            r.curve.iter().filter(|c| c.quasi_static).count().to_string(),
+            r.curve.len().to_string(),
+            r.curve.iter().filter(|c| c.bound_hit).count().to_string(),
+            r.stress_scale.to_string(),
+            format!("{:.4e}", r.preparation_stress_pa),
+            format!("{:.2}", r.wall_seconds),
+        ];
+        s.push_str(&row.join(","));
+        s.push('\n');
     }
     s
 }
 
-/// curves.csv: every recorded level of every point.
+/// curves.csv: every recorded level of every point, with what its window
+/// measured and the criteria it fails (`not_at_rest`, empty when at rest).
 pub fn curves_csv(results: &[PointResult]) -> String {
     let mut s = String::from(
-        "id,seed,level,target_pa,p_pa,sigma_v_pa,sigma_h_pa,p_love_weber_pa,e,e_interior,coordination,inertial_number,unbalanced_force,drag_stress_pa,converged,quasi_static\n",
+        "id,seed,level,target_pa,p_pa,sigma_v_pa,sigma_h_pa,p_love_weber_pa,e,e_interior,coordination,\
+         inertial_number,approach_inertial_number,unbalanced_force,unbalanced_force_window,pressure_deviation,\
+         e_drift,e_step,window_s,level_time_s,drag_stress_pa,converged,bound_hit,quasi_static,not_at_rest\n",
     );
     for r in results {
         for (k, c) in r.curve.iter().enumerate() {
-            s.push_str(&format!(
-                "{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6},{},{:.4},{:.3e},{:.3e},{:.3e},{},{}\n",
-                r.id,
-                r.seed,
-                k,
-                c.target_pa,
-                c.p_pa,
-                c.sigma_v_pa,
-                c.sigma_h_pa,
-                c.p_love_weber_pa,
-                c.e,
+            let row = [
+                r.id.clone(),
+                r.seed.to_string(),
+                k.to_string(),
+                format!("{:.6e}", c.target_pa),
+                format!("{:.6e}", c.p_pa),
+                format!("{:.6e}", c.sigma_v_pa),
+                format!("{:.6e}", c.sigma_h_pa),
+                format!("{:.6e}", c.p_love_weber_pa),
+                format!("{:.6}", c.e),
                 c.e_interior.map(|x| format!("{x:.6}")).unwrap_or_default(),
-                c.coordination,
-                c.inertial_number,
-                c.unbalanced_force,
-                c.drag_stress_pa,
-                c.converged,
-                c.quasi_static
-            ));
+                format!("{:.4}", c.coordination),
+                format!("{:.3e}", c.inertial_number),
+                format!("{:.3e}", c.approach_inertial_number),
+                format!("{:.3e}", c.unbalanced_force),
+                format!("{:.3e}", c.unbalanced_force_window),
+                format!("{:.3e}", c.pressure_deviation),
+                format!("{:.3e}", c.e_drift),
+                format!("{:.3e}", c.e_step),
+                format!("{:.4e}", c.window_s),
+                format!("{:.4e}", c.level_time_s),
+                format!("{:.3e}", c.drag_stress_pa),
+                c.converged.to_string(),
+                c.bound_hit.to_string(),
+                c.quasi_static.to_string(),
+                c.not_at_rest.clone(),
+            ];
+            s.push_str(&row.join(","));
+            s.push('\n');
         }
     }
     s

@@ -11,7 +11,19 @@ use super::sweep::PointResult;
 use crate::error::{Error, Result};
 
 /// The outputs the tables cover.
-pub const OUTPUTS: [&str; 6] = ["e0", "h_s_pa", "n", "rmse", "billiard_t1_err", "billiard_t_rest_err"];
+/// e at 100 kPa and λ = −de/d ln p at 100 kPa and 1 MPa are what a curve
+/// identifies well; h_s and n move together along the fit's ridge.
+pub const OUTPUTS: [&str; 9] = [
+    "e0",
+    "h_s_pa",
+    "n",
+    "e_100kpa",
+    "lambda_100kpa",
+    "lambda_1mpa",
+    "rmse",
+    "billiard_t1_err",
+    "billiard_t_rest_err",
+];
 
 fn output(r: &PointResult, k: usize) -> f64 {
     let f = r.fit.as_ref().filter(|f| f.converged);
@@ -19,8 +31,11 @@ fn output(r: &PointResult, k: usize) -> f64 {
         0 => f.map_or(f64::NAN, |f| f.e0),
         1 => f.map_or(f64::NAN, |f| f.h_s_pa),
         2 => f.map_or(f64::NAN, |f| f.n),
-        3 => f.map_or(f64::NAN, |f| f.rmse),
-        4 => r.billiard.map_or(f64::NAN, |b| b.t1_rel_error),
+        3 => f.map_or(f64::NAN, |f| f.e_100kpa.value),
+        4 => f.map_or(f64::NAN, |f| f.lambda_100kpa.value),
+        5 => f.map_or(f64::NAN, |f| f.lambda_1mpa.value),
+        6 => f.map_or(f64::NAN, |f| f.rmse),
+        7 => r.billiard.map_or(f64::NAN, |b| b.t1_rel_error),
         _ => r.billiard.and_then(|b| b.t_rest_rel_error).unwrap_or(f64::NAN),
     }
 }

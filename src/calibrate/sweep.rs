@@ -12,10 +12,11 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::billiard_check::{self, BilliardErrors};
-use super::experiment::{Experiment, Point};
+use super::experiment::{Experiment, Point, Preparation};
 use super::oedometer::{compress, log_schedule, CurvePoint, Protocol};
 use crate::error::{Error, Result};
-use crate::fit::{fit_bauer, two_point_estimate, BauerFit};
+use crate::fit::{fit_bauer, two_point_disagrees, two_point_estimate, BauerFit};
+use crate::particles::Vec3;
 use crate::scene::Scene;
 
 /// Everything one sweep point produced (one line of the journal).
@@ -30,136 +31,79 @@ pub struct PointResult {
     pub stress_scale: f64,
     pub particles: usize,
     /// Global void ratio of the packing after the pour.
-    #[serde(with = "nan_as_null")]
+    #[serde(with = "super::nan_as_null")]
     pub e_poured: f64,
     /// Weight per area of the poured packing, real Pa (levels below it
     /// reload a sample that carried it at its bottom).
     #[serde(default)]
     pub preparation_stress_pa: f64,
-    pub curve: Vec<CurveRow>,
-    /// Bauer fit of e(p) (global void ratio), if it could be made.
-    pub fit: Option<FitSummary>,
+    pub curve: Vec<CurvePoint>,
+    /// Bauer fit of e(p) (global void ratio) on the quasi-static records
+    /// within `fit_window_pa`, if it could be made.
+    pub fit: Option<BauerFit>,
     /// Why there is no fit, or what went wrong in it.
     pub fit_message: String,
+    /// The targets (real Pa) the fit's records lie within: the point's own
+    /// quasi-static range as run, the sweep's common window in the tables.
+    pub fit_window_pa: Option<(f64, f64)>,
     pub two_point_n: Option<f64>,
     pub two_point_h_s_pa: Option<f64>,
+    /// The two-point estimate and the fit disagree (h_s beyond ×1.5 or n
+    /// beyond 0.05: `fit::two_point_disagrees`).
+    pub two_point_disagrees: Option<bool>,
+    /// The fitted e0 lies below the lowest fitted record's e by more than
+    /// two standard errors of e0: the data do not support it.
+    pub e0_below_data: Option<bool>,
     pub billiard: Option<BilliardErrors>,
     pub wall_seconds: f64,
-}
-
-/// A curve point as journaled (serde round trip of `CurvePoint`).
-pub type CurveRow = CurvePointSer;
-
-/// f64 fields that may be NaN: JSON has no NaN, so it is written as null
-/// and read back as NaN.
-mod nan_as_null {
-    use serde::{Deserialize, Deserializer, Serializer};
-    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
-        if x.is_finite() {
-            s.serialize_f64(*x)
-        } else {
-            s.serialize_none()
-        }
-    }
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
-    }
-}
-
-/// `CurvePoint` with Deserialize.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct CurvePointSer {
-    #[serde(with = "nan_as_null")]
-    pub target_pa: f64,
-    #[serde(with = "nan_as_null")]
-    pub p_pa: f64,
-    #[serde(with = "nan_as_null")]
-    pub sigma_v_pa: f64,
-    #[serde(with = "nan_as_null")]
-    pub sigma_h_pa: f64,
-    #[serde(with = "nan_as_null")]
-    pub p_love_weber_pa: f64,
-    #[serde(with = "nan_as_null")]
-    pub e: f64,
-    pub e_interior: Option<f64>,
-    #[serde(with = "nan_as_null")]
-    pub coordination: f64,
-    #[serde(with = "nan_as_null")]
-    pub inertial_number: f64,
-    #[serde(with = "nan_as_null")]
-    pub unbalanced_force: f64,
-    #[serde(default)]
-    pub drag_stress_pa: f64,
-    pub converged: bool,
-    pub quasi_static: bool,
-}
-
-impl From<&CurvePoint> for CurvePointSer {
-    fn from(c: &CurvePoint) -> Self {
-        CurvePointSer {
-            target_pa: c.target_pa,
-            p_pa: c.p_pa,
-            sigma_v_pa: c.sigma_v_pa,
-            sigma_h_pa: c.sigma_h_pa,
-            p_love_weber_pa: c.p_love_weber_pa,
-            e: c.e,
-            e_interior: c.e_interior,
-            coordination: c.coordination,
-            inertial_number: c.inertial_number,
-            unbalanced_force: c.unbalanced_force,
-            drag_stress_pa: c.drag_stress_pa,
-            converged: c.converged,
-            quasi_static: c.quasi_static,
-        }
-    }
-}
-
-/// The parts of a Bauer fit the tables need.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct FitSummary {
-    pub e0: f64,
-    pub h_s_pa: f64,
-    pub n: f64,
-    pub e0_ci95: Option<(f64, f64)>,
-    pub h_s_ci95: Option<(f64, f64)>,
-    pub n_ci95: Option<(f64, f64)>,
-    pub rmse: f64,
-    pub converged: bool,
-}
-
-impl From<&BauerFit> for FitSummary {
-    fn from(f: &BauerFit) -> Self {
-        FitSummary {
-            e0: f.e0,
-            h_s_pa: f.h_s_pa,
-            n: f.n,
-            e0_ci95: f.e0_ci95,
-            h_s_ci95: f.h_s_ci95,
-            n_ci95: f.n_ci95,
-            rmse: f.rmse,
-            converged: f.converged,
-        }
-    }
 }
 
 /// Runs one point: pack (the scene's pour), compress, fit, billiard check.
 pub fn run_point(exp: &Experiment, point: &Point) -> Result<PointResult> {
     let started = Instant::now();
-    let scene_json = exp.scene_for(point);
+    let mut scene_json = exp.scene_for(point);
+    let scene = Scene::from_json(&scene_json.to_string(), &format!("point {}", point.id))?;
+    let c = &exp.compression;
+    // The grains' material: that of the first particle group.
+    let material = scene
+        .particles
+        .first()
+        .and_then(|g| scene.materials.get(&g.material))
+        .map(|m| (m.youngs_modulus, m.poisson_ratio));
+    let (e_model, nu) = material.ok_or_else(|| {
+        Error::input(
+            "base.particles",
+            "(none)",
+            "the base scene needs a particle group with a material",
+        )
+    })?;
+    let e_real = c.real_youngs_modulus.unwrap_or(e_model);
+    let s = e_real / e_model;
+    // The compression runs at g/s (ρ g d/p keeps its real value); a pour at
+    // that gravity leaves the sample at its own weight only, so the first
+    // level is reached by first loading (§E6).
+    let g_real = Vec3::from(scene.gravity);
+    let g_compression = g_real / s;
+    if c.preparation == Preparation::ScaledGravity {
+        scene_json["gravity"] = serde_json::json!([g_compression.x, g_compression.y, g_compression.z]);
+        // The pour at g/s is the pour at g slowed by √s (the same fall and
+        // settling, in time √(d/g) units): its time limit follows.
+        if let Some(groups) = scene_json["particles"].as_array_mut() {
+            for g in groups {
+                if let Some(t) = g["source"]["max_time"].as_f64() {
+                    g["source"]["max_time"] = (t * s.sqrt()).into();
+                }
+            }
+        }
+    }
     let scene = Scene::from_json(&scene_json.to_string(), &format!("point {}", point.id))?;
     let built = scene.build()?;
     let mut world = built.world;
     world.ledger_enabled = false;
     // The point reads void ratios and wall loads, never an orientation.
     world.track_orientation = false;
-    let e_model = world.materials[world.particles.material[0] as usize].youngs_modulus;
-    let nu = world.materials[world.particles.material[0] as usize].poisson_ratio;
-    let c = &exp.compression;
-    let e_real = c.real_youngs_modulus.unwrap_or(e_model);
-    let s = e_real / e_model;
     let e_poured = {
-        let stepper = crate::step::Stepper::new();
-        let mut st = stepper;
+        let mut st = crate::step::Stepper::new();
         st.prime(&mut world)?;
         crate::observe::observe(&world, &st, 0).void_ratio.unwrap_or(f64::NAN)
     };
@@ -173,21 +117,13 @@ pub fn run_point(exp: &Experiment, point: &Point) -> Result<PointResult> {
         interior_samples: c.interior_samples,
         drag_time: c.drag_time,
         level_inertial_times: c.level_inertial_times,
+        gravity: g_compression,
+        window_inertial_times: c.record_window_inertial_times,
+        level_time_bound: c.level_time_bound,
+        drift_fraction: c.drift_fraction,
     };
     let compression = compress(&mut world, &protocol)?;
-    let curve = compression.curve;
-    // The fit takes the quasi-static records only (I < 1e-3, wall and
-    // Love–Weber pressures agreeing, drag negligible): the others are not
-    // points of e(p).
-    let (p, e): (Vec<f64>, Vec<f64>) = curve.iter().filter(|c| c.quasi_static).map(|c| (c.p_pa, c.e)).unzip();
-    let (fit, fit_message) = match fit_bauer(&p, &e) {
-        Ok(f) => (Some(FitSummary::from(&f)), f.message.clone()),
-        Err(err) => (None, err.to_string()),
-    };
-    let (two_point_n, two_point_h_s_pa) = match two_point_estimate(&p, &e) {
-        Ok(t) => (Some(t.n), Some(t.h_s_pa)),
-        Err(_) => (None, None),
-    };
+    let fitted = fit_records(&compression.curve, None);
     let [_, mu_k, mu_s, tan_theta_r] = point.values;
     let billiard = billiard_check::check(mu_k, mu_s, tan_theta_r).ok();
     Ok(PointResult {
@@ -200,14 +136,101 @@ pub fn run_point(exp: &Experiment, point: &Point) -> Result<PointResult> {
         particles: world.particles.len(),
         e_poured,
         preparation_stress_pa: compression.preparation_stress_pa,
-        curve: curve.iter().map(CurvePointSer::from).collect(),
-        fit,
-        fit_message,
-        two_point_n,
-        two_point_h_s_pa,
+        curve: compression.curve,
+        fit: fitted.fit,
+        fit_message: fitted.message,
+        fit_window_pa: fitted.window_pa,
+        two_point_n: fitted.two_point_n,
+        two_point_h_s_pa: fitted.two_point_h_s_pa,
+        two_point_disagrees: fitted.two_point_disagrees,
+        e0_below_data: fitted.e0_below_data,
         billiard,
         wall_seconds: started.elapsed().as_secs_f64(),
     })
+}
+
+/// A Bauer fit of a point's records and its cross-checks.
+pub struct Fitted {
+    pub fit: Option<BauerFit>,
+    pub message: String,
+    pub window_pa: Option<(f64, f64)>,
+    pub two_point_n: Option<f64>,
+    pub two_point_h_s_pa: Option<f64>,
+    pub two_point_disagrees: Option<bool>,
+    pub e0_below_data: Option<bool>,
+}
+
+/// Fits Bauer's law to the quasi-static records whose target lies within
+/// `window` (real Pa, inclusive; `None`: all of them): the others are not
+/// points of e(p).
+pub fn fit_records(curve: &[CurvePoint], window: Option<(f64, f64)>) -> Fitted {
+    let inside = |c: &&CurvePoint| window.is_none_or(|(lo, hi)| c.target_pa >= lo && c.target_pa <= hi);
+    let kept: Vec<&CurvePoint> = curve.iter().filter(|c| c.quasi_static).filter(inside).collect();
+    let (p, e): (Vec<f64>, Vec<f64>) = kept.iter().map(|c| (c.p_pa, c.e)).unzip();
+    let window_pa = window.or_else(|| Some((kept.first()?.target_pa, kept.last()?.target_pa)));
+    let (fit, message) = match fit_bauer(&p, &e) {
+        Ok(f) => {
+            let m = f.message.clone();
+            (Some(f), m)
+        }
+        Err(err) => (None, err.to_string()),
+    };
+    let two_point = two_point_estimate(&p, &e).ok();
+    let two_point_disagrees = fit
+        .as_ref()
+        .zip(two_point.as_ref())
+        .map(|(f, t)| two_point_disagrees(f.h_s_pa, f.n, t.h_s_pa, t.n));
+    // e0 against the lowest fitted record (the records are in rising p).
+    let e0_below_data = fit
+        .as_ref()
+        .zip(kept.first())
+        .and_then(|(f, low)| Some(f.e0 < low.e - 2.0 * f.e0_se?));
+    Fitted {
+        fit,
+        message,
+        window_pa,
+        two_point_n: two_point.as_ref().map(|t| t.n),
+        two_point_h_s_pa: two_point.as_ref().map(|t| t.h_s_pa),
+        two_point_disagrees,
+        e0_below_data,
+    }
+}
+
+/// The sweep's common fitting window: from the lowest to the highest target
+/// at which every point's record is quasi-static, so that every point is
+/// fitted over the same pressures (records inside it that are not at rest
+/// are left out of their point's fit). `None` if no level is at rest at
+/// every point.
+pub fn common_window(results: &[PointResult]) -> Option<(f64, f64)> {
+    let first = results.first()?;
+    let everywhere = |k: usize| {
+        results.iter().all(|r| {
+            r.curve
+                .get(k)
+                .is_some_and(|c| c.quasi_static && c.target_pa == first.curve[k].target_pa)
+        })
+    };
+    let levels: Vec<usize> = (0..first.curve.len()).filter(|&k| everywhere(k)).collect();
+    Some((
+        first.curve[*levels.first()?].target_pa,
+        first.curve[*levels.last()?].target_pa,
+    ))
+}
+
+/// Refits every point on the sweep's common window ([`common_window`]).
+pub fn refit_on_common_window(results: &mut [PointResult]) -> Option<(f64, f64)> {
+    let window = common_window(results)?;
+    for r in results.iter_mut() {
+        let f = fit_records(&r.curve, Some(window));
+        r.fit = f.fit;
+        r.fit_message = f.message;
+        r.fit_window_pa = f.window_pa;
+        r.two_point_n = f.two_point_n;
+        r.two_point_h_s_pa = f.two_point_h_s_pa;
+        r.two_point_disagrees = f.two_point_disagrees;
+        r.e0_below_data = f.e0_below_data;
+    }
+    Some(window)
 }
 
 /// Reads the journal, ignoring a torn last line (a kill mid-write).

@@ -27,6 +27,14 @@
 //! 95% intervals: with s² = SSR/(N − 3), cov θ = s²(JᵀJ)⁻¹, the interval on
 //! each log-parameter is θ_k ± t_{0.975, N−3}·se_k, then exponentiated (so it
 //! is asymmetric in e0, h_s, n and always positive).
+//!
+//! What the data identify. Over a pressure range where (3p/h_s)^n stays
+//! small, h_s and n move together along one ridge of the misfit (their
+//! correlation is near −1), so each fit also reports the linearised
+//! correlation matrix of (e0, ln h_s, n) and quantities that a curve pins
+//! down whatever the ridge: e at 100 kPa and the tangent compressibility
+//! λ(p) = −de/d ln p = e n (3p/h_s)^n at 100 kPa and 1 MPa, each with its
+//! standard error from the same covariance (delta method).
 
 use argmin::core::{CostFunction, Executor, State, TerminationReason};
 use argmin::solver::neldermead::NelderMead;
@@ -48,7 +56,7 @@ pub fn bauer_void_ratio(p_pa: f64, e0: f64, h_s_pa: f64, n: f64) -> f64 {
 
 /// The result of [`fit_bauer`]. All numbers are finite; intervals that could
 /// not be computed (fit not converged, singular Jacobian) are `None`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct BauerFit {
     /// e0, void ratio at p → 0.
     pub e0: f64,
@@ -72,6 +80,54 @@ pub struct BauerFit {
     pub converged: bool,
     /// How the fit ended, or why it failed.
     pub message: String,
+    /// Standard error of e0 (linearised), if the covariance exists.
+    pub e0_se: Option<f64>,
+    /// Linearised correlation matrix of (e0, ln h_s, n), rows and columns
+    /// in that order (the same as that of the log-parameters).
+    pub correlation: Option<[[f64; 3]; 3]>,
+    /// The fitted curve's void ratio at 100 kPa, with its standard error.
+    pub e_100kpa: Identified,
+    /// λ = −de/d ln p at 100 kPa, with its standard error.
+    pub lambda_100kpa: Identified,
+    /// λ = −de/d ln p at 1 MPa, with its standard error.
+    pub lambda_1mpa: Identified,
+}
+
+/// A quantity derived from the fit, with its linearised standard error
+/// (`None` where the covariance could not be computed).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+pub struct Identified {
+    pub value: f64,
+    pub se: Option<f64>,
+}
+
+/// Tangent compressibility of Bauer's law, λ(p) = −de/d ln p = e n (3p/h_s)^n.
+#[inline]
+pub fn compressibility(p_pa: f64, e0: f64, h_s_pa: f64, n: f64) -> f64 {
+    let t = (3.0 * p_pa / h_s_pa).powf(n);
+    e0 * (-t).exp() * n * t
+}
+
+/// e(p) and λ(p) at θ = (ln e0, ln h_s, ln n), each with the gradient of
+/// its logarithm with respect to θ.
+fn identified_gradients(theta: &Vector3<f64>, p_pa: f64) -> [(f64, Vector3<f64>); 2] {
+    let x = (3.0 * p_pa).ln();
+    let n = theta[2].exp();
+    let u = x - theta[1];
+    let t = (n * u).exp();
+    let e = (theta[0] - t).exp();
+    // ln e = θ0 − t, ∂t/∂θ1 = −n t, ∂t/∂θ2 = n u t.
+    let grad_e = Vector3::new(1.0, n * t, -n * u * t);
+    // ln λ = θ0 − t + θ2 + n u.
+    let grad_lambda = Vector3::new(1.0, n * (t - 1.0), 1.0 + n * u * (1.0 - t));
+    [(e, grad_e), (e * n * t, grad_lambda)]
+}
+
+/// The linearised covariance s²(JᵀJ)⁻¹ of θ, if it exists.
+fn covariance(jtj: &Matrix3<f64>, ssr: f64, points: usize) -> Option<Matrix3<f64>> {
+    let dof = points.checked_sub(3).filter(|&d| d > 0)? as f64;
+    let c = jtj.cholesky()?.inverse() * (ssr / dof);
+    c.iter().all(|v| v.is_finite()).then_some(c)
 }
 
 /// Fits Bauer's law to a compression curve: `p_pa` mean pressures in Pa
@@ -221,9 +277,10 @@ pub(crate) fn fit_checked(curve: &Curve) -> Result<BauerFit> {
         }
     }
 
+    let cov = if converged { covariance(&jtj, ssr, points) } else { None };
     let mut intervals = [None, None, None];
     if converged {
-        match log_parameter_intervals(&theta, &jtj, ssr, points) {
+        match cov.and_then(|c| log_parameter_intervals(&theta, &c, points)) {
             Some(ci) => intervals = ci.map(Some),
             None => {
                 message.push_str("; intervals not computed: JᵀJ is singular at the optimum");
@@ -232,6 +289,23 @@ pub(crate) fn fit_checked(curve: &Curve) -> Result<BauerFit> {
     } else {
         message.push_str("; intervals not computed because the fit did not converge");
     }
+
+    let correlation = cov.and_then(|c| {
+        let mut r = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                r[i][j] = c[(i, j)] / (c[(i, i)] * c[(j, j)]).sqrt();
+            }
+        }
+        r.iter().flatten().all(|v| v.is_finite()).then_some(r)
+    });
+    let derived = |p_pa: f64, k: usize| {
+        let (value, grad) = identified_gradients(&theta, p_pa)[k];
+        Identified {
+            value,
+            se: cov.map(|c| value * (grad.transpose() * c * grad)[0].max(0.0).sqrt()),
+        }
+    };
 
     if ![e0, h_s_pa, n, rmse].iter().all(|v| v.is_finite()) {
         return Err(Error::Failed(format!(
@@ -250,6 +324,11 @@ pub(crate) fn fit_checked(curve: &Curve) -> Result<BauerFit> {
         points,
         converged,
         message,
+        e0_se: cov.map(|c| e0 * c[(0, 0)].max(0.0).sqrt()),
+        correlation,
+        e_100kpa: derived(1e5, 0),
+        lambda_100kpa: derived(1e5, 1),
+        lambda_1mpa: derived(1e6, 1),
     })
 }
 
@@ -437,20 +516,13 @@ fn levenberg_marquardt(problem: &Problem, theta0: Vector3<f64>) -> LmOutcome {
     }
 }
 
-/// 95% intervals of (e0, h_s, n) from s²(JᵀJ)⁻¹ on the log-parameters.
-fn log_parameter_intervals(
-    theta: &Vector3<f64>,
-    jtj: &Matrix3<f64>,
-    ssr: f64,
-    points: usize,
-) -> Option<[(f64, f64); 3]> {
+/// 95% intervals of (e0, h_s, n) from the covariance of the log-parameters.
+fn log_parameter_intervals(theta: &Vector3<f64>, cov: &Matrix3<f64>, points: usize) -> Option<[(f64, f64); 3]> {
     let dof = points.checked_sub(3).filter(|&d| d > 0)? as f64;
-    let cov_unscaled = jtj.cholesky()?.inverse();
-    let s2 = ssr / dof;
     let t = student_t_quantile(0.975, dof)?;
     let mut out = [(0.0, 0.0); 3];
     for k in 0..3 {
-        let var = s2 * cov_unscaled[(k, k)];
+        let var = cov[(k, k)];
         if !(var.is_finite() && var >= 0.0) {
             return None;
         }
@@ -509,6 +581,42 @@ mod tests {
                 (fd - analytic).abs() < 1e-6 * analytic.abs().max(1e-8),
                 "component {k}: fd {fd}, analytic {analytic}"
             );
+        }
+    }
+
+    #[test]
+    fn identified_quantities_match_the_law_and_its_derivative() {
+        let (e0, h_s, n): (f64, f64, f64) = (0.92, 3e9, 0.41);
+        let theta = Vector3::new(e0.ln(), h_s.ln(), n.ln());
+        for p in [1e4, 1e5, 1e6, 1e7] {
+            let [(e, ge), (lambda, gl)] = identified_gradients(&theta, p);
+            assert!((e - bauer_void_ratio(p, e0, h_s, n)).abs() < 1e-14);
+            // λ = −de/d ln p by central differences in ln p.
+            let dl: f64 = 1e-5;
+            let fd = -(bauer_void_ratio(p * dl.exp(), e0, h_s, n) - bauer_void_ratio(p * (-dl).exp(), e0, h_s, n))
+                / (2.0 * dl);
+            assert!(
+                (lambda - fd).abs() < 1e-8 * lambda.max(1e-12),
+                "λ {lambda} against {fd}"
+            );
+            assert!((lambda - compressibility(p, e0, h_s, n)).abs() < 1e-15);
+            // The log-gradients against central differences in θ.
+            for k in 0..3 {
+                let h = 1e-6;
+                let (mut up, mut down) = (theta, theta);
+                up[k] += h;
+                down[k] -= h;
+                let [(eu, _), (lu, _)] = identified_gradients(&up, p);
+                let [(ed, _), (ld, _)] = identified_gradients(&down, p);
+                assert!(
+                    (ge[k] - (eu.ln() - ed.ln()) / (2.0 * h)).abs() < 1e-6,
+                    "∂ln e/∂θ{k} at {p}"
+                );
+                assert!(
+                    (gl[k] - (lu.ln() - ld.ln()) / (2.0 * h)).abs() < 1e-6,
+                    "∂ln λ/∂θ{k} at {p}"
+                );
+            }
         }
     }
 

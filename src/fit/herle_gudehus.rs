@@ -53,6 +53,21 @@ pub struct TwoPoint {
     pub cc2: f64,
 }
 
+/// Largest ratio of the two-point h_s to the least-squares h_s (either way)
+/// before the two are said to disagree.
+pub const DISAGREE_H_S_RATIO: f64 = 1.5;
+/// Largest difference in n before the two are said to disagree.
+pub const DISAGREE_N: f64 = 0.05;
+
+/// Whether a two-point estimate and a least-squares fit disagree: h_s apart
+/// by more than ×[`DISAGREE_H_S_RATIO`] or n by more than [`DISAGREE_N`].
+/// The two read the same curve; where they differ that much the curve is
+/// not Bauer-shaped over its range, or its ends are noisy.
+pub fn two_point_disagrees(fit_h_s_pa: f64, fit_n: f64, tp_h_s_pa: f64, tp_n: f64) -> bool {
+    let ratio = (tp_h_s_pa / fit_h_s_pa).ln().abs();
+    !(ratio <= DISAGREE_H_S_RATIO.ln() && (tp_n - fit_n).abs() <= DISAGREE_N)
+}
+
 /// The Herle & Gudehus two-point estimate on a curve of mean pressures `p_pa`
 /// (Pa) and void ratios `e`, in any order. Repeated pressures are merged
 /// (mean e). Needs 4 distinct pressures; refuses ([`Error::Input`]) curves

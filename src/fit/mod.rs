@@ -31,8 +31,8 @@ pub mod herle_gudehus;
 pub mod report;
 pub mod student_t;
 
-pub use bauer::{bauer_void_ratio, fit_bauer, BauerFit, MIN_POINTS};
+pub use bauer::{bauer_void_ratio, compressibility, fit_bauer, BauerFit, Identified, MIN_POINTS};
 pub use curve::{read_curve_csv, CsvCurve};
-pub use herle_gudehus::{two_point_estimate, TwoPoint};
+pub use herle_gudehus::{two_point_disagrees, two_point_estimate, TwoPoint};
 pub use report::{fit_curve_file, FitReport, TwoPointReport};
 pub use student_t::student_t_quantile;

@@ -24,6 +24,9 @@ pub struct TwoPointReport {
     pub p2_pa: Option<f64>,
     /// `"ok"` or why the estimate failed.
     pub message: String,
+    /// Whether it disagrees with the least-squares fit (h_s beyond ×1.5 or
+    /// n beyond 0.05: [`super::two_point_disagrees`]); `None` without an estimate.
+    pub disagrees: Option<bool>,
 }
 
 impl From<Result<TwoPoint>> for TwoPointReport {
@@ -35,6 +38,7 @@ impl From<Result<TwoPoint>> for TwoPointReport {
                 p1_pa: Some(tp.p1_pa),
                 p2_pa: Some(tp.p2_pa),
                 message: "ok".to_string(),
+                disagrees: None,
             },
             Err(err) => TwoPointReport {
                 n: None,
@@ -42,6 +46,7 @@ impl From<Result<TwoPoint>> for TwoPointReport {
                 p1_pa: None,
                 p2_pa: None,
                 message: err.to_string(),
+                disagrees: None,
             },
         }
     }
@@ -72,10 +77,12 @@ pub fn fit_curve_file(curve: &Path, out_dir: &Path, quiet: bool) -> Result<FitRe
     let csv = read_curve_csv(curve)?;
     let source = csv.source();
     let checked = Curve::checked(&csv.p_pa, &csv.e, &source)?;
-    let report = FitReport {
-        bauer: fit_checked(&checked)?,
-        two_point: estimate_checked(&checked, &source).into(),
-    };
+    let bauer = fit_checked(&checked)?;
+    let mut two_point: TwoPointReport = estimate_checked(&checked, &source).into();
+    if let (Some(n), Some(h_s)) = (two_point.n, two_point.h_s_pa) {
+        two_point.disagrees = Some(super::two_point_disagrees(bauer.h_s_pa, bauer.n, h_s, n));
+    }
+    let report = FitReport { bauer, two_point };
     let mut json =
         serde_json::to_string_pretty(&report).map_err(|err| Error::Failed(format!("serialising fit.json: {err}")))?;
     json.push('\n');
@@ -107,6 +114,28 @@ impl fmt::Display for FitReport {
         writeln!(f, "  n           {:<12.5} {}", b.n, interval(b.n_ci95, 1.0))?;
         writeln!(f, "  rmse(e)     {:<12.3e}", b.rmse)?;
         writeln!(f, "  converged   {} ({})", b.converged, b.message)?;
+        let se = |q: &super::Identified| q.se.map(|v| format!("± {v:.2e}")).unwrap_or_default();
+        writeln!(f, "what the curve identifies (± standard error):")?;
+        writeln!(f, "  e(100 kPa)          {:.5} {}", b.e_100kpa.value, se(&b.e_100kpa))?;
+        writeln!(
+            f,
+            "  -de/dln p (100 kPa) {:.5} {}",
+            b.lambda_100kpa.value,
+            se(&b.lambda_100kpa)
+        )?;
+        writeln!(
+            f,
+            "  -de/dln p (1 MPa)   {:.5} {}",
+            b.lambda_1mpa.value,
+            se(&b.lambda_1mpa)
+        )?;
+        if let Some(r) = b.correlation {
+            writeln!(
+                f,
+                "  correlation: (e0, ln h_s) {:+.3}, (e0, n) {:+.3}, (ln h_s, n) {:+.3}",
+                r[0][1], r[0][2], r[1][2]
+            )?;
+        }
         match (self.two_point.n, self.two_point.h_s_pa) {
             (Some(n), Some(h_s)) => write!(
                 f,
@@ -116,6 +145,14 @@ impl fmt::Display for FitReport {
                 self.two_point.p2_pa.unwrap_or(f64::NAN)
             ),
             _ => write!(f, "Herle-Gudehus two-point: {}", self.two_point.message),
+        }?;
+        if self.two_point.disagrees == Some(true) {
+            write!(
+                f,
+                "\n  warning: the two-point estimate and the fit disagree (h_s beyond x1.5 or n beyond 0.05): \
+                 the curve is not Bauer-shaped over its range, or its ends are noisy"
+            )?;
         }
+        Ok(())
     }
 }
