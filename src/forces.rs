@@ -64,6 +64,9 @@ pub struct ContactResult {
     pub damping: f64,
     /// Twisting torque on i, N m.
     pub twist: Vec3,
+    /// Eq. 2's no-reversal cap set `twist` (the time step does not resolve
+    /// the printed law at this contact).
+    pub twist_capped: bool,
     /// Elastic energy, J.
     pub energy: f64,
     /// Tangential force on i, N.
@@ -987,7 +990,7 @@ pub(crate) fn pair_tangential(
     let m_ij = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
     let spin = p.angular_velocity[i] - p.angular_velocity[j];
     let r_star = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
-    out.twist = law.twist(
+    let twist = law.twist(
         m_ij,
         out.overlap,
         r_star,
@@ -995,7 +998,9 @@ pub(crate) fn pair_tangential(
         &n,
         bi.split_inv_inertia + bj.split_inv_inertia,
         kick,
+        out.elastic + out.damping,
     );
+    (out.twist, out.twist_capped) = (twist.torque, twist.capped);
     if !law.has_friction() {
         return;
     }
@@ -1051,7 +1056,7 @@ pub(crate) fn wall_tangential(
     let n = out.normal;
     let li = out.lever_i;
     let bi = &body[i].derived;
-    out.twist = law.twist(
+    let twist = law.twist(
         p.mass[i],
         out.overlap,
         p.radius[i],
@@ -1059,7 +1064,9 @@ pub(crate) fn wall_tangential(
         &n,
         bi.split_inv_inertia,
         kick,
+        out.elastic + out.damping,
     );
+    (out.twist, out.twist_capped) = (twist.torque, twist.capped);
     if !law.has_friction() {
         return;
     }

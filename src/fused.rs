@@ -48,8 +48,8 @@
 //! halves one after the other, two side by side: the same additions, so the
 //! results are bit-identical for any thread count. Serial reductions
 //! (energy, counts, worst overlap, wall forces) run in the same order in
-//! both. No per-pair slots are written and nothing is gathered back: the
-//! earlier two-thread path did that and ran slower than one thread.
+//! both. No per-pair slots are written and nothing is gathered back: a
+//! slot a pair gathered back per body costs more than a second thread gains.
 //!
 //! Used when the law has no rolling resistance and the energy ledger is off
 //! (the ledger's per-mechanism accumulators stay in the reference stage).
@@ -477,34 +477,22 @@ struct NearLists {
     margin: f64,
 }
 
-/// The near lists' margin, as a fraction of the neighbour skin. Smaller
-/// lists fewer candidates, but the lists are made again sooner. CPU time
-/// of the settle scene (N = 4893, one thread; settled: 3000 steps from the
-/// settled bed; falling: the first 20000 steps), against 0.1: 0.05 takes
-/// 0.963 settled and 0.998 falling; 0.02 then 0.990 and 1.029 of 0.05's;
-/// 0.25 took 1.012 settled and 1.008 falling of 0.1's. The portable pass
-/// (AMD EPYC without AVX-512, first 10000 steps for falling): 0.1 took
-/// 1.05 settled and 0.98 falling of 0.05's, 0.025 took 1.02 and 1.05.
+/// The near lists' margin, as a fraction of the neighbour skin. A smaller
+/// margin lists fewer candidates that do not touch, but its lists are
+/// outrun and made again sooner; 0.05 balances the two in a settled bed
+/// and in a fall, for the AVX-512 pass and the portable one alike.
 const NEAR_MARGIN: f64 = 0.05;
 
 /// The near lists' next margin, in units of [`NEAR_MARGIN`], after lists
 /// made at `scale` were outrun by the particles' motion (not ended by a
 /// neighbour build) when they had served `uses` evaluations: doubled (up
 /// to 4) when they lasted at most two, halved when they lasted eight or
-/// more. A list costs a full pass over the candidates to make, about 1.2
-/// evaluations from a list in the settled bed; a wider margin lists more
-/// candidates that do not touch, 3–5 % more time an evaluation at twice
-/// the margin there. So the wider margin pays only while the narrower
-/// one's lists last about two evaluations or less, as they do while the
-/// bed is falling fast. The margin changes nothing but which candidates
-/// are tested (every touching one is listed at any margin): the same bits.
-///
-/// Against the fixed margin, N = 20038 on one thread (in-process A/B,
-/// blocks of 100 steps alternated, the same trajectory): steps 4000–7000
-/// of the fall 0.990, 0.945, 0.926 of the time; the whole 40000-step fall
-/// 0.992, 0.980; from the fall's mid-point, where lists last longer and
-/// the margin stays narrow, 0.996, 1.029, 1.006. Up to 8 instead of 4:
-/// 0.94, 0.94, 0.93 and 0.988, no better.
+/// more. A list costs a full pass over the candidates to make, and a
+/// wider margin lists more candidates that do not touch, so the wider
+/// margin pays only while the narrower one's lists last about two
+/// evaluations or less, as they do while the bed is falling fast. The
+/// margin changes nothing but which candidates are tested (every touching
+/// one is listed at any margin): the same bits.
 fn near_scale(scale: u32, uses: u32) -> u32 {
     if uses <= 2 {
         (2 * scale).min(4)
@@ -909,16 +897,13 @@ fn near_walls(s: &mut Scratch, world: &World) {
 /// Where [`passes`] cuts the rows in two: the first row of the second
 /// part, chosen so that each part has about half the work, as estimated
 /// from the contacts that touched at the last evaluation (their states
-/// follow their pairs through a neighbour build) at their measured costs
-/// (session 14, settled bed, one thread: ≈ 28 ns a touching pair, ≈ 67 ns
-/// a wall contact, see docs/performance.md), and a few nanoseconds for
-/// each candidate and body. The bottom of a bed, the low indices of a
+/// follow their pairs through a neighbour build), weighted by what each
+/// costs (a wall contact about 2.4 touching pairs, a touching pair about
+/// ten candidates or bodies). The bottom of a bed, the low indices of a
 /// lattice fill, has the floor's contacts and more pairs a body, and early
-/// in a fall it is the only part that touches: cut at n/2, the first part
-/// took 2.18 times as long as the second over the first 3000 steps of the
-/// fall at N = 4893 (now 1.01), 1.099 times settled at N = 4893 (now
-/// 1.023), 1.009 settled at N = 20038 (now 1.000); the other thread waits
-/// that out. The cut depends on the state alone, never on the threads:
+/// in a fall it is the only part that touches: a cut at n/2 would give the
+/// first part most of the work, and the other thread would wait that out.
+/// The cut depends on the state alone, never on the threads:
 /// one thread and two run the same additions. Below PARALLEL_MIN one
 /// thread runs both parts whatever the cut, which stays at n/2 there (the
 /// additions of before).
@@ -1678,16 +1663,10 @@ impl WallBatch {
 }
 
 /// How many touching wall contacts ahead [`walls_lanes`] asks for a
-/// contact's history ([`crate::simd::prefetch`]; until the contacts were
-/// listed in [`WallTouched`], its slot too). Those entries of
-/// the (particle, wall) arrays are far apart (about one particle in eight
-/// touches a wall), so each was a cache miss when its turn came: the load
-/// of the history took 35 % of the walls' pass in a profile of the fall at
-/// N = 20038. With 8 ahead, the fall from its mid-point (N = 20038, one
-/// thread) took 0.984 of the time without (median of eight in-process
-/// A/B runs of 2000–3000 steps, 0.972–1.022; the same switch doing nothing
-/// gave 1.005–1.011); 16 ahead, with the particle's velocities and totals
-/// too, was no faster than 8 (1.003–1.011).
+/// contact's history ([`crate::simd::prefetch`]). Those entries of the
+/// (particle, wall) arrays are far apart (about one particle in eight
+/// touches a wall), so each would be a cache miss when its turn came;
+/// eight ahead is far enough for the load to overlap the batches before it.
 const WALL_AHEAD: usize = 8;
 
 /// The walls of a part's bodies `a0..` (`ws` has `nw` states a body), one

@@ -23,10 +23,7 @@ pub(crate) const L: usize = 8;
 /// Contacts per batch of the portable passes (`fused::Batch`,
 /// `fused::WallBatch`): two to eight registers a row at the CPU's width,
 /// so that the law's chains of square roots and divisions (see above) of
-/// more contacts overlap. Against 8, on the AMD EPYC without AVX-512 (one
-/// thread, the settled N = 4893 bed, 3000 steps, the settle probe's
-/// clock): 16 took 0.966 of the time (10 alternated pairs, all below 1),
-/// 32 the same as 16 (1.000).
+/// more contacts overlap; wider batches gain nothing more.
 pub(crate) const LP: usize = 16;
 
 /// Constants of the law for one pair of materials and the evaluation.
@@ -644,10 +641,9 @@ macro_rules! by_switches {
 /// lane's trial (`$b.trial_of(l, $c)`), then `$finish($b, l, &trial,
 /// ratio, $c)` with its slide ratio, whose square root and division are
 /// taken only in a batch where some lane slides (rare once a bed has
-/// settled: 152 of the 11950 contacts of the settled N = 4893). The same
-/// bits as [`core`] on each lane, since a lane that sticks does not read
-/// the ratio. (A macro: the same as a generic function taking closures
-/// ran the loops one lane at a time, twice as slow.)
+/// settled). The same bits as [`core`] on each lane, since a lane that
+/// sticks does not read the ratio. (A macro: as a generic function taking
+/// closures, the loops would run one lane at a time.)
 macro_rules! by_trials {
     ($b:expr, $n:expr, $c:expr, $finish:ident) => {{
         $b.geometry();

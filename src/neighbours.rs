@@ -385,11 +385,9 @@ impl Cells {
     /// four tests' mask picks one of sixteen byte shuffles ([`COMPRESS4`])
     /// that packs the kept partners to the front of a 4-entry store, and
     /// the count advances by the kept ones; a run's last one to three
-    /// candidates take masked loads. The whole rebuild, against the scalar
-    /// scan (whose loop keeps a bounds check and a reload of each array's
-    /// address at every candidate), one thread: 6.38–6.68 → 4.34–4.43 ms
-    /// at N = 20038 mid-fall, 1.52 → 1.04 ms on the settled N = 4893
-    /// (`examples/rebuild_probe.rs`, three alternated calls).
+    /// candidates take masked loads. Faster than the scalar scan, whose
+    /// loop keeps a bounds check and a reload of each array's address at
+    /// every candidate.
     ///
     /// # Safety
     /// The CPU has AVX2 and POPCNT, and every particle index is below 2³¹

@@ -128,6 +128,51 @@ pub struct Observation {
     pub wall_pressures: Option<WallPressures>,
     /// Love–Weber mean stress tr σ/3 over the container volume, Pa.
     pub love_weber_pa: Option<f64>,
+    /// The stick solve's residual (eq. 7): RMS contact-point slip speed of
+    /// the contacts labelled static, m/s (0 without any).
+    pub static_slip_rms: f64,
+    /// RMS rolling speed R'* |(ω_i − ω_j)_t| of the contacts labelled
+    /// static, m/s (0 without any).
+    pub static_roll_rms: f64,
+    /// Touching contacts whose twisting torque (eq. 2) is its no-reversal
+    /// cap: the time step does not resolve the printed law there.
+    pub twist_capped: usize,
+}
+
+/// The stick solve's residual and the twist caps (see [`Observation`]):
+/// (RMS slip speed, RMS roll speed, twist-capped count).
+fn contact_residuals(world: &World, f: &crate::forces::Forces) -> (f64, f64, usize) {
+    let p = &world.particles;
+    let (mut slip2, mut roll2, mut statics, mut capped) = (0.0, 0.0, 0usize, 0usize);
+    let mut add = |r: &crate::forces::ContactResult, i: usize, v_j: Vec3, w_j: Vec3, lever_roll: f64| {
+        capped += r.twist_capped as usize;
+        if r.state != crate::contact::ContactState::Static {
+            return;
+        }
+        let n = r.normal;
+        let v = (p.velocity[i] + p.angular_velocity[i].cross(&(-r.lever_i * n))) - (v_j + w_j.cross(&(r.lever_j * n)));
+        let slip = v - v.dot(&n) * n;
+        let spin = p.angular_velocity[i] - w_j;
+        let roll = (spin - spin.dot(&n) * n) * lever_roll;
+        slip2 += slip.norm_squared();
+        roll2 += roll.norm_squared();
+        statics += 1;
+    };
+    for (k, r) in f.pair.iter().enumerate().filter(|(_, r)| r.touching()) {
+        let [i, j] = world.neighbours.pairs[k];
+        let (i, j) = (i as usize, j as usize);
+        let omega_j = p.angular_velocity[j];
+        let lever = r.lever_i * r.lever_j / (r.lever_i + r.lever_j);
+        // The pair's j moves: its contact point velocity is v_j + ω_j × (R'_j n̂).
+        add(r, i, p.velocity[j], omega_j, lever);
+    }
+    let walls = world.walls.len();
+    for (k, r) in f.wall.iter().enumerate().filter(|(_, r)| r.touching()) {
+        let (i, w) = (k / walls.max(1), k % walls.max(1));
+        add(r, i, world.walls[w].velocity, Vec3::zeros(), r.lever_i);
+    }
+    let rms = |x: f64| if statics > 0 { (x / statics as f64).sqrt() } else { 0.0 };
+    (rms(slip2), rms(roll2), capped)
 }
 
 /// Observes the world now. `interior_samples` points estimate the interior
@@ -188,7 +233,11 @@ pub fn observe(world: &World, stepper: &Stepper, interior_samples: usize) -> Obs
         void_ratio_interior: None,
         wall_pressures: None,
         love_weber_pa: None,
+        static_slip_rms: 0.0,
+        static_roll_rms: 0.0,
+        twist_capped: 0,
     };
+    (obs.static_slip_rms, obs.static_roll_rms, obs.twist_capped) = contact_residuals(world, f);
     if let Some(c) = world.container {
         let height = match c.piston {
             Some(k) => world.walls[k]

@@ -175,12 +175,13 @@ fn fmt_opt(x: Option<f64>) -> String {
 pub fn series_csv(series: &[Observation]) -> String {
     let mut s = String::from(
         "time_s,step,kinetic_j,rotational_j,elastic_j,potential_j,damping_j,static_j,rolling_j,sliding_j,twist_j,wall_work_j,closure_j,closure_rel,\
-         px,py,pz,static,rolling,sliding,wall_contacts,coordination,max_speed,unbalanced_force,bed_height_m,void_ratio,p_wall_pa,p_love_weber_pa\n",
+         px,py,pz,static,rolling,sliding,wall_contacts,coordination,max_speed,unbalanced_force,bed_height_m,void_ratio,p_wall_pa,p_love_weber_pa,\
+         static_slip_rms,static_roll_rms,twist_capped\n",
     );
     for o in series {
         let l = &o.ledger;
         s.push_str(&format!(
-            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.6e},{:.6e},{:.9e},{:.9e},{:.9e},{},{},{},{},{:.6},{:.6e},{:.6e},{:.9e},{},{},{}\n",
+            "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.6e},{:.6e},{:.9e},{:.9e},{:.9e},{},{},{},{},{:.6},{:.6e},{:.6e},{:.9e},{},{},{},{:.3e},{:.3e},{}\n",
             o.time,
             o.step,
             o.kinetic,
@@ -209,6 +210,9 @@ pub fn series_csv(series: &[Observation]) -> String {
             fmt_opt(o.void_ratio),
             fmt_opt(o.wall_pressures.map(|w| w.mean_pa)),
             fmt_opt(o.love_weber_pa),
+            o.static_slip_rms,
+            o.static_roll_rms,
+            o.twist_capped,
         ));
     }
     s

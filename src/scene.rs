@@ -104,6 +104,11 @@ pub enum ContactSpec {
         /// Apply the normal (twisting) torque of eq. 2. Default true.
         #[serde(default = "default_true")]
         normal_torque: bool,
+        /// Bound eq. 2's torque by the torsional friction of the contact
+        /// disc, (3π/16) μk √(R* h) |F^n| (Lubkin 1951); eq. 2 as printed has
+        /// no such bound. Default false.
+        #[serde(default)]
+        torsional_friction: bool,
         /// Clamp the total normal force at zero (no attraction). Default true.
         /// LAMMPS `limit_damping` ⇔ true; LAMMPS default ⇔ false.
         #[serde(default = "default_true")]
@@ -378,6 +383,7 @@ impl Scene {
                 mu_s,
                 tan_theta_r,
                 normal_torque,
+                torsional_friction,
                 clamp,
             } => {
                 finite_nonneg("contact.gamma_n", gamma_n)?;
@@ -397,6 +403,7 @@ impl Scene {
                     mu_s,
                     tan_theta_r,
                     normal_torque,
+                    torsional_friction,
                     clamp,
                 }))
             }

@@ -88,9 +88,9 @@ pub fn scene_with(particles: &[[f64; 4]], steps: u64, ledger: bool, edit: impl F
     // floor and the bed. The limit is 1.25 × the Hertz closed-form overlap of
     // a grain hitting the floor at the fastest speed it can reach: free fall
     // from the highest centre, or for the run's duration if that is shorter
-    // (N = 20038: 0.18 m, 1.9 m/s, 17% of R; the run stopped at 5.009% > 5% at
-    // step 5497; the 200-step scaling runs reach 0.02 m/s whatever their
-    // height), so that only more than a physical impact stops the run.
+    // (N = 20038: 0.18 m, 1.9 m/s, 17% of R, well past 5%; the 200-step
+    // scaling runs reach 0.02 m/s whatever their height), so that only more
+    // than a physical impact stops the run.
     let top = particles.iter().map(|p| p[2]).fold(0.0f64, f64::max);
     let grain = &s["materials"]["grain"];
     let field = |k: &str| {

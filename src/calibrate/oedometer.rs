@@ -142,6 +142,16 @@ pub struct CurvePoint {
     /// Simulated time at the record, s.
     #[serde(with = "super::nan_as_null")]
     pub time: f64,
+    /// Contacts static / rolling / sliding at the record (eqs. 3–7).
+    pub contacts: [usize; 3],
+    /// Contacts whose twisting torque is eq. 2's no-reversal cap, at the record.
+    pub twist_capped: usize,
+    /// RMS slip speed of the static contacts at the record (eq. 7's residual), m/s.
+    #[serde(with = "super::nan_as_null")]
+    pub static_slip_rms: f64,
+    /// RMS rolling speed of the static contacts at the record, m/s.
+    #[serde(with = "super::nan_as_null")]
+    pub static_roll_rms: f64,
 }
 
 fn side_and_floor(world: &World) -> (usize, usize, f64, f64, f64) {
@@ -574,6 +584,10 @@ fn record_point(
         converged: false,
         quasi_static: false,
         time: world.time,
+        contacts: [obs.contacts.static_, obs.contacts.rolling, obs.contacts.sliding],
+        twist_capped: obs.twist_capped,
+        static_slip_rms: obs.static_slip_rms,
+        static_roll_rms: obs.static_roll_rms,
     }
 }
 
@@ -669,6 +683,10 @@ mod tests {
             converged: true,
             quasi_static: false,
             time: 1.0,
+            contacts: [100, 50, 10],
+            twist_capped: 0,
+            static_slip_rms: 1e-7,
+            static_roll_rms: 1e-7,
         }
     }
 

@@ -100,7 +100,8 @@ pub fn curves_csv(results: &[PointResult]) -> String {
     let mut s = String::from(
         "id,seed,level,target_pa,p_pa,sigma_v_pa,sigma_h_pa,p_love_weber_pa,e,e_interior,coordination,\
          inertial_number,approach_inertial_number,unbalanced_force,unbalanced_force_window,pressure_deviation,\
-         e_drift,e_step,window_s,level_time_s,drag_stress_pa,converged,bound_hit,quasi_static,not_at_rest\n",
+         e_drift,e_step,window_s,level_time_s,drag_stress_pa,static_contacts,rolling_contacts,sliding_contacts,twist_capped,\
+         static_slip_rms,static_roll_rms,converged,bound_hit,quasi_static,not_at_rest\n",
     );
     for r in results {
         for (k, c) in r.curve.iter().enumerate() {
@@ -126,6 +127,12 @@ pub fn curves_csv(results: &[PointResult]) -> String {
                 format!("{:.4e}", c.window_s),
                 format!("{:.4e}", c.level_time_s),
                 format!("{:.3e}", c.drag_stress_pa),
+                c.contacts[0].to_string(),
+                c.contacts[1].to_string(),
+                c.contacts[2].to_string(),
+                c.twist_capped.to_string(),
+                format!("{:.3e}", c.static_slip_rms),
+                format!("{:.3e}", c.static_roll_rms),
                 c.converged.to_string(),
                 c.bound_hit.to_string(),
                 c.quasi_static.to_string(),
@@ -142,10 +149,62 @@ fn plot_err(e: impl std::fmt::Display) -> Error {
     Error::Failed(format!("plot: {e}"))
 }
 
-/// void_ratio.svg: e against p (log) for every point, with its Bauer fit.
+/// A pressure in Pa as the axis reads it: kPa below 1 MPa, MPa above.
+fn pressure_label(p_pa: f64) -> String {
+    let (v, unit) = if p_pa >= 1e6 {
+        (p_pa / 1e6, "MPa")
+    } else {
+        (p_pa / 1e3, "kPa")
+    };
+    let digits = if v >= 10.0 || (v - v.round()).abs() < 1e-9 {
+        0
+    } else {
+        1
+    };
+    format!("{v:.digits$} {unit}")
+}
+
+/// Greek names of the swept parameters, for legends and axes.
+const SYMBOLS: [&str; 4] = ["γn", "μk", "μs", "tanθr"];
+
+/// What a point varies against the base point: "base, seed 2" or "μk = 0.15".
+fn point_label(r: &PointResult, base: Option<&[f64; 4]>) -> String {
+    let differs: Vec<String> = base
+        .map(|b| {
+            (0..4)
+                .filter(|&k| r.values[k] != b[k])
+                .map(|k| format!("{} = {}", SYMBOLS[k], short(r.values[k])))
+                .collect()
+        })
+        .unwrap_or_default();
+    if differs.is_empty() {
+        format!("base, seed {}", r.seed)
+    } else {
+        differs.join(", ")
+    }
+}
+
+/// A parameter value in few characters (1e6, 0.15).
+fn short(x: f64) -> String {
+    if x != 0.0 && (x.abs() >= 1e4 || x.abs() < 1e-3) {
+        let e = x.abs().log10().floor() as i32;
+        let m = x / 10f64.powi(e);
+        if (m - m.round()).abs() < 1e-9 {
+            format!("{}e{e}", m.round())
+        } else {
+            format!("{m:.1}e{e}")
+        }
+    } else {
+        format!("{x}")
+    }
+}
+
+/// void_ratio.svg: e against p (log, kPa/MPa) for every point, with its
+/// Bauer fit; the legend, outside the data, names what each point varies.
 pub fn void_ratio_svg(results: &[PointResult], path: &Path) -> Result<()> {
-    let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
+    let root = SVGBackend::new(path, (1000, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_err)?;
+    let (plot, legend) = root.split_horizontally(760);
     let pts: Vec<(f64, f64)> = results
         .iter()
         .flat_map(|r| r.curve.iter().map(|c| (c.p_pa, c.e)))
@@ -161,11 +220,8 @@ pub fn void_ratio_svg(results: &[PointResult], path: &Path) -> Result<()> {
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), (_, e)| (a.min(*e), b.max(*e)));
     let pad = 0.05 * (emax - emin).max(1e-3);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "Void ratio against mean pressure, with Bauer fits (open: not quasi-static, not fitted)",
-            ("sans-serif", 20),
-        )
+    let mut chart = ChartBuilder::on(&plot)
+        .caption("Void ratio against mean pressure, with Bauer fits", ("sans-serif", 20))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(60)
@@ -173,13 +229,17 @@ pub fn void_ratio_svg(results: &[PointResult], path: &Path) -> Result<()> {
         .map_err(plot_err)?;
     chart
         .configure_mesh()
-        .x_desc("p, real Pa")
-        .y_desc("e")
+        .x_desc("mean pressure p = (σv + 2σh)/3")
+        .y_desc("void ratio e")
+        .x_label_formatter(&|p| pressure_label(*p))
+        .y_label_formatter(&|e| format!("{e:.2}"))
         .draw()
         .map_err(plot_err)?;
+    let base = results.iter().find(|r| r.base).map(|r| &r.values);
+    let mut entries = Vec::new();
     for (k, r) in results.iter().enumerate() {
         let color = Palette99::pick(k).mix(0.9);
-        // Filled: quasi-static records (the fitted ones); open: the others.
+        // Filled: records at rest (the fitted ones); open: the others.
         let data: Vec<(f64, f64, bool)> = r
             .curve
             .iter()
@@ -201,68 +261,118 @@ pub fn void_ratio_svg(results: &[PointResult], path: &Path) -> Result<()> {
                 .collect();
             chart
                 .draw_series(LineSeries::new(line, color.stroke_width(1)))
-                .map_err(plot_err)?
-                .label(format!("{} (n={:.3})", r.id, f.n))
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], color));
+                .map_err(plot_err)?;
         }
+        entries.push((color, point_label(r, base)));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
+    // The legend in its own area, beside the data.
+    let font = ("sans-serif", 14).into_font();
+    legend
+        .draw(&Text::new("filled: at rest; open: not at rest", (5, 22), font.clone()))
         .map_err(plot_err)?;
+    legend
+        .draw(&Text::new(
+            "lines: Bauer fits on the common window",
+            (5, 40),
+            font.clone(),
+        ))
+        .map_err(plot_err)?;
+    for (k, (color, label)) in entries.iter().enumerate() {
+        let y = 65 + 20 * k as i32;
+        legend
+            .draw(&PathElement::new(vec![(5, y), (25, y)], color.stroke_width(2)))
+            .map_err(plot_err)?;
+        legend
+            .draw(&Circle::new((15, y), 3, color.filled()))
+            .map_err(plot_err)?;
+        legend
+            .draw(&Text::new(label.clone(), (32, y - 7), font.clone()))
+            .map_err(plot_err)?;
+    }
     root.present().map_err(plot_err)
 }
 
-/// sensitivity.svg: elasticities at the base point, one group per output.
+/// sensitivity.svg: one panel per output of the fit (e0, h_s, n, e at
+/// 100 kPa, λ at 100 kPa and 1 MPa), a bar per swept input: the
+/// elasticity d ln y/d ln x at the base point ± the replicate spread.
+/// The billiard checks are not sensitivities; they have their own table.
 pub fn sensitivity_svg(rows: &[Sensitivity], path: &Path) -> Result<()> {
-    let root = SVGBackend::new(path, (900, 500)).into_drawing_area();
+    let outputs = [
+        ("e0", "e0"),
+        ("h_s_pa", "h_s"),
+        ("n", "n"),
+        ("e_100kpa", "e at 100 kPa"),
+        ("lambda_100kpa", "λ at 100 kPa"),
+        ("lambda_1mpa", "λ at 1 MPa"),
+    ];
+    let root = SVGBackend::new(path, (1050, 640)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_err)?;
-    let shown: Vec<&Sensitivity> = rows.iter().filter(|r| r.elasticity.is_some()).collect();
-    let lim = shown
-        .iter()
-        .map(|r| r.elasticity.unwrap().abs() + r.elasticity_spread.unwrap_or(0.0))
-        .fold(0.1f64, f64::max)
-        * 1.1;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "Elasticity d ln y / d ln x at the base point (bars ± replicate spread)",
-            ("sans-serif", 20),
-        )
-        .margin(15)
-        .x_label_area_size(60)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0..rows.len().max(1), -lim..lim)
+    let (title, body) = root.split_vertically(40);
+    title
+        .draw(&Text::new(
+            "Elasticity d ln y / d ln x at the base point (bars: ± replicate spread)",
+            (15, 12),
+            ("sans-serif", 20).into_font(),
+        ))
         .map_err(plot_err)?;
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .x_labels(rows.len().max(1))
-        .x_label_formatter(&|k| {
-            rows.get(*k)
-                .map(|r| format!("{}/{}", r.output.replace("_pa", ""), r.input))
-                .unwrap_or_default()
-        })
-        .x_label_style(("sans-serif", 9).into_font().transform(FontTransform::Rotate90))
-        .y_desc("elasticity")
-        .draw()
-        .map_err(plot_err)?;
-    for (k, r) in rows.iter().enumerate() {
-        if let Some(el) = r.elasticity {
-            let color = Palette99::pick(PARAMETERS.iter().position(|p| *p == r.input).unwrap_or(0));
+    let panels = body.split_evenly((2, 3));
+    for (panel, (key, name)) in panels.iter().zip(outputs) {
+        let bars: Vec<(usize, f64, f64)> = PARAMETERS
+            .iter()
+            .enumerate()
+            .filter_map(|(k, input)| {
+                let r = rows.iter().find(|r| r.output == key && r.input == *input)?;
+                Some((k, r.elasticity?, r.elasticity_spread.unwrap_or(0.0)))
+            })
+            .collect();
+        let lim = bars.iter().map(|b| b.1.abs() + b.2).fold(0.05f64, f64::max) * 1.15;
+        let mut chart = ChartBuilder::on(panel)
+            .caption(name, ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(45)
+            .build_cartesian_2d((0..PARAMETERS.len() - 1).into_segmented(), -lim..lim)
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_label_formatter(&|seg| match seg {
+                SegmentValue::CenterOf(k) => SYMBOLS.get(*k).copied().unwrap_or("").to_string(),
+                _ => String::new(),
+            })
+            .y_label_formatter(&|v| format!("{v:.2}"))
+            .y_desc("elasticity")
+            .draw()
+            .map_err(plot_err)?;
+        for &(k, el, sd) in &bars {
+            let color = Palette99::pick(k);
             chart
-                .draw_series(std::iter::once(Rectangle::new([(k, 0.0), (k + 1, el)], color.filled())))
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(SegmentValue::Exact(k), 0.0), (SegmentValue::Exact(k + 1), el)],
+                    color.mix(0.8).filled(),
+                )))
                 .map_err(plot_err)?;
-            if let Some(sd) = r.elasticity_spread {
+            if sd > 0.0 {
                 chart
                     .draw_series(std::iter::once(PathElement::new(
-                        vec![(k, el - sd), (k, el + sd)],
-                        BLACK,
+                        vec![
+                            (SegmentValue::CenterOf(k), el - sd),
+                            (SegmentValue::CenterOf(k), el + sd),
+                        ],
+                        BLACK.stroke_width(2),
                     )))
                     .map_err(plot_err)?;
             }
         }
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![
+                    (SegmentValue::Exact(0), 0.0),
+                    (SegmentValue::Exact(PARAMETERS.len()), 0.0),
+                ],
+                BLACK,
+            )))
+            .map_err(plot_err)?;
     }
     root.present().map_err(plot_err)
 }
@@ -291,15 +401,15 @@ pub fn hs_n_line(results: &[PointResult]) -> Option<(f64, f64, usize)> {
     Some(((my - b * mx).exp(), b, k))
 }
 
-/// hs_n.svg: h_s against n for every point, with the fitted line and the
-/// 2009 paper's h_s ≈ 0.068 n^9.88 drawn as stated there (units as read: Pa).
+/// hs_n.svg: h_s (GPa) against n for every point, with the fitted
+/// line h_s = a n^b.
 pub fn hs_n_svg(results: &[PointResult], path: &Path) -> Result<()> {
-    let root = SVGBackend::new(path, (700, 500)).into_drawing_area();
+    let root = SVGBackend::new(path, (760, 520)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_err)?;
     let pts: Vec<(f64, f64)> = results
         .iter()
         .filter_map(|r| r.fit.as_ref().filter(|f| f.converged))
-        .map(|f| (f.n, f.h_s_pa))
+        .map(|f| (f.n, f.h_s_pa / 1e9))
         .collect();
     if pts.is_empty() {
         return Ok(());
@@ -307,44 +417,46 @@ pub fn hs_n_svg(results: &[PointResult], path: &Path) -> Result<()> {
     let (nmin, nmax) = pts
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.0), b.max(p.0)));
-    let (hmin, hmax) = pts
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    let hmax = pts.iter().map(|p| p.1).fold(0.0f64, f64::max);
+    let npad = 0.1 * (nmax - nmin).max(0.02);
+    let (n_lo, n_hi) = ((nmin - npad).max(0.0), nmax + npad);
     let mut chart = ChartBuilder::on(&root)
         .caption("Bauer parameters of the sweep: h_s against n", ("sans-serif", 20))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(70)
-        .build_cartesian_2d(
-            (nmin * 0.9..nmax * 1.1).log_scale(),
-            (hmin * 0.5..hmax * 2.0).log_scale(),
-        )
+        .build_cartesian_2d(n_lo..n_hi, 0.0..hmax * 1.15)
         .map_err(plot_err)?;
     chart
         .configure_mesh()
-        .x_desc("n")
-        .y_desc("h_s (Pa)")
+        .x_desc("exponent n")
+        .y_desc("granular hardness h_s (GPa)")
+        .x_label_formatter(&|n| format!("{n:.2}"))
+        .y_label_formatter(&|h| format!("{h:.0}"))
         .draw()
         .map_err(plot_err)?;
     chart
         .draw_series(pts.iter().map(|&p| Circle::new(p, 4, BLUE.filled())))
-        .map_err(plot_err)?;
+        .map_err(plot_err)?
+        .label("fitted points")
+        .legend(|(x, y)| Circle::new((x + 7, y), 4, BLUE.filled()));
     if let Some((a, b, _)) = hs_n_line(results) {
         let line: Vec<(f64, f64)> = (0..50)
             .map(|i| {
-                let n = nmin * 0.9 * ((nmax * 1.1) / (nmin * 0.9)).powf(i as f64 / 49.0);
-                (n, a * n.powf(b))
+                let n = n_lo.max(1e-3) + (n_hi - n_lo.max(1e-3)) * i as f64 / 49.0;
+                (n, a * n.powf(b) / 1e9)
             })
             .collect();
         chart
             .draw_series(LineSeries::new(line, BLUE))
             .map_err(plot_err)?
-            .label(format!("fit h_s = {a:.3e} n^{b:.2}"))
+            .label(format!("h_s = {:.3} GPa · n^{b:.2}", a / 1e9))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], BLUE));
     }
     chart
         .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
         .draw()
         .map_err(plot_err)?;

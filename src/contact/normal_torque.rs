@@ -21,6 +21,13 @@
 //! k_tw = n_i/I_i + n_j/I_j (inverse inertias split over the bodies'
 //! contact counts, as for static friction). The cap is inactive whenever
 //! the printed law is resolved by the time step.
+//!
+//! Torsional friction (an option, `torsional_friction` in the scene): a
+//! twisting torque cannot exceed the moment that makes the whole contact disc
+//! slide, (3π/16) μk a |F^n| for a Hertzian pressure over the disc of radius
+//! a = √(R* h) (Lubkin, J. Appl. Mech. 18, 1951, 183). Eq. 2 as printed has
+//! no such bound; with it, the torque is the least of eq. 2, the
+//! no-reversal cap and this bound.
 
 use crate::particles::Vec3;
 
@@ -38,8 +45,27 @@ pub fn twisting_torque(
     -4.0 * std::f64::consts::PI * gamma_n * reduced_mass * overlap * reduced_radius * spin_n * normal
 }
 
+/// Eq. 2 on i and whether the no-reversal cap replaced it.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Twist {
+    /// Torque on i, N m.
+    pub torque: Vec3,
+    /// The printed law would have reversed the relative spin within the
+    /// kick, so the torque is the cap's (the time step does not resolve eq. 2).
+    pub capped: bool,
+}
+
+/// The full-slip twisting moment of a Hertzian contact disc,
+/// (3π/16) μ a |F^n| with a = √(R* h) (Lubkin 1951), N m.
+#[inline]
+pub fn torsional_friction_bound(mu: f64, reduced_radius: f64, overlap: f64, normal_force: f64) -> f64 {
+    3.0 * std::f64::consts::PI / 16.0 * mu * (reduced_radius * overlap.max(0.0)).sqrt() * normal_force.max(0.0)
+}
+
 /// Eq. 2 with the no-reversal cap of the module doc: `split_inverse_inertia`
-/// is k_tw = n_i/I_i + n_j/I_j, `kick` the duration of the coming kick.
+/// is k_tw = n_i/I_i + n_j/I_j, `kick` the duration of the coming kick;
+/// `bound` a further bound on the torque's magnitude (∞: none; see
+/// [`torsional_friction_bound`]). `capped` says the no-reversal cap acted.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn capped_twisting_torque(
@@ -51,14 +77,26 @@ pub fn capped_twisting_torque(
     normal: &Vec3,
     split_inverse_inertia: f64,
     kick: f64,
-) -> Vec3 {
+    bound: f64,
+) -> Twist {
     let t = twisting_torque(gamma_n, reduced_mass, overlap, reduced_radius, relative_spin, normal);
     let cap = relative_spin.dot(normal).abs() / (kick.abs() * split_inverse_inertia);
     let m = t.norm();
-    if m > cap {
-        t * (cap / m)
+    if m > bound && bound <= cap {
+        Twist {
+            torque: t * (bound / m),
+            capped: false,
+        }
+    } else if m > cap {
+        Twist {
+            torque: t * (cap / m),
+            capped: true,
+        }
     } else {
-        t
+        Twist {
+            torque: t,
+            capped: false,
+        }
     }
 }
 
@@ -71,11 +109,27 @@ mod tests {
         let n = Vec3::z();
         let spin = Vec3::new(0.3, 0.0, 5.0);
         let (inertia, kick) = (1e-9, 1e-5);
-        let t = capped_twisting_torque(1e9, 1e-5, 1e-5, 1e-3, &spin, &n, 1.0 / inertia, kick);
-        let after = spin.z + t.z / inertia * kick;
+        let t = capped_twisting_torque(1e9, 1e-5, 1e-5, 1e-3, &spin, &n, 1.0 / inertia, kick, f64::INFINITY);
+        assert!(t.capped);
+        let after = spin.z + t.torque.z / inertia * kick;
         assert!(after.abs() < 1e-9 && after >= -1e-12, "spin after one kick {after}");
         // Resolved case: the printed law unchanged.
-        let small = capped_twisting_torque(1.0, 1e-5, 1e-5, 1e-3, &spin, &n, 1.0 / inertia, kick);
-        assert_eq!(small, twisting_torque(1.0, 1e-5, 1e-5, 1e-3, &spin, &n));
+        let small = capped_twisting_torque(1.0, 1e-5, 1e-5, 1e-3, &spin, &n, 1.0 / inertia, kick, f64::INFINITY);
+        assert!(!small.capped);
+        assert_eq!(small.torque, twisting_torque(1.0, 1e-5, 1e-5, 1e-3, &spin, &n));
+        // Torsional friction below both: the torque is the bound, opposing the spin.
+        let bound = 0.5 * small.torque.norm();
+        let held = capped_twisting_torque(1.0, 1e-5, 1e-5, 1e-3, &spin, &n, 1.0 / inertia, kick, bound);
+        assert!(!held.capped && (held.torque.norm() - bound).abs() < 1e-15 * bound);
+        assert!(held.torque.dot(&small.torque) > 0.0);
+    }
+
+    #[test]
+    fn torsional_friction_bound_is_lubkins_full_slip_moment() {
+        // μ = 0.5, R* = 1 mm, h = 1 µm: a = √(1e-9) m, F = 2 N.
+        let m = torsional_friction_bound(0.5, 1e-3, 1e-6, 2.0);
+        let expected = 3.0 * std::f64::consts::PI / 16.0 * 0.5 * (1e-9f64).sqrt() * 2.0;
+        assert!((m - expected).abs() < 1e-18, "{m} against {expected}");
+        assert_eq!(torsional_friction_bound(0.5, 1e-3, -1e-6, 2.0), 0.0);
     }
 }

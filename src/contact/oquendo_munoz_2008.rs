@@ -23,7 +23,7 @@
 //! kinetic hysteresis without any extra parameter.
 
 use super::normal_force::{hertz_energy, oquendo_munoz_normal, NormalForce};
-use super::normal_torque::capped_twisting_torque;
+use super::normal_torque::{capped_twisting_torque, torsional_friction_bound, Twist};
 use super::rolling_friction::rolling_moment_cap;
 use super::sliding_friction::kinetic_friction;
 use super::static_friction::TangentialCompliance;
@@ -43,6 +43,9 @@ pub struct OquendoMunoz2008 {
     pub tan_theta_r: f64,
     /// Apply eq. 2.
     pub normal_torque: bool,
+    /// Bound eq. 2 by the torsional friction of the contact disc
+    /// ([`super::normal_torque::torsional_friction_bound`] with μk).
+    pub torsional_friction: bool,
     /// Clamp the total normal force at zero.
     pub clamp: bool,
 }
@@ -132,9 +135,10 @@ impl OquendoMunoz2008 {
         normal: &Vec3,
         split_inverse_inertia: f64,
         kick: f64,
-    ) -> Vec3 {
+        normal_force: f64,
+    ) -> Twist {
         if !self.has_twist() {
-            return Vec3::zeros();
+            return Twist::default();
         }
         capped_twisting_torque(
             self.gamma_n,
@@ -145,6 +149,11 @@ impl OquendoMunoz2008 {
             normal,
             split_inverse_inertia,
             kick,
+            if self.torsional_friction {
+                torsional_friction_bound(self.mu_k, reduced_radius, overlap, normal_force)
+            } else {
+                f64::INFINITY
+            },
         )
     }
 
@@ -254,6 +263,7 @@ mod tests {
             mu_s: 0.4,
             tan_theta_r: 0.0,
             normal_torque: false,
+            torsional_friction: false,
             clamp: true,
         };
         let t = law.tangential(&TangentialInput {
@@ -294,6 +304,7 @@ mod tests {
             mu_s: 0.4,
             tan_theta_r: 0.05,
             normal_torque: false,
+            torsional_friction: false,
             clamp: true,
         };
         let c = TangentialCompliance::new(1.0 / m, 1.0 / inertia, r, 0.0, 0.0, 0.0);

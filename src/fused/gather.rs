@@ -23,8 +23,7 @@
 //!   that what `compact` writes is still in the first-level cache when
 //!   `compute` reads it; over all of them, or, while it holds, only the
 //!   near list the last pass over all of them made (candidates whose gap
-//!   was below a margin: in the settled bed of N = 4893, 12327 of the
-//!   20116 candidates at the margin of 0.05 skins, for 11951 touching).
+//!   was below a margin: in a settled bed nearly every one of them touches).
 
 use std::arch::x86_64::*;
 
@@ -407,8 +406,7 @@ unsafe fn compute(
         return;
     }
     // The lanes are this call's own: the compiler may keep what the law
-    // reads and writes in registers instead of memory a caller could see
-    // (A/B 0.965 against lanes borrowed from the caller).
+    // reads and writes in registers instead of memory a caller could see.
     let mut lanes = Lanes::default();
     let b = &mut lanes;
     // Lanes past the last pair repeat the last batch's first (results

@@ -178,9 +178,9 @@ pub fn kicks_drift<const K: usize>(world: &mut World, forces: &mut Forces, taus:
 /// u += a (τ/m) for each body (u, a: three numbers a body; m: one), as
 /// nalgebra's `u += a * (τ / m)` evaluates it: the quotient once a body,
 /// then the product and the sum of each component; once for each τ of
-/// `taus`, in order. Eight bodies at a time with AVX-512 where the CPU has
-/// it (the same IEEE operations: the same bits, unit test below), one at a
-/// time elsewhere.
+/// `taus`, in order. Eight bodies at a time with AVX-512, four with AVX2,
+/// where the CPU has them (the same IEEE operations: the same bits, unit
+/// test below), one at a time elsewhere.
 fn kick_simd<const K: usize>(u: &mut [f64], a: &[f64], m: &[f64], taus: [f64; K]) {
     assert!(u.len() == 3 * m.len() && a.len() == u.len(), "three numbers a body");
     let mut done = 0;
