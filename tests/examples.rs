@@ -69,3 +69,29 @@ fn schema_is_json_and_documents_the_fields() {
         assert!(text.contains(needle), "schema lacks `{needle}`");
     }
 }
+
+#[test]
+fn every_experiment_file_parses_and_lists_its_points() {
+    let root = format!("{}/experiments", env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    for dir in [root.clone(), format!("{root}/numerics")] {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "json") {
+                let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+                if v.get("experiment").is_some() {
+                    files.push(p);
+                }
+            }
+        }
+    }
+    assert!(files.len() >= 4, "experiment files: {files:?}");
+    for p in &files {
+        let exp = granudem::calibrate::experiment::Experiment::load(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        let points = exp.points().unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        assert!(!points.is_empty(), "{}: no points", p.display());
+        // The base scene of every point builds as a scene.
+        let scene = exp.scene_for(&points[0]);
+        granudem::scene::Scene::from_json(&scene.to_string(), "base").unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    }
+}
