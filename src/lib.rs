@@ -29,6 +29,7 @@ pub(crate) mod simd;
 pub mod sources;
 pub mod step;
 pub mod timestep;
+pub mod track;
 pub mod validate;
 pub mod walls;
 pub mod world;

@@ -19,6 +19,16 @@ pub struct RunOutcome {
     pub stepper: Stepper,
     pub series: Vec<Observation>,
     pub summary: Summary,
+    /// The tracked particles at every output row (`output.track`).
+    pub track: Vec<crate::track::TrackRow>,
+    /// The closed-form draw shot of the first tracked particle that starts
+    /// on a plane, with its direction of motion and rolling axis.
+    pub draw_shot: Option<(
+        usize,
+        crate::closed_form::billiard::DrawShot,
+        crate::particles::Vec3,
+        crate::particles::Vec3,
+    )>,
 }
 
 /// `summary.json`.
@@ -53,6 +63,11 @@ pub fn run_scene(scene: &Scene, progress: bool) -> Result<RunOutcome> {
     let every = (steps / built.output.rows).max(1);
     let samples = built.output.interior_samples;
     let mut series = vec![observe(&world, &stepper, 0)];
+    let tracked = &built.output.track;
+    let mut track = crate::track::rows(&world, &stepper, tracked);
+    let draw_shot = tracked
+        .iter()
+        .find_map(|&id| crate::track::draw_shot(&world, id).map(|(s, a, b)| (id, s, a, b)));
     let bar = if progress && steps >= 20_000 {
         let b = indicatif::ProgressBar::new(steps);
         b.set_style(
@@ -80,6 +95,7 @@ pub fn run_scene(scene: &Scene, progress: bool) -> Result<RunOutcome> {
         let obs = observe(&world, &stepper, 0);
         let rest = built.stop_at_rest.is_some_and(|r| r.at_rest(&world, &obs));
         series.push(obs);
+        track.extend(crate::track::rows(&world, &stepper, tracked));
         if rest {
             stopped_at_rest = true;
             break;
@@ -120,6 +136,8 @@ pub fn run_scene(scene: &Scene, progress: bool) -> Result<RunOutcome> {
         stepper,
         series,
         summary,
+        track,
+        draw_shot,
     })
 }
 
@@ -254,6 +272,12 @@ pub fn command(scene_path: &Path, out: &Path, quiet: bool) -> Result<Summary> {
     let summary = outcome.summary.clone();
     write_atomic(&out.join("series.csv"), series_csv(&outcome.series).as_bytes())?;
     write_atomic(&out.join("particles.csv"), particles_csv(&outcome.world).as_bytes())?;
+    if !outcome.track.is_empty() {
+        write_atomic(&out.join("track.csv"), crate::track::csv(&outcome.track).as_bytes())?;
+    }
+    if let Some((id, shot, along, axis)) = &outcome.draw_shot {
+        crate::track::svg(&outcome.track, *id, shot, *along, *axis, &out.join("track.svg"))?;
+    }
     let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Failed(e.to_string()))?;
     write_atomic(&out.join("summary.json"), json.as_bytes())?;
     if !quiet {

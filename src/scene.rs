@@ -281,6 +281,13 @@ pub struct OutputSpec {
     /// depend on its orientation), and leaves the columns out (§P3).
     #[serde(default = "default_true")]
     pub orientation: bool,
+    /// Particles to follow (indices in insertion order, from 0): `run`
+    /// writes `track.csv` (time, id, position, velocity, spin, contacts by
+    /// state) at every output row, and `track.svg` (v and ω against time
+    /// beside the closed form of §E1) for a tracked particle that starts on
+    /// a plane under the paper's law. Default none.
+    #[serde(default)]
+    pub track: Vec<usize>,
 }
 
 fn default_rows() -> u64 {
@@ -297,6 +304,7 @@ impl Default for OutputSpec {
             interior_samples: default_samples(),
             ledger: true,
             orientation: true,
+            track: Vec::new(),
         }
     }
 }
@@ -745,6 +753,17 @@ impl Scene {
         let steps = (self.time.duration / dt).round() as u64;
         if self.output.rows == 0 {
             return Err(Error::input("output.rows", 0, "at least one row"));
+        }
+        if let Some(&k) = self.output.track.iter().find(|&&k| k >= world.particles.len()) {
+            return Err(Error::input(
+                "output.track",
+                k,
+                format!(
+                    "the scene has {} particles (indices 0 to {})",
+                    world.particles.len(),
+                    world.particles.len().saturating_sub(1)
+                ),
+            ));
         }
 
         // Settle pours (§G4) before the run proper.

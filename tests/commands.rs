@@ -135,6 +135,19 @@ fn run_writes_its_files_and_keeps_the_out_rules() {
 
     assert_foreign_folder_refused(&["run", &scene], &root);
 
+    // A tracked particle that does not exist: exit 2 naming output.track.
+    let mut bad: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&scene).unwrap()).unwrap();
+    bad["output"]["track"] = serde_json::json!([3]);
+    let bad_path = root.join("bad_track.json");
+    std::fs::write(&bad_path, bad.to_string()).unwrap();
+    let r = granudem(&["run", s(&bad_path), "--out", s(&root.join("bt"))]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("output.track") && r.stderr.contains('3'),
+        "{}",
+        r.stderr
+    );
+
     // A scene that does not exist: exit 2 naming it.
     let r = granudem(&["run", s(&root.join("missing.json")), "--out", s(&root.join("m"))]);
     assert_eq!(r.code, 2, "{}", r.stderr);

@@ -87,11 +87,13 @@ fn every_experiment_file_parses_and_lists_its_points() {
     }
     assert!(files.len() >= 4, "experiment files: {files:?}");
     for p in &files {
-        let exp = granudem::calibrate::experiment::Experiment::load(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        let exp =
+            granudem::calibrate::experiment::Experiment::load(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         let points = exp.points().unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         assert!(!points.is_empty(), "{}: no points", p.display());
         // The base scene of every point builds as a scene.
         let scene = exp.scene_for(&points[0]);
-        granudem::scene::Scene::from_json(&scene.to_string(), "base").unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        granudem::scene::Scene::from_json(&scene.to_string(), "base")
+            .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     }
 }
