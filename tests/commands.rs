@@ -174,3 +174,41 @@ fn bad_flags_exit_2() {
     let r = granudem(&["no-such-command"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
 }
+
+#[test]
+fn validate_quick_and_bench_quick_write_their_files() {
+    let root = scratch("validate-bench");
+    let out = root.join("validate");
+    let r = granudem(&["validate", "--quick", "--out", s(&out), "--quiet"]);
+    assert_eq!(r.code, 0, "validate --quick: {}", r.stderr);
+    let table = std::fs::read_to_string(out.join("validation.csv")).unwrap();
+    let mut lines = table.lines();
+    assert_eq!(
+        lines.next(),
+        Some("check,quantity,measured,expected,rel_error,tolerance,pass"),
+        "validation.csv header"
+    );
+    let rows: Vec<&str> = lines.collect();
+    assert!(rows.len() > 100, "validation.csv has {} rows", rows.len());
+    for row in &rows {
+        let verdict = row.rsplit(',').next().unwrap();
+        assert!(
+            verdict == "true" || verdict == "n/a",
+            "exit 0 but a row does not pass: {row}"
+        );
+    }
+
+    let out = root.join("bench");
+    let r = granudem(&["bench", "--quick", "--out", s(&out), "--quiet"]);
+    assert_eq!(r.code, 0, "bench --quick: {}", r.stderr);
+    for f in ["accuracy_cost.csv", "accuracy_cost.svg", "throughput.csv"] {
+        assert!(out.join(f).is_file(), "bench --quick did not write {f}");
+    }
+    let throughput = std::fs::read_to_string(out.join("throughput.csv")).unwrap();
+    assert!(
+        throughput.lines().count() >= 2 && throughput.starts_with("scene,"),
+        "throughput.csv: {throughput}"
+    );
+    assert_foreign_folder_refused(&["validate", "--quick"], &root);
+    std::fs::remove_dir_all(&root).ok();
+}
