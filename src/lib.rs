@@ -31,6 +31,7 @@ pub mod step;
 pub mod timestep;
 pub mod track;
 pub mod validate;
+pub mod vtk;
 pub mod walls;
 pub mod world;
 

@@ -52,8 +52,9 @@ pub struct Summary {
     pub final_state: Observation,
 }
 
-/// Runs a scene to its end (or to rest), observing `output.rows` times.
-pub fn run_scene(scene: &Scene, progress: bool) -> Result<RunOutcome> {
+/// Runs a scene to its end (or to rest), observing `output.rows` times;
+/// with `output.vtk`, writes ParaView frames into `vtk_out` as it goes.
+pub fn run_scene(scene: &Scene, progress: bool, vtk_out: Option<&Path>) -> Result<RunOutcome> {
     let built = scene.build()?;
     let mut world = built.world;
     let timing = built.timing;
@@ -68,6 +69,19 @@ pub fn run_scene(scene: &Scene, progress: bool) -> Result<RunOutcome> {
     let draw_shot = tracked
         .iter()
         .find_map(|&id| crate::track::draw_shot(&world, id).map(|(s, a, b)| (id, s, a, b)));
+    let vtk = built.output.vtk.zip(vtk_out);
+    let mut frames = crate::vtk::Frames::default();
+    let mut next_frame = world.time;
+    let mut frame = |world: &World, stepper: &Stepper, frames: &mut crate::vtk::Frames, last: bool| -> Result<()> {
+        if let Some((every, out)) = vtk {
+            if world.time >= next_frame || last {
+                frames.write(world, stepper, out)?;
+                next_frame = world.time + every;
+            }
+        }
+        Ok(())
+    };
+    frame(&world, &stepper, &mut frames, false)?;
     let bar = if progress && steps >= 20_000 {
         let b = indicatif::ProgressBar::new(steps);
         b.set_style(
@@ -96,6 +110,7 @@ pub fn run_scene(scene: &Scene, progress: bool) -> Result<RunOutcome> {
         let rest = built.stop_at_rest.is_some_and(|r| r.at_rest(&world, &obs));
         series.push(obs);
         track.extend(crate::track::rows(&world, &stepper, tracked));
+        frame(&world, &stepper, &mut frames, rest || done >= steps)?;
         if rest {
             stopped_at_rest = true;
             break;
@@ -104,6 +119,9 @@ pub fn run_scene(scene: &Scene, progress: bool) -> Result<RunOutcome> {
     let wall_seconds = started.elapsed().as_secs_f64();
     if let Some(b) = bar {
         b.finish_and_clear();
+    }
+    if let Some((_, out)) = vtk {
+        frames.collections(out)?;
     }
     let final_state = observe(&world, &stepper, samples);
     if let Some(last) = series.last_mut() {
@@ -267,8 +285,15 @@ pub fn particles_csv(world: &World) -> String {
 pub fn command(scene_path: &Path, out: &Path, quiet: bool) -> Result<Summary> {
     let scene = Scene::load(scene_path)?;
     check_output_dir(out)?;
-    let outcome = run_scene(&scene, !quiet)?;
-    prepare_output_dir(out, quiet)?;
+    // ParaView frames are written while the scene runs.
+    let vtk = scene.output.vtk.is_some();
+    if vtk {
+        prepare_output_dir(out, quiet)?;
+    }
+    let outcome = run_scene(&scene, !quiet, vtk.then_some(out))?;
+    if !vtk {
+        prepare_output_dir(out, quiet)?;
+    }
     let summary = outcome.summary.clone();
     write_atomic(&out.join("series.csv"), series_csv(&outcome.series).as_bytes())?;
     write_atomic(&out.join("particles.csv"), particles_csv(&outcome.world).as_bytes())?;

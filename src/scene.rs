@@ -288,6 +288,13 @@ pub struct OutputSpec {
     /// a plane under the paper's law. Default none.
     #[serde(default)]
     pub track: Vec<usize>,
+    /// Write ParaView files every this many seconds of simulated time (at
+    /// the first output row past each multiple; > 0): `vtk/particles_*.vtu`
+    /// (position, radius, velocity, spin, contacts by state),
+    /// `vtk/walls_*.vtp`, and the collections `particles.pvd`, `walls.pvd`.
+    /// Default none.
+    #[serde(default)]
+    pub vtk: Option<f64>,
 }
 
 fn default_rows() -> u64 {
@@ -305,6 +312,7 @@ impl Default for OutputSpec {
             ledger: true,
             orientation: true,
             track: Vec::new(),
+            vtk: None,
         }
     }
 }
@@ -753,6 +761,9 @@ impl Scene {
         let steps = (self.time.duration / dt).round() as u64;
         if self.output.rows == 0 {
             return Err(Error::input("output.rows", 0, "at least one row"));
+        }
+        if let Some(v) = self.output.vtk.filter(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(Error::input("output.vtk", v, "must be a positive interval in s"));
         }
         if let Some(&k) = self.output.track.iter().find(|&&k| k >= world.particles.len()) {
             return Err(Error::input(

@@ -212,3 +212,85 @@ fn validate_quick_and_bench_quick_write_their_files() {
     assert_foreign_folder_refused(&["validate", "--quick"], &root);
     std::fs::remove_dir_all(&root).ok();
 }
+
+/// The numbers of the `DataArray` named `name` in a VTK XML document.
+fn vtk_array(doc: &str, name: &str) -> Vec<f64> {
+    let tag = format!("Name=\"{name}\"");
+    let start = doc.find(&tag).unwrap_or_else(|| panic!("no DataArray {name}"));
+    let body = &doc[start..];
+    let body = &body[body.find('>').unwrap() + 1..body.find("</DataArray>").unwrap()];
+    body.split_whitespace().map(|x| x.parse().unwrap()).collect()
+}
+
+#[test]
+fn run_writes_paraview_files_that_read_back() {
+    let root = scratch("vtk");
+    let mut scene: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(format!("{}/experiments/first_scene.json", env!("CARGO_MANIFEST_DIR"))).unwrap(),
+    )
+    .unwrap();
+    scene["time"]["duration"] = serde_json::json!(0.1);
+    scene["output"]["vtk"] = serde_json::json!(0.025);
+    let path = root.join("scene.json");
+    std::fs::write(&path, scene.to_string()).unwrap();
+    let out = root.join("out");
+    let r = granudem(&["--threads", "1", "run", s(&path), "--out", s(&out), "--quiet"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    // The collection lists every frame, at t = 0 and every 25 ms to the end.
+    let pvd = std::fs::read_to_string(out.join("particles.pvd")).unwrap();
+    let files: Vec<&str> = pvd
+        .lines()
+        .filter_map(|l| l.split("file=\"").nth(1)?.split('"').next())
+        .collect();
+    assert_eq!(files.len(), 5, "frames in particles.pvd: {pvd}");
+    assert!(std::fs::read_to_string(out.join("walls.pvd"))
+        .unwrap()
+        .contains("vtk/walls_000004.vtp"));
+    // The last frame is the final state of particles.csv.
+    let last = std::fs::read_to_string(out.join(files[4])).unwrap();
+    assert!(
+        last.contains("NumberOfPoints=\"100\" NumberOfCells=\"100\""),
+        "{}",
+        &last[..300]
+    );
+    let position = vtk_array(&last, "position");
+    let radius = vtk_array(&last, "radius");
+    let velocity = vtk_array(&last, "velocity");
+    assert_eq!((position.len(), radius.len(), velocity.len()), (300, 100, 300));
+    let csv = std::fs::read_to_string(out.join("particles.csv")).unwrap();
+    for (i, line) in csv.lines().skip(1).enumerate() {
+        let f: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        for c in 0..3 {
+            assert!(
+                (position[3 * i + c] - f[1 + c]).abs() <= 1e-8 * f[1 + c].abs().max(1e-3),
+                "particle {i} x{c}"
+            );
+            assert!(
+                (velocity[3 * i + c] - f[4 + c]).abs() <= 1e-8 * f[4 + c].abs().max(1e-6),
+                "particle {i} v{c}"
+            );
+        }
+        assert_eq!(radius[i], 0.001, "particle {i} radius");
+    }
+    // Contact counts: the states add up to the contacts, and the beads touch.
+    let contacts = vtk_array(&last, "contacts");
+    let by_state: Vec<f64> = ["static_contacts", "rolling_contacts", "sliding_contacts"]
+        .iter()
+        .map(|n| vtk_array(&last, n).iter().sum())
+        .collect();
+    assert_eq!(contacts.iter().sum::<f64>(), by_state.iter().sum::<f64>());
+    assert!(
+        contacts.iter().sum::<f64>() > 100.0,
+        "the settled beads touch: {contacts:?}"
+    );
+    // The walls: the floor (one square) and the side wall (48 quads).
+    let walls = std::fs::read_to_string(out.join("vtk/walls_000004.vtp")).unwrap();
+    assert!(walls.contains("NumberOfPolys=\"49\""), "{}", &walls[..300]);
+    // A bad interval is refused naming the field.
+    scene["output"]["vtk"] = serde_json::json!(-1.0);
+    std::fs::write(&path, scene.to_string()).unwrap();
+    let r = granudem(&["run", s(&path), "--out", s(&root.join("bad"))]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("output.vtk"), "{}", r.stderr);
+    std::fs::remove_dir_all(&root).ok();
+}
