@@ -1,7 +1,8 @@
 //! §C/§S: the commands as a user calls them, through the built binary: exit
 //! codes, the files each writes, and the `--out` rules (a fresh folder
 //! works, granudem's own earlier folder is reused with a note, a foreign
-//! non-empty folder is refused and left untouched).
+//! non-empty folder is refused and left untouched); exit codes 0, 1 (an I/O
+//! failure), 2 (bad input) and 3 (instability: `tests/bad_input.rs`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -94,6 +95,13 @@ fn fit_works_on_a_fresh_folder_and_reuses_its_own() {
     assert!(r.stderr.contains("replacing earlier granudem output"), "{}", r.stderr);
 
     assert_foreign_folder_refused(&["fit", s(&curve)], &root);
+
+    // An --out that cannot be made (its parent is a file): an I/O failure, exit 1, naming the path.
+    let blocked = root.join("a_file");
+    std::fs::write(&blocked, "not a folder").unwrap();
+    let r = granudem(&["fit", s(&curve), "--out", s(&blocked.join("out"))]);
+    assert_eq!(r.code, 1, "an --out under a file: exit {}: {}", r.code, r.stderr);
+    assert!(r.stderr.contains("a_file"), "{}", r.stderr);
 
     // A bad curve: exit 2 naming the column, nothing written.
     std::fs::write(root.join("bad.csv"), "p_pa,void\n1e4,0.9\n").unwrap();
