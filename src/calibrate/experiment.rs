@@ -105,6 +105,16 @@ pub enum Preparation {
     RealGravity,
 }
 
+impl Preparation {
+    /// The name an experiment file gives it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preparation::ScaledGravity => "scaled_gravity",
+            Preparation::RealGravity => "real_gravity",
+        }
+    }
+}
+
 fn default_window() -> f64 {
     2.0
 }

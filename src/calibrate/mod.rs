@@ -167,8 +167,8 @@ fn records_section(results: &[sweep::PointResult], window: Option<(f64, f64)>, e
     });
     let prep = results.iter().map(|r| r.preparation_stress_pa).fold(0.0, f64::max);
     s.push_str(&format!(
-        "Preparation ({:?}): the largest own-weight stress of a sample before loading is {prep:.3e} Pa, {:.3} of the first level.\n\n",
-        exp.compression.preparation,
+        "Preparation (`{}`): the largest own-weight stress of a sample before loading is {prep:.3e} Pa, {:.3} of the first level.\n\n",
+        exp.compression.preparation.name(),
         prep / exp.compression.p_min_pa
     ));
     match window {
