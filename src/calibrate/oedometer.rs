@@ -610,26 +610,22 @@ impl AtRest {
     /// `inertial_number` (window's I ≥ [`QUASI_STATIC_INERTIAL_NUMBER`]),
     /// `drag` (the background drag carries ≥ [`DRAG_FRACTION`] of p).
     pub fn failures(&self, c: &CurvePoint) -> Vec<&'static str> {
-        // Written as !(ok) so that a NaN measurement fails.
-        let mut failed = Vec::new();
-        if !(c.pressure_deviation <= self.pressure_tolerance) {
-            failed.push("pressure");
-        }
-        if !(c.unbalanced_force <= self.unbalanced_force && c.unbalanced_force_window <= self.unbalanced_force) {
-            failed.push("unbalanced_force");
-        }
-        if !(c.p_pa > 0.0 && ((c.p_love_weber_pa - c.p_pa) / c.p_pa).abs() <= PRESSURES_AGREE) {
-            failed.push("pressures_disagree");
-        }
-        if !(c.e_drift.abs() <= self.drift_fraction * c.e_step) {
-            failed.push("drift");
-        }
-        if !(c.inertial_number < QUASI_STATIC_INERTIAL_NUMBER) {
-            failed.push("inertial_number");
-        }
-        if !(c.drag_stress_pa < DRAG_FRACTION * c.p_pa) {
-            failed.push("drag");
-        }
+        // Each test is what holds at rest, so that a NaN measurement fails it.
+        let tests = [
+            ("pressure", c.pressure_deviation <= self.pressure_tolerance),
+            (
+                "unbalanced_force",
+                c.unbalanced_force <= self.unbalanced_force && c.unbalanced_force_window <= self.unbalanced_force,
+            ),
+            (
+                "pressures_disagree",
+                c.p_pa > 0.0 && ((c.p_love_weber_pa - c.p_pa) / c.p_pa).abs() <= PRESSURES_AGREE,
+            ),
+            ("drift", c.e_drift.abs() <= self.drift_fraction * c.e_step),
+            ("inertial_number", c.inertial_number < QUASI_STATIC_INERTIAL_NUMBER),
+            ("drag", c.drag_stress_pa < DRAG_FRACTION * c.p_pa),
+        ];
+        let failed: Vec<&'static str> = tests.iter().filter(|(_, ok)| !ok).map(|(name, _)| *name).collect();
         failed
     }
 }
