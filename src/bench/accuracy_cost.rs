@@ -417,6 +417,8 @@ pub fn figure(records: &[Record]) -> crate::Result<String> {
             .configure_mesh()
             .x_desc("wall time (s)")
             .y_desc("error")
+            .x_label_formatter(&|t| format!("{t:.0e}"))
+            .y_label_formatter(&|e| format!("{e:.0e}"))
             .draw()
             .map_err(|e| err(e.to_string()))?;
         let colours = [BLUE, RED, MAGENTA, GREEN];
