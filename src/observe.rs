@@ -139,6 +139,29 @@ pub struct Observation {
     pub twist_capped: usize,
 }
 
+/// Each particle's touching contacts (pairs and walls) by state: static,
+/// rolling, sliding. Read by `track.csv` and the ParaView files.
+pub fn contact_states(world: &World, f: &crate::forces::Forces) -> Vec<[usize; 3]> {
+    use crate::contact::ContactState;
+    let mut states = vec![[0usize; 3]; world.particles.len()];
+    let mut count = |i: usize, state: ContactState| match state {
+        ContactState::Static => states[i][0] += 1,
+        ContactState::Rolling => states[i][1] += 1,
+        ContactState::Sliding => states[i][2] += 1,
+        ContactState::Open => {}
+    };
+    for (k, r) in f.pair.iter().enumerate().filter(|(_, r)| r.touching()) {
+        let [i, j] = world.neighbours.pairs[k];
+        count(i as usize, r.state);
+        count(j as usize, r.state);
+    }
+    let walls = world.walls.len().max(1);
+    for (k, r) in f.wall.iter().enumerate().filter(|(_, r)| r.touching()) {
+        count(k / walls, r.state);
+    }
+    states
+}
+
 /// The stick solve's residual and the twist caps (see [`Observation`]):
 /// (RMS slip speed, RMS roll speed, twist-capped count).
 fn contact_residuals(world: &World, f: &crate::forces::Forces) -> (f64, f64, usize) {

@@ -8,7 +8,7 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use crate::closed_form::billiard::DrawShot;
-use crate::contact::{ContactLaw, ContactState};
+use crate::contact::ContactLaw;
 use crate::error::{Error, Result};
 use crate::particles::Vec3;
 use crate::step::Stepper;
@@ -28,37 +28,19 @@ pub struct TrackRow {
 
 /// The rows of the tracked particles `ids` now.
 pub fn rows(world: &World, stepper: &Stepper, ids: &[usize]) -> Vec<TrackRow> {
-    let f = &stepper.forces;
+    if ids.is_empty() {
+        return Vec::new();
+    }
+    let states = crate::observe::contact_states(world, &stepper.forces);
     let p = &world.particles;
-    let walls = world.walls.len().max(1);
     ids.iter()
-        .map(|&id| {
-            let mut contacts = [0usize; 3];
-            let mut count = |state: ContactState| match state {
-                ContactState::Static => contacts[0] += 1,
-                ContactState::Rolling => contacts[1] += 1,
-                ContactState::Sliding => contacts[2] += 1,
-                ContactState::Open => {}
-            };
-            for (k, r) in f.pair.iter().enumerate().filter(|(_, r)| r.touching()) {
-                let [i, j] = world.neighbours.pairs[k];
-                if i as usize == id || j as usize == id {
-                    count(r.state);
-                }
-            }
-            for (k, r) in f.wall.iter().enumerate().filter(|(_, r)| r.touching()) {
-                if k / walls == id {
-                    count(r.state);
-                }
-            }
-            TrackRow {
-                time: world.time,
-                id,
-                position: p.position[id],
-                velocity: p.velocity[id],
-                spin: p.angular_velocity[id],
-                contacts,
-            }
+        .map(|&id| TrackRow {
+            time: world.time,
+            id,
+            position: p.position[id],
+            velocity: p.velocity[id],
+            spin: p.angular_velocity[id],
+            contacts: states[id],
         })
         .collect()
 }

@@ -40,27 +40,7 @@ fn vec_values(v: &[Vec3]) -> impl Iterator<Item = f64> + '_ {
 pub fn particles_vtu(world: &World, stepper: &Stepper) -> String {
     let p = &world.particles;
     let n = p.len();
-    // Contacts of each particle by state (static, rolling, sliding).
-    let mut states = vec![[0u32; 3]; n];
-    let mut count = |i: usize, state: crate::contact::ContactState| {
-        use crate::contact::ContactState::*;
-        match state {
-            Static => states[i][0] += 1,
-            Rolling => states[i][1] += 1,
-            Sliding => states[i][2] += 1,
-            Open => {}
-        }
-    };
-    let f = &stepper.forces;
-    for (k, r) in f.pair.iter().enumerate().filter(|(_, r)| r.touching()) {
-        let [i, j] = world.neighbours.pairs[k];
-        count(i as usize, r.state);
-        count(j as usize, r.state);
-    }
-    let walls = world.walls.len().max(1);
-    for (k, r) in f.wall.iter().enumerate().filter(|(_, r)| r.touching()) {
-        count(k / walls, r.state);
-    }
+    let states = crate::observe::contact_states(world, &stepper.forces);
     let mut s = String::from(
         "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\">\n  <UnstructuredGrid>\n",
     );

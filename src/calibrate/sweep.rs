@@ -126,7 +126,7 @@ pub fn run_point(exp: &Experiment, point: &Point) -> Result<PointResult> {
     let fitted = fit_records(&compression.curve, None);
     let [_, mu_k, mu_s, tan_theta_r] = point.values;
     let billiard = billiard_check::check(mu_k, mu_s, tan_theta_r).ok();
-    Ok(PointResult {
+    let mut result = PointResult {
         id: point.id.clone(),
         values: point.values,
         seed: point.seed,
@@ -137,16 +137,31 @@ pub fn run_point(exp: &Experiment, point: &Point) -> Result<PointResult> {
         e_poured,
         preparation_stress_pa: compression.preparation_stress_pa,
         curve: compression.curve,
-        fit: fitted.fit,
-        fit_message: fitted.message,
-        fit_window_pa: fitted.window_pa,
-        two_point_n: fitted.two_point_n,
-        two_point_h_s_pa: fitted.two_point_h_s_pa,
-        two_point_disagrees: fitted.two_point_disagrees,
-        e0_below_data: fitted.e0_below_data,
+        fit: None,
+        fit_message: String::new(),
+        fit_window_pa: None,
+        two_point_n: None,
+        two_point_h_s_pa: None,
+        two_point_disagrees: None,
+        e0_below_data: None,
         billiard,
         wall_seconds: started.elapsed().as_secs_f64(),
-    })
+    };
+    result.set_fit(fitted);
+    Ok(result)
+}
+
+impl PointResult {
+    /// Stores a fit of the point's records and its cross-checks.
+    pub fn set_fit(&mut self, f: Fitted) {
+        self.fit = f.fit;
+        self.fit_message = f.message;
+        self.fit_window_pa = f.window_pa;
+        self.two_point_n = f.two_point_n;
+        self.two_point_h_s_pa = f.two_point_h_s_pa;
+        self.two_point_disagrees = f.two_point_disagrees;
+        self.e0_below_data = f.e0_below_data;
+    }
 }
 
 /// A Bauer fit of a point's records and its cross-checks.
@@ -222,13 +237,7 @@ pub fn refit_on_common_window(results: &mut [PointResult]) -> Option<(f64, f64)>
     let window = common_window(results)?;
     for r in results.iter_mut() {
         let f = fit_records(&r.curve, Some(window));
-        r.fit = f.fit;
-        r.fit_message = f.message;
-        r.fit_window_pa = f.window_pa;
-        r.two_point_n = f.two_point_n;
-        r.two_point_h_s_pa = f.two_point_h_s_pa;
-        r.two_point_disagrees = f.two_point_disagrees;
-        r.e0_below_data = f.e0_below_data;
+        r.set_fit(f);
     }
     Some(window)
 }
