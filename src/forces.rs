@@ -41,7 +41,8 @@
 use rayon::prelude::*;
 
 use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory, HistoryInput};
-use crate::contact::oquendo_munoz_2008::{OquendoMunoz2008, TangentialInput};
+use crate::contact::normal_torque::Twist;
+use crate::contact::oquendo_munoz_2008::{OquendoMunoz2008, TangentialInput, TangentialPart};
 use crate::contact::static_friction::TangentialCompliance;
 use crate::contact::{ContactLaw, ContactState};
 use crate::error::{Error, Result};
@@ -968,9 +969,169 @@ fn tangent(v: Vec3, n: &Vec3) -> Vec3 {
     v - v.dot(n) * n
 }
 
-/// Eqs. 2–7 for pair (i, j): `body` holds each particle's loads including
-/// the warm-started tangential forces of all its contacts (this one's too),
-/// so the stick solution is an increment on this contact's warm start.
+/// What eqs. 2–7 need of one touching contact (pair or wall), gathered
+/// from its bodies: the twist's terms, and the tangential kinematics before
+/// the kick (the rates still to remove are formed in [`solve`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ContactInputs {
+    /// m_ij (m_i for a wall), kg, as m_i m_j and m_i + m_j (m_i and 1):
+    /// [`solve`] divides, so that the division is one of its SIMD lanes.
+    pub reduced_mass: [f64; 2],
+    /// h, m.
+    pub overlap: f64,
+    /// R* (R_i for a wall), m, as R_i R_j and R_i + R_j (R_i and 1).
+    pub reduced_radius: [f64; 2],
+    /// ω_i − ω_j (ω_i for a wall), rad/s.
+    pub spin: Vec3,
+    /// k_tw = n_i/I_i + n_j/I_j, 1/(kg m²).
+    pub split_inverse_inertia: f64,
+    /// Rate of the contact-point slip (`t.slip`) under the warm-started loads, m/s².
+    pub slip_rate: Vec3,
+    /// Relative roll in the tangent plane, rad/s.
+    pub roll: Vec3,
+    /// Its rate under the warm-started loads, rad/s².
+    pub roll_rate: Vec3,
+    /// R'* (R'_i for a wall), m, as R'_i R'_j and R'_i + R'_j (R'_i and 1).
+    pub roll_lever: [f64; 2],
+    /// The tangential input, `b_slip`, `b_roll` and `roll_lever` still zero.
+    pub t: TangentialInput,
+}
+
+/// Eqs. 2–7 of one contact: the twisting torque and the tangential part,
+/// `kick` the duration of the coming kick. Branch-free (its terms are
+/// selects), so that a loop of contacts compiles to SIMD code.
+#[inline(always)]
+pub(crate) fn solve(law: &OquendoMunoz2008, c: &ContactInputs, kick: f64) -> (Twist, TangentialPart) {
+    let twist = law.twist(
+        c.reduced_mass[0] / c.reduced_mass[1],
+        c.overlap,
+        c.reduced_radius[0] / c.reduced_radius[1],
+        &c.spin,
+        &c.t.normal,
+        c.split_inverse_inertia,
+        kick,
+        c.t.normal_force,
+    );
+    let t = law.tangential(&TangentialInput {
+        b_slip: -c.slip_rate - c.t.slip / kick,
+        b_roll: -c.roll_rate - c.roll / kick,
+        roll_lever: c.roll_lever[0] / c.roll_lever[1],
+        ..c.t
+    });
+    (twist, t)
+}
+
+/// Writes [`solve`]'s result into a contact's record: the tangential part
+/// only where the law has friction (else the record keeps its zeros).
+#[inline(always)]
+pub(crate) fn write(law: &OquendoMunoz2008, out: &mut ContactResult, twist: &Twist, t: &TangentialPart) {
+    (out.twist, out.twist_capped) = (twist.torque, twist.capped);
+    if law.has_friction() {
+        out.tangential = t.force;
+        out.moment = t.moment;
+        out.state = t.state;
+    }
+}
+
+/// The inputs of eqs. 2–7 for pair (i, j): `body` holds each particle's
+/// loads including the warm-started tangential forces of all its contacts
+/// (this one's too), so the stick solution is an increment on this
+/// contact's warm start.
+#[inline(always)]
+pub(crate) fn pair_inputs(
+    w: &World,
+    i: usize,
+    j: usize,
+    out: &ContactResult,
+    previous: ContactState,
+    body: &[BodyScratch],
+) -> ContactInputs {
+    let p = &w.particles;
+    let n = out.normal;
+    let (li, lj) = (out.lever_i, out.lever_j);
+    let (bi, bj) = (&body[i].derived, &body[j].derived);
+    let spin = p.angular_velocity[i] - p.angular_velocity[j];
+    let vrel = p.velocity[i] - p.velocity[j];
+    let (ai, aj) = (bi.accel, bj.accel);
+    let (alpha_i, alpha_j) = (bi.alpha, bj.alpha);
+    ContactInputs {
+        reduced_mass: [p.mass[i] * p.mass[j], p.mass[i] + p.mass[j]],
+        overlap: out.overlap,
+        reduced_radius: [p.radius[i] * p.radius[j], p.radius[i] + p.radius[j]],
+        roll_lever: [li * lj, li + lj],
+        spin,
+        split_inverse_inertia: bi.split_inv_inertia + bj.split_inv_inertia,
+        slip_rate: tangent(ai - aj - (li * alpha_i + lj * alpha_j).cross(&n), &n),
+        roll: tangent(spin, &n),
+        roll_rate: tangent(alpha_i - alpha_j, &n),
+        t: TangentialInput {
+            normal: n,
+            normal_force: out.elastic + out.damping,
+            slip: tangent(
+                vrel - (li * p.angular_velocity[i] + lj * p.angular_velocity[j]).cross(&n),
+                &n,
+            ),
+            b_slip: Vec3::zeros(),
+            b_roll: Vec3::zeros(),
+            warm_force: out.tangential,
+            warm_moment: out.moment,
+            roll_lever: 0.0,
+            compliance: TangentialCompliance::new(
+                bi.split_inv_mass,
+                bi.split_inv_inertia,
+                li,
+                bj.split_inv_mass,
+                bj.split_inv_inertia,
+                lj,
+            ),
+            previous,
+        },
+    }
+}
+
+/// The inputs of eqs. 2–7 for particle i against wall `wi` (a body of
+/// infinite mass); `body` as in [`pair_inputs`].
+#[inline(always)]
+pub(crate) fn wall_inputs(
+    w: &World,
+    i: usize,
+    wi: usize,
+    out: &ContactResult,
+    previous: ContactState,
+    body: &[BodyScratch],
+) -> ContactInputs {
+    let p = &w.particles;
+    let n = out.normal;
+    let li = out.lever_i;
+    let bi = &body[i].derived;
+    let vrel = p.velocity[i] - w.walls[wi].velocity;
+    let (ai, alpha_i) = (bi.accel, bi.alpha);
+    ContactInputs {
+        reduced_mass: [p.mass[i], 1.0],
+        overlap: out.overlap,
+        reduced_radius: [p.radius[i], 1.0],
+        roll_lever: [li, 1.0],
+        spin: p.angular_velocity[i],
+        split_inverse_inertia: bi.split_inv_inertia,
+        slip_rate: tangent(ai - li * alpha_i.cross(&n), &n),
+        roll: tangent(p.angular_velocity[i], &n),
+        roll_rate: tangent(alpha_i, &n),
+        t: TangentialInput {
+            normal: n,
+            normal_force: out.elastic + out.damping,
+            slip: tangent(vrel - li * p.angular_velocity[i].cross(&n), &n),
+            b_slip: Vec3::zeros(),
+            b_roll: Vec3::zeros(),
+            warm_force: out.tangential,
+            warm_moment: out.moment,
+            roll_lever: 0.0,
+            compliance: TangentialCompliance::new(bi.split_inv_mass, bi.split_inv_inertia, li, 0.0, 0.0, 0.0),
+            previous,
+        },
+    }
+}
+
+/// Eqs. 2–7 for pair (i, j) ([`pair_inputs`], [`solve`], [`write`]).
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub(crate) fn pair_tangential(
@@ -983,63 +1144,13 @@ pub(crate) fn pair_tangential(
     body: &[BodyScratch],
     kick: f64,
 ) {
-    let p = &w.particles;
-    let n = out.normal;
-    let (li, lj) = (out.lever_i, out.lever_j);
-    let (bi, bj) = (&body[i].derived, &body[j].derived);
-    let m_ij = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
-    let spin = p.angular_velocity[i] - p.angular_velocity[j];
-    let r_star = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
-    let twist = law.twist(
-        m_ij,
-        out.overlap,
-        r_star,
-        &spin,
-        &n,
-        bi.split_inv_inertia + bj.split_inv_inertia,
-        kick,
-        out.elastic + out.damping,
-    );
-    (out.twist, out.twist_capped) = (twist.torque, twist.capped);
-    if !law.has_friction() {
-        return;
-    }
-    let vrel = p.velocity[i] - p.velocity[j];
-    let slip = tangent(
-        vrel - (li * p.angular_velocity[i] + lj * p.angular_velocity[j]).cross(&n),
-        &n,
-    );
-    let roll = tangent(spin, &n);
-    let (ai, aj) = (bi.accel, bj.accel);
-    let (alpha_i, alpha_j) = (bi.alpha, bj.alpha);
-    let slip_rate = tangent(ai - aj - (li * alpha_i + lj * alpha_j).cross(&n), &n);
-    let roll_rate = tangent(alpha_i - alpha_j, &n);
-    let compliance = TangentialCompliance::new(
-        bi.split_inv_mass,
-        bi.split_inv_inertia,
-        li,
-        bj.split_inv_mass,
-        bj.split_inv_inertia,
-        lj,
-    );
-    let t = law.tangential(&TangentialInput {
-        normal: n,
-        normal_force: out.elastic + out.damping,
-        slip,
-        b_slip: -slip_rate - slip / kick,
-        b_roll: -roll_rate - roll / kick,
-        warm_force: out.tangential,
-        warm_moment: out.moment,
-        roll_lever: li * lj / (li + lj),
-        compliance,
-        previous,
-    });
-    out.tangential = t.force;
-    out.moment = t.moment;
-    out.state = t.state;
+    let c = pair_inputs(w, i, j, out, previous, body);
+    let (twist, t) = solve(law, &c, kick);
+    write(law, out, &twist, &t);
 }
 
-/// Eqs. 2–7 for particle i against wall `wi` (a body of infinite mass).
+/// Eqs. 2–7 for particle i against wall `wi` ([`wall_inputs`], [`solve`],
+/// [`write`]).
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub(crate) fn wall_tangential(
@@ -1052,44 +1163,7 @@ pub(crate) fn wall_tangential(
     body: &[BodyScratch],
     kick: f64,
 ) {
-    let p = &w.particles;
-    let n = out.normal;
-    let li = out.lever_i;
-    let bi = &body[i].derived;
-    let twist = law.twist(
-        p.mass[i],
-        out.overlap,
-        p.radius[i],
-        &p.angular_velocity[i],
-        &n,
-        bi.split_inv_inertia,
-        kick,
-        out.elastic + out.damping,
-    );
-    (out.twist, out.twist_capped) = (twist.torque, twist.capped);
-    if !law.has_friction() {
-        return;
-    }
-    let vrel = p.velocity[i] - w.walls[wi].velocity;
-    let slip = tangent(vrel - li * p.angular_velocity[i].cross(&n), &n);
-    let roll = tangent(p.angular_velocity[i], &n);
-    let (ai, alpha_i) = (bi.accel, bi.alpha);
-    let slip_rate = tangent(ai - li * alpha_i.cross(&n), &n);
-    let roll_rate = tangent(alpha_i, &n);
-    let compliance = TangentialCompliance::new(bi.split_inv_mass, bi.split_inv_inertia, li, 0.0, 0.0, 0.0);
-    let t = law.tangential(&TangentialInput {
-        normal: n,
-        normal_force: out.elastic + out.damping,
-        slip,
-        b_slip: -slip_rate - slip / kick,
-        b_roll: -roll_rate - roll / kick,
-        warm_force: out.tangential,
-        warm_moment: out.moment,
-        roll_lever: li,
-        compliance,
-        previous,
-    });
-    out.tangential = t.force;
-    out.moment = t.moment;
-    out.state = t.state;
+    let c = wall_inputs(w, i, wi, out, previous, body);
+    let (twist, t) = solve(law, &c, kick);
+    write(law, out, &twist, &t);
 }

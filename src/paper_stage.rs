@@ -14,7 +14,11 @@
 //! state and history, the final sums and the reductions. The tangential
 //! terms of any contact need every body's warm-started loads (eq. 7), so
 //! those two cannot be one; each body's final sums need only its own
-//! contacts' results, so they are added as each contact is solved.
+//! contacts' results, so they are added as each contact is solved. The
+//! tangential terms of [`LANES`] contacts at a time are one [`Batch`]: their
+//! inputs gathered from the bodies ([`crate::forces::pair_inputs`]), then
+//! eqs. 2–7 ([`crate::forces::solve`], branch-free) on all lanes at once in
+//! SIMD code, then each contact's results and sums in order.
 //!
 //! Same numbers, not just the same physics: the contact terms are the same
 //! functions ([`crate::forces::pair_normal`], [`crate::forces::pair_tangential`]
@@ -40,14 +44,19 @@
 //! reference stage) and the reference stage would run serially (fewer than
 //! [`crate::forces::PARALLEL_MIN`] particles, or one thread).
 
+use crate::contact::normal_torque::Twist;
 use crate::contact::oquendo_munoz_2008::OquendoMunoz2008;
+use crate::contact::oquendo_munoz_2008::{TangentialInput, TangentialPart};
+use crate::contact::static_friction::TangentialCompliance;
 use crate::contact::ContactState;
 use crate::error::Result;
 use crate::forces::{
-    bucket, normal_load, onto_plane, pair_normal, pair_tangential, tangential_contribution, wall_normal,
-    wall_tangential, BodyScratch, BodyTerms, ContactResult, Forces, StateCounts, DAMPING, MECHANISMS, PARALLEL_MIN,
+    bucket, normal_load, onto_plane, pair_inputs, pair_normal, solve, tangential_contribution, wall_inputs,
+    wall_normal, write, BodyScratch, BodyTerms, ContactInputs, ContactResult, Forces, StateCounts, DAMPING, MECHANISMS,
+    PARALLEL_MIN,
 };
 use crate::particles::Vec3;
+use crate::simd::simd_versions;
 use crate::world::World;
 
 /// Scratch of the compact stage (reused every evaluation).
@@ -65,6 +74,8 @@ pub struct Scratch {
     /// each open record is still the one it wrote, unless the pairs were
     /// rebuilt since).
     records_at: Option<u64>,
+    /// The tangential pass's batch of contacts.
+    batch: Box<Batch>,
 }
 
 /// Whether the compact stage computes this world's forces.
@@ -219,48 +230,70 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     let mut counts = StateCounts::default();
     let mut energy = 0.0;
     let mut worst = (0.0f64, usize::MAX);
-    for &k in &s.pairs {
-        let k = k as usize;
-        let r = &mut pair[k];
-        let [i, j] = pairs[k];
-        let (i, j) = (i as usize, j as usize);
+    let batch = &mut s.batch;
+    for chunk in s.pairs.chunks(LANES) {
         if tangential_pass {
-            pair_tangential(w, law, i, j, r, ps[k], body, kick);
+            for (l, &k) in chunk.iter().enumerate() {
+                let [i, j] = pairs[k as usize];
+                let k = k as usize;
+                batch.set(l, &pair_inputs(w, i as usize, j as usize, &pair[k], ps[k], body));
+            }
+            run(batch, law, kick);
         }
-        ps[k] = r.state;
-        (ph[k], pm[k]) = (r.tangential, r.moment);
-        add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
-        add(sum_f, sum_t, j, r, -1.0, r.lever_j, true);
-        energy += r.energy;
-        counts.add(r.state);
-        let rmin = p.radius[i].min(p.radius[j]);
-        if r.overlap / rmin > worst.0 {
-            worst = (r.overlap / rmin, i);
+        for (l, &k) in chunk.iter().enumerate() {
+            let k = k as usize;
+            let r = &mut pair[k];
+            let [i, j] = pairs[k];
+            let (i, j) = (i as usize, j as usize);
+            if tangential_pass {
+                let (twist, t) = batch.result(l);
+                write(law, r, &twist, &t);
+            }
+            ps[k] = r.state;
+            (ph[k], pm[k]) = (r.tangential, r.moment);
+            add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
+            add(sum_f, sum_t, j, r, -1.0, r.lever_j, true);
+            energy += r.energy;
+            counts.add(r.state);
+            let rmin = p.radius[i].min(p.radius[j]);
+            if r.overlap / rmin > worst.0 {
+                worst = (r.overlap / rmin, i);
+            }
         }
     }
-    for &c in &s.walls {
-        let c = c as usize;
-        let r = &mut wall[c];
-        let (i, wi) = (c / nw, c % nw);
+    for chunk in s.walls.chunks(LANES) {
         if tangential_pass {
-            wall_tangential(w, law, i, wi, r, ws[c], body, kick);
+            for (l, &c) in chunk.iter().enumerate() {
+                let c = c as usize;
+                batch.set(l, &wall_inputs(w, c / nw, c % nw, &wall[c], ws[c], body));
+            }
+            run(batch, law, kick);
         }
-        ws[c] = r.state;
-        wh[c] = [r.tangential, r.moment];
-        add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
-        energy += r.energy;
-        counts.add(r.state);
-        counts.wall += 1;
-        let f = r.force();
-        on_walls[wi].0 -= f;
-        on_walls[wi].1 += r.elastic + r.damping;
-        forces.wall_total[wi] += f;
-        let m = &mut forces.wall_mech[wi];
-        m[DAMPING] += r.damping * r.normal;
-        m[bucket(r.state)] += r.tangential;
-        let ov = r.overlap / p.radius[i];
-        if ov > worst.0 {
-            worst = (ov, i);
+        for (l, &c) in chunk.iter().enumerate() {
+            let c = c as usize;
+            let r = &mut wall[c];
+            let (i, wi) = (c / nw, c % nw);
+            if tangential_pass {
+                let (twist, t) = batch.result(l);
+                write(law, r, &twist, &t);
+            }
+            ws[c] = r.state;
+            wh[c] = [r.tangential, r.moment];
+            add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
+            energy += r.energy;
+            counts.add(r.state);
+            counts.wall += 1;
+            let f = r.force();
+            on_walls[wi].0 -= f;
+            on_walls[wi].1 += r.elastic + r.damping;
+            forces.wall_total[wi] += f;
+            let m = &mut forces.wall_mech[wi];
+            m[DAMPING] += r.damping * r.normal;
+            m[bucket(r.state)] += r.tangential;
+            let ov = r.overlap / p.radius[i];
+            if ov > worst.0 {
+                worst = (ov, i);
+            }
         }
     }
     let mut force = std::mem::take(&mut world.particles.force);
@@ -299,4 +332,240 @@ fn add(force: &mut [Vec3], torque: &mut [Vec3], a: usize, r: &ContactResult, sig
     let (f, t, tw) = tangential_contribution(r, sign, lever, twist);
     force[a] += f;
     torque[a] += t + tw;
+}
+
+/// Contacts per batch of the tangential pass: two to eight registers a row
+/// at the CPU's width, so that the chains of square roots and divisions of
+/// eqs. 2–7 of several contacts overlap.
+const LANES: usize = 16;
+
+/// Eqs. 2–7 of up to [`LANES`] contacts, one row per quantity
+/// ([`ContactInputs`] in, [`solve`]'s result out), so that [`run`]'s loop
+/// over them compiles to SIMD code: each lane performs the same IEEE
+/// operations in the same order as [`solve`] on one contact (no fused
+/// multiply–add), hence the same bits at every width.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Batch {
+    reduced_mass: [[f64; LANES]; 2],
+    overlap: [f64; LANES],
+    reduced_radius: [[f64; LANES]; 2],
+    spin: [[f64; LANES]; 3],
+    split_inverse_inertia: [f64; LANES],
+    slip_rate: [[f64; LANES]; 3],
+    roll: [[f64; LANES]; 3],
+    roll_rate: [[f64; LANES]; 3],
+    normal: [[f64; LANES]; 3],
+    normal_force: [f64; LANES],
+    slip: [[f64; LANES]; 3],
+    warm_force: [[f64; LANES]; 3],
+    warm_moment: [[f64; LANES]; 3],
+    roll_lever: [[f64; LANES]; 2],
+    k_force: [f64; LANES],
+    k_moment: [f64; LANES],
+    coupling: [f64; LANES],
+    previous: [ContactState; LANES],
+    // Results.
+    twist: [[f64; LANES]; 3],
+    twist_capped: [bool; LANES],
+    force: [[f64; LANES]; 3],
+    moment: [[f64; LANES]; 3],
+    state: [ContactState; LANES],
+}
+
+#[inline(always)]
+fn put(row: &mut [[f64; LANES]; 3], l: usize, v: &Vec3) {
+    (row[0][l], row[1][l], row[2][l]) = (v.x, v.y, v.z);
+}
+
+#[inline(always)]
+fn get(row: &[[f64; LANES]; 3], l: usize) -> Vec3 {
+    Vec3::new(row[0][l], row[1][l], row[2][l])
+}
+
+impl Batch {
+    /// Puts one contact's inputs in lane `l`.
+    #[inline(always)]
+    fn set(&mut self, l: usize, c: &ContactInputs) {
+        (self.reduced_mass[0][l], self.reduced_mass[1][l]) = (c.reduced_mass[0], c.reduced_mass[1]);
+        self.overlap[l] = c.overlap;
+        (self.reduced_radius[0][l], self.reduced_radius[1][l]) = (c.reduced_radius[0], c.reduced_radius[1]);
+        (self.roll_lever[0][l], self.roll_lever[1][l]) = (c.roll_lever[0], c.roll_lever[1]);
+        put(&mut self.spin, l, &c.spin);
+        self.split_inverse_inertia[l] = c.split_inverse_inertia;
+        put(&mut self.slip_rate, l, &c.slip_rate);
+        put(&mut self.roll, l, &c.roll);
+        put(&mut self.roll_rate, l, &c.roll_rate);
+        let t = &c.t;
+        put(&mut self.normal, l, &t.normal);
+        self.normal_force[l] = t.normal_force;
+        put(&mut self.slip, l, &t.slip);
+        put(&mut self.warm_force, l, &t.warm_force);
+        put(&mut self.warm_moment, l, &t.warm_moment);
+        self.k_force[l] = t.compliance.k_force;
+        self.k_moment[l] = t.compliance.k_moment;
+        self.coupling[l] = t.compliance.coupling;
+        self.previous[l] = t.previous;
+    }
+
+    /// The inputs in lane `l`.
+    #[inline(always)]
+    fn inputs(&self, l: usize) -> ContactInputs {
+        ContactInputs {
+            reduced_mass: [self.reduced_mass[0][l], self.reduced_mass[1][l]],
+            overlap: self.overlap[l],
+            reduced_radius: [self.reduced_radius[0][l], self.reduced_radius[1][l]],
+            roll_lever: [self.roll_lever[0][l], self.roll_lever[1][l]],
+            spin: get(&self.spin, l),
+            split_inverse_inertia: self.split_inverse_inertia[l],
+            slip_rate: get(&self.slip_rate, l),
+            roll: get(&self.roll, l),
+            roll_rate: get(&self.roll_rate, l),
+            t: TangentialInput {
+                normal: get(&self.normal, l),
+                normal_force: self.normal_force[l],
+                slip: get(&self.slip, l),
+                b_slip: Vec3::zeros(),
+                b_roll: Vec3::zeros(),
+                warm_force: get(&self.warm_force, l),
+                warm_moment: get(&self.warm_moment, l),
+                roll_lever: 0.0,
+                compliance: TangentialCompliance {
+                    k_force: self.k_force[l],
+                    k_moment: self.k_moment[l],
+                    coupling: self.coupling[l],
+                },
+                previous: self.previous[l],
+            },
+        }
+    }
+
+    /// [`solve`]'s result in lane `l`.
+    #[inline(always)]
+    fn result(&self, l: usize) -> (Twist, TangentialPart) {
+        (
+            Twist {
+                torque: get(&self.twist, l),
+                capped: self.twist_capped[l],
+            },
+            TangentialPart {
+                force: get(&self.force, l),
+                moment: get(&self.moment, l),
+                state: self.state[l],
+            },
+        )
+    }
+}
+
+/// [`solve`] on every lane of the batch (lanes past the contacts set in
+/// it compute on stale inputs, and their results are not read).
+#[inline(always)]
+fn run_plain(b: &mut Batch, law: &OquendoMunoz2008, kick: f64) {
+    for l in 0..LANES {
+        let (twist, t) = solve(law, &b.inputs(l), kick);
+        put(&mut b.twist, l, &twist.torque);
+        b.twist_capped[l] = twist.capped;
+        put(&mut b.force, l, &t.force);
+        put(&mut b.moment, l, &t.moment);
+        b.state[l] = t.state;
+    }
+}
+
+simd_versions! {
+    /// [`run_plain`] compiled for the CPU's widest SIMD.
+    fn run, run_versions(b: &mut Batch, law: &OquendoMunoz2008, kick: f64) = run_plain;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    /// Every SIMD width of the batch gives, lane by lane, the bits of
+    /// [`solve`] on that contact alone: static, rolling and sliding
+    /// contacts, a contact with no load, one with no slip, twist capped
+    /// and not.
+    #[test]
+    fn each_width_gives_the_bits_of_one_contact_at_a_time() {
+        let law = OquendoMunoz2008 {
+            gamma_n: 3e6,
+            mu_k: 0.3,
+            mu_s: 0.4,
+            tan_theta_r: 0.05,
+            normal_torque: true,
+            torsional_friction: true,
+            clamp: true,
+        };
+        let kick = 5e-6;
+        let mut rng = SplitMix64::new(7);
+        let mut u = |scale: f64| scale * (2.0 * rng.uniform() - 1.0);
+        let mut inputs = Vec::new();
+        for l in 0..LANES {
+            let n = Vec3::new(u(1.0), u(1.0), u(1.0)).normalize();
+            let tangential = |v: Vec3| v - v.dot(&n) * n;
+            let scale = [1e-12, 1e-6, 1e-3, 1.0][l % 4];
+            let c = ContactInputs {
+                reduced_mass: [1e-5 * 2e-5, 3e-5],
+                overlap: 1e-6 * (1.0 + u(0.5)),
+                reduced_radius: [1e-6, 2e-3],
+                roll_lever: [0.9e-6, 1.9e-3],
+                spin: Vec3::new(u(50.0), u(50.0), u(50.0)) * scale,
+                split_inverse_inertia: [7.5e11, 1e14, 1e10][l % 3],
+                slip_rate: tangential(Vec3::new(u(1.0), u(1.0), u(1.0))),
+                roll: tangential(Vec3::new(u(10.0), u(10.0), u(10.0))) * scale,
+                roll_rate: tangential(Vec3::new(u(1e3), u(1e3), u(1e3))),
+                t: TangentialInput {
+                    normal: n,
+                    normal_force: if l == 5 { 0.0 } else { 0.01 * (1.0 + u(0.9)) },
+                    slip: if l == 6 {
+                        Vec3::zeros()
+                    } else {
+                        tangential(Vec3::new(u(1e-3), u(1e-3), u(1e-3))) * scale
+                    },
+                    b_slip: Vec3::zeros(),
+                    b_roll: Vec3::zeros(),
+                    warm_force: tangential(Vec3::new(u(3e-3), u(3e-3), u(3e-3))),
+                    warm_moment: tangential(Vec3::new(u(1e-7), u(1e-7), u(1e-7))),
+                    roll_lever: 0.0,
+                    compliance: TangentialCompliance::new(
+                        2.0 / 1e-5,
+                        2.0 / 4e-12,
+                        0.9e-3,
+                        1.0 / 2e-5,
+                        1.0 / 8e-12,
+                        1.0e-3,
+                    ),
+                    previous: [
+                        ContactState::Open,
+                        ContactState::Static,
+                        ContactState::Rolling,
+                        ContactState::Sliding,
+                    ][l % 4],
+                },
+            };
+            inputs.push(c);
+        }
+        let expected: Vec<_> = inputs.iter().map(|c| solve(&law, c, kick)).collect();
+        let states: std::collections::BTreeSet<u8> = expected.iter().map(|(_, t)| t.state as u8).collect();
+        assert!(
+            states.len() >= 3,
+            "the case must reach static, rolling and sliding: {states:?}"
+        );
+        assert!(expected.iter().any(|(tw, _)| tw.capped) && expected.iter().any(|(tw, _)| !tw.capped));
+        let bits = |v: &Vec3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
+        for version in run_versions::all() {
+            let mut b = Box::<Batch>::default();
+            for (l, c) in inputs.iter().enumerate() {
+                b.set(l, c);
+            }
+            version(&mut b, &law, kick);
+            for (l, (tw, t)) in expected.iter().enumerate() {
+                let (tw_b, t_b) = b.result(l);
+                assert_eq!(bits(&tw.torque), bits(&tw_b.torque), "lane {l}");
+                assert_eq!(tw.capped, tw_b.capped, "lane {l}");
+                assert_eq!(bits(&t.force), bits(&t_b.force), "lane {l}");
+                assert_eq!(bits(&t.moment), bits(&t_b.moment), "lane {l}");
+                assert_eq!(t.state, t_b.state, "lane {l}");
+            }
+        }
+    }
 }

@@ -82,21 +82,15 @@ pub fn capped_twisting_torque(
     let t = twisting_torque(gamma_n, reduced_mass, overlap, reduced_radius, relative_spin, normal);
     let cap = relative_spin.dot(normal).abs() / (kick.abs() * split_inverse_inertia);
     let m = t.norm();
-    if m > bound && bound <= cap {
-        Twist {
-            torque: t * (bound / m),
-            capped: false,
-        }
-    } else if m > cap {
-        Twist {
-            torque: t * (cap / m),
-            capped: true,
-        }
-    } else {
-        Twist {
-            torque: t,
-            capped: false,
-        }
+    // Written as selects, without branches, so that a loop of contacts
+    // compiles to SIMD code (`crate::paper_stage`): the torque is the least
+    // of the three, and the arithmetic of each choice is that of its case.
+    let bounded = m > bound && bound <= cap;
+    let capped = !bounded && m > cap;
+    let scale = if bounded { bound / m } else { cap / m };
+    Twist {
+        torque: if bounded || capped { t * scale } else { t },
+        capped,
     }
 }
 

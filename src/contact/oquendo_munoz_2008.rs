@@ -163,29 +163,22 @@ impl OquendoMunoz2008 {
     }
 
     /// Eqs. 3–7: the state machine static / rolling / sliding.
+    ///
+    /// Written as selects, without branches: every case is computed and
+    /// the contact's is chosen, so that a loop of contacts compiles to SIMD
+    /// code (`crate::paper_stage`); each case's arithmetic is its own, so
+    /// the choice gives the same numbers as a branch to it would.
     #[inline(always)]
     pub fn tangential(&self, t: &TangentialInput) -> TangentialPart {
         let fnorm = t.normal_force;
-        if fnorm <= 0.0 || !self.has_friction() {
-            return TangentialPart {
-                force: Vec3::zeros(),
-                moment: Vec3::zeros(),
-                state: ContactState::Sliding,
-            };
-        }
         let holding = t.previous != ContactState::Sliding;
         let force_cap = if holding { self.mu_s } else { self.mu_k } * fnorm;
         let moment_cap = rolling_moment_cap(self.tan_theta_r, t.roll_lever, fnorm);
+        // Static: the force and moment that hold the contact, within caps.
         let (df, dm) = t.compliance.stick(&t.normal, &t.b_slip, &t.b_roll);
         let (f_stick, m_stick) = (t.warm_force + df, t.warm_moment + dm);
         let m_stick_norm = m_stick.norm();
-        if f_stick.norm() <= force_cap && m_stick_norm <= moment_cap {
-            return TangentialPart {
-                force: f_stick,
-                moment: m_stick,
-                state: ContactState::Static,
-            };
-        }
+        let stays = f_stick.norm() <= force_cap && m_stick_norm <= moment_cap;
         // Rolling: the moment saturates (at the cap, along the one that
         // would stop the roll) while the no-slip force still holds. A
         // moment within its cap is kept as it is: the contact fails by its
@@ -198,13 +191,7 @@ impl OquendoMunoz2008 {
         let f_roll = t.warm_force
             + t.compliance
                 .stick_force_given_moment(&t.normal, &t.b_slip, &(moment - t.warm_moment));
-        if f_roll.norm() <= force_cap {
-            return TangentialPart {
-                force: f_roll,
-                moment,
-                state: ContactState::Rolling,
-            };
-        }
+        let rolls = f_roll.norm() <= force_cap;
         // Sliding, with no rolling moment. A contact that was sliding keeps
         // opposing its slip (eq. 3). A contact that was holding breaks along
         // the force it could not supply in the state it goes to: the no-slip
@@ -215,26 +202,34 @@ impl OquendoMunoz2008 {
         // would then push the slip it should resist (negative dissipation,
         // docs/validation.md).
         let slip_speed = t.slip.norm();
+        let along_slip = t.slip / slip_speed;
+        let f_free = t.warm_force
+            + t.compliance
+                .stick_force_given_moment(&t.normal, &t.b_slip, &(-t.warm_moment));
+        let f_free_norm = f_free.norm();
+        let against_free = -f_free / f_free_norm;
         let direction = if !holding && slip_speed > 0.0 {
-            t.slip / slip_speed
+            along_slip
+        } else if f_free_norm > 0.0 {
+            against_free
+        } else if slip_speed > 0.0 {
+            along_slip
         } else {
-            let f_free = t.warm_force
-                + t.compliance
-                    .stick_force_given_moment(&t.normal, &t.b_slip, &(-t.warm_moment));
-            let f_free_norm = f_free.norm();
-            if f_free_norm > 0.0 {
-                -f_free / f_free_norm
-            } else if slip_speed > 0.0 {
-                t.slip / slip_speed
-            } else {
-                Vec3::zeros()
-            }
+            Vec3::zeros()
         };
-        TangentialPart {
-            force: kinetic_friction(self.mu_k, fnorm, &direction),
-            moment: Vec3::zeros(),
-            state: ContactState::Sliding,
-        }
+        let sliding = kinetic_friction(self.mu_k, fnorm, &direction);
+        // No load, or no friction: nothing, and the contact slides.
+        let free = fnorm <= 0.0 || !self.has_friction();
+        let (force, moment, state) = if free {
+            (Vec3::zeros(), Vec3::zeros(), ContactState::Sliding)
+        } else if stays {
+            (f_stick, m_stick, ContactState::Static)
+        } else if rolls {
+            (f_roll, moment, ContactState::Rolling)
+        } else {
+            (sliding, Vec3::zeros(), ContactState::Sliding)
+        };
+        TangentialPart { force, moment, state }
     }
 }
 
