@@ -74,9 +74,11 @@ pub struct ContactResult {
     pub tangential: Vec3,
     /// Rolling/static moment on i, N m.
     pub moment: Vec3,
-    /// R'_i = R_i − h, m.
+    /// Lever arm of i to the contact point, m: for the paper's law
+    /// R_i − s_ij h against a particle (s_ij its share of the overlap,
+    /// ½ for like materials), R_i − h against a wall.
     pub lever_i: f64,
-    /// R'_j = R_j − h, m (0 for a wall).
+    /// Lever arm of j, m (0 for a wall).
     pub lever_j: f64,
     /// State chosen by the tangential pass (Sliding for a frictionless touch).
     pub state: ContactState,
@@ -924,8 +926,9 @@ pub(crate) fn pair_normal(w: &World, law: &OquendoMunoz2008, i: usize, j: usize)
         elastic: part.force.elastic,
         damping: part.force.damping,
         energy: part.energy,
-        lever_i: p.radius[i] - h,
-        lever_j: p.radius[j] - h,
+        // Each sphere's lever reaches the one contact point (docs/model.md).
+        lever_i: p.radius[i] - w.indentation_share(p.material[i], p.material[j]) * h,
+        lever_j: p.radius[j] - w.indentation_share(p.material[j], p.material[i]) * h,
         state: ContactState::Sliding,
         ..Default::default()
     }

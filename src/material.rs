@@ -46,6 +46,17 @@ pub fn effective_modulus(a: &Material, b: &Material) -> f64 {
     vi * vj / (vi + vj)
 }
 
+/// The part of a contact's overlap h taken by body `a` against body `b`:
+/// each body's indentation is in proportion to its compliance 1/V
+/// (V = E/(1 − ν²)), so a's is h V_b/(V_a + V_b); ½ for like materials.
+/// The lever arms R_a − share_ab h and R_b − share_ba h then reach the same
+/// contact point, and tangential forces conserve angular momentum.
+#[inline]
+pub fn indentation_share(a: &Material, b: &Material) -> f64 {
+    let (va, vb) = (a.stiffness_coefficient(), b.stiffness_coefficient());
+    vb / (va + vb)
+}
+
 /// Reduced radius R* = R_i R_j/(R_i + R_j), m.
 #[inline]
 pub fn reduced(a: f64, b: f64) -> f64 {

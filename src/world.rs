@@ -3,7 +3,7 @@
 //! live in [`crate::step::Stepper`], not here.
 
 use crate::contact::{ContactLaw, ContactState};
-use crate::material::{effective_modulus, Material};
+use crate::material::{effective_modulus, indentation_share, Material};
 use crate::neighbours::VerletList;
 use crate::particles::{Particles, Vec3};
 use crate::walls::Wall;
@@ -66,6 +66,9 @@ pub struct World {
     pub materials: Vec<Material>,
     /// E* for each ordered pair of materials, row-major.
     pub effective_modulus: Vec<f64>,
+    /// The part of a pair's overlap taken by the first material of each
+    /// ordered pair ([`indentation_share`]), row-major.
+    pub indentation_share: Vec<f64>,
     pub walls: Vec<Wall>,
     pub law: ContactLaw,
     /// Gravitational acceleration g, m/s².
@@ -122,15 +125,18 @@ impl World {
     ) -> Self {
         let n = materials.len();
         let mut table = vec![0.0; n * n];
+        let mut share = vec![0.0; n * n];
         for a in 0..n {
             for b in 0..n {
                 table[a * n + b] = effective_modulus(&materials[a], &materials[b]);
+                share[a * n + b] = indentation_share(&materials[a], &materials[b]);
             }
         }
         World {
             particles: Particles::default(),
             materials,
             effective_modulus: table,
+            indentation_share: share,
             walls: Vec::new(),
             law,
             gravity,
@@ -217,6 +223,12 @@ impl World {
     #[inline]
     pub fn e_star(&self, a: u16, b: u16) -> f64 {
         self.effective_modulus[a as usize * self.materials.len() + b as usize]
+    }
+
+    /// The part of a pair's overlap taken by material `a` against `b`.
+    #[inline]
+    pub fn indentation_share(&self, a: u16, b: u16) -> f64 {
+        self.indentation_share[a as usize * self.materials.len() + b as usize]
     }
 
     /// Translational kinetic energy Σ ½ m v², J.

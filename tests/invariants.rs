@@ -67,6 +67,56 @@ fn linear_momentum_is_conserved_in_a_free_collision() {
     );
 }
 
+/// Total angular momentum about the origin, Σ x × m v + I ω, and the sum of
+/// the magnitudes of its terms (the scale its round-off is relative to).
+fn angular_momentum(world: &granudem::world::World) -> (granudem::particles::Vec3, f64) {
+    let p = &world.particles;
+    let mut total = granudem::particles::Vec3::zeros();
+    let mut scale = 0.0;
+    for i in 0..p.len() {
+        let orbital = p.position[i].cross(&(p.mass[i] * p.velocity[i]));
+        let spin = p.inertia[i] * p.angular_velocity[i];
+        total += orbital + spin;
+        scale += orbital.norm() + spin.norm();
+    }
+    (total, scale)
+}
+
+/// The paper's law with rolling resistance and the twisting torque: each
+/// sphere's lever arm reaches the one contact point (h shared by
+/// compliance), so tangential forces, rolling moments and twisting torques
+/// conserve the total angular momentum to round-off. With the lever R − h
+/// on both spheres the contact points are h apart and every friction force
+/// makes a torque h n × F^t: 4e-6 of the total here.
+#[test]
+fn angular_momentum_is_conserved_in_a_free_frictional_cluster() {
+    let built = common::build(&cloud(300, 11));
+    let mut world = built.world;
+    let (l0, scale) = angular_momentum(&world);
+    let mut stepper = Stepper::new();
+    stepper.prime(&mut world).unwrap();
+    let (mut collisions, mut holding) = (0, 0);
+    for _ in 0..3000 {
+        stepper.step(&mut world).unwrap();
+        let c = &stepper.forces.counts;
+        collisions = collisions.max(c.total());
+        holding = holding.max(c.static_ + c.rolling);
+    }
+    let (l1, _) = angular_momentum(&world);
+    let drift = (l1 - l0).norm() / scale;
+    println!(
+        "angular momentum drift {drift:.3e} of {scale:.3e}; up to {collisions} contacts, {holding} static or rolling"
+    );
+    assert!(
+        collisions > 50 && holding > 10,
+        "the cloud must collide and hold ({collisions}, {holding})"
+    );
+    assert!(
+        drift < 1e-12,
+        "angular momentum drifted by {drift:.3e} (relative) > 1e-12"
+    );
+}
+
 #[test]
 fn results_are_bit_identical_for_any_thread_count() {
     // Above the parallel threshold, so the parallel passes really run.

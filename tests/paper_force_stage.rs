@@ -5,19 +5,19 @@
 //! and compressed by a moving piston that then stops and lets the packing
 //! relax (rolling resistance tanθr = 0.05, twisting torque, walls of
 //! another material, tens of static, rolling and sliding contacts at once,
-//! neighbour rebuilds). Both are also held to a fingerprint recorded from the code
-//! before the compact stage existed (commit 60d6c92, where the paper's law
-//! ran through the reference stage only), so that a change to the contact
-//! terms they share cannot pass unnoticed.
+//! neighbour rebuilds). Both are also held to a fingerprint recorded from
+//! the reference stage, so that a change to the contact terms they share
+//! cannot pass unnoticed: a change of the model (docs/model.md) records it
+//! anew, and says why in its commit.
 
 use granudem::scene::Scene;
 use granudem::step::Stepper;
 use granudem::world::World;
 
 /// Fingerprint (positions, velocities, spins) after `STEPS` steps, recorded
-/// from the unmodified code (60d6c92) before any change to the force stage;
+/// from the reference stage with the pair levers of docs/model.md item 1;
 /// the same with the ledger on (the ledger only observes).
-const FINGERPRINT: u64 = 0xa7f3_cb26_e3c2_0c04;
+const FINGERPRINT: u64 = 0xe101_2c1b_9420_5b4f;
 const STEPS: u64 = 30000;
 /// The piston stops after this many steps and the packing relaxes.
 const PISTON_STOPS: u64 = 20000;
@@ -180,15 +180,23 @@ fn compact_stage_is_bit_identical_to_the_reference_stage() {
     assert_eq!(
         fingerprint(&reference.0),
         FINGERPRINT,
-        "reference stage against 60d6c92"
+        "reference stage against the recorded fingerprint"
     );
     let compact = run(true, false);
     assert_same(&reference, &compact, "compact stage");
-    assert_eq!(fingerprint(&compact.0), FINGERPRINT, "compact stage against 60d6c92");
+    assert_eq!(
+        fingerprint(&compact.0),
+        FINGERPRINT,
+        "compact stage against the recorded fingerprint"
+    );
 }
 
 #[test]
 fn ledger_runs_keep_the_recorded_trajectory() {
     let (w, _, _) = run(true, true);
-    assert_eq!(fingerprint(&w), FINGERPRINT, "ledger on against 60d6c92");
+    assert_eq!(
+        fingerprint(&w),
+        FINGERPRINT,
+        "ledger on against the recorded fingerprint"
+    );
 }

@@ -3,8 +3,11 @@
 //! F^t_DYN = −μk |F^n| t̂,  t̂ = v^t/|v^t|,   (3)
 //! τ_i = −R'_i n̂ × F^t_DYN,                   (4)
 //!
-//! with the modified radius R'_i = R_i − h as lever arm. On j the force is
-//! −F^t and the torque −R'_j n̂ × F^t (lever +R'_j n̂, force −F^t).
+//! with the modified radius R'_i as lever arm: R_i − h on a wall, as the
+//! paper's sphere on a plane; between two spheres each takes its share of h
+//! (R_i − h/2 for like materials, `material::indentation_share`), so that
+//! both levers end at one contact point. On j the force is −F^t and the
+//! torque −R'_j n̂ × F^t (lever +R'_j n̂, force −F^t).
 
 use crate::particles::Vec3;
 
