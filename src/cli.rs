@@ -65,6 +65,31 @@ pub enum Command {
         /// Stop after this many new points (the rest with --resume).
         #[arg(long)]
         stop_after: Option<usize>,
+        /// Plan the sweep for a Slurm cluster: write the point list and
+        /// sweep.sbatch (one array task per point) into --out, run nothing.
+        #[arg(long, conflicts_with_all = ["point", "collect", "resume", "stop_after"])]
+        plan: bool,
+        /// Run point K of the sweep planned in --out (what each array task
+        /// runs; K is $SLURM_ARRAY_TASK_ID).
+        #[arg(long, value_name = "K", conflicts_with_all = ["collect", "resume", "stop_after", "experiment"])]
+        point: Option<usize>,
+        /// Build the outputs from the finished points in --out; name the
+        /// missing ones and print the sbatch line that reruns them (exit 1).
+        #[arg(long, conflicts_with_all = ["resume", "stop_after", "experiment"])]
+        collect: bool,
+        /// --plan: at most this many tasks at once (sbatch --array=…%K).
+        #[arg(long, requires = "plan")]
+        array_limit: Option<usize>,
+        /// --plan: time limit of one task, minutes (default: twice the
+        /// slowest point already finished in --out, else 120).
+        #[arg(long, requires = "plan")]
+        time_per_point: Option<f64>,
+        /// --plan: CPUs of one task.
+        #[arg(long, requires = "plan", default_value_t = 1)]
+        cpus_per_task: usize,
+        /// --plan: memory of one task, MB.
+        #[arg(long, requires = "plan", default_value_t = 1000)]
+        mem_mb: u64,
     },
     /// Fit Bauer's law to a curve (CSV with columns p_pa,e): writes fit.json.
     Fit {
@@ -109,9 +134,32 @@ pub fn main() -> Result<i32> {
             out,
             resume,
             stop_after,
+            plan,
+            point,
+            collect,
+            array_limit,
+            time_per_point,
+            cpus_per_task,
+            mem_mb,
         } => {
             let out = out.unwrap_or_else(|| PathBuf::from("results/calibrate"));
-            crate::calibrate::command(experiment.as_deref(), &out, resume, cli.quiet, stop_after)?;
+            use crate::calibrate::cluster;
+            if plan {
+                let (exp, text) = crate::calibrate::load_experiment(experiment.as_deref())?;
+                let opts = cluster::PlanOptions {
+                    limit: array_limit,
+                    minutes: time_per_point,
+                    cpus: cpus_per_task,
+                    mem_mb,
+                };
+                cluster::plan(&exp, &text, &out, &opts, cli.quiet)?;
+            } else if let Some(k) = point {
+                cluster::point(&out, k, cli.quiet)?;
+            } else if collect {
+                return Ok(if cluster::collect(&out, cli.quiet)? { 0 } else { 1 });
+            } else {
+                crate::calibrate::command(experiment.as_deref(), &out, resume, cli.quiet, stop_after)?;
+            }
         }
         Command::Fit { curve, out } => {
             let out = out.unwrap_or_else(|| PathBuf::from("results/fit"));

@@ -15,13 +15,9 @@ fn calibrate(args: &[&str]) -> (i32, String) {
     )
 }
 
-/// calibration.csv without the wall-time column (the only one that may differ).
+/// calibration.csv, which holds no wall time: it must be the same bit for bit.
 fn table(dir: &std::path::Path) -> String {
-    let text = std::fs::read_to_string(dir.join("calibration.csv")).unwrap();
-    text.lines()
-        .map(|l| l.rsplit_once(',').map(|(a, _)| a).unwrap_or(l).to_string())
-        .collect::<Vec<_>>()
-        .join("\n")
+    std::fs::read_to_string(dir.join("calibration.csv")).unwrap()
 }
 
 #[test]

@@ -3,6 +3,7 @@
 //! The harness depends on the core; the core knows nothing of it.
 
 pub mod billiard_check;
+pub mod cluster;
 pub mod experiment;
 pub mod oedometer;
 pub mod report;
@@ -18,6 +19,20 @@ use experiment::Experiment;
 /// The embedded default experiment (`experiments/calibration_default.json`).
 pub const DEFAULT_EXPERIMENT: &str = include_str!("../../experiments/calibration_default.json");
 
+/// The experiment file's contents, or the embedded default's.
+pub fn load_experiment(experiment: Option<&Path>) -> Result<(Experiment, String)> {
+    match experiment {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| Error::unreadable("EXPERIMENT", p, e))?;
+            Ok((Experiment::from_json(&text)?, text))
+        }
+        None => Ok((
+            Experiment::from_json(DEFAULT_EXPERIMENT)?,
+            DEFAULT_EXPERIMENT.to_string(),
+        )),
+    }
+}
+
 /// The `calibrate` command. `stop_after` stops after that many new points
 /// (for testing the resume path).
 pub fn command(
@@ -27,16 +42,14 @@ pub fn command(
     quiet: bool,
     stop_after: Option<usize>,
 ) -> Result<()> {
-    let (exp, text) = match experiment {
-        Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| Error::unreadable("EXPERIMENT", p, e))?;
-            (Experiment::from_json(&text)?, text)
-        }
-        None => (
-            Experiment::from_json(DEFAULT_EXPERIMENT)?,
-            DEFAULT_EXPERIMENT.to_string(),
-        ),
-    };
+    let (exp, text) = load_experiment(experiment)?;
+    if out.join("sweep.sbatch").exists() {
+        return Err(Error::input(
+            "--out",
+            out.display(),
+            "holds a sweep planned for a cluster (sweep.sbatch): run its points with `--point K`, build its outputs with `--collect`, or choose another --out",
+        ));
+    }
     let journal = out.join("points.jsonl");
     let saved = out.join("experiment.json");
     if journal.exists() {
@@ -77,7 +90,23 @@ pub fn command(
         }
         return Ok(());
     }
-    write_outputs(&exp, &results, out, started.elapsed().as_secs_f64(), quiet)
+    write_outputs(
+        &exp,
+        &results,
+        out,
+        Timing::Wall(started.elapsed().as_secs_f64()),
+        quiet,
+    )
+}
+
+/// How long a sweep took, as the report states it.
+#[derive(Debug, Clone, Copy)]
+pub enum Timing {
+    /// The wall time of a sweep run here, s.
+    Wall(f64),
+    /// The sum of the points' own wall times (points run as separate
+    /// tasks, `--collect`), s.
+    Points(f64),
 }
 
 /// Writes the tables, plots and report of a finished sweep.
@@ -85,7 +114,7 @@ pub fn write_outputs(
     exp: &Experiment,
     results: &[sweep::PointResult],
     out: &Path,
-    seconds: f64,
+    timing: Timing,
     quiet: bool,
 ) -> Result<()> {
     // Every point is fitted over the same pressures.
@@ -107,7 +136,7 @@ pub fn write_outputs(
     report::void_ratio_svg(results, &out.join("void_ratio.svg"))?;
     report::sensitivity_svg(&rows, &out.join("sensitivity.svg"))?;
     report::hs_n_svg(results, &out.join("hs_n.svg"))?;
-    let text = report_md(exp, results, window, &md, seconds);
+    let text = report_md(exp, results, window, &md, timing);
     write_atomic(&out.join("report.md"), text.as_bytes())?;
     if !quiet {
         println!("{}", summary_table(results));
@@ -264,16 +293,26 @@ fn report_md(
     results: &[sweep::PointResult],
     window: Option<(f64, f64)>,
     md: &str,
-    seconds: f64,
+    timing: Timing,
 ) -> String {
     let mut s = format!("# Calibration report: {}\n\n{}\n\n", exp.name, exp.description);
     let base: Vec<&sweep::PointResult> = results.iter().filter(|r| r.base).collect();
+    let (fastest, slowest) = results.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| {
+        (a.min(r.wall_seconds), b.max(r.wall_seconds))
+    });
+    let time = match timing {
+        Timing::Wall(t) => format!("in {t:.0} s of wall time ({fastest:.0}–{slowest:.0} s a point)"),
+        Timing::Points(t) => {
+            format!(
+                "run as separate tasks, {t:.0} s of the points' wall time in all ({fastest:.0}–{slowest:.0} s a point)"
+            )
+        }
+    };
     s.push_str(&format!(
-        "{} points ({} at the base point) in {:.0} s of wall time. Stress scale s = E_real/E_model = {:.3e}: \
+        "{} points ({} at the base point) {time}. Stress scale s = E_real/E_model = {:.3e}: \
          pressures are real (model pressure × s), h_s is reported for the real grains.\n\n",
         results.len(),
         base.len(),
-        seconds,
         results.first().map(|r| r.stress_scale).unwrap_or(1.0)
     ));
     s.push_str("## Bauer fit at the base point\n\n| seed | e0 [95%] | h_s MPa [95%] | n [95%] | rmse | h_s/E* | two-point n, h_s MPa |\n|---|---|---|---|---|---|---|\n");

@@ -197,6 +197,9 @@ const SERVO_GAIN: f64 = 0.5;
 /// packing before it carries half the holding stress (nothing is recorded then).
 const PLACEMENT_INERTIAL_NUMBER: f64 = 1e-2;
 
+/// The strain the placement may take at the quasi-static rate.
+const PLACEMENT_STRAIN: f64 = 0.05;
+
 /// Default τ of the background drag, in Rayleigh times. At 10 the drag
 /// carried 1–6 kPa-real of a held low level after relaxation (it resists the
 /// packing's own slow rearrangements, which then never finish within a
@@ -337,7 +340,13 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
     let hold = (weight / area).max(first);
     let fast = rate(PLACEMENT_INERTIAL_NUMBER, hold);
     let slow = rate(protocol.inertial_number, hold);
-    let placement_budget = 3.0 * d_mean / (fast * height(world)) + protocol.max_time_per_level;
+    // Time to close three grain diameters at the fast rate, plus a level's
+    // time, plus 5 % strain at the quasi-static rate (a loose packing
+    // yields that far before it carries the holding stress, and the servo
+    // slows as the stress nears it): a guard against a piston that never
+    // arrives, not a schedule.
+    let placement_budget =
+        3.0 * d_mean / (fast * height(world)) + protocol.max_time_per_level + PLACEMENT_STRAIN / slow;
     let t0 = world.time;
     let void_ratio = |w: &World, st: &Stepper| observe(w, st, 0).void_ratio.unwrap_or(f64::NAN);
     let e_placed = void_ratio(world, &stepper);

@@ -28,7 +28,7 @@ pub fn calibration_csv(results: &[PointResult]) -> String {
          corr_e0_ln_h_s,corr_e0_n,corr_ln_h_s_n,e_100kpa,e_100kpa_se,lambda_100kpa,lambda_100kpa_se,lambda_1mpa,lambda_1mpa_se,\
          fit_p_lo_pa,fit_p_hi_pa,fitted_levels,e0_below_data,\
          h_s_over_e_star,two_point_n,two_point_h_s_pa,two_point_disagrees,billiard_t1_err,billiard_v1_err,billiard_t_rest_err,\
-         quasi_static_levels,levels,bound_hits,stress_scale,preparation_stress_pa,wall_seconds\n",
+         quasi_static_levels,levels,bound_hits,stress_scale,preparation_stress_pa\n",
     );
     for r in results {
         let f = r.fit.as_ref();
@@ -86,7 +86,6 @@ pub fn calibration_csv(results: &[PointResult]) -> String {
             r.curve.iter().filter(|c| c.bound_hit).count().to_string(),
             r.stress_scale.to_string(),
             format!("{:.4e}", r.preparation_stress_pa),
-            format!("{:.2}", r.wall_seconds),
         ];
         s.push_str(&row.join(","));
         s.push('\n');
