@@ -2,8 +2,8 @@
 //! μ = 0.5 between grains, μ = 0 on the walls, e = 0.5, E = 1e8 Pa, real gravity, dt = 1e-6 s).
 //!
 //! - `pour_scene_is_the_peers_packing`: `scene.json` builds the peer's initial packing exactly.
-//! - `reference_compression_table` (fast, CI): compares granudem's 4 stored runs
-//!   (`reference/compression/granudem_e_p_r{0..3}.csv`, `granudem_pour_r{0..3}.csv`: r0 `scene.json`, r1..r3 one
+//! - `reference_compression_table` (fast, CI): compares granudem's 8 stored runs
+//!   (`reference/compression/granudem_e_p_r{0..7}.csv`, `granudem_pour_r{0..7}.csv`: r0 `scene.json`, r1..r7 one
 //!   grain moved by 1e-9 m — other trajectories of the same preparation) with the peer's `e_p.csv`, prints and
 //!   snapshots the rounded table.
 //! - `stored_run_r0_is_reproduced` (CI, ≈ 45 s): reruns r0 into the target's tmp dir and checks it is the stored
@@ -102,9 +102,10 @@ fn weight_per_area() -> f64 {
     2500.0 * 2.465228138e-6 * 9.81 / (std::f64::consts::PI * 0.01 * 0.01)
 }
 
-/// Realisations stored under reference/compression: r0 is `scene.json` as given, r1..r3 the same with grain
-/// 100·k moved by 1e-9 m (GRANUDEM_COMPRESSION_PERTURB), all without the background drag.
-const REALISATIONS: usize = 4;
+/// Realisations stored under reference/compression: r0 is `scene.json` as given, r1..r5 the same with grain
+/// 100·k moved by 1e-9 m (GRANUDEM_COMPRESSION_PERTURB), r6 and r7 with grain 50 and 150 moved, all without the
+/// background drag.
+const REALISATIONS: usize = 8;
 
 /// Our quantities of one stored run, in the peer's definitions, at the peer's converged levels.
 fn our_quantities(ours: &Path, pour: &Path) -> Vec<(String, f64, f64)> {
