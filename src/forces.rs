@@ -691,7 +691,9 @@ impl StageLaw for OquendoMunoz2008 {
         _hist: &[Vec3; 2],
         cx: &Tangential,
     ) {
-        pair_tangential(w, self, i, j, out, previous, cx.body, cx.kick)
+        let c = pair_inputs(w, i, j, out, previous, cx.body);
+        let (twist, t) = solve(self, &c, cx.kick);
+        write(self, out, &twist, &t);
     }
     #[inline]
     fn wall_tangential(
@@ -704,7 +706,9 @@ impl StageLaw for OquendoMunoz2008 {
         _hist: &[Vec3; 2],
         cx: &Tangential,
     ) {
-        wall_tangential(w, self, i, wi, out, previous, cx.body, cx.kick)
+        let c = wall_inputs(w, i, wi, out, previous, cx.body);
+        let (twist, t) = solve(self, &c, cx.kick);
+        write(self, out, &twist, &t);
     }
     #[inline]
     fn history(r: &ContactResult) -> [Vec3; 2] {
@@ -1132,41 +1136,4 @@ pub(crate) fn wall_inputs(
             previous,
         },
     }
-}
-
-/// Eqs. 2–7 for pair (i, j) ([`pair_inputs`], [`solve`], [`write`]).
-#[allow(clippy::too_many_arguments)]
-#[inline]
-pub(crate) fn pair_tangential(
-    w: &World,
-    law: &OquendoMunoz2008,
-    i: usize,
-    j: usize,
-    out: &mut ContactResult,
-    previous: ContactState,
-    body: &[BodyScratch],
-    kick: f64,
-) {
-    let c = pair_inputs(w, i, j, out, previous, body);
-    let (twist, t) = solve(law, &c, kick);
-    write(law, out, &twist, &t);
-}
-
-/// Eqs. 2–7 for particle i against wall `wi` ([`wall_inputs`], [`solve`],
-/// [`write`]).
-#[allow(clippy::too_many_arguments)]
-#[inline]
-pub(crate) fn wall_tangential(
-    w: &World,
-    law: &OquendoMunoz2008,
-    i: usize,
-    wi: usize,
-    out: &mut ContactResult,
-    previous: ContactState,
-    body: &[BodyScratch],
-    kick: f64,
-) {
-    let c = wall_inputs(w, i, wi, out, previous, body);
-    let (twist, t) = solve(law, &c, kick);
-    write(law, out, &twist, &t);
 }

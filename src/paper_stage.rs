@@ -21,8 +21,8 @@
 //! SIMD code, then each contact's results and sums in order.
 //!
 //! Same numbers, not just the same physics: the contact terms are the same
-//! functions ([`crate::forces::pair_normal`], [`crate::forces::pair_tangential`]
-//! and their wall twins), each body's contributions are the same expressions
+//! functions ([`crate::forces::pair_normal`], [`crate::forces::pair_inputs`],
+//! [`crate::forces::solve`] and their wall twins), each body's contributions are the same expressions
 //! ([`crate::forces::normal_load`], [`crate::forces::tangential_contribution`])
 //! and arrive in the reference's order — m g first, then its pairs in pair
 //! order (a scatter in pair order delivers them so: pairs are sorted), then
