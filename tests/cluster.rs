@@ -79,6 +79,19 @@ fn planned_points_collected_equal_the_local_run() {
         assert!(script.contains(&line), "sweep.sbatch lacks `{line}`:\n{script}");
     }
     assert!(!planned.join("calibration.csv").exists(), "--plan runs nothing");
+    // Bad resource flags name themselves and write nothing.
+    for (flag, value) in [
+        ("--time-per-point", "-1"),
+        ("--array-limit", "0"),
+        ("--cpus-per-task", "0"),
+    ] {
+        let bad = r.join(format!("bad{}", flag.len()));
+        let arg = format!("{flag}={value}");
+        let (c, _, e) = granudem(&["calibrate", &fixture(), "--plan", "--out", &s(&bad), &arg]);
+        assert_eq!(c, 2, "{flag} {value}: {e}");
+        assert!(e.contains(flag), "the error names {flag}: {e}");
+        assert!(!bad.exists(), "{flag} {value} wrote a folder");
+    }
 
     // Every point but the last; a task killed mid-write leaves a `.partial`.
     for k in 0..n - 1 {
