@@ -5,33 +5,16 @@
 //! sweep killed with SIGKILL keeps every point it had finished.
 //! (`tests/slurm.rs` runs the same through a real Slurm.)
 
+mod common;
+
+use common::{granudem, read, tiny_fixture as fixture};
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn granudem(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_granudem"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn fixture() -> String {
-    format!("{}/tests/fixtures/calibration_tiny.json", env!("CARGO_MANIFEST_DIR"))
-}
 
 fn root(name: &str) -> PathBuf {
     let r = std::env::temp_dir().join(format!("granudem-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&r);
     r
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 /// The plan's point ids, in index order.

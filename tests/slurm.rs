@@ -9,6 +9,9 @@
 //! also when the test fails. It needs root and the packages (`.ci/run`
 //! installs them); where Slurm cannot start it fails, saying why.
 
+mod common;
+
+use common::read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -252,28 +255,41 @@ fn glob_logs(runs: &Path) -> Vec<PathBuf> {
     v
 }
 
-fn granudem(args: &[&str]) -> (i32, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_granudem"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
-
 #[test]
 fn job_array_sweep_equals_the_local_run_and_survives_a_cancelled_task() {
     let slurm = Slurm::start();
-    let fixture = format!("{}/tests/fixtures/calibration_tiny.json", env!("CARGO_MANIFEST_DIR"));
+    let fixture = common::tiny_fixture();
     let r = slurm.dir.join("runs");
     let (local, array, cancelled) = (r.join("local"), r.join("array"), r.join("cancelled"));
     let s = |p: &Path| p.to_str().unwrap().to_string();
+    // Runs granudem; exit code and standard error.
+    let granudem = |args: &[&str]| {
+        let (c, _, e) = common::granudem(args);
+        (c, e)
+    };
+    let plan = |dir: &Path| {
+        let (c, e) = granudem(&[
+            "--quiet",
+            "calibrate",
+            &fixture,
+            "--plan",
+            "--out",
+            &s(dir),
+            "--time-per-point",
+            "10",
+        ]);
+        assert_eq!(c, 0, "{e}");
+    };
+    // --collect completes the sweep in `dir`: its calibration.csv is the local run's, bit for bit.
+    let collected_equal_local = |dir: &Path, local: &Path| {
+        let (c, e) = granudem(&["--quiet", "calibrate", "--collect", "--out", &s(dir)]);
+        assert_eq!(c, 0, "{e}");
+        assert!(
+            read(&local.join("calibration.csv")) == read(&dir.join("calibration.csv")),
+            "the collected calibration.csv of {} differs from the local run's",
+            dir.display()
+        );
+    };
 
     let t0 = Instant::now();
     let (c, e) = granudem(&["--quiet", "calibrate", &fixture, "--out", &s(&local)]);
@@ -281,40 +297,15 @@ fn job_array_sweep_equals_the_local_run_and_survives_a_cancelled_task() {
     let local_s = t0.elapsed().as_secs_f64();
 
     // The whole sweep as one array, waited for by sbatch itself.
-    let (c, e) = granudem(&[
-        "--quiet",
-        "calibrate",
-        &fixture,
-        "--plan",
-        "--out",
-        &s(&array),
-        "--time-per-point",
-        "10",
-    ]);
-    assert_eq!(c, 0, "{e}");
+    plan(&array);
     let t0 = Instant::now();
     slurm.run("sbatch", &["--wait", "--quiet", &s(&array.join("sweep.sbatch"))]);
     let array_s = t0.elapsed().as_secs_f64();
-    let (c, e) = granudem(&["--quiet", "calibrate", "--collect", "--out", &s(&array)]);
-    assert_eq!(c, 0, "{e}");
-    assert!(
-        read(&local.join("calibration.csv")) == read(&array.join("calibration.csv")),
-        "the array's calibration.csv differs from the local run's"
-    );
+    collected_equal_local(&array, &local);
     println!("local run {local_s:.1} s; job array (submit to last task) {array_s:.1} s");
 
     // Task 0 cancelled while it runs: no result of it, named by --collect.
-    let (c, e) = granudem(&[
-        "--quiet",
-        "calibrate",
-        &fixture,
-        "--plan",
-        "--out",
-        &s(&cancelled),
-        "--time-per-point",
-        "10",
-    ]);
-    assert_eq!(c, 0, "{e}");
+    plan(&cancelled);
     let job = slurm
         .run("sbatch", &["--parsable", &s(&cancelled.join("sweep.sbatch"))])
         .trim()
@@ -374,11 +365,6 @@ fn job_array_sweep_equals_the_local_run_and_survives_a_cancelled_task() {
     let mut args: Vec<&str> = vec!["--wait", "--quiet"];
     args.extend(rerun.split_whitespace());
     slurm.run("sbatch", &args);
-    let (c, e) = granudem(&["--quiet", "calibrate", "--collect", "--out", &s(&cancelled)]);
-    assert_eq!(c, 0, "{e}");
-    assert!(
-        read(&local.join("calibration.csv")) == read(&cancelled.join("calibration.csv")),
-        "the completed sweep's calibration.csv differs from the local run's"
-    );
+    collected_equal_local(&cancelled, &local);
     drop(slurm);
 }

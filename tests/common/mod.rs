@@ -37,3 +37,26 @@ pub fn check_comparisons(rows: &[granudem::reference::ComparisonRow]) -> String 
     }
     table
 }
+
+/// Runs the built `granudem` binary: exit code, standard output, standard error.
+pub fn granudem(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_granudem"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A file's text; fails naming the file.
+pub fn read(p: &std::path::Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// The tiny calibration fixture (`tests/fixtures/calibration_tiny.json`).
+pub fn tiny_fixture() -> String {
+    format!("{}/tests/fixtures/calibration_tiny.json", env!("CARGO_MANIFEST_DIR"))
+}
