@@ -65,6 +65,12 @@ pub enum Command {
         /// Stop after this many new points (the rest with --resume).
         #[arg(long)]
         stop_after: Option<usize>,
+        /// Inverse calibration: the grain parameters (within the box of
+        /// sweep.parameters) that reproduce this compression curve — a CSV
+        /// with columns p_pa,e[,e_sd] or a JSON {"e0","h_s_pa","n"}; writes
+        /// inverse.json, inverse.csv, inverse.svg, report.md.
+        #[arg(long, value_name = "TARGET", conflicts_with_all = ["plan", "point", "collect"])]
+        target: Option<PathBuf>,
         /// Plan the sweep for a Slurm cluster: write the point list and
         /// sweep.sbatch (one array task per point) into --out, run nothing.
         #[arg(long, conflicts_with_all = ["point", "collect", "resume", "stop_after"])]
@@ -141,10 +147,13 @@ pub fn main() -> Result<i32> {
             time_per_point,
             cpus_per_task,
             mem_mb,
+            target,
         } => {
             let out = out.unwrap_or_else(|| PathBuf::from("results/calibrate"));
             use crate::calibrate::cluster;
-            if plan {
+            if let Some(t) = target {
+                crate::calibrate::inverse::command(experiment.as_deref(), &t, &out, resume, cli.quiet, stop_after)?;
+            } else if plan {
                 let (exp, text) = crate::calibrate::load_experiment(experiment.as_deref())?;
                 let opts = cluster::PlanOptions {
                     limit: array_limit,

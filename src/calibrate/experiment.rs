@@ -26,6 +26,63 @@ pub struct Experiment {
     pub base: serde_json::Value,
     pub compression: CompressionSpec,
     pub sweep: SweepSpec,
+    /// The inverse calibration's budget and design (`calibrate --target`);
+    /// its search box is `sweep.parameters`.
+    #[serde(default)]
+    pub inverse: InverseSpec,
+}
+
+/// Budget and design of the inverse calibration (`calibrate --target`).
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct InverseSpec {
+    /// Most simulations, the verification included. Default 60.
+    #[serde(default = "default_simulations")]
+    pub simulations: usize,
+    /// Wall-time budget, s: no new batch starts that would end after it
+    /// (the final verification excepted). Default 1800.
+    #[serde(default = "default_wall_seconds")]
+    pub wall_seconds: f64,
+    /// Points of the initial Latin hypercube. Default 5 per searched parameter.
+    #[serde(default)]
+    pub initial: Option<usize>,
+    /// Seeds of the replicates at the box's centre (the realisation noise)
+    /// and of the verification at the optimum. Default 3.
+    #[serde(default = "default_replicates")]
+    pub replicates: usize,
+    /// Simulations added per step of the sequential design. Default 2 (a
+    /// fixed number, so that the answer does not depend on the threads).
+    #[serde(default = "default_batch")]
+    pub batch: usize,
+    /// Seed of the design and first seed of the packings. Default 1.
+    #[serde(default = "default_design_seed")]
+    pub seed: u64,
+}
+
+impl Default for InverseSpec {
+    fn default() -> Self {
+        InverseSpec {
+            simulations: default_simulations(),
+            wall_seconds: default_wall_seconds(),
+            initial: None,
+            replicates: default_replicates(),
+            batch: default_batch(),
+            seed: default_design_seed(),
+        }
+    }
+}
+
+fn default_simulations() -> usize {
+    60
+}
+fn default_wall_seconds() -> f64 {
+    1800.0
+}
+fn default_replicates() -> usize {
+    3
+}
+fn default_batch() -> usize {
+    2
 }
 
 /// The oedometric compression (§E6).
@@ -289,6 +346,31 @@ impl Experiment {
                     "must be > 0 (a number of inertial times d sqrt(rho/p))",
                 ));
             }
+        }
+        let inv = &self.inverse;
+        if inv.replicates < 2 {
+            return Err(Error::input(
+                "inverse.replicates",
+                inv.replicates,
+                "at least 2 seeds are needed to measure the realisation noise",
+            ));
+        }
+        if inv.batch == 0 {
+            return Err(Error::input("inverse.batch", 0, "at least one simulation per step"));
+        }
+        if !(inv.wall_seconds.is_finite() && inv.wall_seconds > 0.0) {
+            return Err(Error::input(
+                "inverse.wall_seconds",
+                inv.wall_seconds,
+                "must be > 0 (seconds)",
+            ));
+        }
+        if inv.initial.is_some_and(|n| n < 2) {
+            return Err(Error::input(
+                "inverse.initial",
+                format!("{:?}", inv.initial),
+                "the initial design needs at least 2 points",
+            ));
         }
         if self.sweep.seeds.is_empty() {
             return Err(Error::input("sweep.seeds", "[]", "at least one seed"));

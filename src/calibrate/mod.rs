@@ -5,6 +5,7 @@
 pub mod billiard_check;
 pub mod cluster;
 pub mod experiment;
+pub mod inverse;
 pub mod oedometer;
 pub mod report;
 pub mod sensitivity;
@@ -48,6 +49,13 @@ pub fn command(
             "--out",
             out.display(),
             "holds a sweep planned for a cluster (sweep.sbatch): run its points with `--point K`, build its outputs with `--collect`, or choose another --out",
+        ));
+    }
+    if out.join(inverse::TARGET_FILE).exists() {
+        return Err(Error::input(
+            "--out",
+            out.display(),
+            "holds an inverse calibration (inverse_target.json): continue it with --target and --resume, or choose another --out",
         ));
     }
     let journal = out.join("points.jsonl");

@@ -144,12 +144,12 @@ pub fn curves_csv(results: &[PointResult]) -> String {
     s
 }
 
-fn plot_err(e: impl std::fmt::Display) -> Error {
+pub(crate) fn plot_err(e: impl std::fmt::Display) -> Error {
     Error::Failed(format!("plot: {e}"))
 }
 
 /// A pressure in Pa as the axis reads it: kPa below 1 MPa, MPa above.
-fn pressure_label(p_pa: f64) -> String {
+pub(crate) fn pressure_label(p_pa: f64) -> String {
     let (v, unit) = if p_pa >= 1e6 {
         (p_pa / 1e6, "MPa")
     } else {
@@ -164,7 +164,7 @@ fn pressure_label(p_pa: f64) -> String {
 }
 
 /// Greek names of the swept parameters, for legends and axes.
-const SYMBOLS: [&str; 4] = ["γn", "μk", "μs", "tanθr"];
+pub(crate) const SYMBOLS: [&str; 4] = ["γn", "μk", "μs", "tanθr"];
 
 /// What a point varies against the base point: "base, seed 2" or "μk = 0.15".
 fn point_label(r: &PointResult, base: Option<&[f64; 4]>) -> String {
@@ -184,7 +184,7 @@ fn point_label(r: &PointResult, base: Option<&[f64; 4]>) -> String {
 }
 
 /// A parameter value in few characters (1e6, 0.15).
-fn short(x: f64) -> String {
+pub(crate) fn short(x: f64) -> String {
     if x != 0.0 && (x.abs() >= 1e4 || x.abs() < 1e-3) {
         let e = x.abs().log10().floor() as i32;
         let m = x / 10f64.powi(e);

@@ -152,6 +152,38 @@ pub fn run_point(exp: &Experiment, point: &Point) -> Result<PointResult> {
 }
 
 impl PointResult {
+    /// The record of a point whose simulation failed (an instability, or a
+    /// compression that could not proceed): no curve, the reason in
+    /// `fit_message`.
+    pub fn failed(point: &Point, reason: String, wall_seconds: f64) -> PointResult {
+        PointResult {
+            id: point.id.clone(),
+            values: point.values,
+            seed: point.seed,
+            base: point.base,
+            e_star_real: f64::NAN,
+            stress_scale: f64::NAN,
+            particles: 0,
+            e_poured: f64::NAN,
+            preparation_stress_pa: 0.0,
+            curve: Vec::new(),
+            fit: None,
+            fit_message: format!("simulation failed: {reason}"),
+            fit_window_pa: None,
+            two_point_n: None,
+            two_point_h_s_pa: None,
+            two_point_disagrees: None,
+            e0_below_data: None,
+            billiard: None,
+            wall_seconds,
+        }
+    }
+
+    /// Whether the simulation failed ([`PointResult::failed`]).
+    pub fn is_failure(&self) -> bool {
+        self.curve.is_empty() && self.fit_message.starts_with("simulation failed")
+    }
+
     /// Stores a fit of the point's records and its cross-checks.
     pub fn set_fit(&mut self, f: Fitted) {
         self.fit = f.fit;
@@ -262,20 +294,24 @@ pub fn read_journal(path: &Path) -> Result<Vec<PointResult>> {
     Ok(out)
 }
 
+/// Reads the journal and rewrites it with its whole lines only, so that a
+/// torn last line (a kill mid-write) is dropped before new lines follow.
+pub fn reopen_journal(journal: &Path) -> Result<Vec<PointResult>> {
+    let done = read_journal(journal)?;
+    let mut text = String::new();
+    for r in &done {
+        text.push_str(&serde_json::to_string(r).map_err(|e| Error::Failed(e.to_string()))?);
+        text.push('\n');
+    }
+    crate::run::write_atomic(journal, text.as_bytes())?;
+    Ok(done)
+}
+
 /// Runs every point not yet in the journal, appending each as it finishes.
 /// Returns all results (journaled and new), sorted by point id.
 pub fn run(exp: &Experiment, journal: &Path, progress: bool, stop_after: Option<usize>) -> Result<Vec<PointResult>> {
     let points = exp.points()?;
-    let done = read_journal(journal)?;
-    // A torn line is dropped by rewriting the journal with the whole lines only.
-    {
-        let mut text = String::new();
-        for r in &done {
-            text.push_str(&serde_json::to_string(r).map_err(|e| Error::Failed(e.to_string()))?);
-            text.push('\n');
-        }
-        crate::run::write_atomic(journal, text.as_bytes())?;
-    }
+    let done = reopen_journal(journal)?;
     let todo: Vec<Point> = points
         .iter()
         .filter(|p| !done.iter().any(|r| r.id == p.id))
@@ -298,33 +334,56 @@ pub fn run(exp: &Experiment, journal: &Path, progress: bool, stop_after: Option<
         b.enable_steady_tick(std::time::Duration::from_millis(500));
         b
     });
+    let results = run_batch(exp, &todo, journal, false, || {
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let mut all = done;
+    all.extend(results?);
+    all.sort_by(|a, b| a.id.cmp(&b.id));
+    Ok(all)
+}
+
+/// Runs `points` in parallel, appending each result to the journal (an
+/// existing file) as soon as it finishes and calling `done` after each.
+/// Returns the results in the order of `points`; the first error, if any,
+/// after every point has ended (finished points stay in the journal). With
+/// `keep_failures`, a point whose simulation fails (not bad input) is
+/// journaled as [`PointResult::failed`] instead.
+pub fn run_batch(
+    exp: &Experiment,
+    points: &[Point],
+    journal: &Path,
+    keep_failures: bool,
+    done: impl Fn() + Sync,
+) -> Result<Vec<PointResult>> {
     let file = std::fs::OpenOptions::new()
         .append(true)
         .open(journal)
         .map_err(|e| Error::io(journal, e))?;
     let file = Mutex::new(file);
-    let results: Vec<Result<PointResult>> = todo
+    let results: Vec<Result<PointResult>> = points
         .par_iter()
         .map(|p| {
-            let r = run_point(exp, p)?;
+            let started = Instant::now();
+            let r = match run_point(exp, p) {
+                Err(e) if keep_failures && !matches!(e, Error::Input { .. }) => {
+                    PointResult::failed(p, e.to_string(), started.elapsed().as_secs_f64())
+                }
+                other => other?,
+            };
             let line = serde_json::to_string(&r).map_err(|e| Error::Failed(e.to_string()))? + "\n";
             let mut f = file.lock().expect("journal lock");
             f.write_all(line.as_bytes())
                 .and_then(|_| f.flush())
                 .map_err(|e| Error::io(journal, e))?;
-            if let Some(b) = &bar {
-                b.inc(1);
-            }
+            done();
             Ok(r)
         })
         .collect();
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
-    let mut all = done;
-    for r in results {
-        all.push(r?);
-    }
-    all.sort_by(|a, b| a.id.cmp(&b.id));
-    Ok(all)
+    results.into_iter().collect()
 }

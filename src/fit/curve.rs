@@ -151,6 +151,8 @@ pub struct CsvCurve {
     pub p_pa: Vec<f64>,
     /// Column `e`: void ratio.
     pub e: Vec<f64>,
+    /// Optional column `e_sd`: the standard deviation of each e.
+    pub e_sd: Option<Vec<f64>>,
     /// 1-based line number of each data row in the file.
     pub lines: Vec<usize>,
     /// The file name used in error messages (e.g. `curve.csv`).
@@ -167,7 +169,8 @@ impl CsvCurve {
 }
 
 /// Reads a CSV file whose header names columns `p_pa` (mean pressure, Pa) and
-/// `e` (void ratio), in any order; other columns are ignored, blank lines
+/// `e` (void ratio), and optionally `e_sd` (its standard deviation), in any
+/// order; other columns are ignored, blank lines
 /// skipped. Errors name the file, line and column of the bad cell.
 pub fn read_curve_csv(path: &Path) -> Result<CsvCurve> {
     let text = std::fs::read_to_string(path).map_err(|err| Error::unreadable("CURVE", path, err))?;
@@ -209,10 +212,12 @@ pub(crate) fn parse_curve_csv(text: &str, file: &str) -> Result<CsvCurve> {
     };
     let p_col = column("p_pa")?;
     let e_col = column("e")?;
+    let sd_col = names.iter().position(|n| *n == "e_sd");
 
     let mut curve = CsvCurve {
         p_pa: Vec::new(),
         e: Vec::new(),
+        e_sd: sd_col.map(|_| Vec::new()),
         lines: Vec::new(),
         file: file.to_string(),
     };
@@ -233,6 +238,9 @@ pub(crate) fn parse_curve_csv(text: &str, file: &str) -> Result<CsvCurve> {
         };
         curve.p_pa.push(cell(p_col, "p_pa")?);
         curve.e.push(cell(e_col, "e")?);
+        if let (Some(col), Some(sd)) = (sd_col, curve.e_sd.as_mut()) {
+            sd.push(cell(col, "e_sd")?);
+        }
         curve.lines.push(line_no);
     }
     Ok(curve)

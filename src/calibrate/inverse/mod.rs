@@ -1,0 +1,518 @@
+//! The inverse calibration (`calibrate --target`): from a sand's compression
+//! curve to the grain parameters that reproduce it, with intervals, the
+//! parameters the curve cannot pin down, and whether these grains can reach
+//! it at all.
+//!
+//! The search, in order:
+//!
+//! 1. a maximin Latin hypercube in the search box (`search_box`), and
+//!    `replicates` packings at the box's centre with different seeds: their
+//!    spread is the realisation noise;
+//! 2. the target pressures to compare are fixed: those whose simulated
+//!    records are at rest in at least half of these simulations (`misfit`);
+//! 3. then, until the budget is spent: a Gaussian-process surrogate of the
+//!    curve (`gaussian_process`) is fitted to every simulation so far, its
+//!    optimum found with argmin (`search`), and either the optimum is
+//!    verified with `replicates` new seeds — when the surrogate predicts a
+//!    fit within the noise there and is sure of it, or the budget allows no
+//!    more — or `batch` simulations are added where the surrogate may fit
+//!    and is unsure (`search::acquire`);
+//! 4. a verification whose mean curve is within twice the noise of the
+//!    target ends the search (`reachable`); otherwise its simulations join
+//!    the surrogate's data and the search goes on. The last verification
+//!    is always within the budget.
+//!
+//! Every simulation has its own seed and is a point of the journal
+//! (`points.jsonl`, as the sweep's): the sequence of simulations depends
+//! only on the results before it, so a resumed run takes the same path and
+//! reruns only what was running when it stopped.
+
+pub mod gaussian_process;
+pub mod misfit;
+pub mod report;
+pub mod search;
+pub mod search_box;
+pub mod target;
+
+use std::path::Path;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::experiment::{Experiment, Point};
+use super::oedometer::log_schedule;
+use super::sweep::{self, PointResult};
+use crate::error::{Error, Result};
+use crate::run::{check_output_dir, prepare_output_dir, write_atomic};
+use misfit::{Comparison, CurveSurrogate};
+use search_box::SearchBox;
+use target::Target;
+
+/// The file that marks a folder as an inverse calibration's.
+pub const TARGET_FILE: &str = "inverse_target.json";
+/// The wall time of earlier invocations of a resumed run.
+const ELAPSED_FILE: &str = "inverse_elapsed.json";
+
+/// What a simulation was for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// The initial Latin hypercube.
+    Design,
+    /// A replicate at the box's centre (the realisation noise).
+    Replicate,
+    /// Added by the sequential design.
+    Search,
+    /// A seed of a verification at the surrogate's optimum.
+    Verify,
+}
+
+/// One simulation of the search.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    pub phase: Phase,
+    /// Its unit-cube point.
+    pub unit: Vec<f64>,
+    pub result: PointResult,
+}
+
+/// A verification: its point and the seeds' curves and misfits.
+#[derive(Debug, Clone)]
+pub struct Verification {
+    pub unit: Vec<f64>,
+    pub values: [f64; 4],
+    /// Indices into the simulations.
+    pub runs: Vec<usize>,
+    /// The mean of the seeds' curves at the compared pressures (`None` if
+    /// no seed came to rest at all of them).
+    pub mean_curve: Option<Vec<f64>>,
+    /// RMSE of the mean curve against the target.
+    pub misfit_rmse: f64,
+}
+
+/// Everything the outputs are written from.
+pub struct Outcome {
+    pub exp: Experiment,
+    pub search_box: SearchBox,
+    pub target: Target,
+    pub comparison: Comparison,
+    pub simulations: Vec<Simulation>,
+    pub surrogate: CurveSurrogate,
+    pub verification: Verification,
+    pub noise_rmse: f64,
+    /// √(noise² + the target's mean variance).
+    pub combined_sd: f64,
+    pub region: search::Region,
+    /// The surrogate's minimum of S.
+    pub surrogate_optimum: (Vec<f64>, f64),
+    pub wall_seconds: f64,
+    /// Why the search ended.
+    pub ended: String,
+}
+
+/// The `calibrate --target` command. `stop_after` stops after that many new
+/// simulations (for testing the resume path).
+pub fn command(
+    experiment: Option<&Path>,
+    target_path: &Path,
+    out: &Path,
+    resume: bool,
+    quiet: bool,
+    stop_after: Option<usize>,
+) -> Result<()> {
+    let (exp, text) = super::load_experiment(experiment)?;
+    let search_box = SearchBox::of(&exp)?;
+    let target = Target::load(target_path, &exp, search_box.dim())?;
+    let spec = &exp.inverse;
+    let initial = spec.initial.unwrap_or(5 * search_box.dim());
+    let least = initial + 2 * spec.replicates;
+    if spec.simulations < least {
+        return Err(Error::input(
+            "inverse.simulations",
+            spec.simulations,
+            format!(
+                "the initial design ({initial}), the noise replicates and one verification ({} each) need at least {least}",
+                spec.replicates
+            ),
+        ));
+    }
+    let journal = out.join("points.jsonl");
+    let saved = out.join("experiment.json");
+    let saved_target = out.join(TARGET_FILE);
+    let target_json = serde_json::to_string_pretty(&target).map_err(|e| Error::Failed(e.to_string()))?;
+    if out.join("sweep.sbatch").exists() || (journal.exists() && !saved_target.exists()) {
+        return Err(Error::input(
+            "--out",
+            out.display(),
+            "holds a forward sweep (points.jsonl without inverse_target.json); choose another --out",
+        ));
+    }
+    let mut elapsed_before = 0.0;
+    if journal.exists() {
+        if !resume {
+            return Err(Error::input(
+                "--out",
+                out.display(),
+                "holds an inverse calibration already; pass --resume to continue it, or choose another --out",
+            ));
+        }
+        let same_exp = std::fs::read_to_string(&saved)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            == serde_json::from_str::<serde_json::Value>(&text).ok();
+        let same_target = std::fs::read_to_string(&saved_target).ok().as_deref() == Some(target_json.as_str());
+        if !same_exp || !same_target {
+            return Err(Error::input(
+                "--resume",
+                out.display(),
+                format!(
+                    "the {} differs from the one this calibration was started with ({})",
+                    if same_exp { "target" } else { "experiment" },
+                    if same_exp { TARGET_FILE } else { "experiment.json" }
+                ),
+            ));
+        }
+        elapsed_before = std::fs::read_to_string(out.join(ELAPSED_FILE))
+            .ok()
+            .and_then(|t| serde_json::from_str::<f64>(&t).ok())
+            .unwrap_or(0.0);
+    } else {
+        check_output_dir(out)?;
+    }
+    prepare_output_dir(out, quiet || resume)?;
+    write_atomic(&saved, text.as_bytes())?;
+    write_atomic(&saved_target, target_json.as_bytes())?;
+    if !journal.exists() {
+        write_atomic(&journal, b"")?;
+    }
+    let mut runner = Runner {
+        exp: &exp,
+        journal: &journal,
+        done: sweep::reopen_journal(&journal)?,
+        started: Instant::now(),
+        elapsed_before,
+        elapsed_file: out.join(ELAPSED_FILE),
+        new_runs: 0,
+        stop_after,
+        bar: (!quiet).then(|| progress_bar(spec.simulations)),
+        count: 0,
+    };
+    let outcome = match search(&exp, &search_box, &target, initial, &mut runner) {
+        Ok(o) => o,
+        Err(Stop::Stopped) => {
+            runner.finish();
+            if !quiet {
+                eprintln!(
+                    "stopped after {} of at most {} simulations; `--resume` continues",
+                    runner.count, spec.simulations
+                );
+            }
+            return Ok(());
+        }
+        Err(Stop::Error(e)) => {
+            runner.finish();
+            return Err(e);
+        }
+    };
+    runner.finish();
+    report::write(&outcome, out, quiet)
+}
+
+fn progress_bar(len: usize) -> indicatif::ProgressBar {
+    let b = indicatif::ProgressBar::new(len as u64);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} calibrate --target [{bar:30}] {pos}/{len} simulations (at most), {msg}, elapsed {elapsed}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    b.enable_steady_tick(std::time::Duration::from_millis(500));
+    b
+}
+
+/// Why the search did not produce an outcome.
+enum Stop {
+    /// `--stop-after` was reached.
+    Stopped,
+    Error(Error),
+}
+
+impl From<Error> for Stop {
+    fn from(e: Error) -> Self {
+        Stop::Error(e)
+    }
+}
+
+/// Runs simulations through the journal.
+struct Runner<'a> {
+    exp: &'a Experiment,
+    journal: &'a Path,
+    /// The journal's results.
+    done: Vec<PointResult>,
+    started: Instant,
+    elapsed_before: f64,
+    elapsed_file: std::path::PathBuf,
+    new_runs: usize,
+    stop_after: Option<usize>,
+    bar: Option<indicatif::ProgressBar>,
+    /// Simulations in the search so far.
+    count: usize,
+}
+
+impl Runner<'_> {
+    /// Wall time of the whole calibration so far (earlier invocations included), s.
+    fn elapsed(&self) -> f64 {
+        self.elapsed_before + self.started.elapsed().as_secs_f64()
+    }
+
+    /// The simulations of `points` (journaled or run now, in parallel).
+    fn run(&mut self, points: &[Point], phase: &str) -> std::result::Result<Vec<PointResult>, Stop> {
+        if let Some(b) = &self.bar {
+            b.set_message(phase.to_string());
+        }
+        let mut todo = Vec::new();
+        for p in points {
+            match self.done.iter().find(|r| r.id == p.id) {
+                Some(r) if r.values == p.values && r.seed == p.seed => {}
+                Some(r) => {
+                    return Err(Stop::Error(Error::input(
+                        "--resume",
+                        self.journal.display(),
+                        format!(
+                            "journal entry {} has parameters {:?}, but this search asks {:?} there: the journal belongs to another search",
+                            r.id, r.values, p.values
+                        ),
+                    )))
+                }
+                None => todo.push(p.clone()),
+            }
+        }
+        if let Some(k) = self.stop_after {
+            if self.new_runs + todo.len() > k {
+                todo.truncate(k.saturating_sub(self.new_runs));
+                let new = sweep::run_batch(self.exp, &todo, self.journal, true, || self.tick())?;
+                self.new_runs += new.len();
+                return Err(Stop::Stopped);
+            }
+        }
+        let new = sweep::run_batch(self.exp, &todo, self.journal, true, || self.tick())?;
+        self.new_runs += new.len();
+        self.done.extend(new);
+        let _ = write_atomic(&self.elapsed_file, format!("{}", self.elapsed()).as_bytes());
+        self.count += points.len();
+        if let Some(b) = &self.bar {
+            b.set_position(self.count as u64);
+        }
+        Ok(points
+            .iter()
+            .map(|p| {
+                self.done
+                    .iter()
+                    .find(|r| r.id == p.id)
+                    .cloned()
+                    .expect("every point was journaled or run")
+            })
+            .collect())
+    }
+
+    fn tick(&self) {
+        if let Some(b) = &self.bar {
+            b.inc(1);
+        }
+    }
+
+    fn finish(&mut self) {
+        let _ = write_atomic(&self.elapsed_file, format!("{}", self.elapsed()).as_bytes());
+        if let Some(b) = self.bar.take() {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// The point of the search's simulation number `index`, with its own seed.
+fn point(exp: &Experiment, b: &SearchBox, unit: &[f64], index: usize) -> Point {
+    let seed = exp.inverse.seed * 1_000_000 + index as u64 + 1;
+    Point {
+        id: format!("i{index:03}-s{seed}"),
+        values: b.values(unit),
+        seed,
+        base: false,
+    }
+}
+
+/// The RMS over the compared pressures of the replicates' sample variance.
+fn replicate_noise(curves: &[Vec<f64>]) -> Option<f64> {
+    if curves.len() < 2 {
+        return None;
+    }
+    let n = curves.len() as f64;
+    let m = curves[0].len();
+    let var: f64 = (0..m)
+        .map(|i| {
+            let mean = curves.iter().map(|c| c[i]).sum::<f64>() / n;
+            curves.iter().map(|c| (c[i] - mean).powi(2)).sum::<f64>() / (n - 1.0)
+        })
+        .sum::<f64>()
+        / m as f64;
+    Some(var.sqrt())
+}
+
+fn search(
+    exp: &Experiment,
+    b: &SearchBox,
+    target: &Target,
+    initial: usize,
+    runner: &mut Runner,
+) -> std::result::Result<Outcome, Stop> {
+    let spec = &exp.inverse;
+    let d = b.dim();
+    let levels = log_schedule(
+        exp.compression.p_min_pa,
+        exp.compression.p_max_pa,
+        exp.compression.levels,
+    );
+    let mut sims: Vec<Simulation> = Vec::new();
+    let add = |runner: &mut Runner, sims: &mut Vec<Simulation>, units: Vec<Vec<f64>>, phase: Phase| {
+        let start = sims.len();
+        let points: Vec<Point> = units
+            .iter()
+            .enumerate()
+            .map(|(j, u)| point(exp, b, u, start + j))
+            .collect();
+        let label = match phase {
+            Phase::Design => "initial design",
+            Phase::Replicate => "noise replicates",
+            Phase::Search => "sequential design",
+            Phase::Verify => "verifying the optimum",
+        };
+        let results = runner.run(&points, label)?;
+        for (unit, result) in units.into_iter().zip(results) {
+            sims.push(Simulation { phase, unit, result });
+        }
+        Ok::<_, Stop>(start..sims.len())
+    };
+
+    // 1. The initial design and the noise replicates, as one batch.
+    let mut units = search_box::latin_hypercube(initial, d, spec.seed);
+    let phases: Vec<Phase> = std::iter::repeat_n(Phase::Design, initial)
+        .chain(std::iter::repeat_n(Phase::Replicate, spec.replicates))
+        .collect();
+    units.extend(std::iter::repeat_n(vec![0.5; d], spec.replicates));
+    {
+        let start = sims.len();
+        let points: Vec<Point> = units
+            .iter()
+            .enumerate()
+            .map(|(j, u)| point(exp, b, u, start + j))
+            .collect();
+        let results = runner.run(&points, "initial design and noise replicates")?;
+        for ((unit, result), phase) in units.into_iter().zip(results).zip(phases) {
+            sims.push(Simulation { phase, unit, result });
+        }
+    }
+    let first: Vec<&PointResult> = sims.iter().map(|s| &s.result).collect();
+    let comparison = Comparison::choose(target, &levels, &first)?;
+    let replicate_curves: Vec<Vec<f64>> = sims
+        .iter()
+        .filter(|s| s.phase == Phase::Replicate)
+        .filter_map(|s| comparison.curve(target, &s.result))
+        .collect();
+    let noise_rmse = replicate_noise(&replicate_curves).ok_or_else(|| {
+        Error::Failed(format!(
+            "fewer than 2 of the {} noise replicates at the box's centre came to rest at every compared pressure; the realisation noise cannot be measured (raise compression.level_time_bound or inverse.replicates)",
+            spec.replicates
+        ))
+    })?;
+    let combined_sd = (noise_rmse * noise_rmse + target.mean_variance()).sqrt();
+    let target_values = comparison.target_values(target);
+    let cover = search::scan(d);
+    let fit_surrogate = |sims: &[Simulation]| {
+        let data: Vec<(Vec<f64>, &PointResult)> = sims.iter().map(|s| (s.unit.clone(), &s.result)).collect();
+        CurveSurrogate::fit(&comparison, target, &data, None)
+    };
+
+    // 2. The sequential design and the verifications.
+    let mut batch_seconds: f64 = sims.iter().map(|s| s.result.wall_seconds).fold(0.0, f64::max);
+    let ended;
+    let verification = loop {
+        let surrogate = fit_surrogate(&sims)?;
+        let simulated: Vec<Vec<f64>> = sims.iter().map(|s| s.unit.clone()).collect();
+        let (optimum, s_opt) = search::minimise(&surrogate, &cover, &simulated);
+        let predicted = surrogate.predict(&optimum);
+        let remaining = spec.simulations - sims.len();
+        let time_left = spec.wall_seconds - runner.elapsed();
+        let room = remaining >= spec.replicates + spec.batch && time_left > 3.0 * batch_seconds;
+        let confident = s_opt.sqrt() <= 2.0 * combined_sd && predicted.uncertainty.sqrt() <= 0.5 * combined_sd;
+        if confident || !room {
+            let runs = add(runner, &mut sims, vec![optimum.clone(); spec.replicates], Phase::Verify)?;
+            let curves: Vec<Vec<f64>> = runs
+                .clone()
+                .filter_map(|k| comparison.curve(target, &sims[k].result))
+                .collect();
+            let mean_curve = (!curves.is_empty()).then(|| {
+                (0..target_values.len())
+                    .map(|i| curves.iter().map(|c| c[i]).sum::<f64>() / curves.len() as f64)
+                    .collect::<Vec<f64>>()
+            });
+            let misfit_rmse = mean_curve
+                .as_ref()
+                .map_or(f64::NAN, |m| misfit::rmse(m, &target_values));
+            let v = Verification {
+                values: b.values(&optimum),
+                unit: optimum,
+                runs: runs.collect(),
+                mean_curve,
+                misfit_rmse,
+            };
+            let remaining = spec.simulations - sims.len();
+            let time_left = spec.wall_seconds - runner.elapsed();
+            if misfit_rmse <= 2.0 * combined_sd {
+                ended = "the verified misfit is within twice the noise".to_string();
+                break v;
+            }
+            if !(remaining >= spec.replicates + spec.batch && time_left > 3.0 * batch_seconds) {
+                ended = if remaining < spec.replicates + spec.batch {
+                    format!("the budget of {} simulations is spent", spec.simulations)
+                } else {
+                    format!("the wall-time budget of {} s is spent", spec.wall_seconds)
+                };
+                break v;
+            }
+            continue;
+        }
+        let failed: Vec<Vec<f64>> = sims
+            .iter()
+            .filter(|s| s.result.is_failure())
+            .map(|s| s.unit.clone())
+            .collect();
+        let next = search::acquire(&surrogate, &cover, &optimum, spec.batch, &failed)?;
+        add(runner, &mut sims, next, Phase::Search)?;
+        batch_seconds = sims[sims.len() - spec.batch..]
+            .iter()
+            .map(|s| s.result.wall_seconds)
+            .fold(0.0, f64::max);
+    };
+
+    // 3. The answer's region, on the surrogate of every simulation.
+    let surrogate = fit_surrogate(&sims)?;
+    let simulated: Vec<Vec<f64>> = sims.iter().map(|s| s.unit.clone()).collect();
+    let surrogate_optimum = search::minimise(&surrogate, &cover, &simulated);
+    let threshold = surrogate_optimum.1 + 4.0 * combined_sd * combined_sd;
+    let region = search::region(&surrogate, &target_values, &cover, &verification.unit, threshold);
+    Ok(Outcome {
+        exp: exp.clone(),
+        search_box: b.clone(),
+        target: target.clone(),
+        comparison,
+        simulations: sims,
+        surrogate,
+        verification,
+        noise_rmse,
+        combined_sd,
+        region,
+        surrogate_optimum,
+        wall_seconds: runner.elapsed(),
+        ended,
+    })
+}
