@@ -26,8 +26,11 @@ pub struct PointResult {
     pub values: [f64; 4],
     pub seed: u64,
     pub base: bool,
-    /// Effective modulus E* of the real grains the model stands for, Pa.
+    /// Effective modulus E* of the real grains the model stands for, Pa
+    /// (NaN, written null, for a failed simulation).
+    #[serde(with = "super::nan_as_null")]
     pub e_star_real: f64,
+    #[serde(with = "super::nan_as_null")]
     pub stress_scale: f64,
     pub particles: usize,
     /// Global void ratio of the packing after the pour.

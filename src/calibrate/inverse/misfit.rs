@@ -106,16 +106,16 @@ impl Comparison {
         })
     }
 
-    /// The simulated curve at the compared pressures, `None` if a needed
-    /// record is not at rest.
-    pub fn curve(&self, target: &Target, r: &PointResult) -> Option<Vec<f64>> {
+    /// The simulated curve at the compared pressures, `None` at a pressure
+    /// whose records are not both at rest.
+    pub fn curve(&self, target: &Target, r: &PointResult) -> Vec<Option<f64>> {
         let v = level_values(r, &self.levels);
+        let vals: Vec<f64> = v.iter().map(|x| x.unwrap_or(f64::NAN)).collect();
         self.compared
             .iter()
             .map(|&i| {
                 let p = target.p_pa[i];
                 let need = levels_for(&self.levels, p);
-                let vals: Vec<f64> = (0..self.levels.len()).map(|k| v[k].unwrap_or(f64::NAN)).collect();
                 need.iter()
                     .all(|&k| v[k].is_some())
                     .then(|| interpolate(&self.levels, &vals, p))
@@ -135,9 +135,25 @@ impl Comparison {
     }
 }
 
-/// Root mean square of a − b.
-pub fn rmse(a: &[f64], b: &[f64]) -> f64 {
-    (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt()
+/// Root mean square of a − b over the pressures where a is known; `None`
+/// where it is known nowhere.
+pub fn rmse(a: &[Option<f64>], b: &[f64]) -> Option<f64> {
+    let d: Vec<f64> = a
+        .iter()
+        .zip(b)
+        .filter_map(|(x, y)| x.map(|x| (x - y).powi(2)))
+        .collect();
+    (!d.is_empty()).then(|| (d.iter().sum::<f64>() / d.len() as f64).sqrt())
+}
+
+/// The mean of several partial curves, pressure by pressure.
+pub fn mean_curve(curves: &[Vec<Option<f64>>], len: usize) -> Vec<Option<f64>> {
+    (0..len)
+        .map(|i| {
+            let v: Vec<f64> = curves.iter().filter_map(|c| c[i]).collect();
+            (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+        })
+        .collect()
 }
 
 /// The surrogate of the curve over the box.

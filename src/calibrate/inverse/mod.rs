@@ -83,11 +83,21 @@ pub struct Verification {
     pub values: [f64; 4],
     /// Indices into the simulations.
     pub runs: Vec<usize>,
-    /// The mean of the seeds' curves at the compared pressures (`None` if
-    /// no seed came to rest at all of them).
-    pub mean_curve: Option<Vec<f64>>,
-    /// RMSE of the mean curve against the target.
+    /// The mean of the seeds' curves at the compared pressures (`None`
+    /// where no seed came to rest).
+    pub mean_curve: Vec<Option<f64>>,
+    /// RMSE of the mean curve against the target where it is known (NaN if
+    /// nowhere).
     pub misfit_rmse: f64,
+}
+
+/// Where the realisation noise was measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NoiseSource {
+    /// The spread of same-point simulations with different seeds.
+    Replicates,
+    /// The surrogate's white-noise term (no pressure had two replicates at rest).
+    Surrogate,
 }
 
 /// Everything the outputs are written from.
@@ -100,6 +110,7 @@ pub struct Outcome {
     pub surrogate: CurveSurrogate,
     pub verification: Verification,
     pub noise_rmse: f64,
+    pub noise_source: NoiseSource,
     /// √(noise² + the target's mean variance).
     pub combined_sd: f64,
     pub region: search::Region,
@@ -341,21 +352,45 @@ fn point(exp: &Experiment, b: &SearchBox, unit: &[f64], index: usize) -> Point {
     }
 }
 
-/// The RMS over the compared pressures of the replicates' sample variance.
-fn replicate_noise(curves: &[Vec<f64>]) -> Option<f64> {
-    if curves.len() < 2 {
-        return None;
+/// The realisation noise: the RMS over the compared pressures of the pooled
+/// sample variance of every group of simulations at one point with
+/// different seeds (the centre's replicates and each verification), so
+/// that every verification sharpens it; at each pressure only the records
+/// at rest count. `None` where no pressure has a degree of freedom.
+fn pooled_noise(groups: &[Vec<Vec<Option<f64>>>], len: usize) -> Option<f64> {
+    let mut per_pressure = Vec::new();
+    for i in 0..len {
+        let (mut ss, mut dof) = (0.0, 0.0);
+        for g in groups {
+            let v: Vec<f64> = g.iter().filter_map(|c| c[i]).collect();
+            if v.len() >= 2 {
+                let mean = v.iter().sum::<f64>() / v.len() as f64;
+                ss += v.iter().map(|x| (x - mean).powi(2)).sum::<f64>();
+                dof += v.len() as f64 - 1.0;
+            }
+        }
+        if dof >= 1.0 {
+            per_pressure.push(ss / dof);
+        }
     }
-    let n = curves.len() as f64;
-    let m = curves[0].len();
-    let var: f64 = (0..m)
-        .map(|i| {
-            let mean = curves.iter().map(|c| c[i]).sum::<f64>() / n;
-            curves.iter().map(|c| (c[i] - mean).powi(2)).sum::<f64>() / (n - 1.0)
-        })
-        .sum::<f64>()
-        / m as f64;
-    Some(var.sqrt())
+    (!per_pressure.is_empty()).then(|| (per_pressure.iter().sum::<f64>() / per_pressure.len() as f64).sqrt())
+}
+
+/// The curves of each group of same-point simulations (replicates, each
+/// verification) at the compared pressures.
+fn noise_groups(sims: &[Simulation], cmp: &Comparison, target: &Target) -> Vec<Vec<Vec<Option<f64>>>> {
+    let mut groups: Vec<(Phase, Vec<f64>, Vec<Vec<Option<f64>>>)> = Vec::new();
+    for s in sims
+        .iter()
+        .filter(|s| matches!(s.phase, Phase::Replicate | Phase::Verify))
+    {
+        let c = cmp.curve(target, &s.result);
+        match groups.iter_mut().find(|(p, u, _)| *p == s.phase && *u == s.unit) {
+            Some(g) => g.2.push(c),
+            None => groups.push((s.phase, s.unit.clone(), vec![c])),
+        }
+    }
+    groups.into_iter().map(|(_, _, g)| g).collect()
 }
 
 fn search(
@@ -413,18 +448,20 @@ fn search(
     }
     let first: Vec<&PointResult> = sims.iter().map(|s| &s.result).collect();
     let comparison = Comparison::choose(target, &levels, &first)?;
-    let replicate_curves: Vec<Vec<f64>> = sims
-        .iter()
-        .filter(|s| s.phase == Phase::Replicate)
-        .filter_map(|s| comparison.curve(target, &s.result))
-        .collect();
-    let noise_rmse = replicate_noise(&replicate_curves).ok_or_else(|| {
-        Error::Failed(format!(
-            "fewer than 2 of the {} noise replicates at the box's centre came to rest at every compared pressure; the realisation noise cannot be measured (raise compression.level_time_bound or inverse.replicates)",
-            spec.replicates
-        ))
-    })?;
-    let combined_sd = (noise_rmse * noise_rmse + target.mean_variance()).sqrt();
+    // The realisation noise: from the same-point groups where they came to
+    // rest, else the surrogate's white-noise term (the scatter between
+    // seeds it sees in every simulation), said in the outputs.
+    let noise_of = |sims: &[Simulation], surrogate: &CurveSurrogate| match pooled_noise(
+        &noise_groups(sims, &comparison, target),
+        comparison.compared.len(),
+    ) {
+        Some(n) => (n, NoiseSource::Replicates),
+        None => {
+            let sd = surrogate.gp.noise_sd();
+            (sd.iter().sum::<f64>() / sd.len().max(1) as f64, NoiseSource::Surrogate)
+        }
+    };
+    let combine = |noise: f64| (noise * noise + target.mean_variance()).sqrt();
     let target_values = comparison.target_values(target);
     let cover = search::scan(d);
     let fit_surrogate = |sims: &[Simulation]| {
@@ -435,8 +472,11 @@ fn search(
     // 2. The sequential design and the verifications.
     let mut batch_seconds: f64 = sims.iter().map(|s| s.result.wall_seconds).fold(0.0, f64::max);
     let ended;
+    let (mut noise_rmse, mut noise_source, mut combined_sd);
     let verification = loop {
         let surrogate = fit_surrogate(&sims)?;
+        (noise_rmse, noise_source) = noise_of(&sims, &surrogate);
+        combined_sd = combine(noise_rmse);
         let simulated: Vec<Vec<f64>> = sims.iter().map(|s| s.unit.clone()).collect();
         let (optimum, s_opt) = search::minimise(&surrogate, &cover, &simulated);
         let predicted = surrogate.predict(&optimum);
@@ -446,18 +486,12 @@ fn search(
         let confident = s_opt.sqrt() <= 2.0 * combined_sd && predicted.uncertainty.sqrt() <= 0.5 * combined_sd;
         if confident || !room {
             let runs = add(runner, &mut sims, vec![optimum.clone(); spec.replicates], Phase::Verify)?;
-            let curves: Vec<Vec<f64>> = runs
+            let curves: Vec<Vec<Option<f64>>> = runs
                 .clone()
-                .filter_map(|k| comparison.curve(target, &sims[k].result))
+                .map(|k| comparison.curve(target, &sims[k].result))
                 .collect();
-            let mean_curve = (!curves.is_empty()).then(|| {
-                (0..target_values.len())
-                    .map(|i| curves.iter().map(|c| c[i]).sum::<f64>() / curves.len() as f64)
-                    .collect::<Vec<f64>>()
-            });
-            let misfit_rmse = mean_curve
-                .as_ref()
-                .map_or(f64::NAN, |m| misfit::rmse(m, &target_values));
+            let mean_curve = misfit::mean_curve(&curves, target_values.len());
+            let misfit_rmse = misfit::rmse(&mean_curve, &target_values).unwrap_or(f64::NAN);
             let v = Verification {
                 values: b.values(&optimum),
                 unit: optimum,
@@ -465,6 +499,9 @@ fn search(
                 mean_curve,
                 misfit_rmse,
             };
+            if let (n, NoiseSource::Replicates) = noise_of(&sims, &surrogate) {
+                (noise_rmse, noise_source, combined_sd) = (n, NoiseSource::Replicates, combine(n));
+            }
             let remaining = spec.simulations - sims.len();
             let time_left = spec.wall_seconds - runner.elapsed();
             if misfit_rmse <= 2.0 * combined_sd {
@@ -499,7 +536,7 @@ fn search(
     let simulated: Vec<Vec<f64>> = sims.iter().map(|s| s.unit.clone()).collect();
     let surrogate_optimum = search::minimise(&surrogate, &cover, &simulated);
     let threshold = surrogate_optimum.1 + 4.0 * combined_sd * combined_sd;
-    let region = search::region(&surrogate, &target_values, &cover, &verification.unit, threshold);
+    let region = search::region(&surrogate, &cover, &verification.unit, threshold);
     Ok(Outcome {
         exp: exp.clone(),
         search_box: b.clone(),
@@ -509,6 +546,7 @@ fn search(
         surrogate,
         verification,
         noise_rmse,
+        noise_source,
         combined_sd,
         region,
         surrogate_optimum,

@@ -67,9 +67,18 @@ pub fn reachable(o: &Outcome) -> bool {
 /// What of the curve cannot be matched: the mean offset in e and the
 /// compressibility −de/d ln p of the grains' curve against the target's.
 fn mismatch(o: &Outcome) -> Option<String> {
-    let m = o.verification.mean_curve.as_ref()?;
-    let t = o.comparison.target_values(&o.target);
-    let p = o.comparison.pressures(&o.target);
+    let t_all = o.comparison.target_values(&o.target);
+    let p_all = o.comparison.pressures(&o.target);
+    let known: Vec<usize> = (0..t_all.len())
+        .filter(|&i| o.verification.mean_curve[i].is_some())
+        .collect();
+    if known.len() < 2 {
+        return None;
+    }
+    let m: Vec<f64> = known.iter().filter_map(|&i| o.verification.mean_curve[i]).collect();
+    let t: Vec<f64> = known.iter().map(|&i| t_all[i]).collect();
+    let p: Vec<f64> = known.iter().map(|&i| p_all[i]).collect();
+    let m = &m;
     let offset = m.iter().zip(&t).map(|(a, b)| a - b).sum::<f64>() / m.len() as f64;
     let (lg, lt) = (-slope(&p, m), -slope(&p, &t));
     let x: Vec<f64> = p.iter().map(|v| v.ln()).collect();
@@ -216,10 +225,8 @@ fn json_answer(o: &Outcome) -> serde_json::Value {
         .iter()
         .map(|&k| {
             let r = &o.simulations[k].result;
-            let m = o
-                .comparison
-                .curve(&o.target, r)
-                .map(|c| rmse(&c, &o.comparison.target_values(&o.target)));
+            let m = o.comparison.curve(&o.target, r);
+            let m = rmse(&m, &o.comparison.target_values(&o.target));
             json!({"id": r.id, "seed": r.seed, "misfit_rmse": m})
         })
         .collect();
@@ -236,6 +243,10 @@ fn json_answer(o: &Outcome) -> serde_json::Value {
         "held": held,
         "misfit_rmse": v.misfit_rmse,
         "noise_rmse": o.noise_rmse,
+        "noise_source": match o.noise_source {
+            super::NoiseSource::Replicates => "replicates",
+            super::NoiseSource::Surrogate => "surrogate",
+        },
         "target_sd_rms": o.target.mean_variance().sqrt(),
         "reachable": reachable(o),
         "simulations": o.simulations.len(),
@@ -272,10 +283,7 @@ pub fn csv(o: &Outcome) -> String {
     let t = o.comparison.target_values(&o.target);
     for (k, sim) in o.simulations.iter().enumerate() {
         let r = &sim.result;
-        let m = o
-            .comparison
-            .curve(&o.target, r)
-            .map_or(String::new(), |c| format!("{}", rmse(&c, &t)));
+        let m = rmse(&o.comparison.curve(&o.target, r), &t).map_or(String::new(), |v| format!("{v}"));
         let at_rest = r.curve.iter().filter(|c| c.quasi_static).count();
         s.push_str(&format!(
             "{k},{},{},{},{},{},{},{},{m},{at_rest}/{},{}\n",
@@ -300,14 +308,14 @@ pub fn svg(o: &Outcome, path: &Path) -> Result<()> {
     root.fill(&WHITE).map_err(plot_err)?;
     let p = o.comparison.pressures(&o.target);
     let pred = o.surrogate.predict(&o.verification.unit);
-    let seeds: Vec<Vec<f64>> = o
+    let seeds: Vec<Vec<Option<f64>>> = o
         .verification
         .runs
         .iter()
-        .filter_map(|&k| o.comparison.curve(&o.target, &o.simulations[k].result))
+        .map(|&k| o.comparison.curve(&o.target, &o.simulations[k].result))
         .collect();
     let mut all: Vec<f64> = o.target.e.clone();
-    all.extend(seeds.iter().flatten());
+    all.extend(seeds.iter().flatten().flatten());
     all.extend(
         pred.curve
             .iter()
@@ -364,24 +372,20 @@ pub fn svg(o: &Outcome, path: &Path) -> Result<()> {
             orange.stroke_width(2),
         ))
         .map_err(plot_err)?;
+    let known =
+        |c: &[Option<f64>]| -> Vec<(f64, f64)> { p.iter().zip(c).filter_map(|(&x, y)| y.map(|y| (x, y))).collect() };
     for (k, c) in seeds.iter().enumerate() {
         let s = chart
-            .draw_series(LineSeries::new(
-                p.iter().copied().zip(c.iter().copied()),
-                BLUE.mix(0.35).stroke_width(1),
-            ))
+            .draw_series(LineSeries::new(known(c), BLUE.mix(0.35).stroke_width(1)))
             .map_err(plot_err)?;
         if k == 0 {
             s.label("verification seeds")
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.mix(0.35).stroke_width(1)));
         }
     }
-    if let Some(m) = &o.verification.mean_curve {
+    {
         chart
-            .draw_series(LineSeries::new(
-                p.iter().copied().zip(m.iter().copied()),
-                BLUE.stroke_width(2),
-            ))
+            .draw_series(LineSeries::new(known(&o.verification.mean_curve), BLUE.stroke_width(2)))
             .map_err(plot_err)?
             .label(format!("their mean (RMSE {:.4})", o.verification.misfit_rmse))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
@@ -461,16 +465,20 @@ pub fn markdown(o: &Outcome) -> String {
         .collect();
     s.push_str(&format!(
         "\n## How sure\n\n- Verified at the optimum with {} seeds: RMSE of their mean curve {:.4}; each seed's is in inverse.json.\n\
-         - Realisation noise (RMS replicate spread at the box's centre): {:.4}; with the target's own e_sd: {:.4}. \
+         - Realisation noise ({}): {:.4}; with the target's own e_sd: {:.4}. \
          Reached means the verified RMSE is at most twice that.\n\
-         - A point fits as well as the optimum if its curve, shrunk by two of the surrogate's standard deviations, \
-         has a squared misfit within the optimum's plus four times the noise variance; a parameter whose range spans more \
+         - A point fits as well as the optimum if its squared misfit, less four times the surrogate's variance there, \
+         is within the optimum's plus four times the noise variance; a parameter whose range spans more \
          than {:.0} % of its box is not identifiable.\n\
          - Surrogate: a Gaussian process of e at each level; its leave-one-out RMS error is {:.4} (the noise it sees: {:.4}).\n\
          - Compared at {} target pressures{}.\n\
          - {} simulations, {:.0} s; the search ended because {}.\n",
         o.verification.runs.len(),
         o.verification.misfit_rmse,
+        match o.noise_source {
+            super::NoiseSource::Replicates => "RMS spread of same-point simulations with different seeds",
+            super::NoiseSource::Surrogate => "the surrogate's white-noise term: no pressure had two replicates at rest",
+        },
         o.noise_rmse,
         o.combined_sd,
         100.0 * IDENTIFIABLE_SHARE,

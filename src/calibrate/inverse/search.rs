@@ -11,11 +11,12 @@
 //!   each chosen point (Ginsbourger et al. 2010's kriging believer), so that
 //!   the batch spreads over the uncertain part of the low-misfit region.
 //! - **Region that fits equally well.** A point fits as well as the optimum
-//!   if, with each pressure's residual shrunk by two latent standard
-//!   deviations (what the surrogate cannot rule out), its squared misfit is
-//!   within S(x*) + 4 σ², σ² the realisation noise plus the target's own
-//!   variance: a curve two noise deviations from the optimum's cannot be
-//!   told from it by one simulation. Each parameter's interval is that
+//!   if S(x) − 4 U(x) ≤ S(x*) + 4 σ², σ² the realisation noise plus the
+//!   target's own variance: a curve two noise deviations from the optimum's
+//!   cannot be told from it by one packing, and two of the surrogate's own
+//!   deviations are what it cannot rule out. A packing's noise is nearly
+//!   the same at every pressure (a looser packing is looser throughout), so
+//!   the curve counts as one observation of it, not one per pressure. Each parameter's interval is that
 //!   region's extent along it, scanned on a Halton cover and extended along
 //!   the parameter from the extreme points by bisection.
 
@@ -89,9 +90,9 @@ fn lower_bound(p: &Predicted) -> f64 {
     p.squared_misfit.sqrt() - 2.0 * p.uncertainty.sqrt()
 }
 
-/// Candidates closer than this (unit coordinates) to a failed simulation
-/// are not proposed: the surrogate knows nothing there and would keep
-/// asking.
+/// Candidates closer than this (unit coordinates) to a simulation that
+/// taught nothing (failed, or never at rest) are not proposed: the
+/// surrogate knows nothing there and would keep asking.
 const AVOID_RADIUS: f64 = 0.05;
 
 /// The next `count` simulations of the sequential design, away from the
@@ -123,17 +124,11 @@ pub fn acquire(
     Ok(chosen)
 }
 
-/// The squared misfit with each residual shrunk by two latent standard
-/// deviations: the smallest misfit the surrogate cannot rule out.
-pub fn optimistic_squared_misfit(p: &Predicted, target: &[f64]) -> f64 {
-    let n = p.curve.len() as f64;
-    p.curve
-        .iter()
-        .zip(&p.sd)
-        .zip(target)
-        .map(|((c, sd), t)| ((c - t).abs() - 2.0 * sd).max(0.0).powi(2))
-        .sum::<f64>()
-        / n
+/// S(x) less four times U(x): the squared misfit the surrogate cannot rule
+/// out at two of its standard deviations (the surrogate's variance and the
+/// misfit's add as independent errors do).
+pub fn optimistic_squared_misfit(p: &Predicted) -> f64 {
+    p.squared_misfit - 4.0 * p.uncertainty
 }
 
 /// The region that fits as well as the optimum.
@@ -150,9 +145,9 @@ pub struct Region {
 }
 
 /// The region where the optimistic squared misfit is at most `threshold`.
-pub fn region(s: &CurveSurrogate, target: &[f64], cover: &[Vec<f64>], optimum: &[f64], threshold: f64) -> Region {
+pub fn region(s: &CurveSurrogate, cover: &[Vec<f64>], optimum: &[f64], threshold: f64) -> Region {
     let d = optimum.len();
-    let fits = |x: &[f64]| optimistic_squared_misfit(&s.predict(x), target) <= threshold;
+    let fits = |x: &[f64]| optimistic_squared_misfit(&s.predict(x)) <= threshold;
     let inside: Vec<&Vec<f64>> = cover.iter().filter(|x| fits(x)).collect();
     let mut extent: Vec<(f64, f64)> = optimum.iter().map(|&u| (u, u)).collect();
     // The extreme points along each coordinate, then bisection outwards.

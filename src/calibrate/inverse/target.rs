@@ -167,6 +167,11 @@ pub fn interpolate(levels: &[f64], values: &[f64], p: f64) -> Option<f64> {
         return Some(values[k]);
     }
     let w = (p / levels[k]).ln() / (levels[k + 1] / levels[k]).ln();
+    // At a level itself only that level's value is read (its neighbour may
+    // be unknown, NaN).
+    if w <= 1e-9 {
+        return Some(values[k]);
+    }
     Some(values[k] * (1.0 - w) + values[k + 1] * w)
 }
 
@@ -197,6 +202,7 @@ mod tests {
         assert_eq!(interpolate(&levels, &e, 1e6), Some(0.6));
         let mid = interpolate(&levels, &e, 10f64.powf(5.5)).unwrap();
         assert!((mid - 0.7).abs() < 1e-12);
+        assert_eq!(interpolate(&levels, &[0.9, 0.8, f64::NAN], 1e5), Some(0.8));
         assert_eq!(interpolate(&levels, &e, 9e3), None);
         assert_eq!(interpolate(&levels, &e, 1.1e6), None);
     }

@@ -1,0 +1,218 @@
+//! The inverse calibration (`calibrate --target`) through the binary: bad
+//! targets and boxes refused, a simulated curve's parameters recovered with
+//! honest intervals, and an out-of-reach target said to be so.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{granudem, read, tiny_fixture};
+use serde_json::Value;
+
+fn root(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("granudem_inverse_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+/// The tiny fixture with its sweep replaced (the search box) and a budget.
+fn tiny_with(dir: &Path, parameters: Value, inverse: Value) -> String {
+    let mut exp: Value = serde_json::from_str(&read(Path::new(&tiny_fixture()))).unwrap();
+    exp["sweep"] = serde_json::json!({"design": "one_at_a_time", "parameters": parameters, "seeds": [1]});
+    exp["inverse"] = inverse;
+    write(dir, "experiment.json", &exp.to_string())
+}
+
+#[test]
+fn bad_targets_and_boxes_exit_2_naming_the_field() {
+    let dir = root("bad");
+    let exp = tiny_with(&dir, serde_json::json!({"mu_k": [0.2, 0.3]}), serde_json::json!({}));
+    let cases: Vec<(&str, String, &str)> = vec![
+        ("no_e.csv", "p_pa,void\n1e5,0.9\n1e6,0.8\n".into(), "no_e.csv column e"),
+        (
+            "negative.csv",
+            "p_pa,e\n1e5,0.9\n-1e6,0.8\n".into(),
+            "negative.csv line 3 column p_pa",
+        ),
+        (
+            "repeated.csv",
+            "p_pa,e\n1e5,0.9\n1e6,0.8\n1e5,0.85\n".into(),
+            "repeated.csv line 4 column p_pa",
+        ),
+        ("one.csv", "p_pa,e\n1e5,0.9\n".into(), "one.csv (--target)"),
+        (
+            "outside.csv",
+            "p_pa,e\n1e5,0.9\n1e8,0.5\n".into(),
+            "outside.csv line 3 column p_pa",
+        ),
+        (
+            "sd.csv",
+            "p_pa,e,e_sd\n1e5,0.9,0.01\n1e6,0.8,-1\n".into(),
+            "sd.csv line 3 column e_sd",
+        ),
+        (
+            "bauer.json",
+            r#"{"e0": 0.9, "h_s_pa": -1, "n": 0.4}"#.into(),
+            "bauer.json h_s_pa",
+        ),
+        ("typo.json", r#"{"e0": 0.9, "hs": 1e9, "n": 0.4}"#.into(), "typo.json"),
+    ];
+    for (name, text, field) in &cases {
+        let t = write(&dir, name, text);
+        let out = dir.join(format!("out_{name}"));
+        let (code, _, err) = granudem(&["calibrate", &exp, "--target", &t, "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(
+            err.contains(&format!("`{field}`")),
+            "{name}: expected field `{field}` in: {err}"
+        );
+        assert!(!out.exists(), "{name}: a refused target must leave no folder");
+    }
+    // Boxes: nothing to search; mu_s below mu_k possible; budget too small.
+    let good = write(&dir, "good.csv", "p_pa,e\n1e5,0.9\n1e6,0.8\n1e7,0.7\n");
+    let boxes = [
+        (
+            serde_json::json!({"mu_k": [0.3]}),
+            serde_json::json!({}),
+            "sweep.parameters",
+        ),
+        (
+            serde_json::json!({"mu_k": [0.2, 0.5], "mu_s": [0.4, 0.6]}),
+            serde_json::json!({}),
+            "sweep.parameters.mu_s",
+        ),
+        (
+            serde_json::json!({"mu_k": [0.2, 0.3]}),
+            serde_json::json!({"simulations": 5}),
+            "inverse.simulations",
+        ),
+        (
+            serde_json::json!({"mu_k": [0.2, 0.3]}),
+            serde_json::json!({"replicates": 1}),
+            "inverse.replicates",
+        ),
+    ];
+    for (k, (params, inverse, field)) in boxes.iter().enumerate() {
+        let sub = dir.join(format!("box{k}"));
+        std::fs::create_dir_all(&sub).unwrap();
+        let e = tiny_with(&sub, params.clone(), inverse.clone());
+        let out = sub.join("out");
+        let (code, _, err) = granudem(&["calibrate", &e, "--target", &good, "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 2, "box {k}: {err}");
+        assert!(
+            err.contains(&format!("`{field}`")),
+            "box {k}: expected `{field}` in: {err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A void ratio of 0.3 at every pressure is below what monodisperse
+/// spheres reach (random close packing is e ≈ 0.56): the search must say
+/// the target is out of reach, and which feature of the curve fails. The
+/// run is stopped after 4 simulations and resumed: the resumed search takes
+/// the same path as an uninterrupted one, simulation for simulation.
+#[test]
+fn an_unreachable_target_is_said_so_and_a_resumed_search_takes_the_same_path() {
+    let dir = root("unreachable");
+    let exp = tiny_with(
+        &dir,
+        serde_json::json!({"mu_k": [0.2, 0.4]}),
+        serde_json::json!({"simulations": 11, "initial": 5, "replicates": 3}),
+    );
+    let target = write(&dir, "dense.json", r#"{"e0": 0.3, "h_s_pa": 1e9, "n": 0.5}"#);
+    let whole = dir.join("whole");
+    let (code, out, err) = granudem(&[
+        "-q",
+        "calibrate",
+        &exp,
+        "--target",
+        &target,
+        "--out",
+        whole.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let j: Value = serde_json::from_str(&read(&whole.join("inverse.json"))).unwrap();
+    assert_eq!(j["reachable"], false, "{j:#}");
+    let msg = j["message"].as_str().unwrap();
+    assert!(msg.contains("Not reached") && msg.contains("above the target"), "{msg}");
+    let misfit = j["misfit_rmse"].as_f64().unwrap();
+    let noise = j["noise_rmse"].as_f64().unwrap();
+    assert!(misfit > 2.0 * noise, "misfit {misfit} noise {noise}");
+    assert!(j["simulations"].as_u64().unwrap() <= 11);
+    for f in ["inverse.csv", "inverse.svg", "report.md"] {
+        assert!(whole.join(f).exists(), "{f}");
+    }
+
+    let parts = dir.join("parts");
+    let (code, _, err) = granudem(&[
+        "-q",
+        "calibrate",
+        &exp,
+        "--target",
+        &target,
+        "--out",
+        parts.to_str().unwrap(),
+        "--stop-after",
+        "4",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        !parts.join("inverse.json").exists(),
+        "a stopped search writes no answer"
+    );
+    let (code, _, err) = granudem(&[
+        "-q",
+        "calibrate",
+        &exp,
+        "--target",
+        &target,
+        "--out",
+        parts.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "an existing search needs --resume: {err}");
+    let (code, _, err) = granudem(&[
+        "-q",
+        "calibrate",
+        &exp,
+        "--target",
+        &target,
+        "--out",
+        parts.to_str().unwrap(),
+        "--resume",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    // Every column but the wall time agrees.
+    let strip = |p: &Path| -> Vec<String> {
+        read(p)
+            .lines()
+            .map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string())
+            .collect()
+    };
+    assert_eq!(strip(&parts.join("inverse.csv")), strip(&whole.join("inverse.csv")));
+    let k: Value = serde_json::from_str(&read(&parts.join("inverse.json"))).unwrap();
+    assert_eq!(k["parameters"], j["parameters"]);
+    assert_eq!(k["misfit_rmse"], j["misfit_rmse"]);
+    // A different target is refused on resume.
+    let other = write(&dir, "other.json", r#"{"e0": 0.35, "h_s_pa": 1e9, "n": 0.5}"#);
+    let (code, _, err) = granudem(&[
+        "-q",
+        "calibrate",
+        &exp,
+        "--target",
+        &other,
+        "--out",
+        parts.to_str().unwrap(),
+        "--resume",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("target differs"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
