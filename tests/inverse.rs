@@ -125,7 +125,7 @@ fn an_unreachable_target_is_said_so_and_a_resumed_search_takes_the_same_path() {
     let exp = tiny_with(
         &dir,
         serde_json::json!({"mu_k": [0.2, 0.4]}),
-        serde_json::json!({"simulations": 11, "initial": 5, "replicates": 3}),
+        serde_json::json!({"simulations": 11, "initial": 5, "replicates": 3, "void_ratio": "global"}),
     );
     let target = write(&dir, "dense.json", r#"{"e0": 0.3, "h_s_pa": 1e9, "n": 0.5}"#);
     let whole = dir.join("whole");

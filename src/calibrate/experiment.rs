@@ -57,6 +57,21 @@ pub struct InverseSpec {
     /// Seed of the design and first seed of the packings. Default 1.
     #[serde(default = "default_design_seed")]
     pub seed: u64,
+    /// The void ratio compared with the target: `interior` (at least 2 d
+    /// from every wall: the material's, as a laboratory sample hundreds of
+    /// grains across measures it; the default) or `global` (the whole
+    /// cylinder's, wall layers included).
+    #[serde(default)]
+    pub void_ratio: VoidRatio,
+}
+
+/// Which void ratio an inverse calibration compares.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, JsonSchema, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum VoidRatio {
+    #[default]
+    Interior,
+    Global,
 }
 
 impl Default for InverseSpec {
@@ -68,6 +83,7 @@ impl Default for InverseSpec {
             replicates: default_replicates(),
             batch: default_batch(),
             seed: default_design_seed(),
+            void_ratio: VoidRatio::default(),
         }
     }
 }

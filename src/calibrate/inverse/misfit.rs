@@ -22,6 +22,7 @@
 
 use super::gaussian_process::GaussianProcess;
 use super::target::{interpolate, level_bracket, Target};
+use crate::calibrate::experiment::VoidRatio;
 use crate::calibrate::sweep::PointResult;
 use crate::error::{Error, Result};
 
@@ -37,6 +38,8 @@ pub struct Comparison {
     pub dropped: Vec<usize>,
     /// The levels the compared pressures need, increasing.
     pub needed: Vec<usize>,
+    /// Which void ratio is compared.
+    pub void_ratio: VoidRatio,
 }
 
 /// The levels (indices) a pressure p needs: its bracket, one or two levels.
@@ -48,8 +51,9 @@ fn levels_for(levels: &[f64], p: f64) -> Vec<usize> {
     }
 }
 
-/// A simulation's e at each level, `None` where its record is not at rest.
-pub fn level_values(r: &PointResult, levels: &[f64]) -> Vec<Option<f64>> {
+/// A simulation's void ratio at each level (the interior one, ≥ 2 d from
+/// every wall, or the global one), `None` where its record is not at rest.
+pub fn level_values(r: &PointResult, levels: &[f64], void_ratio: VoidRatio) -> Vec<Option<f64>> {
     levels
         .iter()
         .map(|&p| {
@@ -57,14 +61,26 @@ pub fn level_values(r: &PointResult, levels: &[f64]) -> Vec<Option<f64>> {
                 .iter()
                 .find(|c| (c.target_pa / p - 1.0).abs() < 1e-9)
                 .filter(|c| c.quasi_static)
-                .map(|c| c.e)
+                .and_then(|c| match void_ratio {
+                    VoidRatio::Global => Some(c.e),
+                    VoidRatio::Interior => c.e_interior,
+                })
+                .filter(|e| e.is_finite())
         })
         .collect()
 }
 
 impl Comparison {
     /// Chooses the compared pressures from the initial simulations.
-    pub fn choose(target: &Target, levels: &[f64], sims: &[&PointResult]) -> Result<Comparison> {
+    pub fn choose(target: &Target, levels: &[f64], sims: &[&PointResult], void_ratio: VoidRatio) -> Result<Comparison> {
+        if void_ratio == VoidRatio::Interior && sims.iter().all(|r| r.curve.iter().all(|c| c.e_interior.is_none())) {
+            return Err(Error::input(
+                "inverse.void_ratio",
+                "interior",
+                "no simulation has an interior region (2 d from every wall) in its container; compare the global void ratio (\"global\") or widen the container",
+            ));
+        }
+        let level_values = |r: &PointResult, levels: &[f64]| level_values(r, levels, void_ratio);
         let at_rest: Vec<usize> = (0..levels.len())
             .map(|k| sims.iter().filter(|r| level_values(r, levels)[k].is_some()).count())
             .collect();
@@ -103,13 +119,14 @@ impl Comparison {
             compared,
             dropped,
             needed,
+            void_ratio,
         })
     }
 
     /// The simulated curve at the compared pressures, `None` at a pressure
     /// whose records are not both at rest.
     pub fn curve(&self, target: &Target, r: &PointResult) -> Vec<Option<f64>> {
-        let v = level_values(r, &self.levels);
+        let v = level_values(r, &self.levels, self.void_ratio);
         let vals: Vec<f64> = v.iter().map(|x| x.unwrap_or(f64::NAN)).collect();
         self.compared
             .iter()
@@ -191,7 +208,10 @@ impl CurveSurrogate {
         hyper: Option<super::gaussian_process::Hyper>,
     ) -> Result<CurveSurrogate> {
         let inputs: Vec<Vec<f64>> = sims.iter().map(|(x, _)| x.clone()).collect();
-        let values: Vec<Vec<Option<f64>>> = sims.iter().map(|(_, r)| level_values(r, &cmp.levels)).collect();
+        let values: Vec<Vec<Option<f64>>> = sims
+            .iter()
+            .map(|(_, r)| level_values(r, &cmp.levels, cmp.void_ratio))
+            .collect();
         let columns: Vec<(Vec<usize>, Vec<f64>)> = cmp
             .needed
             .iter()

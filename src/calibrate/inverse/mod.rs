@@ -447,7 +447,7 @@ fn search(
         }
     }
     let first: Vec<&PointResult> = sims.iter().map(|s| &s.result).collect();
-    let comparison = Comparison::choose(target, &levels, &first)?;
+    let comparison = Comparison::choose(target, &levels, &first, spec.void_ratio)?;
     // The realisation noise: from the same-point groups where they came to
     // rest, else the surrogate's white-noise term (the scatter between
     // seeds it sees in every simulation), said in the outputs.

@@ -254,6 +254,7 @@ fn json_answer(o: &Outcome) -> serde_json::Value {
         "message": message(o),
         "ended": o.ended,
         "verification": {"values": v.values, "seeds": seeds},
+        "void_ratio": o.comparison.void_ratio,
         "compared_pa": o.comparison.pressures(&o.target),
         "dropped_pa": o.comparison.dropped.iter().map(|&i| o.target.p_pa[i]).collect::<Vec<f64>>(),
         "surrogate": {
