@@ -71,6 +71,11 @@ pub enum Command {
         /// inverse.json, inverse.csv, inverse.svg, report.md.
         #[arg(long, value_name = "TARGET", conflicts_with_all = ["plan", "point", "collect"])]
         target: Option<PathBuf>,
+        /// --target: run each batch of simulations as a Slurm job array
+        /// (sbatch --wait) in --out, which every node must see; the
+        /// resource flags below apply to each task.
+        #[arg(long, requires = "target")]
+        slurm: bool,
         /// Plan the sweep for a Slurm cluster: write the point list and
         /// sweep.sbatch (one array task per point) into --out, run nothing.
         #[arg(long, conflicts_with_all = ["point", "collect", "resume", "stop_after"])]
@@ -83,18 +88,18 @@ pub enum Command {
         /// missing ones and print the sbatch line that reruns them (exit 1).
         #[arg(long, conflicts_with_all = ["resume", "stop_after", "experiment"])]
         collect: bool,
-        /// --plan: at most this many tasks at once (sbatch --array=…%K).
-        #[arg(long, requires = "plan")]
+        /// --plan, --slurm: at most this many tasks at once (sbatch --array=…%K).
+        #[arg(long)]
         array_limit: Option<usize>,
-        /// --plan: time limit of one task, minutes (default: twice the
+        /// --plan, --slurm: time limit of one task, minutes (default: twice the
         /// slowest point already finished in --out, else 120).
-        #[arg(long, requires = "plan")]
+        #[arg(long)]
         time_per_point: Option<f64>,
-        /// --plan: CPUs of one task.
-        #[arg(long, requires = "plan", default_value_t = 1)]
+        /// --plan, --slurm: CPUs of one task.
+        #[arg(long, default_value_t = 1)]
         cpus_per_task: usize,
-        /// --plan: memory of one task, MB.
-        #[arg(long, requires = "plan", default_value_t = 1000)]
+        /// --plan, --slurm: memory of one task, MB.
+        #[arg(long, default_value_t = 1000)]
         mem_mb: u64,
     },
     /// Fit Bauer's law to a curve (CSV with columns p_pa,e): writes fit.json.
@@ -148,19 +153,37 @@ pub fn main() -> Result<i32> {
             cpus_per_task,
             mem_mb,
             target,
+            slurm,
         } => {
             let out = out.unwrap_or_else(|| PathBuf::from("results/calibrate"));
             use crate::calibrate::cluster;
+            let opts = cluster::PlanOptions {
+                limit: array_limit,
+                minutes: time_per_point,
+                cpus: cpus_per_task,
+                mem_mb,
+            };
+            let resources_given =
+                array_limit.is_some() || time_per_point.is_some() || cpus_per_task != 1 || mem_mb != 1000;
+            if resources_given && !plan && !slurm {
+                return Err(Error::input(
+                    "--array-limit/--time-per-point/--cpus-per-task/--mem-mb",
+                    "(given)",
+                    "these set a job array's resources: use them with --plan, or with --target and --slurm",
+                ));
+            }
             if let Some(t) = target {
-                crate::calibrate::inverse::command(experiment.as_deref(), &t, &out, resume, cli.quiet, stop_after)?;
+                crate::calibrate::inverse::command(
+                    experiment.as_deref(),
+                    &t,
+                    &out,
+                    resume,
+                    cli.quiet,
+                    stop_after,
+                    slurm.then_some(opts),
+                )?;
             } else if plan {
                 let (exp, text) = crate::calibrate::load_experiment(experiment.as_deref())?;
-                let opts = cluster::PlanOptions {
-                    limit: array_limit,
-                    minutes: time_per_point,
-                    cpus: cpus_per_task,
-                    mem_mb,
-                };
                 cluster::plan(&exp, &text, &out, &opts, cli.quiet)?;
             } else if let Some(k) = point {
                 cluster::point(&out, k, cli.quiet)?;

@@ -5,7 +5,9 @@
 //! the tiny fixture's `sweep.sbatch`, waits with `sbatch --wait`, collects,
 //! and compares with the local run bit for bit. Then a task cancelled
 //! mid-point (`scancel`) leaves no result, `--collect` names it, and its
-//! rerun line completes the sweep. Every daemon started is stopped by pid,
+//! rerun line completes the sweep. Then the inverse calibration with
+//! `--slurm` (one job array a batch) takes the local search's path
+//! simulation for simulation. Every daemon started is stopped by pid,
 //! also when the test fails. It needs root and the packages (`.ci/run`
 //! installs them); where Slurm cannot start it fails, saying why.
 
@@ -366,5 +368,68 @@ fn job_array_sweep_equals_the_local_run_and_survives_a_cancelled_task() {
     args.extend(rerun.split_whitespace());
     slurm.run("sbatch", &args);
     collected_equal_local(&cancelled, &local);
+
+    // The inverse calibration with each batch as a job array (`--slurm`)
+    // takes the local search's path, simulation for simulation.
+    let mut exp: serde_json::Value = serde_json::from_str(&read(Path::new(&fixture))).unwrap();
+    exp["sweep"] = serde_json::json!({"design": "one_at_a_time", "parameters": {"mu_k": [0.2, 0.4]}, "seeds": [1]});
+    exp["inverse"] = serde_json::json!({"simulations": 11, "initial": 5, "replicates": 3, "void_ratio": "global"});
+    let inv_exp = r.join("inverse_experiment.json");
+    std::fs::write(&inv_exp, exp.to_string()).unwrap();
+    let target = r.join("dense.json");
+    std::fs::write(&target, r#"{"e0": 0.3, "h_s_pa": 1e9, "n": 0.5}"#).unwrap();
+    let (inv_local, inv_array) = (r.join("inverse_local"), r.join("inverse_array"));
+    let t0 = Instant::now();
+    let (c, e) = granudem(&[
+        "-q",
+        "calibrate",
+        &s(&inv_exp),
+        "--target",
+        &s(&target),
+        "--out",
+        &s(&inv_local),
+    ]);
+    assert_eq!(c, 0, "{e}");
+    let inv_local_s = t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_granudem"))
+        .env("SLURM_CONF", &slurm.conf)
+        .env(
+            "PATH",
+            format!(
+                "{}:{}",
+                tool("sbatch").parent().unwrap().display(),
+                std::env::var("PATH").unwrap_or_default()
+            ),
+        )
+        .args([
+            "-q",
+            "calibrate",
+            &s(&inv_exp),
+            "--target",
+            &s(&target),
+            "--out",
+            &s(&inv_array),
+            "--slurm",
+        ])
+        .args(["--time-per-point", "10"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let inv_array_s = t0.elapsed().as_secs_f64();
+    let strip = |p: &Path| -> Vec<String> {
+        read(p)
+            .lines()
+            .map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string())
+            .collect()
+    };
+    assert_eq!(
+        strip(&inv_array.join("inverse.csv")),
+        strip(&inv_local.join("inverse.csv")),
+        "the --slurm search's simulations differ from the local search's"
+    );
+    let batches = std::fs::read_dir(inv_array.join("batches")).unwrap().count();
+    assert!(batches >= 2, "one job array per batch: {batches} batch folders");
+    println!("inverse: local {inv_local_s:.1} s; {batches} job arrays {inv_array_s:.1} s");
     drop(slurm);
 }

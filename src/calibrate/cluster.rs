@@ -398,6 +398,49 @@ pub fn collect(out: &Path, quiet: bool) -> Result<bool> {
     Ok(false)
 }
 
+/// Runs a planned folder's missing points as one Slurm job array and waits
+/// for it with Slurm's own `sbatch --wait`; returns what is finished then.
+/// Points already finished (a resumed run) are not resubmitted. The array's
+/// own exit status is not an error: a failed point leaves `ID.failed`, a
+/// cancelled one is missing, and the caller decides.
+pub fn run_array(out: &Path, points: &[Point], text: &str, quiet: bool) -> Result<Finished> {
+    let experiment = fingerprint(text)?;
+    let before = finished(out, points, &experiment)?;
+    let mut todo: Vec<usize> = before.missing.clone();
+    todo.extend(before.failed.iter().map(|(k, _)| *k));
+    todo.sort();
+    if todo.is_empty() {
+        return Ok(before);
+    }
+    let script = out.join("sweep.sbatch");
+    let status = std::process::Command::new("sbatch")
+        .arg("--wait")
+        .arg("--quiet")
+        .arg(format!("--array={}", ranges(&todo)))
+        .arg(&script)
+        .stdout(if quiet {
+            std::process::Stdio::null()
+        } else {
+            std::process::Stdio::inherit()
+        })
+        .status()
+        .map_err(|e| {
+            Error::Failed(format!(
+                "cannot run `sbatch` for {} ({e}); --slurm needs Slurm's commands on the PATH",
+                script.display()
+            ))
+        })?;
+    let after = finished(out, points, &experiment)?;
+    if !status.success() && after.done.is_empty() && after.failed.is_empty() {
+        return Err(Error::Failed(format!(
+            "`sbatch --wait {}` ended with {status} and no point finished; see {}",
+            script.display(),
+            out.join("slurm").display()
+        )));
+    }
+    Ok(after)
+}
+
 /// Sorted indices as Slurm's array list: runs of consecutive ones as
 /// ranges (`0-3,7,9-10`).
 fn ranges(ks: &[usize]) -> String {

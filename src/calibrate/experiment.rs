@@ -243,6 +243,11 @@ pub struct SweepSpec {
     /// Seed of the Latin hypercube draw. Default 1.
     #[serde(default = "default_design_seed")]
     pub design_seed: u64,
+    /// The points of a `points` design, each with its id, the four values
+    /// of `gamma_n`, `mu_k`, `mu_s`, `tan_theta_r`, and its seed (the
+    /// inverse calibration hands its batches to a cluster this way).
+    #[serde(default)]
+    pub points: Vec<Point>,
 }
 
 fn default_seeds() -> Vec<u64> {
@@ -259,13 +264,16 @@ pub enum Design {
     OneAtATime,
     FullFactorial,
     LatinHypercube,
+    /// The points listed in `sweep.points`.
+    Points,
 }
 
 /// The swept contact parameters, in table order.
 pub const PARAMETERS: [&str; 4] = ["gamma_n", "mu_k", "mu_s", "tan_theta_r"];
 
 /// One point of a sweep: its parameter values and seed.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct Point {
     /// Stable identifier (index in the design, then seed).
     pub id: String,
@@ -273,6 +281,7 @@ pub struct Point {
     pub values: [f64; 4],
     pub seed: u64,
     /// Whether this is the base point.
+    #[serde(default)]
     pub base: bool,
 }
 
@@ -414,6 +423,37 @@ impl Experiment {
                 ));
             }
         }
+        if self.sweep.design == Design::Points {
+            if self.sweep.points.is_empty() {
+                return Err(Error::input(
+                    "sweep.points",
+                    "[]",
+                    "a `points` design lists at least one point",
+                ));
+            }
+            for (k, p) in self.sweep.points.iter().enumerate() {
+                if p.values.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+                    return Err(Error::input(
+                        format!("sweep.points[{k}].values"),
+                        format!("{:?}", p.values),
+                        "values must be finite and >= 0",
+                    ));
+                }
+                if self.sweep.points[..k].iter().any(|q| q.id == p.id) {
+                    return Err(Error::input(
+                        format!("sweep.points[{k}].id"),
+                        &p.id,
+                        "ids must be distinct",
+                    ));
+                }
+            }
+        } else if !self.sweep.points.is_empty() {
+            return Err(Error::input(
+                "sweep.points",
+                format!("{} points", self.sweep.points.len()),
+                "only a `points` design lists its points",
+            ));
+        }
         if self.sweep.design == Design::LatinHypercube && !self.sweep.samples.is_some_and(|s| s >= 2) {
             return Err(Error::input(
                 "sweep.samples",
@@ -473,6 +513,7 @@ impl Experiment {
                 }
                 designs.extend(all.into_iter().map(|v| (v, v == base)));
             }
+            Design::Points => {}
             Design::LatinHypercube => {
                 let n = sw.samples.unwrap_or(2);
                 let mut rng = crate::rng::SplitMix64::new(sw.design_seed);
@@ -499,6 +540,9 @@ impl Experiment {
             }
         }
         let mut points = Vec::new();
+        if sw.design == Design::Points {
+            points = sw.points.clone();
+        }
         for (d, (values, is_base)) in designs.into_iter().enumerate() {
             let seeds: &[u64] = if is_base || sw.replicate_all || sw.design != Design::OneAtATime {
                 &sw.seeds

@@ -198,6 +198,38 @@ pub(crate) fn short(x: f64) -> String {
     }
 }
 
+/// The axes of an e(p) plot: p on a log axis in kPa/MPa, e with `digits`.
+pub(crate) fn void_ratio_chart<'a, DB: DrawingBackend + 'a>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    caption: &str,
+    (p_lo, p_hi): (f64, f64),
+    (e_lo, e_hi): (f64, f64),
+    digits: usize,
+) -> Result<
+    ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::combinators::LogCoord<f64>, plotters::coord::types::RangedCoordf64>,
+    >,
+> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 20))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d((p_lo..p_hi).log_scale(), e_lo..e_hi)
+        .map_err(plot_err)?;
+    chart
+        .configure_mesh()
+        .x_desc("mean pressure p = (σv + 2σh)/3")
+        .y_desc("void ratio e")
+        .x_label_formatter(&|p| pressure_label(*p))
+        .y_label_formatter(&|e| format!("{e:.digits$}"))
+        .draw()
+        .map_err(plot_err)?;
+    Ok(chart)
+}
+
 /// void_ratio.svg: e against p (log, kPa/MPa) for every point, with its
 /// Bauer fit; the legend, outside the data, names what each point varies.
 pub fn void_ratio_svg(results: &[PointResult], path: &Path) -> Result<()> {
@@ -219,21 +251,13 @@ pub fn void_ratio_svg(results: &[PointResult], path: &Path) -> Result<()> {
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), (_, e)| (a.min(*e), b.max(*e)));
     let pad = 0.05 * (emax - emin).max(1e-3);
-    let mut chart = ChartBuilder::on(&plot)
-        .caption("Void ratio against mean pressure, with Bauer fits", ("sans-serif", 20))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d((pmin * 0.8..pmax * 1.25).log_scale(), (emin - pad)..(emax + pad))
-        .map_err(plot_err)?;
-    chart
-        .configure_mesh()
-        .x_desc("mean pressure p = (σv + 2σh)/3")
-        .y_desc("void ratio e")
-        .x_label_formatter(&|p| pressure_label(*p))
-        .y_label_formatter(&|e| format!("{e:.2}"))
-        .draw()
-        .map_err(plot_err)?;
+    let mut chart = void_ratio_chart(
+        &plot,
+        "Void ratio against mean pressure, with Bauer fits",
+        (pmin * 0.8, pmax * 1.25),
+        (emin - pad, emax + pad),
+        2,
+    )?;
     let base = results.iter().find(|r| r.base).map(|r| &r.values);
     let mut entries = Vec::new();
     for (k, r) in results.iter().enumerate() {

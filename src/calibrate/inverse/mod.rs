@@ -130,6 +130,7 @@ pub fn command(
     resume: bool,
     quiet: bool,
     stop_after: Option<usize>,
+    slurm: Option<super::cluster::PlanOptions>,
 ) -> Result<()> {
     let (exp, text) = super::load_experiment(experiment)?;
     let search_box = SearchBox::of(&exp)?;
@@ -207,6 +208,8 @@ pub fn command(
         stop_after,
         bar: (!quiet).then(|| progress_bar(spec.simulations)),
         count: 0,
+        slurm,
+        out: out.to_path_buf(),
     };
     let outcome = match search(&exp, &search_box, &target, initial, &mut runner) {
         Ok(o) => o,
@@ -269,6 +272,10 @@ struct Runner<'a> {
     bar: Option<indicatif::ProgressBar>,
     /// Simulations in the search so far.
     count: usize,
+    /// Run each batch as a Slurm job array with these resources.
+    slurm: Option<super::cluster::PlanOptions>,
+    /// The calibration's folder.
+    out: std::path::PathBuf,
 }
 
 impl Runner<'_> {
@@ -307,7 +314,10 @@ impl Runner<'_> {
                 return Err(Stop::Stopped);
             }
         }
-        let new = sweep::run_batch(self.exp, &todo, self.journal, true, || self.tick())?;
+        let new = match &self.slurm {
+            Some(opts) if !todo.is_empty() => self.run_array(&todo, opts)?,
+            _ => sweep::run_batch(self.exp, &todo, self.journal, true, || self.tick())?,
+        };
         self.new_runs += new.len();
         self.done.extend(new);
         let _ = write_atomic(&self.elapsed_file, format!("{}", self.elapsed()).as_bytes());
@@ -325,6 +335,63 @@ impl Runner<'_> {
                     .expect("every point was journaled or run")
             })
             .collect())
+    }
+
+    /// A batch as a job array: the batch's points as an experiment of its
+    /// own (`points` design) in `DIR/batches/<first id>/`, planned, run with
+    /// `sbatch --wait`, read back and appended to the journal. A point that
+    /// failed is journaled as failed; one that did not finish (cancelled,
+    /// timed out) stops the search with the folder to look at, and
+    /// `--resume` resubmits it.
+    fn run_array(&self, todo: &[Point], opts: &super::cluster::PlanOptions) -> Result<Vec<PointResult>> {
+        let dir = self.out.join("batches").join(&todo[0].id);
+        let mut batch = self.exp.clone();
+        batch.name = format!("{}-{}", self.exp.name, todo[0].id);
+        batch.sweep.design = super::experiment::Design::Points;
+        batch.sweep.points = todo.to_vec();
+        batch.sweep.parameters.clear();
+        let text = serde_json::to_string_pretty(&batch).map_err(|e| Error::Failed(e.to_string()))?;
+        if !dir.join("sweep.sbatch").exists() {
+            // A task's time limit: the flag, else twice the slowest
+            // simulation of the search so far (the plan's own default).
+            let slowest = self.done.iter().map(|r| r.wall_seconds).fold(0.0f64, f64::max);
+            let mut opts = opts.clone();
+            if opts.minutes.is_none() && slowest > 0.0 {
+                opts.minutes = Some((2.0 * slowest / 60.0).max(5.0));
+            }
+            super::cluster::plan(&batch, &text, &dir, &opts, true)?;
+        }
+        let f = super::cluster::run_array(&dir, todo, &text, true)?;
+        if !f.missing.is_empty() {
+            let ids: Vec<&str> = f.missing.iter().map(|&k| todo[k].id.as_str()).collect();
+            return Err(Error::Failed(format!(
+                "simulations {} of the job array in {} did not finish (cancelled, or past their time limit); `--resume` resubmits them",
+                ids.join(", "),
+                dir.display()
+            )));
+        }
+        let mut results = Vec::with_capacity(todo.len());
+        let mut lines = String::new();
+        for (k, p) in todo.iter().enumerate() {
+            let r = match f.done.iter().find(|r| r.id == p.id) {
+                Some(r) => r.clone(),
+                None => {
+                    let msg = f.failed.iter().find(|(j, _)| *j == k).map_or("", |(_, m)| m.as_str());
+                    PointResult::failed(p, msg.to_string(), 0.0)
+                }
+            };
+            lines.push_str(&serde_json::to_string(&r).map_err(|e| Error::Failed(e.to_string()))?);
+            lines.push('\n');
+            results.push(r);
+            self.tick();
+        }
+        use std::io::Write;
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(self.journal)
+            .and_then(|mut f| f.write_all(lines.as_bytes()).and_then(|_| f.flush()))
+            .map_err(|e| Error::io(self.journal, e))?;
+        Ok(results)
     }
 
     fn tick(&self) {
@@ -408,44 +475,29 @@ fn search(
         exp.compression.levels,
     );
     let mut sims: Vec<Simulation> = Vec::new();
-    let add = |runner: &mut Runner, sims: &mut Vec<Simulation>, units: Vec<Vec<f64>>, phase: Phase| {
+    // Runs one batch: each unit-cube point with its phase, as the next
+    // simulations of the search; returns their indices.
+    let add = |runner: &mut Runner, sims: &mut Vec<Simulation>, batch: Vec<(Vec<f64>, Phase)>, label: &str| {
         let start = sims.len();
-        let points: Vec<Point> = units
+        let points: Vec<Point> = batch
             .iter()
             .enumerate()
-            .map(|(j, u)| point(exp, b, u, start + j))
+            .map(|(j, (u, _))| point(exp, b, u, start + j))
             .collect();
-        let label = match phase {
-            Phase::Design => "initial design",
-            Phase::Replicate => "noise replicates",
-            Phase::Search => "sequential design",
-            Phase::Verify => "verifying the optimum",
-        };
         let results = runner.run(&points, label)?;
-        for (unit, result) in units.into_iter().zip(results) {
+        for ((unit, phase), result) in batch.into_iter().zip(results) {
             sims.push(Simulation { phase, unit, result });
         }
         Ok::<_, Stop>(start..sims.len())
     };
 
     // 1. The initial design and the noise replicates, as one batch.
-    let mut units = search_box::latin_hypercube(initial, d, spec.seed);
-    let phases: Vec<Phase> = std::iter::repeat_n(Phase::Design, initial)
-        .chain(std::iter::repeat_n(Phase::Replicate, spec.replicates))
+    let initial_batch: Vec<(Vec<f64>, Phase)> = search_box::latin_hypercube(initial, d, spec.seed)
+        .into_iter()
+        .map(|u| (u, Phase::Design))
+        .chain(std::iter::repeat_n((vec![0.5; d], Phase::Replicate), spec.replicates))
         .collect();
-    units.extend(std::iter::repeat_n(vec![0.5; d], spec.replicates));
-    {
-        let start = sims.len();
-        let points: Vec<Point> = units
-            .iter()
-            .enumerate()
-            .map(|(j, u)| point(exp, b, u, start + j))
-            .collect();
-        let results = runner.run(&points, "initial design and noise replicates")?;
-        for ((unit, result), phase) in units.into_iter().zip(results).zip(phases) {
-            sims.push(Simulation { phase, unit, result });
-        }
-    }
+    add(runner, &mut sims, initial_batch, "initial design and noise replicates")?;
     let first: Vec<&PointResult> = sims.iter().map(|s| &s.result).collect();
     let comparison = Comparison::choose(target, &levels, &first, spec.void_ratio)?;
     // The realisation noise: from the same-point groups where they came to
@@ -485,7 +537,12 @@ fn search(
         let room = remaining >= spec.replicates + spec.batch && time_left > 3.0 * batch_seconds;
         let confident = s_opt.sqrt() <= 2.0 * combined_sd && predicted.uncertainty.sqrt() <= 0.5 * combined_sd;
         if confident || !room {
-            let runs = add(runner, &mut sims, vec![optimum.clone(); spec.replicates], Phase::Verify)?;
+            let runs = add(
+                runner,
+                &mut sims,
+                vec![(optimum.clone(), Phase::Verify); spec.replicates],
+                "verifying the optimum",
+            )?;
             let curves: Vec<Vec<Option<f64>>> = runs
                 .clone()
                 .map(|k| comparison.curve(target, &sims[k].result))
@@ -524,7 +581,8 @@ fn search(
             .map(|s| s.unit.clone())
             .collect();
         let next = search::acquire(&surrogate, &cover, &optimum, spec.batch, &failed)?;
-        add(runner, &mut sims, next, Phase::Search)?;
+        let next = next.into_iter().map(|u| (u, Phase::Search)).collect();
+        add(runner, &mut sims, next, "sequential design")?;
         batch_seconds = sims[sims.len() - spec.batch..]
             .iter()
             .map(|s| s.result.wall_seconds)

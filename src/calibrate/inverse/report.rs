@@ -10,7 +10,7 @@ use serde_json::json;
 use super::misfit::rmse;
 use super::{Outcome, Phase};
 use crate::calibrate::experiment::PARAMETERS;
-use crate::calibrate::report::{plot_err, pressure_label, short, SYMBOLS};
+use crate::calibrate::report::{plot_err, pressure_label, short, void_ratio_chart, SYMBOLS};
 use crate::error::{Error, Result};
 use crate::run::write_atomic;
 
@@ -332,24 +332,13 @@ pub fn svg(o: &Outcome, path: &Path) -> Result<()> {
         o.target.p_pa[0].min(p[0]),
         o.target.p_pa[o.target.p_pa.len() - 1].max(p[p.len() - 1]),
     );
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!("Inverse calibration against {}", o.target.file),
-            ("sans-serif", 20),
-        )
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d((pmin * 0.8..pmax * 1.25).log_scale(), (emin - pad)..(emax + pad))
-        .map_err(plot_err)?;
-    chart
-        .configure_mesh()
-        .x_desc("mean pressure p = (σv + 2σh)/3")
-        .y_desc("void ratio e")
-        .x_label_formatter(&|p| pressure_label(*p))
-        .y_label_formatter(&|e| format!("{e:.3}"))
-        .draw()
-        .map_err(plot_err)?;
+    let mut chart = void_ratio_chart(
+        &root,
+        &format!("Inverse calibration against {}", o.target.file),
+        (pmin * 0.8, pmax * 1.25),
+        (emin - pad, emax + pad),
+        3,
+    )?;
     let orange = RGBColor(230, 120, 20);
     let band: Vec<(f64, f64)> = p
         .iter()

@@ -152,20 +152,16 @@ pub fn region(s: &CurveSurrogate, cover: &[Vec<f64>], optimum: &[f64], threshold
     let mut extent: Vec<(f64, f64)> = optimum.iter().map(|&u| (u, u)).collect();
     // The extreme points along each coordinate, then bisection outwards.
     for k in 0..d {
-        let lowest = inside
-            .iter()
-            .copied()
-            .chain(std::iter::once(&optimum.to_vec()))
+        let opt = optimum.to_vec();
+        let candidates = || inside.iter().copied().chain(std::iter::once(&opt));
+        let lowest = candidates()
             .min_by(|a, b| a[k].total_cmp(&b[k]))
-            .cloned()
-            .unwrap_or_else(|| optimum.to_vec());
-        let highest = inside
-            .iter()
-            .copied()
-            .chain(std::iter::once(&optimum.to_vec()))
+            .unwrap_or(&opt)
+            .clone();
+        let highest = candidates()
             .max_by(|a, b| a[k].total_cmp(&b[k]))
-            .cloned()
-            .unwrap_or_else(|| optimum.to_vec());
+            .unwrap_or(&opt)
+            .clone();
         let edge = |from: &Vec<f64>, towards: f64| {
             // Largest move along k from `from` that still fits.
             let at = |t: f64| {
