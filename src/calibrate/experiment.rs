@@ -373,11 +373,11 @@ impl Experiment {
             }
         }
         let inv = &self.inverse;
-        if inv.replicates < 2 {
+        if inv.replicates < 3 {
             return Err(Error::input(
                 "inverse.replicates",
                 inv.replicates,
-                "at least 2 seeds are needed to measure the realisation noise",
+                "at least 3 seeds: they measure the realisation noise and verify the optimum",
             ));
         }
         if inv.batch == 0 {
