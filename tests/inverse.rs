@@ -6,7 +6,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{granudem, read, tiny_fixture};
+use common::{granudem, read, tiny_fixture, without_last_column};
 use serde_json::Value;
 
 fn root(name: &str) -> PathBuf {
@@ -128,16 +128,22 @@ fn an_unreachable_target_is_said_so_and_a_resumed_search_takes_the_same_path() {
         serde_json::json!({"simulations": 11, "initial": 5, "replicates": 3, "void_ratio": "global"}),
     );
     let target = write(&dir, "dense.json", r#"{"e0": 0.3, "h_s_pa": 1e9, "n": 0.5}"#);
+    // `calibrate EXPERIMENT --target TARGET --out DIR` and more flags.
+    let search = |target: &str, out: &Path, more: &[&str]| {
+        let mut args = vec![
+            "-q",
+            "calibrate",
+            &exp,
+            "--target",
+            target,
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(more);
+        granudem(&args)
+    };
     let whole = dir.join("whole");
-    let (code, out, err) = granudem(&[
-        "-q",
-        "calibrate",
-        &exp,
-        "--target",
-        &target,
-        "--out",
-        whole.to_str().unwrap(),
-    ]);
+    let (code, out, err) = search(&target, &whole, &[]);
     assert_eq!(code, 0, "{out}{err}");
     let j: Value = serde_json::from_str(&read(&whole.join("inverse.json"))).unwrap();
     assert_eq!(j["reachable"], false, "{j:#}");
@@ -152,66 +158,27 @@ fn an_unreachable_target_is_said_so_and_a_resumed_search_takes_the_same_path() {
     }
 
     let parts = dir.join("parts");
-    let (code, _, err) = granudem(&[
-        "-q",
-        "calibrate",
-        &exp,
-        "--target",
-        &target,
-        "--out",
-        parts.to_str().unwrap(),
-        "--stop-after",
-        "4",
-    ]);
+    let (code, _, err) = search(&target, &parts, &["--stop-after", "4"]);
     assert_eq!(code, 0, "{err}");
     assert!(
         !parts.join("inverse.json").exists(),
         "a stopped search writes no answer"
     );
-    let (code, _, err) = granudem(&[
-        "-q",
-        "calibrate",
-        &exp,
-        "--target",
-        &target,
-        "--out",
-        parts.to_str().unwrap(),
-    ]);
+    let (code, _, err) = search(&target, &parts, &[]);
     assert_eq!(code, 2, "an existing search needs --resume: {err}");
-    let (code, _, err) = granudem(&[
-        "-q",
-        "calibrate",
-        &exp,
-        "--target",
-        &target,
-        "--out",
-        parts.to_str().unwrap(),
-        "--resume",
-    ]);
+    let (code, _, err) = search(&target, &parts, &["--resume"]);
     assert_eq!(code, 0, "{err}");
     // Every column but the wall time agrees.
-    let strip = |p: &Path| -> Vec<String> {
-        read(p)
-            .lines()
-            .map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string())
-            .collect()
-    };
-    assert_eq!(strip(&parts.join("inverse.csv")), strip(&whole.join("inverse.csv")));
+    assert_eq!(
+        without_last_column(&parts.join("inverse.csv")),
+        without_last_column(&whole.join("inverse.csv"))
+    );
     let k: Value = serde_json::from_str(&read(&parts.join("inverse.json"))).unwrap();
     assert_eq!(k["parameters"], j["parameters"]);
     assert_eq!(k["misfit_rmse"], j["misfit_rmse"]);
     // A different target is refused on resume.
     let other = write(&dir, "other.json", r#"{"e0": 0.35, "h_s_pa": 1e9, "n": 0.5}"#);
-    let (code, _, err) = granudem(&[
-        "-q",
-        "calibrate",
-        &exp,
-        "--target",
-        &other,
-        "--out",
-        parts.to_str().unwrap(),
-        "--resume",
-    ]);
+    let (code, _, err) = search(&other, &parts, &["--resume"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("target differs"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);

@@ -417,15 +417,9 @@ fn job_array_sweep_equals_the_local_run_and_survives_a_cancelled_task() {
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let inv_array_s = t0.elapsed().as_secs_f64();
-    let strip = |p: &Path| -> Vec<String> {
-        read(p)
-            .lines()
-            .map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string())
-            .collect()
-    };
     assert_eq!(
-        strip(&inv_array.join("inverse.csv")),
-        strip(&inv_local.join("inverse.csv")),
+        common::without_last_column(&inv_array.join("inverse.csv")),
+        common::without_last_column(&inv_local.join("inverse.csv")),
         "the --slurm search's simulations differ from the local search's"
     );
     let batches = std::fs::read_dir(inv_array.join("batches")).unwrap().count();

@@ -60,3 +60,12 @@ pub fn read(p: &std::path::Path) -> String {
 pub fn tiny_fixture() -> String {
     format!("{}/tests/fixtures/calibration_tiny.json", env!("CARGO_MANIFEST_DIR"))
 }
+
+/// A CSV file's lines without their last column (a wall time, which is the
+/// one thing two runs of the same search may differ in).
+pub fn without_last_column(p: &std::path::Path) -> Vec<String> {
+    read(p)
+        .lines()
+        .map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string())
+        .collect()
+}
