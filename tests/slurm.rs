@@ -379,16 +379,21 @@ fn job_array_sweep_equals_the_local_run_and_survives_a_cancelled_task() {
     let target = r.join("dense.json");
     std::fs::write(&target, r#"{"e0": 0.3, "h_s_pa": 1e9, "n": 0.5}"#).unwrap();
     let (inv_local, inv_array) = (r.join("inverse_local"), r.join("inverse_array"));
+    let search = |out: &Path| {
+        [
+            "-q",
+            "calibrate",
+            &s(&inv_exp),
+            "--target",
+            &s(&target),
+            "--out",
+            &s(out),
+        ]
+        .map(String::from)
+    };
     let t0 = Instant::now();
-    let (c, e) = granudem(&[
-        "-q",
-        "calibrate",
-        &s(&inv_exp),
-        "--target",
-        &s(&target),
-        "--out",
-        &s(&inv_local),
-    ]);
+    let local_args = search(&inv_local);
+    let (c, e) = granudem(&local_args.iter().map(String::as_str).collect::<Vec<_>>());
     assert_eq!(c, 0, "{e}");
     let inv_local_s = t0.elapsed().as_secs_f64();
     let t0 = Instant::now();
@@ -402,17 +407,8 @@ fn job_array_sweep_equals_the_local_run_and_survives_a_cancelled_task() {
                 std::env::var("PATH").unwrap_or_default()
             ),
         )
-        .args([
-            "-q",
-            "calibrate",
-            &s(&inv_exp),
-            "--target",
-            &s(&target),
-            "--out",
-            &s(&inv_array),
-            "--slurm",
-        ])
-        .args(["--time-per-point", "10"])
+        .args(search(&inv_array))
+        .args(["--slurm", "--time-per-point", "10"])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

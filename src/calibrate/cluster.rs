@@ -104,10 +104,7 @@ pub fn plan(exp: &Experiment, text: &str, out: &Path, opts: &PlanOptions, quiet:
     check_output_dir(out)?;
     let saved = out.join("experiment.json");
     if saved.exists() {
-        let before = std::fs::read_to_string(&saved).map_err(|e| Error::io(&saved, e))?;
-        if serde_json::from_str::<serde_json::Value>(&before).ok()
-            != serde_json::from_str::<serde_json::Value>(text).ok()
-        {
+        if !super::same_experiment(&saved, text)? {
             return Err(Error::input(
                 "--out",
                 out.display(),

@@ -34,6 +34,13 @@ pub fn load_experiment(experiment: Option<&Path>) -> Result<(Experiment, String)
     }
 }
 
+/// Whether the experiment saved in `saved` (a folder's `experiment.json`)
+/// is `text`'s: the same parsed JSON, layout and key order aside.
+pub fn same_experiment(saved: &Path, text: &str) -> Result<bool> {
+    let before = std::fs::read_to_string(saved).map_err(|e| Error::io(saved, e))?;
+    Ok(serde_json::from_str::<serde_json::Value>(&before).ok() == serde_json::from_str::<serde_json::Value>(text).ok())
+}
+
 /// The `calibrate` command. `stop_after` stops after that many new points
 /// (for testing the resume path).
 pub fn command(
@@ -68,10 +75,7 @@ pub fn command(
                 "holds a sweep already (points.jsonl); pass --resume to continue it, or choose another --out",
             ));
         }
-        let before = std::fs::read_to_string(&saved).map_err(|e| Error::io(&saved, e))?;
-        let same = serde_json::from_str::<serde_json::Value>(&before).ok()
-            == serde_json::from_str::<serde_json::Value>(&text).ok();
-        if !same {
+        if !same_experiment(&saved, &text)? {
             return Err(Error::input(
                 "--resume",
                 out.display(),

@@ -168,10 +168,7 @@ pub fn command(
                 "holds an inverse calibration already; pass --resume to continue it, or choose another --out",
             ));
         }
-        let same_exp = std::fs::read_to_string(&saved)
-            .ok()
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-            == serde_json::from_str::<serde_json::Value>(&text).ok();
+        let same_exp = super::same_experiment(&saved, &text).unwrap_or(false);
         let same_target = std::fs::read_to_string(&saved_target).ok().as_deref() == Some(target_json.as_str());
         if !same_exp || !same_target {
             return Err(Error::input(
