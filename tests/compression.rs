@@ -69,10 +69,8 @@ fn small_compression_is_monotone_holds_together_and_fits() {
         );
     }
     // Two thirds of the levels at least are quasi-static records (the fit's
-    // points): 6 of 12 when the levels relaxed with the piston held and a
-    // drag of 10 Rayleigh times, under which the loose packing kept
-    // creeping below ~0.4 MPa-real (docs/calibration.md); 8 of 12 (from 65
-    // kPa-real) with the relaxation at the target stress and the drag at 30.
+    // points); this fixture gives a level only 0.04 s (no inertial-time
+    // budget), which the loose packing's lowest levels may not come to rest in.
     let qs = r.curve.iter().filter(|c| c.quasi_static).count();
     assert!(
         qs * 3 >= r.curve.len() * 2,
@@ -107,6 +105,22 @@ fn small_compression_is_monotone_holds_together_and_fits() {
         r.preparation_stress_pa,
         r.curve[0].target_pa
     );
+
+    // A record at rest drifted over its window by at most `drift_fraction`
+    // of the step in e to the next recorded level, measured on the curve
+    // itself: a level held again from its record (`retakes`) must leave no
+    // trace of the approach it replaced.
+    for (k, w) in r.curve.windows(2).enumerate() {
+        let step = (w[0].e - w[1].e).abs();
+        assert_eq!(w[0].e_step, step, "level {k}: the step judged is not the curve's");
+        if w[0].quasi_static {
+            assert!(
+                w[0].e_drift.abs() <= exp.compression.drift_fraction * step,
+                "level {k} at rest with a drift of {:.2e} against a step of {step:.2e}",
+                w[0].e_drift
+            );
+        }
+    }
 
     // The same sample recorded too early: each level gets a millisecond and
     // a window of half an inertial time. Most records are then caught

@@ -294,6 +294,7 @@ fn run(out: &Path, perturb: Option<usize>, drag_time: Option<f64>) {
         max_time_per_level: 0.05,
         interior_samples: 0,
         drag_time,
+        drag_inertial_times: granudem::calibrate::oedometer::DRAG_INERTIAL_TIMES,
         level_inertial_times: None,
         gravity: world.gravity,
         window_inertial_times: 2.0,

@@ -131,10 +131,17 @@ pub struct CompressionSpec {
     #[serde(default = "default_samples")]
     pub interior_samples: usize,
     /// Relaxation time τ of the background drag on the grains' velocities
-    /// during compression, s (see `calibrate::oedometer::compress`). Default:
-    /// 30 Rayleigh times of the grains (`oedometer::DRAG_RAYLEIGH_TIMES`).
+    /// during compression, s, the same at every stage (see
+    /// `calibrate::oedometer::compress`). Default: none, τ follows
+    /// `drag_inertial_times`.
     #[serde(default)]
     pub drag_time: Option<f64>,
+    /// τ of the background drag in inertial times t_i = d √(ρ/p) at each
+    /// stage's target pressure (model units), when `drag_time` is not set:
+    /// the drag then carries the same share of p at every level for the
+    /// same inertial number. Default `oedometer::DRAG_INERTIAL_TIMES`.
+    #[serde(default = "default_drag_inertial_times")]
+    pub drag_inertial_times: f64,
     /// A level's time budget in inertial times t_i = d √(ρ/p) at its target
     /// pressure (model units): a level gets max(`max_time_per_level`,
     /// `level_inertial_times` · t_i), so the low levels, where a grain needs
@@ -158,7 +165,7 @@ pub struct CompressionSpec {
     pub record_window_inertial_times: f64,
     /// A level holds past its budget until its record is at rest, up to this
     /// many budgets in all; a record taken at the bound is named in the
-    /// report and in curves.csv (`bound_hit`). Default 3.
+    /// report and in curves.csv (`bound_hit`). Default 10.
     #[serde(default = "default_level_bound")]
     pub level_time_bound: f64,
     /// Largest net drift of e over a record's window, as a fraction of the
@@ -188,11 +195,14 @@ impl Preparation {
     }
 }
 
+fn default_drag_inertial_times() -> f64 {
+    super::oedometer::DRAG_INERTIAL_TIMES
+}
 fn default_window() -> f64 {
     2.0
 }
 fn default_level_bound() -> f64 {
-    3.0
+    10.0
 }
 fn default_drift() -> f64 {
     0.02
@@ -356,6 +366,13 @@ impl Experiment {
                 "compression.level_time_bound",
                 c.level_time_bound,
                 "must be >= 1 (a multiple of the level's budget)",
+            ));
+        }
+        if !(c.drag_inertial_times.is_finite() && c.drag_inertial_times > 0.0) {
+            return Err(Error::input(
+                "compression.drag_inertial_times",
+                c.drag_inertial_times,
+                "must be > 0 (inertial times d sqrt(rho/p))",
             ));
         }
         if let Some(t) = c.drag_time {

@@ -206,6 +206,17 @@ fn records_section(results: &[sweep::PointResult], window: Option<(f64, f64)>, e
             bound.join("; ")
         )
     });
+    let retaken: usize = results
+        .iter()
+        .map(|r| r.curve.iter().filter(|c| c.retakes > 0).count())
+        .sum();
+    let retakes: usize = results.iter().flat_map(|r| r.curve.iter().map(|c| c.retakes)).sum();
+    if retaken > 0 {
+        s.push_str(&format!(
+            "{retaken} levels were held again from their record ({retakes} times in all): their drift failed \
+             against the measured step to the next level, which was then approached anew (`retakes` in curves.csv).\n\n"
+        ));
+    }
     let prep = results.iter().map(|r| r.preparation_stress_pa).fold(0.0, f64::max);
     s.push_str(&format!(
         "Preparation (`{}`): the largest own-weight stress of a sample before loading is {prep:.3e} Pa, {:.3} of the first level.\n\n",

@@ -38,8 +38,11 @@ pub struct Protocol {
     pub max_time_per_level: f64,
     /// Interior void-ratio samples per record.
     pub interior_samples: usize,
-    /// τ of the background drag, s; None: [`DRAG_RAYLEIGH_TIMES`] Rayleigh times.
+    /// τ of the background drag, s, at every stage; None: `drag_inertial_times`.
     pub drag_time: Option<f64>,
+    /// τ of the background drag in inertial times d √(ρ/p) at each stage's
+    /// target pressure (used when `drag_time` is None).
+    pub drag_inertial_times: f64,
     /// A level's budget in inertial times d √(ρ/p) at its target: it gets
     /// max(`max_time_per_level`, this × t_i); None: `max_time_per_level`.
     pub level_inertial_times: Option<f64>,
@@ -128,6 +131,10 @@ pub struct CurvePoint {
     pub level_time_s: f64,
     /// Whether the level held until its time bound without coming to rest.
     pub bound_hit: bool,
+    /// How many times the level was held again from its record because
+    /// its drift failed against the measured step to the next level.
+    #[serde(default)]
+    pub retakes: usize,
     /// The criteria of [`AtRest`] this record fails, `;`-separated (empty: at rest).
     pub not_at_rest: String,
     /// Stress of the background drag at the record, real Pa: Σ m|v_z|/τ over
@@ -200,16 +207,15 @@ const PLACEMENT_INERTIAL_NUMBER: f64 = 1e-2;
 /// The strain the placement may take at the quasi-static rate.
 const PLACEMENT_STRAIN: f64 = 0.05;
 
-/// Default τ of the background drag, in Rayleigh times. At 10 the drag
-/// carried 1–6 kPa-real of a held low level after relaxation (it resists the
-/// packing's own slow rearrangements, which then never finish within a
-/// level); at 30 the levels from ~65 kPa-real up relax below 1% of p on the
-/// 150-grain sample (docs/calibration.md). Much weaker drags (≥ 300) let the
-/// released packing come apart again.
-pub const DRAG_RAYLEIGH_TIMES: f64 = 30.0;
+/// Default τ of the background drag, in inertial times d √(ρ/p) at the
+/// stage's target pressure (docs/calibration.md, "Why a background drag").
+pub const DRAG_INERTIAL_TIMES: f64 = 1.5;
 
 /// Steps between two servo updates.
 const CHECK: u64 = 10;
+
+/// Most times a level is held again from its record (see [`compress`]).
+pub const MAX_RETAKES: usize = 3;
 
 /// Background drag v ← v e^{−dt/τ} on every grain's velocity and spin
 /// (see [`compress`]).
@@ -245,8 +251,16 @@ fn apply_drag(world: &mut World, factor: f64) {
 ///    is longer). Then the servo holds the target and the level is recorded
 ///    as soon as its last window (`window_inertial_times` inertial times)
 ///    meets every criterion of [`AtRest`], or when the level has lasted
-///    `level_time_bound` budgets (`bound_hit`). The verdicts are taken again
-///    at the end with each level's step in e to the next level.
+///    `level_time_bound` budgets (`bound_hit`). A record's drift is judged
+///    against the level's step in e to the next level, which is known only
+///    once that level is recorded: while a level holds it is judged against
+///    the step to it (at the first level, the step the loading from the
+///    own-weight stress predicts per level). If the record then drifts by
+///    more than `drift_fraction` of the measured step to the next level,
+///    the level is held again from its record with that step and the next
+///    level approached anew (`retakes`, at most [`MAX_RETAKES`], within the
+///    level's time bound). The verdicts are taken again at the end with
+///    each level's step to the next.
 ///
 /// The servo moves the piston per check by Δz = α (p_target − p) A / k_p,
 /// k_p the stiffness of the piston's contacts and α = 1/2 (k_p bounds the
@@ -255,14 +269,19 @@ fn apply_drag(world: &mut World, factor: f64) {
 /// packing that yields; never faster than the speed limit.
 ///
 /// Background drag. Every step multiplies every grain's velocity and spin by
-/// e^{−dt/τ}, τ = `protocol.drag_time` (default 30 Rayleigh times). Without
-/// it the softened packing, released from its weight, comes apart: its
-/// contacts give back their elastic energy as motion and the slow impacts of
-/// eq. 1 are nearly elastic (e → 1 as v → 0), so the grains fly as a gas the
-/// servo cannot catch (coordination 3.4 → 0.2 within 5 ms of the first
-/// level without it). The drag acts on moving grains only: a record at rest
-/// is an equilibrium of the contact law alone, and a record whose drag
-/// stress (Σ m|v_z|/τ over the grains per piston area) reaches
+/// e^{−dt/τ}. τ is `protocol.drag_time` if set, else
+/// `protocol.drag_inertial_times` inertial times d √(ρ/p) at the stage's
+/// target p (default [`DRAG_INERTIAL_TIMES`]): for grains moving with the
+/// piston at inertial number I the drag then carries about
+/// (ρ_bulk/ρ)(H/d)² I /(2 k) of p, the same share at every level, where a
+/// fixed τ would carry a share that grows as 1/√p towards the low levels.
+/// Without any drag, a softened packing released from its weight comes
+/// apart: its contacts give back their elastic energy as motion and the slow
+/// impacts of eq. 1 are nearly elastic (e → 1 as v → 0), so the grains fly
+/// as a gas the servo cannot catch (coordination 3.4 → 0.2 within 5 ms of
+/// the first level without it). The drag acts on moving grains only: a
+/// record at rest is an equilibrium of the contact law alone, and a record
+/// whose drag stress (Σ m|v_z|/τ over the grains per piston area) reaches
 /// [`DRAG_FRACTION`] of p is not at rest.
 pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
     let s = protocol.stress_scale;
@@ -317,11 +336,14 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
         .clamp(-speed, speed);
         w.walls[piston].velocity = Vec3::new(0.0, 0.0, -v);
     };
-    let tau = protocol
-        .drag_time
-        .unwrap_or(DRAG_RAYLEIGH_TIMES * crate::timestep::critical_times(world, 0.0).rayleigh);
-    let factor = (-world.dt / tau).exp();
-    let advance = |w: &mut World, stepper: &mut Stepper| -> Result<()> {
+    // The drag's τ at a stage whose target pressure is `p` (model Pa).
+    let tau_at = |p: f64| {
+        protocol
+            .drag_time
+            .unwrap_or(protocol.drag_inertial_times * d_mean * (rho / p).sqrt())
+    };
+    let advance = |w: &mut World, stepper: &mut Stepper, tau: f64| -> Result<()> {
+        let factor = (-w.dt / tau).exp();
         for _ in 0..CHECK {
             stepper.step(w)?;
             apply_drag(w, factor);
@@ -329,7 +351,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
         Ok(())
     };
     // The drag's stress: Σ m|v_z|/τ over the grains per piston area.
-    let drag_stress = |w: &World| {
+    let drag_stress = |w: &World, tau: f64| {
         let p = &w.particles;
         (0..p.len()).map(|i| p.mass[i] * p.velocity[i].z.abs()).sum::<f64>() / tau / area
     };
@@ -363,7 +385,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
         }
         let speed = if sp < 0.5 * hold { fast } else { slow } * height(world);
         servo(world, hold - sp, hold, speed);
-        advance(world, &mut stepper)?;
+        advance(world, &mut stepper, tau_at(hold))?;
     }
     // 2. Gravity ramped to the compression's, holding the mean wall pressure
     //    (nothing to ramp after a pour at the compression's gravity).
@@ -374,7 +396,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
             world.gravity = g0 * (1.0 - lambda) + protocol.gravity * lambda;
             let (pm, _, _) = wall_pressure(world, piston);
             servo(world, hold - pm, hold, slow * height(world));
-            advance(world, &mut stepper)?;
+            advance(world, &mut stepper, tau_at(hold))?;
         }
     }
     // 3. Unloading to the first level and holding it.
@@ -393,7 +415,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
             first,
             rate(protocol.inertial_number, first) * height(world),
         );
-        advance(world, &mut stepper)?;
+        advance(world, &mut stepper, tau_at(first))?;
     }
     // 4. The levels.
     let at_rest = AtRest {
@@ -408,38 +430,56 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
         1.0
     };
     let own_weight = weight / area / 2.0;
-    let mut out: Vec<CurvePoint> = Vec::with_capacity(schedule.len());
-    let mut previous = first;
-    for &target_real in schedule {
-        let target = target_real / s;
+    // A level's state from its approach to its record.
+    #[derive(Clone)]
+    struct Level {
+        target: f64,
+        tau: f64,
+        budget: f64,
+        window_len: f64,
+        t0: f64,
+        e_start: f64,
+        p_ref: f64,
+        converged: bool,
+        approach_rate: f64,
+        samples: Vec<Sample>,
+        hold_start: f64,
+        /// The step in e to the next level, once a record was taken and the
+        /// next level measured (a level held again knows it).
+        next_step: Option<f64>,
+        retakes: usize,
+    }
+    // Approach: until the pressure is within tolerance and the unbalanced
+    // force below its bound for three checks in a row, within the budget.
+    let approach = |world: &mut World, stepper: &mut Stepper, k: usize| -> Result<Level> {
+        let target = schedule[k] / s;
         // The level's budget: at least `level_inertial_times` inertial times
         // d √(ρ/p) at its target (the time scale of a grain's rearrangement
         // under p: 2.7 of them in 0.04 s at 10 kPa-real, 87 at 10 MPa-real
         // on the default), never less than `max_time_per_level`.
         let t_inertial = d_mean * (rho / target).sqrt();
+        let tau = tau_at(target);
         let budget = protocol.level_inertial_times.map_or(protocol.max_time_per_level, |k| {
             protocol.max_time_per_level.max(k * t_inertial)
         });
         let window_len = (protocol.window_inertial_times * t_inertial).max(MIN_WINDOW_CHECKS as f64 * check_time);
         let (t0, h0) = (world.time, height(world));
-        let e_start = void_ratio(world, &stepper);
+        let e_start = void_ratio(world, stepper);
         // The pressure the approach starts from: the speed limit and the
         // approach's I refer to it, the lowest pressure of a monotone
         // approach, so that I is not underestimated.
+        let previous = if k == 0 { first } else { schedule[k - 1] / s };
         let p_ref = wall_pressure(world, piston).0.max(previous);
-        previous = target;
-        let speed = |w: &World| rate(protocol.inertial_number, p_ref) * height(w);
-        // Approach: until the pressure is within tolerance and the
-        // unbalanced force below its bound for three checks in a row.
+        let speed = rate(protocol.inertial_number, p_ref);
         let mut calm = 0;
         let mut converged = false;
         while world.time - t0 < budget {
             let (pm, _, _) = wall_pressure(world, piston);
             let err = (target - pm) / target;
-            servo(world, target - pm, target, speed(world));
-            advance(world, &mut stepper)?;
+            servo(world, target - pm, target, speed * height(world));
+            advance(world, stepper, tau)?;
             if err.abs() < protocol.pressure_tolerance
-                && observe(world, &stepper, 0).unbalanced_force < protocol.unbalanced_force
+                && observe(world, stepper, 0).unbalanced_force < protocol.unbalanced_force
             {
                 calm += 1;
                 if calm >= 3 {
@@ -451,65 +491,122 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
             }
         }
         let approach_rate = ((h0 - height(world)) / h0).abs() / (world.time - t0).max(f64::MIN_POSITIVE);
-        // Hold: the servo keeps the target while the packing creeps (a held
-        // piston would let the stress relax instead: a loose packing at low p
-        // lost up to half its stress in 0.2 s), and the level is recorded
-        // once the last window is at rest, or at the level's time bound.
-        let mut samples: Vec<Sample> = Vec::new();
-        let hold_start = world.time;
-        let (record, bound_hit) = loop {
-            let (pm, _, _) = wall_pressure(world, piston);
-            servo(world, target - pm, target, speed(world));
-            advance(world, &mut stepper)?;
-            let obs = observe(world, &stepper, 0);
-            samples.push(Sample {
-                time: world.time,
-                pressure: wall_pressure(world, piston).0,
-                unbalanced_force: obs.unbalanced_force,
-                height: height(world),
-                void_ratio: obs.void_ratio.unwrap_or(f64::NAN),
-            });
-            if world.time - hold_start < window_len {
-                continue;
-            }
-            let from = samples.partition_point(|x| x.time < world.time - window_len);
-            let window = &samples[from..];
-            // The level's step in e for the drift, while the next level is
-            // not known: the step to this level, or at the first level the
-            // step the loading from the own-weight stress predicts per level.
-            let e_now = window[window.len() - 1].void_ratio;
-            let e_step = if out.is_empty() {
-                (e_placed - e_now).abs() * (dlnp / (first / own_weight).ln().abs().max(dlnp))
-            } else {
-                (e_start - e_now).abs()
-            };
-            let point = record_point(
-                world,
-                piston,
-                protocol,
-                window,
-                target,
-                e_step,
-                &obs,
-                drag_stress(world),
-            );
-            if at_rest.failures(&point).is_empty() {
-                break (point, false);
-            }
-            if world.time - t0 >= protocol.level_time_bound * budget {
-                break (point, true);
+        Ok(Level {
+            target,
+            tau,
+            budget,
+            window_len,
+            t0,
+            e_start,
+            p_ref,
+            converged,
+            approach_rate,
+            samples: Vec::new(),
+            hold_start: world.time,
+            next_step: None,
+            retakes: 0,
+        })
+    };
+    // Hold: the servo keeps the target while the packing creeps (a held
+    // piston would let the stress relax instead: a loose packing at low p
+    // lost up to half its stress in 0.2 s), and the level is recorded once
+    // the last window is at rest, or at the level's time bound.
+    let hold =
+        |world: &mut World, stepper: &mut Stepper, l: &mut Level, first_level: bool| -> Result<(CurvePoint, bool)> {
+            let target = l.target;
+            let speed = rate(protocol.inertial_number, l.p_ref);
+            loop {
+                let (pm, _, _) = wall_pressure(world, piston);
+                servo(world, target - pm, target, speed * height(world));
+                advance(world, stepper, l.tau)?;
+                let obs = observe(world, stepper, 0);
+                l.samples.push(Sample {
+                    time: world.time,
+                    pressure: wall_pressure(world, piston).0,
+                    unbalanced_force: obs.unbalanced_force,
+                    height: height(world),
+                    void_ratio: obs.void_ratio.unwrap_or(f64::NAN),
+                });
+                if world.time - l.hold_start < l.window_len {
+                    continue;
+                }
+                let from = l.samples.partition_point(|x| x.time < world.time - l.window_len);
+                let window = &l.samples[from..];
+                // The level's step in e for the drift: the step to the next
+                // level once it is known; before, the step to this level, or at
+                // the first level the step the loading from the own-weight
+                // stress predicts per level.
+                let e_now = window[window.len() - 1].void_ratio;
+                let e_step = l.next_step.unwrap_or(if first_level {
+                    (e_placed - e_now).abs() * (dlnp / (first / own_weight).ln().abs().max(dlnp))
+                } else {
+                    (l.e_start - e_now).abs()
+                });
+                let point = record_point(
+                    world,
+                    piston,
+                    protocol,
+                    window,
+                    target,
+                    e_step,
+                    &obs,
+                    drag_stress(world, l.tau),
+                );
+                if at_rest.failures(&point).is_empty() {
+                    return Ok((point, false));
+                }
+                if world.time - l.t0 >= protocol.level_time_bound * l.budget {
+                    return Ok((point, true));
+                }
             }
         };
+    let mut out: Vec<CurvePoint> = Vec::with_capacity(schedule.len());
+    // The last level's state at its record, to hold it again if its drift
+    // fails against the step to the level after it.
+    let mut checkpoint: Option<(World, Stepper, Level)> = None;
+    let mut resumed: Option<Level> = None;
+    let mut k = 0;
+    while k < schedule.len() {
+        let mut level = match resumed.take() {
+            Some(l) => l,
+            None => approach(world, &mut stepper, k)?,
+        };
+        let (record, bound_hit) = hold(world, &mut stepper, &mut level, k == 0)?;
+        let state = (world.clone(), stepper.clone(), level.clone());
         world.walls[piston].velocity = Vec3::zeros();
         let obs = observe(world, &stepper, protocol.interior_samples);
         out.push(CurvePoint {
             e_interior: obs.void_ratio_interior,
-            approach_inertial_number: approach_rate * d_mean * (rho / p_ref).sqrt(),
-            converged,
-            level_time_s: world.time - t0,
+            approach_inertial_number: level.approach_rate * d_mean * (rho / level.p_ref).sqrt(),
+            converged: level.converged,
+            level_time_s: world.time - level.t0,
             bound_hit,
+            retakes: level.retakes,
             ..record
         });
+        // The drift of the level before is judged against the step to this
+        // one: a record that was at rest on the step it assumed but drifts
+        // against the measured one is held again from its record, with that
+        // step, and this level approached anew (within the level's time
+        // bound and `MAX_RETAKES`).
+        if k > 0 {
+            let (before, now) = (&out[k - 1], &out[k]);
+            let step = (before.e - now.e).abs();
+            let drifts = before.e_drift.abs() > protocol.drift_fraction * step;
+            if drifts && !before.bound_hit && before.retakes < MAX_RETAKES {
+                let (w, st, mut l) = checkpoint.take().expect("the level before was recorded");
+                *world = w;
+                stepper = st;
+                l.next_step = Some(step);
+                l.retakes += 1;
+                out.truncate(k - 1);
+                k -= 1;
+                resumed = Some(l);
+                continue;
+            }
+        }
+        checkpoint = Some(state);
+        k += 1;
     }
     // The final verdicts, with each level's step to the next (the last:
     // the step to it).
@@ -529,7 +626,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
     Ok(Compression {
         curve: out,
         preparation_stress_pa: weight / area * s,
-        drag_time: tau,
+        drag_time: tau_at(first),
     })
 }
 
@@ -588,6 +685,7 @@ fn record_point(
         window_s: span,
         level_time_s: f64::NAN,
         bound_hit: false,
+        retakes: 0,
         not_at_rest: String::new(),
         drag_stress_pa: drag_stress * s,
         converged: false,
@@ -647,7 +745,7 @@ pub struct Compression {
     /// the stress the bottom of the poured packing carried, so levels below
     /// it are reloading of a sample that saw it.
     pub preparation_stress_pa: f64,
-    /// τ of the background drag, s.
+    /// τ of the background drag at the first level, s.
     pub drag_time: f64,
 }
 
@@ -683,6 +781,7 @@ mod tests {
             window_s: 1e-2,
             level_time_s: 5e-2,
             bound_hit: false,
+            retakes: 0,
             not_at_rest: String::new(),
             drag_stress_pa: 10.0,
             converged: true,

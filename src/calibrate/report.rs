@@ -100,7 +100,7 @@ pub fn curves_csv(results: &[PointResult]) -> String {
         "id,seed,level,target_pa,p_pa,sigma_v_pa,sigma_h_pa,p_love_weber_pa,e,e_interior,coordination,\
          inertial_number,approach_inertial_number,unbalanced_force,unbalanced_force_window,pressure_deviation,\
          e_drift,e_step,window_s,level_time_s,drag_stress_pa,static_contacts,rolling_contacts,sliding_contacts,twist_capped,\
-         static_slip_rms,static_roll_rms,converged,bound_hit,quasi_static,not_at_rest\n",
+         static_slip_rms,static_roll_rms,converged,bound_hit,retakes,quasi_static,not_at_rest\n",
     );
     for r in results {
         for (k, c) in r.curve.iter().enumerate() {
@@ -134,6 +134,7 @@ pub fn curves_csv(results: &[PointResult]) -> String {
                 format!("{:.3e}", c.static_roll_rms),
                 c.converged.to_string(),
                 c.bound_hit.to_string(),
+                c.retakes.to_string(),
                 c.quasi_static.to_string(),
                 c.not_at_rest.clone(),
             ];

@@ -119,6 +119,7 @@ pub fn run_point(exp: &Experiment, point: &Point) -> Result<PointResult> {
         max_time_per_level: c.max_time_per_level,
         interior_samples: c.interior_samples,
         drag_time: c.drag_time,
+        drag_inertial_times: c.drag_inertial_times,
         level_inertial_times: c.level_inertial_times,
         gravity: g_compression,
         window_inertial_times: c.record_window_inertial_times,
