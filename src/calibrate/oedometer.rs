@@ -214,7 +214,8 @@ pub const DRAG_INERTIAL_TIMES: f64 = 1.5;
 /// Steps between two servo updates.
 const CHECK: u64 = 10;
 
-/// Most times a level is held again from its record (see [`compress`]).
+/// Most times a level is held again from its record in one approach, and
+/// per level on average over a compression (see [`compress`]).
 pub const MAX_RETAKES: usize = 3;
 
 /// Background drag v ← v e^{−dt/τ} on every grain's velocity and spin
@@ -258,8 +259,9 @@ fn apply_drag(world: &mut World, factor: f64) {
 ///    own-weight stress predicts per level). If the record then drifts by
 ///    more than `drift_fraction` of the measured step to the next level,
 ///    the level is held again from its record with that step and the next
-///    level approached anew (`retakes`, at most [`MAX_RETAKES`], within the
-///    level's time bound). The verdicts are taken again at the end with
+///    level approached anew (`retakes`: at most [`MAX_RETAKES`] times in
+///    one approach and [`MAX_RETAKES`] × levels in all, within the level's
+///    time bound). The verdicts are taken again at the end with
 ///    each level's step to the next.
 ///
 /// The servo moves the piston per check by Δz = α (p_target − p) A / k_p,
@@ -565,6 +567,9 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
     // fails against the step to the level after it.
     let mut checkpoint: Option<(World, Stepper, Level)> = None;
     let mut resumed: Option<Level> = None;
+    // All retakes of the compression: a level approached anew may be held
+    // again too, so each approach's own count alone would not bound them.
+    let mut retakes_total = 0;
     let mut k = 0;
     while k < schedule.len() {
         let mut level = match resumed.take() {
@@ -593,7 +598,12 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
             let (before, now) = (&out[k - 1], &out[k]);
             let step = (before.e - now.e).abs();
             let drifts = before.e_drift.abs() > protocol.drift_fraction * step;
-            if drifts && !before.bound_hit && before.retakes < MAX_RETAKES {
+            if drifts
+                && !before.bound_hit
+                && before.retakes < MAX_RETAKES
+                && retakes_total < MAX_RETAKES * schedule.len()
+            {
+                retakes_total += 1;
                 let (w, st, mut l) = checkpoint.take().expect("the level before was recorded");
                 *world = w;
                 stepper = st;
