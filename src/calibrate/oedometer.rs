@@ -275,7 +275,7 @@ fn apply_drag(world: &mut World, factor: f64) {
 /// `protocol.drag_inertial_times` inertial times d √(ρ/p) at the stage's
 /// target p (default [`DRAG_INERTIAL_TIMES`]): for grains moving with the
 /// piston at inertial number I the drag then carries about
-/// (ρ_bulk/ρ)(H/d)² I /(2 k) of p, the same share at every level, where a
+/// (ρ_bulk/ρ)(H/d)² I /(2 τ/t_i) of p, the same share at every level, where a
 /// fixed τ would carry a share that grows as 1/√p towards the low levels.
 /// Without any drag, a softened packing released from its weight comes
 /// apart: its contacts give back their elastic energy as motion and the slow
@@ -597,7 +597,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
         if k > 0 {
             let (before, now) = (&out[k - 1], &out[k]);
             let step = (before.e - now.e).abs();
-            let drifts = before.e_drift.abs() > protocol.drift_fraction * step;
+            let drifts = before.e_drift.abs() > at_rest.drift_fraction * step;
             if drifts
                 && !before.bound_hit
                 && before.retakes < MAX_RETAKES
