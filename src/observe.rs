@@ -84,19 +84,28 @@ pub fn closure(world: &World, stepper: &Stepper) -> f64 {
     total_energy(world) + world.ledger.dissipated() - world.ledger.wall_work - stepper.initial_energy
 }
 
-/// Pressures measured on a cylindrical container.
+/// Pressures measured on a cylindrical container: the sample's mean stress
+/// from the forces its boundary exerts ([`wall_pressures`]).
 #[derive(Debug, Clone, Copy, Serialize, Default, PartialEq)]
 pub struct WallPressures {
     /// Floor normal load / area, Pa.
     pub floor_pa: f64,
     /// Piston normal load / area, Pa (0 without a piston).
     pub piston_pa: f64,
-    /// σ_v: mean of floor and piston (floor alone without a piston), Pa.
+    /// σ_v: the sample's mean vertical stress σ̄_zz from its boundary, Pa
+    /// (the mean of floor and piston when the side wall carries no shear
+    /// and gravity is negligible).
     pub vertical_pa: f64,
-    /// σ_h: side-wall normal load / lateral area of the sample, Pa.
+    /// σ_h: the mean horizontal stress (σ̄_xx + σ̄_yy)/2 from the boundary,
+    /// Pa (the side wall's normal load / lateral area of the sample when the
+    /// floor and piston carry no shear).
     pub horizontal_pa: f64,
-    /// p = (σ_v + 2 σ_h)/3, Pa.
+    /// p = (σ_v + 2 σ_h)/3 = tr σ̄/3, Pa.
     pub mean_pa: f64,
+    /// Mean vertical shear the side wall exerts on the grains over the
+    /// sample's lateral area, Pa (positive upward: the load the wall's
+    /// friction takes off the floor, Janssen's effect).
+    pub side_shear_pa: f64,
 }
 
 /// Everything a row of `series.csv` and the summary report.
@@ -273,21 +282,7 @@ pub fn observe(world: &World, stepper: &Stepper, interior_samples: usize) -> Obs
         let volume = area * height;
         let solid = solid_volume(world, f);
         obs.void_ratio = Some((volume - solid) / solid);
-        let floor_pa = world.walls[c.floor].normal_load / area;
-        let piston_pa = c.piston.map(|k| world.walls[k].normal_load / area).unwrap_or(0.0);
-        let vertical_pa = if c.piston.is_some() {
-            0.5 * (floor_pa + piston_pa)
-        } else {
-            floor_pa
-        };
-        let horizontal_pa = world.walls[c.side].normal_load / (2.0 * std::f64::consts::PI * c.radius * height);
-        obs.wall_pressures = Some(WallPressures {
-            floor_pa,
-            piston_pa,
-            vertical_pa,
-            horizontal_pa,
-            mean_pa: (vertical_pa + 2.0 * horizontal_pa) / 3.0,
-        });
+        obs.wall_pressures = Some(wall_pressures(world, f, height));
         obs.love_weber_pa = Some(love_weber_trace(world, f) / (3.0 * volume));
         if interior_samples > 0 {
             obs.void_ratio_interior = interior_void_ratio(world, height, interior_samples);
@@ -318,6 +313,56 @@ fn solid_volume(world: &World, f: &crate::forces::Forces) -> f64 {
         }
     }
     v
+}
+
+/// The mean stress of a cylindrical sample of height `height` from its
+/// boundary (compression positive):
+///
+/// σ̄ = −(1/V) [Σ_c (x_c − o) ⊗ f_c + Σ_i m_i (x_i − o) ⊗ g]
+///
+/// over the wall contacts c (contact point x_c, force f_c on the grain) and
+/// the grains i, V = π R² H, o on the axis at mid-height: the divergence
+/// theorem applied to the grains' equilibrium, so at rest it is the
+/// Love–Weber stress exactly (pairs' forces cancel at their common contact
+/// point), whatever the walls' friction. Where the side wall's friction
+/// carries part of the load, the mean of the floor and piston stresses is
+/// not the sample's mean σ_zz (the stress decays from the piston down,
+/// Janssen's effect): the shear's moment about mid-height corrects it. Out
+/// of equilibrium the two differ by the grains' inertia, Σ m a ⊗ x / V.
+pub fn wall_pressures(world: &World, f: &crate::forces::Forces, height: f64) -> WallPressures {
+    let c = world.container.expect("wall pressures need a container");
+    let p = &world.particles;
+    let area = std::f64::consts::PI * c.radius * c.radius;
+    let volume = area * height;
+    let lateral = 2.0 * std::f64::consts::PI * c.radius * height;
+    let o = Vec3::new(c.axis_x, c.axis_y, c.floor_z + 0.5 * height);
+    let nw = world.walls.len().max(1);
+    let (mut trace, mut zz, mut side_shear) = (0.0, 0.0, 0.0);
+    for (k, r) in f.wall.iter().enumerate().filter(|(_, r)| r.touching()) {
+        let (i, w) = (k / nw, k % nw);
+        let force = r.force();
+        let arm = p.position[i] - r.lever_i * r.normal - o;
+        trace += arm.dot(&force);
+        zz += arm.z * force.z;
+        if w == c.side {
+            side_shear += force.z;
+        }
+    }
+    for i in 0..p.len() {
+        let arm = p.position[i] - o;
+        let weight = p.mass[i] * world.gravity;
+        trace += arm.dot(&weight);
+        zz += arm.z * weight.z;
+    }
+    let (mean, vertical) = (-trace / (3.0 * volume), -zz / volume);
+    WallPressures {
+        floor_pa: world.walls[c.floor].normal_load / area,
+        piston_pa: c.piston.map(|k| world.walls[k].normal_load / area).unwrap_or(0.0),
+        vertical_pa: vertical,
+        horizontal_pa: 0.5 * (3.0 * mean - vertical),
+        mean_pa: mean,
+        side_shear_pa: side_shear / lateral,
+    }
 }
 
 /// tr Σ_c f^c ⊗ l^c (compression positive), N m.

@@ -1,5 +1,5 @@
-//! §E6–§E7: a small oedometric compression — e falls with p, the wall and
-//! Love–Weber pressures agree, the Bauer fit converges; its rounded
+//! §E6–§E7: a small oedometric compression — e falls with p, the boundary
+//! and Love–Weber pressures agree, the Bauer fit converges; its rounded
 //! summary is a snapshot.
 
 use granudem::calibrate::experiment::Experiment;
@@ -66,6 +66,30 @@ fn small_compression_is_monotone_holds_together_and_fits() {
             "wall {:.4e} and Love–Weber {:.4e} pressures differ by {d:.3} at a relaxed level",
             c.p_pa,
             c.p_love_weber_pa
+        );
+    }
+    // The sample's mean pressure from its boundary (with the side wall's
+    // shear) is the Love–Weber pressure at rest, exactly but for the
+    // grains' inertia, while the side wall's friction takes so much of the
+    // load that the piston's stress is not the sample's vertical stress.
+    for c in r.curve.iter().filter(|c| c.quasi_static) {
+        let d = (c.p_love_weber_pa - c.p_pa).abs() / c.p_pa;
+        println!(
+            "boundary {:.5e} LW {:.5e} ({d:.1e}); piston {:.4e} sigma_v {:.4e} side shear {:.3e} Pa",
+            c.p_pa, c.p_love_weber_pa, c.sigma_piston_pa, c.sigma_v_pa, c.side_shear_pa
+        );
+        assert!(
+            d < 2e-3,
+            "boundary {:.5e} and Love–Weber {:.5e} pressures differ by {d:.1e} at a record at rest",
+            c.p_pa,
+            c.p_love_weber_pa
+        );
+        assert!(
+            c.sigma_piston_pa > 1.1 * c.sigma_v_pa && c.side_shear_pa > 0.0,
+            "the side wall carries no load: piston {:.4e}, sigma_v {:.4e}, shear {:.3e} Pa",
+            c.sigma_piston_pa,
+            c.sigma_v_pa,
+            c.side_shear_pa
         );
     }
     // Two thirds of the levels at least are quasi-static records (the fit's

@@ -15,7 +15,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::observe::observe;
+use crate::observe::{observe, WallPressures};
 use crate::particles::Vec3;
 use crate::step::Stepper;
 use crate::walls::{Wall, WallShape};
@@ -80,15 +80,23 @@ pub struct CurvePoint {
     /// Target mean pressure, real Pa.
     #[serde(with = "super::nan_as_null")]
     pub target_pa: f64,
-    /// Mean wall pressure p = (σ_v + 2σ_h)/3, real Pa.
+    /// The sample's mean pressure from its boundary, p = (σ_v + 2σ_h)/3,
+    /// real Pa ([`crate::observe::wall_pressures`]).
     #[serde(with = "super::nan_as_null")]
     pub p_pa: f64,
-    /// σ_v (mean of piston and floor), real Pa.
+    /// σ_v: mean vertical stress σ̄_zz of the sample from its boundary, real Pa.
     #[serde(with = "super::nan_as_null")]
     pub sigma_v_pa: f64,
-    /// σ_h (side wall), real Pa.
+    /// σ_h: mean horizontal stress of the sample from its boundary, real Pa.
     #[serde(with = "super::nan_as_null")]
     pub sigma_h_pa: f64,
+    /// The piston's normal load per area, real Pa.
+    #[serde(default, with = "super::nan_as_null")]
+    pub sigma_piston_pa: f64,
+    /// Mean upward shear of the side wall on the grains per lateral area,
+    /// real Pa (the load its friction carries).
+    #[serde(default, with = "super::nan_as_null")]
+    pub side_shear_pa: f64,
     /// Love–Weber mean stress, real Pa.
     #[serde(with = "super::nan_as_null")]
     pub p_love_weber_pa: f64,
@@ -161,25 +169,15 @@ pub struct CurvePoint {
     pub static_roll_rms: f64,
 }
 
-fn side_and_floor(world: &World) -> (usize, usize, f64, f64, f64) {
+/// The sample's mean stress from its boundary at the last force evaluation,
+/// model Pa ([`crate::observe::wall_pressures`]: piston, floor and side wall
+/// with the side wall's shear, so that the servo holds the sample's mean
+/// pressure also where wall friction carries part of the load).
+fn wall_pressure(world: &World, stepper: &Stepper) -> WallPressures {
     let c = world.container.expect("compression needs a container");
-    (
-        c.side,
-        c.floor,
-        c.radius,
-        c.floor_z,
-        std::f64::consts::PI * c.radius * c.radius,
-    )
-}
-
-/// Mean wall pressure (model Pa) and its parts from the last force evaluation.
-fn wall_pressure(world: &World, piston: usize) -> (f64, f64, f64) {
-    let (side, floor, radius, floor_z, area) = side_and_floor(world);
+    let piston = c.piston.expect("compression needs a piston");
     let top = world.walls[piston].plane_point().expect("piston is a plane").0.z;
-    let height = top - floor_z;
-    let sigma_v = 0.5 * (world.walls[piston].normal_load + world.walls[floor].normal_load) / area;
-    let sigma_h = world.walls[side].normal_load / (2.0 * std::f64::consts::PI * radius * height);
-    ((sigma_v + 2.0 * sigma_h) / 3.0, sigma_v, sigma_h)
+    crate::observe::wall_pressures(world, &stepper.forces, top - c.floor_z)
 }
 
 /// Normal stiffness dF/dh of the piston's contacts, N/m: Σ 2 E* √(R h) over
@@ -396,7 +394,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
         for k in 1..=2 * ramp {
             let lambda = (k as f64 / ramp as f64).min(1.0);
             world.gravity = g0 * (1.0 - lambda) + protocol.gravity * lambda;
-            let (pm, _, _) = wall_pressure(world, piston);
+            let pm = wall_pressure(world, &stepper).mean_pa;
             servo(world, hold - pm, hold, slow * height(world));
             advance(world, &mut stepper, tau_at(hold))?;
         }
@@ -405,7 +403,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
     let t1 = world.time;
     let mut calm = 0;
     while world.time - t1 < 2.0 * protocol.max_time_per_level && calm < 10 {
-        let (pm, _, _) = wall_pressure(world, piston);
+        let pm = wall_pressure(world, &stepper).mean_pa;
         calm = if ((pm - first) / first).abs() < protocol.pressure_tolerance {
             calm + 1
         } else {
@@ -471,12 +469,12 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
         // approach's I refer to it, the lowest pressure of a monotone
         // approach, so that I is not underestimated.
         let previous = if k == 0 { first } else { schedule[k - 1] / s };
-        let p_ref = wall_pressure(world, piston).0.max(previous);
+        let p_ref = wall_pressure(world, stepper).mean_pa.max(previous);
         let speed = rate(protocol.inertial_number, p_ref);
         let mut calm = 0;
         let mut converged = false;
         while world.time - t0 < budget {
-            let (pm, _, _) = wall_pressure(world, piston);
+            let pm = wall_pressure(world, stepper).mean_pa;
             let err = (target - pm) / target;
             servo(world, target - pm, target, speed * height(world));
             advance(world, stepper, tau)?;
@@ -518,13 +516,13 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
             let target = l.target;
             let speed = rate(protocol.inertial_number, l.p_ref);
             loop {
-                let (pm, _, _) = wall_pressure(world, piston);
+                let pm = wall_pressure(world, stepper).mean_pa;
                 servo(world, target - pm, target, speed * height(world));
                 advance(world, stepper, l.tau)?;
                 let obs = observe(world, stepper, 0);
                 l.samples.push(Sample {
                     time: world.time,
-                    pressure: wall_pressure(world, piston).0,
+                    pressure: wall_pressure(world, stepper).mean_pa,
                     unbalanced_force: obs.unbalanced_force,
                     height: height(world),
                     void_ratio: obs.void_ratio.unwrap_or(f64::NAN),
@@ -546,7 +544,6 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
                 });
                 let point = record_point(
                     world,
-                    piston,
                     protocol,
                     window,
                     target,
@@ -657,7 +654,6 @@ struct Sample {
 #[allow(clippy::too_many_arguments)]
 fn record_point(
     world: &World,
-    piston: usize,
     protocol: &Protocol,
     window: &[Sample],
     target: f64,
@@ -672,12 +668,14 @@ fn record_point(
     let rho = world.materials[p.material[0] as usize].density;
     let span = (last.time - first.time).max(f64::MIN_POSITIVE);
     let strain_rate = ((first.height - last.height) / first.height).abs() / span;
-    let (pm, sv, sh) = wall_pressure(world, piston);
+    let w = obs.wall_pressures.unwrap_or_default();
     CurvePoint {
         target_pa: target * s,
-        p_pa: pm * s,
-        sigma_v_pa: sv * s,
-        sigma_h_pa: sh * s,
+        p_pa: w.mean_pa * s,
+        sigma_v_pa: w.vertical_pa * s,
+        sigma_h_pa: w.horizontal_pa * s,
+        sigma_piston_pa: w.piston_pa * s,
+        side_shear_pa: w.side_shear_pa * s,
         p_love_weber_pa: obs.love_weber_pa.unwrap_or(f64::NAN) * s,
         e: last.void_ratio,
         e_interior: None,
@@ -777,6 +775,8 @@ mod tests {
             p_pa: 1.001e5,
             sigma_v_pa: 1.2e5,
             sigma_h_pa: 0.9e5,
+            sigma_piston_pa: 1.3e5,
+            side_shear_pa: 2e3,
             p_love_weber_pa: 1.02e5,
             e: 0.8,
             e_interior: None,

@@ -97,7 +97,7 @@ pub fn calibration_csv(results: &[PointResult]) -> String {
 /// measured and the criteria it fails (`not_at_rest`, empty when at rest).
 pub fn curves_csv(results: &[PointResult]) -> String {
     let mut s = String::from(
-        "id,seed,level,target_pa,p_pa,sigma_v_pa,sigma_h_pa,p_love_weber_pa,e,e_interior,coordination,\
+        "id,seed,level,target_pa,p_pa,sigma_v_pa,sigma_h_pa,sigma_piston_pa,side_shear_pa,p_love_weber_pa,e,e_interior,coordination,\
          inertial_number,approach_inertial_number,unbalanced_force,unbalanced_force_window,pressure_deviation,\
          e_drift,e_step,window_s,level_time_s,drag_stress_pa,static_contacts,rolling_contacts,sliding_contacts,twist_capped,\
          static_slip_rms,static_roll_rms,converged,bound_hit,retakes,quasi_static,not_at_rest\n",
@@ -112,6 +112,8 @@ pub fn curves_csv(results: &[PointResult]) -> String {
                 format!("{:.6e}", c.p_pa),
                 format!("{:.6e}", c.sigma_v_pa),
                 format!("{:.6e}", c.sigma_h_pa),
+                format!("{:.6e}", c.sigma_piston_pa),
+                format!("{:.6e}", c.side_shear_pa),
                 format!("{:.6e}", c.p_love_weber_pa),
                 format!("{:.6}", c.e),
                 c.e_interior.map(|x| format!("{x:.6}")).unwrap_or_default(),
