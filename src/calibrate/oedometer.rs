@@ -30,7 +30,7 @@ pub struct Protocol {
     pub stress_scale: f64,
     /// Inertial number the piston speed is limited to while approaching a level.
     pub inertial_number: f64,
-    /// Relative tolerance on the mean wall pressure at a level.
+    /// Relative tolerance on the sample's boundary pressure at a level.
     pub pressure_tolerance: f64,
     /// Unbalanced-force ratio below which a level counts as relaxed.
     pub unbalanced_force: f64,
@@ -122,7 +122,7 @@ pub struct CurvePoint {
     /// Mean unbalanced-force ratio over the window.
     #[serde(with = "super::nan_as_null")]
     pub unbalanced_force_window: f64,
-    /// Largest |p − target|/target of the mean wall pressure in the window.
+    /// Largest |p − target|/target of the boundary pressure in the window.
     #[serde(with = "super::nan_as_null")]
     pub pressure_deviation: f64,
     /// Net change of e over the window (last minus first sample).
@@ -216,6 +216,13 @@ const CHECK: u64 = 10;
 /// per level on average over a compression (see [`compress`]).
 pub const MAX_RETAKES: usize = 3;
 
+/// A level held again is held until its drift is within this fraction of
+/// the drift bound on the measured step to the next level: that level is
+/// then approached anew and its step measured again, and a record held only
+/// to the bound itself fails again as soon as the new step comes out
+/// smaller.
+const RETAKE_MARGIN: f64 = 0.5;
+
 /// Background drag v ← v e^{−dt/τ} on every grain's velocity and spin
 /// (see [`compress`]).
 fn apply_drag(world: &mut World, factor: f64) {
@@ -237,11 +244,12 @@ fn apply_drag(world: &mut World, factor: f64) {
 ///    per area (the sample's preparation stress, reported per point). A
 ///    sample poured at the compression's gravity weighs a fraction of the
 ///    first level, which it then reaches by first loading.
-/// 2. Gravity is ramped to `protocol.gravity` while the servo holds the mean
-///    wall pressure at the holding stress, then held as long again (only if
+/// 2. Gravity is ramped to `protocol.gravity` while the servo holds the
+///    boundary pressure at the holding stress, then held as long again (only if
 ///    the two gravities differ).
 /// 3. The servo brings the pressure to the first level and holds it.
-/// 4. Each level is approached by the servo on the mean wall pressure, the
+/// 4. Each level is approached by the servo on the sample's boundary
+///    pressure ([`crate::observe::wall_pressures`]), the
 ///    piston speed limited to the strain rate of `protocol.inertial_number`
 ///    at the pressure the level starts from, until the pressure is within
 ///    tolerance and the unbalanced force below its bound for three checks in
@@ -387,7 +395,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
         servo(world, hold - sp, hold, speed);
         advance(world, &mut stepper, tau_at(hold))?;
     }
-    // 2. Gravity ramped to the compression's, holding the mean wall pressure
+    // 2. Gravity ramped to the compression's, holding the boundary pressure
     //    (nothing to ramp after a pour at the compression's gravity).
     if g0 != protocol.gravity {
         let ramp = (protocol.max_time_per_level / 2.0 / check_time).ceil() as u64;
@@ -444,8 +452,8 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
         approach_rate: f64,
         samples: Vec<Sample>,
         hold_start: f64,
-        /// The step in e to the next level, once a record was taken and the
-        /// next level measured (a level held again knows it).
+        /// The step in e the drift is judged on while a level is held again:
+        /// [`RETAKE_MARGIN`] times the measured step to the next level.
         next_step: Option<f64>,
         retakes: usize,
     }
@@ -604,7 +612,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
                 let (w, st, mut l) = checkpoint.take().expect("the level before was recorded");
                 *world = w;
                 stepper = st;
-                l.next_step = Some(step);
+                l.next_step = Some(RETAKE_MARGIN * step);
                 l.retakes += 1;
                 out.truncate(k - 1);
                 k -= 1;
@@ -641,7 +649,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
 #[derive(Debug, Clone, Copy)]
 struct Sample {
     time: f64,
-    /// Mean wall pressure, Pa.
+    /// Boundary pressure, Pa.
     pressure: f64,
     unbalanced_force: f64,
     /// Piston above floor, m.
