@@ -2,22 +2,25 @@
 //! μ = 0.5 between grains, μ = 0 on the walls, e = 0.5, E = 1e8 Pa, real gravity, dt = 1e-6 s).
 //!
 //! - `pour_scene_is_the_peers_packing`: `scene.json` builds the peer's initial packing exactly.
-//! - `reference_compression_table` (fast, CI): compares granudem's 8 stored runs
-//!   (`reference/compression/granudem_e_p_r{0..7}.csv`, `granudem_pour_r{0..7}.csv`: r0 `scene.json`, r1..r7 one
-//!   grain moved by 1e-9 m — other trajectories of the same preparation) with the peer's `e_p.csv`, prints and
-//!   snapshots the rounded table.
+//! - `reference_compression_table` (fast, CI): compares the mean of granudem's 24 stored realisations
+//!   (`reference/compression/granudem_e_p_r{0..23}.csv`, `granudem_pour_r{0..23}.csv`: r0 `scene.json`, r1..r23 one
+//!   grain moved by 1e-9 m — other trajectories of the same preparation) with the mean of the peer's 16
+//!   (`e_p.csv` and `liggghts_e_p_r{1..15}.csv`, `liggghts_pour_r{0..15}.csv`, the same grains moved), prints and
+//!   snapshots the rounded table; `reference_compression_sees_two_percent` checks that its tolerance on e is below
+//!   2 % of e at every level.
 //! - `stored_run_r0_is_reproduced` (CI, ≈ 45 s): reruns r0 into the target's tmp dir and checks it is the stored
 //!   `granudem_*_r0.csv` to the written digits, so the table is of the current code.
 //! - `reference_compression_run` (`#[ignore]`, minutes): reruns granudem — the pour of `scene.json` (0.2 s), then
 //!   `calibrate::oedometer::compress` at stress scale 1 (gravity not ramped) with a schedule equal to the peer's
-//!   measured p = (σ_v,piston + 2σ_h)/3 converted to granudem's p (whose σ_v is the mean of piston and floor: + W/(6A))
-//!   — and rewrites those CSVs:
+//!   measured p = (σ_v,piston + 2σ_h)/3 of r0 plus W/(6A) (granudem's p is the sample's mean stress, which includes
+//!   the weight's mean over the height) — and rewrites those CSVs:
 //!   `cargo test --release --test reference_compression -- --ignored --nocapture`
-//!   (`GRANUDEM_COMPRESSION_DRAG=none` disables the oedometer's background drag, as for the stored runs; `GRANUDEM_COMPRESSION_OUT=DIR`
-//!   writes elsewhere than `reference/compression/`).
+//!   (`GRANUDEM_COMPRESSION_DRAG=none` disables the oedometer's background drag, as for the stored runs;
+//!   `GRANUDEM_COMPRESSION_OUT=DIR` writes elsewhere than `reference/compression/`; `GRANUDEM_COMPRESSION_PERTURB=k`
+//!   moves grain k; `reference/compression/granudem_realisations.sh` makes all 24).
 //!
-//! Conventions (reference/compression/README.md, "granudem comparison"): the side wall is frictionless, so at rest
-//! floor − piston = W exactly and granudem's σ_v,piston = σ_v,mean − W/(2A); e uses V = π R_c² z_piston on both sides.
+//! Conventions (reference/compression/README.md, "granudem comparison"): both codes compared at the piston's
+//! vertical stress σ_v,piston, the variable the peer's servo holds; e uses V = π R_c² z_piston on both sides.
 
 mod common;
 
@@ -102,102 +105,119 @@ fn weight_per_area() -> f64 {
     2500.0 * 2.465228138e-6 * 9.81 / (std::f64::consts::PI * 0.01 * 0.01)
 }
 
-/// Realisations stored under reference/compression: r0 is `scene.json` as given, r1..r5 the same with grain
-/// 100·k moved by 1e-9 m (GRANUDEM_COMPRESSION_PERTURB), r6 and r7 with grain 50 and 150 moved, all without the
-/// background drag.
-const REALISATIONS: usize = 8;
+/// Realisations stored under reference/compression: r0 is the packing as given (`scene.json`; the peer's
+/// `e_p.csv`), the others the same with one grain moved by 1e-9 m in x (granudem's `granudem_realisations.sh`
+/// through GRANUDEM_COMPRESSION_PERTURB, the peer's `peer_realisations.sh`: realisation k moves the same grain on
+/// both sides), granudem's all without the background drag. granudem's 24, the peer's 16 (a LIGGGHTS run takes
+/// about three times as long).
+const OURS: usize = 24;
+const PEERS: usize = 16;
 
-/// Our quantities of one stored run, in the peer's definitions, at the peer's converged levels.
-fn our_quantities(ours: &Path, pour: &Path) -> Vec<(String, f64, f64)> {
-    let (ph, pr) = read_csv(&dir().join("e_p.csv"));
-    let (gh, gr) = read_csv(ours);
-    let (puh, pur) = read_csv(pour);
-    let mut q = Vec::new();
-    let top = col(&puh, &pur, "top_m")[0];
-    q.push(("pour: highest top z_max [mm]".to_string(), top * 1e3, 15.7616));
-    let peer_conv = col(&ph, &pr, "converged");
-    let peer_sv = col(&ph, &pr, "sigma_v_piston_Pa");
-    let peer_p = col(&ph, &pr, "p_Pa");
-    let peer_e = col(&ph, &pr, "e");
-    let peer_k0 = col(&ph, &pr, "K0_sigma_h_over_sigma_v");
-    // Ours in the peer's definitions (σ_v from the piston).
-    let wa = weight_per_area();
-    let sh = col(&gh, &gr, "sigma_h_pa");
-    let e = col(&gh, &gr, "e");
-    let sv: Vec<f64> = col(&gh, &gr, "sigma_v_pa").iter().map(|s| s - 0.5 * wa).collect();
-    let p: Vec<f64> = sv.iter().zip(&sh).map(|(v, h)| (v + 2.0 * h) / 3.0).collect();
-    let k0: Vec<f64> = sv.iter().zip(&sh).map(|(v, h)| h / v).collect();
-    for k in 0..peer_p.len() {
-        if peer_conv[k] != 1.0 {
-            continue; // 1 kPa: the peer's piston had not converged (σ_v 752 Pa ± 21 %).
-        }
-        let tag = format!("{:.0}", peer_sv[k]);
-        q.push((
-            format!("e at peer p = {:.0} Pa (sigma_v {tag})", peer_p[k]),
-            interp_log(&p, &e, peer_p[k]),
-            peer_e[k],
-        ));
-        q.push((
-            format!("e at peer sigma_v,piston = {tag} Pa"),
-            interp_log(&sv, &e, peer_sv[k]),
-            peer_e[k],
-        ));
-        q.push((
-            format!("K0 = sigma_h/sigma_v at peer p = {:.0} Pa", peer_p[k]),
-            interp_log(&p, &k0, peer_p[k]),
-            peer_k0[k],
-        ));
+/// The vertical stresses on the piston the peer holds (its converged levels, 2–100 kPa), Pa.
+const SIGMA_V: [f64; 6] = [2e3, 5e3, 1e4, 2e4, 5e4, 1e5];
+
+/// One realisation's quantities, by name, from its e(σ_v,piston) records and its pour: e at each of `SIGMA_V`
+/// and K0 = σ_h/σ_v at each but the first (interpolated in ln σ_v between the run's records: exact at the peer's converged levels),
+/// Δe over 2 → 100 kPa, and the pour's highest top. Both codes in the peer's definitions (σ_v from the piston,
+/// e from V = π R_c² z_piston).
+fn quantities(sigma_v: &[f64], sigma_h: &[f64], e: &[f64], top_m: f64) -> Vec<(String, f64)> {
+    let k0: Vec<f64> = sigma_v.iter().zip(sigma_h).map(|(v, h)| h / v).collect();
+    let mut q = vec![("pour: highest top z_max [mm]".to_string(), top_m * 1e3)];
+    for &sv in &SIGMA_V {
+        q.push((format!("e at sigma_v,piston = {sv:.0} Pa"), interp_log(sigma_v, e, sv)));
     }
-    // The compressibility over the converged range: e(2 kPa) − e(100 kPa) on the σ_v axis.
-    let first = (0..peer_p.len()).find(|&k| peer_conv[k] == 1.0).unwrap();
-    let last = peer_p.len() - 1;
+    // K0 from the second level on: at the first it records the approach (README, "K0 at the first level").
+    for &sv in &SIGMA_V[1..] {
+        q.push((format!("K0 = sigma_h/sigma_v at sigma_v = {sv:.0} Pa"), interp_log(sigma_v, &k0, sv)));
+    }
+    let (lo, hi) = (SIGMA_V[0], SIGMA_V[SIGMA_V.len() - 1]);
     q.push((
-        format!("Delta e from sigma_v {:.0} to {:.0} Pa", peer_sv[first], peer_sv[last]),
-        interp_log(&sv, &e, peer_sv[first]) - interp_log(&sv, &e, peer_sv[last]),
-        peer_e[first] - peer_e[last],
+        format!("Delta e from sigma_v {lo:.0} to {hi:.0} Pa"),
+        interp_log(sigma_v, e, lo) - interp_log(sigma_v, e, hi),
     ));
     q
 }
 
-/// The comparison rows: per quantity, the mean of our realisations against the peer's single realisation, with
-/// tolerance 3 σ √(1 + 1/n) — σ the std of our n realisations, standing in for the peer's unmeasured spread too
-/// (difference of one peer draw and a mean of n draws of the same distribution).
-fn comparison_rows(runs: &[(PathBuf, PathBuf)]) -> Vec<ComparisonRow> {
-    let per_run: Vec<_> = runs.iter().map(|(e, p)| our_quantities(e, p)).collect();
-    let n = per_run.len() as f64;
-    (0..per_run[0].len())
+fn first_value(path: &Path, name: &str) -> f64 {
+    let (h, r) = read_csv(path);
+    col(&h, &r, name)[0]
+}
+
+/// Our realisation k (granudem_e_p_rK.csv, granudem_pour_rK.csv).
+fn ours(k: usize) -> Vec<(String, f64)> {
+    ours_in(
+        &dir().join(format!("granudem_e_p_r{k}.csv")),
+        &dir().join(format!("granudem_pour_r{k}.csv")),
+    )
+}
+
+fn ours_in(e_p: &Path, pour: &Path) -> Vec<(String, f64)> {
+    let (h, r) = read_csv(e_p);
+    let top = first_value(pour, "top_m");
+    quantities(&col(&h, &r, "sigma_piston_pa"), &col(&h, &r, "sigma_h_pa"), &col(&h, &r, "e"), top)
+}
+
+/// The peer's realisation k (e_p.csv for r0, else liggghts_e_p_rK.csv; liggghts_pour_rK.csv).
+fn peers(k: usize) -> Vec<(String, f64)> {
+    let name = if k == 0 { "e_p.csv".to_string() } else { format!("liggghts_e_p_r{k}.csv") };
+    let (h, r) = read_csv(&dir().join(name));
+    let top = first_value(&dir().join(format!("liggghts_pour_r{k}.csv")), "top_m");
+    quantities(
+        &col(&h, &r, "sigma_v_piston_Pa"),
+        &col(&h, &r, "sigma_h_Pa"),
+        &col(&h, &r, "e"),
+        top,
+    )
+}
+
+fn mean_sd(vals: &[f64]) -> (f64, f64) {
+    let n = vals.len() as f64;
+    let mean = vals.iter().sum::<f64>() / n;
+    (mean, (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt())
+}
+
+/// The comparison rows: per quantity, the mean of our realisations against the mean of the peer's, with
+/// tolerance 3 √(s_ours²/n_ours + s_peer²/n_peer) (the difference of two means of independent realisations).
+fn comparison_rows(ours: &[Vec<(String, f64)>], peers: &[Vec<(String, f64)>]) -> Vec<ComparisonRow> {
+    (0..ours[0].len())
         .map(|k| {
-            let vals: Vec<f64> = per_run.iter().map(|q| q[k].1).collect();
-            let mean = vals.iter().sum::<f64>() / n;
-            let sd = (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-            println!("{}: ours {:?} mean {mean:.5} sd {sd:.2e}", per_run[0][k].0, vals);
-            let mut r = row(
-                format!("{} (mean of {} runs)", per_run[0][k].0, runs.len()),
-                mean,
-                per_run[0][k].2,
-                0.0,
-            );
-            r.tolerance = 3.0 * sd * (1.0 + 1.0 / n).sqrt();
+            let name = &ours[0][k].0;
+            let a: Vec<f64> = ours.iter().map(|q| q[k].1).collect();
+            let b: Vec<f64> = peers.iter().map(|q| q[k].1).collect();
+            let ((ma, sa), (mb, sb)) = (mean_sd(&a), mean_sd(&b));
+            println!("{name}: ours {ma:.5} sd {sa:.2e} (n {}), peer {mb:.5} sd {sb:.2e} (n {})", a.len(), b.len());
+            let mut r = row(format!("{name} (means of {} and {})", a.len(), b.len()), ma, mb, 0.0);
+            r.peer = format!("liggghts 3.8, {} realisations", b.len());
+            r.tolerance = 3.0 * (sa * sa / a.len() as f64 + sb * sb / b.len() as f64).sqrt();
             r.pass = r.difference.abs() <= r.tolerance;
             r
         })
         .collect()
 }
 
-fn stored_runs() -> Vec<(PathBuf, PathBuf)> {
-    (0..REALISATIONS)
-        .map(|k| {
-            (
-                dir().join(format!("granudem_e_p_r{k}.csv")),
-                dir().join(format!("granudem_pour_r{k}.csv")),
-            )
-        })
-        .collect()
+fn stored_rows() -> Vec<ComparisonRow> {
+    let o: Vec<_> = (0..OURS).map(ours).collect();
+    let p: Vec<_> = (0..PEERS).map(peers).collect();
+    comparison_rows(&o, &p)
+}
+
+/// The comparison can see a 2 % bias in e: at every level the tolerance on e is below 2 % of the peer's e.
+#[test]
+fn reference_compression_sees_two_percent() {
+    for r in stored_rows().iter().filter(|r| r.quantity.starts_with("e at")) {
+        assert!(
+            r.tolerance < 0.02 * r.peer_value,
+            "{}: tolerance {:.4} is not below 2 % of e ({:.4})",
+            r.quantity,
+            r.tolerance,
+            0.02 * r.peer_value
+        );
+    }
 }
 
 #[test]
 fn reference_compression_table() {
-    let rows = comparison_rows(&stored_runs());
+    let rows = stored_rows();
     let table = common::check_comparisons(&rows);
     insta::assert_snapshot!("reference_compression", table);
 }
@@ -216,11 +236,15 @@ fn reference_compression_run() {
         Ok(s) => Some(s.parse().expect("GRANUDEM_COMPRESSION_DRAG: none or tau in s")),
         Err(_) => None,
     };
-    run(&out, perturb, drag_time);
-    // This run alone against the peer, with the stored realisations' tolerances.
-    let mut runs = stored_runs();
-    runs[0] = (out.join("granudem_e_p.csv"), out.join("granudem_pour.csv"));
-    println!("{}", granudem::reference::table(&comparison_rows(&runs)));
+    let inertial_number = std::env::var("GRANUDEM_COMPRESSION_INERTIAL")
+        .map(|s| s.parse().expect("GRANUDEM_COMPRESSION_INERTIAL: the approach's inertial number"))
+        .unwrap_or(1e-3);
+    run(&out, perturb, drag_time, inertial_number);
+    // This run's quantities (the comparison with the peer is `reference_compression_table`'s, on the stored
+    // realisations).
+    for (name, v) in ours_in(&out.join("granudem_e_p.csv"), &out.join("granudem_pour.csv")) {
+        println!("{name}: {v:.5}");
+    }
 }
 
 /// The stored realisation r0 (`scene.json` as given, no drag) is what this
@@ -229,7 +253,7 @@ fn reference_compression_run() {
 #[test]
 fn stored_run_r0_is_reproduced() {
     let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("reference_compression_r0");
-    run(&out, None, Some(f64::INFINITY));
+    run(&out, None, Some(f64::INFINITY), 1e-3);
     for name in ["granudem_e_p", "granudem_pour"] {
         let fresh = std::fs::read_to_string(out.join(format!("{name}.csv"))).unwrap();
         let stored = std::fs::read_to_string(dir().join(format!("{name}_r0.csv"))).unwrap();
@@ -243,7 +267,7 @@ fn stored_run_r0_is_reproduced() {
 /// Pours `scene.json` (grain `perturb` moved by 1e-9 m in x, if given) and
 /// compresses it through the peer's measured pressures; writes
 /// `granudem_pour.csv` and `granudem_e_p.csv` in `out`.
-fn run(out: &Path, perturb: Option<usize>, drag_time: Option<f64>) {
+fn run(out: &Path, perturb: Option<usize>, drag_time: Option<f64>, inertial_number: f64) {
     use granudem::calibrate::oedometer::{compress, Protocol};
     let started = std::time::Instant::now();
     std::fs::create_dir_all(out).unwrap();
@@ -288,7 +312,7 @@ fn run(out: &Path, perturb: Option<usize>, drag_time: Option<f64>) {
     let protocol = Protocol {
         schedule_real,
         stress_scale: 1.0,
-        inertial_number: 1e-3,
+        inertial_number,
         pressure_tolerance: 0.01,
         unbalanced_force: 0.01,
         max_time_per_level: 0.05,
@@ -303,21 +327,22 @@ fn run(out: &Path, perturb: Option<usize>, drag_time: Option<f64>) {
     };
     let c = compress(&mut world, &protocol).unwrap();
     let mut csv = String::from(
-        "target_pa,p_pa,sigma_v_pa,sigma_h_pa,p_love_weber_pa,e,coordination,inertial_number,unbalanced_force,\
+        "target_pa,p_pa,sigma_v_pa,sigma_h_pa,sigma_piston_pa,p_love_weber_pa,e,coordination,inertial_number,unbalanced_force,\
          drag_stress_pa,converged,quasi_static,time_s\n",
     );
     for r in &c.curve {
         println!(
-            "target {:.4e} p {:.4e} sv {:.4e} sh {:.4e} LW {:.4e} e {:.5} Z {:.2} I {:.1e} unb {:.1e} drag {:.2e} conv {} qs {} t {:.4}",
-            r.target_pa, r.p_pa, r.sigma_v_pa, r.sigma_h_pa, r.p_love_weber_pa, r.e, r.coordination,
+            "target {:.4e} p {:.4e} sv {:.4e} sh {:.4e} piston {:.4e} LW {:.4e} e {:.5} Z {:.2} I {:.1e} unb {:.1e} drag {:.2e} conv {} qs {} t {:.4}",
+            r.target_pa, r.p_pa, r.sigma_v_pa, r.sigma_h_pa, r.sigma_piston_pa, r.p_love_weber_pa, r.e, r.coordination,
             r.inertial_number, r.unbalanced_force, r.drag_stress_pa, r.converged, r.quasi_static, r.time
         );
         csv.push_str(&format!(
-            "{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6},{:.3},{:.3e},{:.3e},{:.3e},{},{},{:.5}\n",
+            "{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6},{:.3},{:.3e},{:.3e},{:.3e},{},{},{:.5}\n",
             r.target_pa,
             r.p_pa,
             r.sigma_v_pa,
             r.sigma_h_pa,
+            r.sigma_piston_pa,
             r.p_love_weber_pa,
             r.e,
             r.coordination,

@@ -5,7 +5,9 @@ simple-cubic lattice of spacing 2.6 mm: columns (2.6 i, 2.6 j) mm, i, j = -4..4 
 layers z = 1.3 + 2.6 k mm, k = 0..LAYERS-1 (order: k, i, j ascending); per particle, draws in this order:
 radius = uniform(0.8e-3, 1.2e-3), dx = uniform(-1e-4, 1e-4), dy = uniform(-1e-4, 1e-4) (x, y jitter so the lattice
 does not fall as stacked columns; no overlaps since 2.6 - 2*0.1 >= 2*1.2 mm).
-Usage: gen_packing.py SEED LAYERS OUT.csv [OUT.data]   (LAYERS = 15 -> N = 555)"""
+Usage: gen_packing.py SEED LAYERS OUT.csv [OUT.data [GRAIN]]   (LAYERS = 15 -> N = 555)
+GRAIN (0-based, optional): that grain's x moved by +1e-9 m, another trajectory of the same preparation (the peer's
+realisations, as granudem's GRANUDEM_COMPRESSION_PERTURB)."""
 import math, random, sys
 S = 2.6e-3; RF = 8.7e-3; Z0 = 1.3e-3; RHO = 2500.0
 
@@ -24,6 +26,10 @@ def particles(seed, layers):
 def main():
     seed, layers = int(sys.argv[1]), int(sys.argv[2])
     p = particles(seed, layers)
+    if len(sys.argv) > 5:
+        g = int(sys.argv[5])
+        x, y, z, r = p[g]
+        p[g] = (x + 1e-9, y, z, r)
     with open(sys.argv[3], 'w') as f:
         f.write('x,y,z,r\n')
         for q in p: f.write('%.17g,%.17g,%.17g,%.17g\n' % q)
