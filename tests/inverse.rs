@@ -183,3 +183,82 @@ fn an_unreachable_target_is_said_so_and_a_resumed_search_takes_the_same_path() {
     assert!(err.contains("target differs"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Recovery: the mean curve of three packings that granudem itself simulated
+/// at μk = 0.23, tanθr = 0.063 (off every point of the search's design),
+/// with seeds 17–19 (seeds the search does not use) and their standard error
+/// as `e_sd`, is the target. The search on the recovery fixture (100 grains,
+/// box μk 0.05–0.45, tanθr 0.02–0.12) must reach it within twice the noise
+/// (the realisation noise and the target's `e_sd` in quadrature),
+/// and every parameter it marks identifiable must hold its true value in its
+/// `ci95`. At 100 grains the realisation noise (about 0.05 in e between
+/// seeds) hides both parameters' effects, so the honest answer there is that
+/// neither is identifiable; docs/inverse.md shows the recovery at 600 grains.
+#[test]
+fn a_simulated_curve_is_reached_and_its_intervals_hold_the_truth() {
+    let dir = root("recovery");
+    let fixture = format!("{}/tests/fixtures/inverse_recovery.json", env!("CARGO_MANIFEST_DIR"));
+    let truth = [("mu_k", 0.23), ("tan_theta_r", 0.063)];
+    // The target: the fixture at that one point with three seeds, the mean
+    // and standard error of e where all three records are at rest.
+    let mut exp: Value = serde_json::from_str(&read(Path::new(&fixture))).unwrap();
+    let gamma_n = exp["base"]["contact"]["gamma_n"].as_f64().unwrap();
+    let mu_s = exp["base"]["contact"]["mu_s"].as_f64().unwrap();
+    let values = [gamma_n, truth[0].1, mu_s, truth[1].1];
+    let points: Vec<Value> = (17..20)
+        .map(|seed| serde_json::json!({"id": format!("truth-s{seed}"), "values": values, "seed": seed}))
+        .collect();
+    exp["sweep"] = serde_json::json!({"design": "points", "parameters": {}, "points": points});
+    exp.as_object_mut().unwrap().remove("inverse");
+    let simulated = write(&dir, "truth.json", &exp.to_string());
+    let truth_out = dir.join("truth");
+    let (code, out, err) = granudem(&["-q", "calibrate", &simulated, "--out", truth_out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    let curves = read(&truth_out.join("curves.csv"));
+    let mut lines = curves.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (p, e, rest) = (col("target_pa"), col("e"), col("quasi_static"));
+    let mut by_level: Vec<(String, Vec<f64>)> = Vec::new();
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        if f[rest] != "true" {
+            continue;
+        }
+        match by_level.iter_mut().find(|(q, _)| q == f[p]) {
+            Some((_, v)) => v.push(f[e].parse().unwrap()),
+            None => by_level.push((f[p].to_string(), vec![f[e].parse().unwrap()])),
+        }
+    }
+    let mut target = String::from("p_pa,e,e_sd\n");
+    for (p, v) in by_level.iter().filter(|(_, v)| v.len() == 3) {
+        let mean = v.iter().sum::<f64>() / 3.0;
+        let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
+        target.push_str(&format!("{p},{mean:.6},{:.6}\n", sd / 3f64.sqrt()));
+    }
+    assert!(target.lines().count() > 8, "too few levels at rest in all three packings:\n{target}");
+    let target = write(&dir, "target.csv", &target);
+
+    let found = dir.join("found");
+    let (code, out, err) = granudem(&["-q", "calibrate", &fixture, "--target", &target, "--out", found.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    let j: Value = serde_json::from_str(&read(&found.join("inverse.json"))).unwrap();
+    println!("{}", j["message"]);
+    // The noise the verdict is judged on: the realisation noise and the
+    // target's own e_sd in quadrature.
+    let misfit = j["misfit_rmse"].as_f64().unwrap();
+    let noise = j["noise_rmse"].as_f64().unwrap().hypot(j["target_sd_rms"].as_f64().unwrap());
+    assert_eq!(j["reachable"], true, "{}", j["message"]);
+    assert!(misfit <= 2.0 * noise, "misfit {misfit} against noise {noise}");
+    for (name, value) in truth {
+        let q = &j["parameters"][name];
+        let ci = q["ci95"].as_array().unwrap();
+        let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+        println!("{name}: true {value}, found {} in [{lo}, {hi}], identifiable {}", q["value"], q["identifiable"]);
+        assert!(
+            q["identifiable"] == false || (lo <= value && value <= hi),
+            "{name} = {value} is outside its ci95 [{lo}, {hi}]"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
