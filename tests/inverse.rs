@@ -236,25 +236,42 @@ fn a_simulated_curve_is_reached_and_its_intervals_hold_the_truth() {
         let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
         target.push_str(&format!("{p},{mean:.6},{:.6}\n", sd / 3f64.sqrt()));
     }
-    assert!(target.lines().count() > 8, "too few levels at rest in all three packings:\n{target}");
+    assert!(
+        target.lines().count() > 8,
+        "too few levels at rest in all three packings:\n{target}"
+    );
     let target = write(&dir, "target.csv", &target);
 
     let found = dir.join("found");
-    let (code, out, err) = granudem(&["-q", "calibrate", &fixture, "--target", &target, "--out", found.to_str().unwrap()]);
+    let (code, out, err) = granudem(&[
+        "-q",
+        "calibrate",
+        &fixture,
+        "--target",
+        &target,
+        "--out",
+        found.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{out}{err}");
     let j: Value = serde_json::from_str(&read(&found.join("inverse.json"))).unwrap();
     println!("{}", j["message"]);
     // The noise the verdict is judged on: the realisation noise and the
     // target's own e_sd in quadrature.
     let misfit = j["misfit_rmse"].as_f64().unwrap();
-    let noise = j["noise_rmse"].as_f64().unwrap().hypot(j["target_sd_rms"].as_f64().unwrap());
+    let noise = j["noise_rmse"]
+        .as_f64()
+        .unwrap()
+        .hypot(j["target_sd_rms"].as_f64().unwrap());
     assert_eq!(j["reachable"], true, "{}", j["message"]);
     assert!(misfit <= 2.0 * noise, "misfit {misfit} against noise {noise}");
     for (name, value) in truth {
         let q = &j["parameters"][name];
         let ci = q["ci95"].as_array().unwrap();
         let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
-        println!("{name}: true {value}, found {} in [{lo}, {hi}], identifiable {}", q["value"], q["identifiable"]);
+        println!(
+            "{name}: true {value}, found {} in [{lo}, {hi}], identifiable {}",
+            q["value"], q["identifiable"]
+        );
         assert!(
             q["identifiable"] == false || (lo <= value && value <= hi),
             "{name} = {value} is outside its ci95 [{lo}, {hi}]"

@@ -128,7 +128,10 @@ fn quantities(sigma_v: &[f64], sigma_h: &[f64], e: &[f64], top_m: f64) -> Vec<(S
     }
     // K0 from the second level on: at the first it records the approach (README, "K0 at the first level").
     for &sv in &SIGMA_V[1..] {
-        q.push((format!("K0 = sigma_h/sigma_v at sigma_v = {sv:.0} Pa"), interp_log(sigma_v, &k0, sv)));
+        q.push((
+            format!("K0 = sigma_h/sigma_v at sigma_v = {sv:.0} Pa"),
+            interp_log(sigma_v, &k0, sv),
+        ));
     }
     let (lo, hi) = (SIGMA_V[0], SIGMA_V[SIGMA_V.len() - 1]);
     q.push((
@@ -154,12 +157,21 @@ fn ours(k: usize) -> Vec<(String, f64)> {
 fn ours_in(e_p: &Path, pour: &Path) -> Vec<(String, f64)> {
     let (h, r) = read_csv(e_p);
     let top = first_value(pour, "top_m");
-    quantities(&col(&h, &r, "sigma_piston_pa"), &col(&h, &r, "sigma_h_pa"), &col(&h, &r, "e"), top)
+    quantities(
+        &col(&h, &r, "sigma_piston_pa"),
+        &col(&h, &r, "sigma_h_pa"),
+        &col(&h, &r, "e"),
+        top,
+    )
 }
 
 /// The peer's realisation k (e_p.csv for r0, else liggghts_e_p_rK.csv; liggghts_pour_rK.csv).
 fn peers(k: usize) -> Vec<(String, f64)> {
-    let name = if k == 0 { "e_p.csv".to_string() } else { format!("liggghts_e_p_r{k}.csv") };
+    let name = if k == 0 {
+        "e_p.csv".to_string()
+    } else {
+        format!("liggghts_e_p_r{k}.csv")
+    };
     let (h, r) = read_csv(&dir().join(name));
     let top = first_value(&dir().join(format!("liggghts_pour_r{k}.csv")), "top_m");
     quantities(
@@ -173,7 +185,10 @@ fn peers(k: usize) -> Vec<(String, f64)> {
 fn mean_sd(vals: &[f64]) -> (f64, f64) {
     let n = vals.len() as f64;
     let mean = vals.iter().sum::<f64>() / n;
-    (mean, (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt())
+    (
+        mean,
+        (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt(),
+    )
 }
 
 /// The comparison rows: per quantity, the mean of our realisations against the mean of the peer's, with
@@ -185,7 +200,11 @@ fn comparison_rows(ours: &[Vec<(String, f64)>], peers: &[Vec<(String, f64)>]) ->
             let a: Vec<f64> = ours.iter().map(|q| q[k].1).collect();
             let b: Vec<f64> = peers.iter().map(|q| q[k].1).collect();
             let ((ma, sa), (mb, sb)) = (mean_sd(&a), mean_sd(&b));
-            println!("{name}: ours {ma:.5} sd {sa:.2e} (n {}), peer {mb:.5} sd {sb:.2e} (n {})", a.len(), b.len());
+            println!(
+                "{name}: ours {ma:.5} sd {sa:.2e} (n {}), peer {mb:.5} sd {sb:.2e} (n {})",
+                a.len(),
+                b.len()
+            );
             let mut r = row(format!("{name} (means of {} and {})", a.len(), b.len()), ma, mb, 0.0);
             r.peer = format!("liggghts 3.8, {} realisations", b.len());
             r.tolerance = 3.0 * (sa * sa / a.len() as f64 + sb * sb / b.len() as f64).sqrt();
@@ -237,7 +256,10 @@ fn reference_compression_run() {
         Err(_) => None,
     };
     let inertial_number = std::env::var("GRANUDEM_COMPRESSION_INERTIAL")
-        .map(|s| s.parse().expect("GRANUDEM_COMPRESSION_INERTIAL: the approach's inertial number"))
+        .map(|s| {
+            s.parse()
+                .expect("GRANUDEM_COMPRESSION_INERTIAL: the approach's inertial number")
+        })
         .unwrap_or(1e-3);
     run(&out, perturb, drag_time, inertial_number);
     // This run's quantities (the comparison with the peer is `reference_compression_table`'s, on the stored

@@ -550,15 +550,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
                 } else {
                     (l.e_start - e_now).abs()
                 });
-                let point = record_point(
-                    world,
-                    protocol,
-                    window,
-                    target,
-                    e_step,
-                    &obs,
-                    drag_stress(world, l.tau),
-                );
+                let point = record_point(world, protocol, window, target, e_step, &obs, drag_stress(world, l.tau));
                 if at_rest.failures(&point).is_empty() {
                     return Ok((point, false));
                 }
