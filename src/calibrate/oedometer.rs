@@ -530,7 +530,7 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
                 let obs = observe(world, stepper, 0);
                 l.samples.push(Sample {
                     time: world.time,
-                    pressure: wall_pressure(world, stepper).mean_pa,
+                    pressure: obs.wall_pressures.map_or(f64::NAN, |w| w.mean_pa),
                     unbalanced_force: obs.unbalanced_force,
                     height: height(world),
                     void_ratio: obs.void_ratio.unwrap_or(f64::NAN),
