@@ -155,13 +155,13 @@ pub struct BodyScratch {
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct BodyTerms {
     /// count / m, 1/kg.
-    split_inv_mass: f64,
+    pub(crate) split_inv_mass: f64,
     /// count / I, 1/(kg m²).
-    split_inv_inertia: f64,
+    pub(crate) split_inv_inertia: f64,
     /// warm_force / m, m/s².
-    accel: Vec3,
+    pub(crate) accel: Vec3,
     /// warm_torque / I, rad/s².
-    alpha: Vec3,
+    pub(crate) alpha: Vec3,
 }
 
 impl BodyScratch {
@@ -916,13 +916,60 @@ pub(crate) fn pair_normal(w: &World, law: &OquendoMunoz2008, i: usize, j: usize)
             ..Default::default()
         };
     }
-    let dist = dist2.sqrt();
-    let h = reach - dist;
-    let normal = d / dist;
-    let r_star = p.radius[i] * p.radius[j] / reach;
-    let m_ij = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
-    let k = crate::contact::normal_force::hertz_stiffness(w.e_star(p.material[i], p.material[j]), r_star);
-    let vn = (p.velocity[i] - p.velocity[j]).dot(&normal);
+    pair_normal_terms(law, &PairNormalInput::of(w, i, j, d, dist2, reach))
+}
+
+/// What eq. 1 reads of a touching pair (i, j), gathered from its bodies.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct PairNormalInput {
+    /// x_i − x_j, m, and its square norm, m².
+    pub d: Vec3,
+    pub dist2: f64,
+    /// R_i + R_j, m.
+    pub reach: f64,
+    /// R_i, R_j, m.
+    pub radius: [f64; 2],
+    /// m_i, m_j, kg.
+    pub mass: [f64; 2],
+    /// E* of the pair's materials, Pa.
+    pub e_star: f64,
+    /// The shares s_ij, s_ji of the overlap taken by i and by j.
+    pub share: [f64; 2],
+    /// v_i − v_j, m/s.
+    pub dv: Vec3,
+}
+
+impl PairNormalInput {
+    #[inline(always)]
+    pub(crate) fn of(w: &World, i: usize, j: usize, d: Vec3, dist2: f64, reach: f64) -> Self {
+        let p = &w.particles;
+        let (a, b) = (p.material[i], p.material[j]);
+        PairNormalInput {
+            d,
+            dist2,
+            reach,
+            radius: [p.radius[i], p.radius[j]],
+            mass: [p.mass[i], p.mass[j]],
+            e_star: w.e_star(a, b),
+            share: [w.indentation_share(a, b), w.indentation_share(b, a)],
+            dv: p.velocity[i] - p.velocity[j],
+        }
+    }
+}
+
+/// Eq. 1 of a touching pair, and its record's geometry: branch-free, so that
+/// a loop of pairs compiles to SIMD code.
+#[inline(always)]
+pub(crate) fn pair_normal_terms(law: &OquendoMunoz2008, c: &PairNormalInput) -> ContactResult {
+    let dist = c.dist2.sqrt();
+    let h = c.reach - dist;
+    let normal = c.d / dist;
+    let [ri, rj] = c.radius;
+    let [mi, mj] = c.mass;
+    let r_star = ri * rj / c.reach;
+    let m_ij = mi * mj / (mi + mj);
+    let k = crate::contact::normal_force::hertz_stiffness(c.e_star, r_star);
+    let vn = c.dv.dot(&normal);
     let part = law.normal(k, h, m_ij, vn);
     ContactResult {
         normal,
@@ -931,8 +978,8 @@ pub(crate) fn pair_normal(w: &World, law: &OquendoMunoz2008, i: usize, j: usize)
         damping: part.force.damping,
         energy: part.energy,
         // Each sphere's lever reaches the one contact point (docs/model.md).
-        lever_i: p.radius[i] - w.indentation_share(p.material[i], p.material[j]) * h,
-        lever_j: p.radius[j] - w.indentation_share(p.material[j], p.material[i]) * h,
+        lever_i: ri - c.share[0] * h,
+        lever_j: rj - c.share[1] * h,
         state: ContactState::Sliding,
         ..Default::default()
     }
@@ -1053,18 +1100,52 @@ pub(crate) fn pair_inputs(
     previous: ContactState,
     body: &[BodyScratch],
 ) -> ContactInputs {
-    let p = &w.particles;
+    pair_inputs_of(&PairBodies::of(w, i, j, body), out, previous)
+}
+
+/// What eqs. 2–7 read of a pair's two bodies.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct PairBodies {
+    /// ω_i, ω_j, rad/s.
+    pub omega: [Vec3; 2],
+    /// v_i − v_j, m/s.
+    pub dv: Vec3,
+    pub mass: [f64; 2],
+    pub radius: [f64; 2],
+    pub terms: [BodyTerms; 2],
+}
+
+impl PairBodies {
+    #[inline(always)]
+    pub(crate) fn of(w: &World, i: usize, j: usize, body: &[BodyScratch]) -> Self {
+        let p = &w.particles;
+        PairBodies {
+            omega: [p.angular_velocity[i], p.angular_velocity[j]],
+            dv: p.velocity[i] - p.velocity[j],
+            mass: [p.mass[i], p.mass[j]],
+            radius: [p.radius[i], p.radius[j]],
+            terms: [body[i].derived, body[j].derived],
+        }
+    }
+}
+
+/// [`pair_inputs`] from the gathered bodies: branch-free.
+#[inline(always)]
+pub(crate) fn pair_inputs_of(b: &PairBodies, out: &ContactResult, previous: ContactState) -> ContactInputs {
     let n = out.normal;
     let (li, lj) = (out.lever_i, out.lever_j);
-    let (bi, bj) = (&body[i].derived, &body[j].derived);
-    let spin = p.angular_velocity[i] - p.angular_velocity[j];
-    let vrel = p.velocity[i] - p.velocity[j];
+    let [bi, bj] = &b.terms;
+    let [omega_i, omega_j] = b.omega;
+    let spin = omega_i - omega_j;
+    let vrel = b.dv;
     let (ai, aj) = (bi.accel, bj.accel);
     let (alpha_i, alpha_j) = (bi.alpha, bj.alpha);
+    let [mi, mj] = b.mass;
+    let [ri, rj] = b.radius;
     ContactInputs {
-        reduced_mass: [p.mass[i] * p.mass[j], p.mass[i] + p.mass[j]],
+        reduced_mass: [mi * mj, mi + mj],
         overlap: out.overlap,
-        reduced_radius: [p.radius[i] * p.radius[j], p.radius[i] + p.radius[j]],
+        reduced_radius: [ri * rj, ri + rj],
         roll_lever: [li * lj, li + lj],
         spin,
         split_inverse_inertia: bi.split_inv_inertia + bj.split_inv_inertia,
@@ -1074,10 +1155,7 @@ pub(crate) fn pair_inputs(
         t: TangentialInput {
             normal: n,
             normal_force: out.elastic + out.damping,
-            slip: tangent(
-                vrel - (li * p.angular_velocity[i] + lj * p.angular_velocity[j]).cross(&n),
-                &n,
-            ),
+            slip: tangent(vrel - (li * omega_i + lj * omega_j).cross(&n), &n),
             b_slip: Vec3::zeros(),
             b_roll: Vec3::zeros(),
             warm_force: out.tangential,

@@ -6,19 +6,21 @@
 //! every candidate pair and particle–wall pair, and gathers each body's sums
 //! through its incidence list, testing every candidate for contact again at
 //! each gather. Only the touching ones contribute: here the normal pass
-//! (eq. 1) visits every candidate once, keeps the touching ones in two
-//! compact lists (pairs in pair order, particle–wall contacts in
-//! particle-then-wall order), and scatters their normal forces into the
-//! bodies; two more passes walk the lists only: the warm start with its
-//! sums into the bodies, then the tangential terms (eqs. 2–7) with the
-//! state and history, the final sums and the reductions. The tangential
-//! terms of any contact need every body's warm-started loads (eq. 7), so
-//! those two cannot be one; each body's final sums need only its own
-//! contacts' results, so they are added as each contact is solved. The
-//! tangential terms of [`LANES`] contacts at a time are one [`Batch`]: their
-//! inputs gathered from the bodies ([`crate::forces::pair_inputs`]), then
-//! eqs. 2–7 ([`crate::forces::solve`], branch-free) on all lanes at once in
-//! SIMD code, then each contact's results and sums in order.
+//! tests every candidate once (a particle–wall candidate surely apart is
+//! dismissed without a square root, [`crate::walls::Wall::surely_apart`]),
+//! and the touching pairs go, [`LANES`] at a time in pair order, through
+//! three batches, each a plain loop over lanes that compiles to SIMD code:
+//! eq. 1 ([`crate::forces::pair_normal_terms`]) into a [`PairChunk`] with
+//! their normal loads scattered into the bodies; the warm start with its
+//! sums into the bodies; then the tangential terms (eqs. 2–7,
+//! [`crate::forces::pair_inputs_of`] and [`crate::forces::solve`]), with
+//! the states, histories, records, final sums and reductions. Only the
+//! bodies' data are gathered into a batch; what eq. 1 gave a pair stays in
+//! its chunk for the later passes. The tangential terms of any contact need
+//! every body's warm-started loads (eq. 7), so those two passes cannot be
+//! one; each body's final sums need only its own contacts' results, so they
+//! are added as each contact is solved. Particle–wall contacts go through
+//! one batch ([`Batch`]) for eqs. 2–7, the rest scalar.
 //!
 //! Same numbers, not just the same physics: the contact terms are the same
 //! functions ([`crate::forces::pair_normal`], [`crate::forces::pair_inputs`],
@@ -51,9 +53,9 @@ use crate::contact::static_friction::TangentialCompliance;
 use crate::contact::ContactState;
 use crate::error::Result;
 use crate::forces::{
-    bucket, normal_load, onto_plane, pair_inputs, pair_normal, solve, tangential_contribution, wall_inputs,
-    wall_normal, write, BodyScratch, BodyTerms, ContactInputs, ContactResult, Forces, StateCounts, DAMPING, MECHANISMS,
-    PARALLEL_MIN,
+    bucket, normal_load, onto_plane, pair_inputs_of, pair_normal_terms, solve, tangential_contribution, wall_inputs,
+    wall_normal, write, BodyScratch, BodyTerms, ContactInputs, ContactResult, Forces, PairBodies, PairNormalInput,
+    StateCounts, DAMPING, MECHANISMS, PARALLEL_MIN,
 };
 use crate::particles::Vec3;
 use crate::simd::simd_versions;
@@ -62,8 +64,10 @@ use crate::world::World;
 /// Scratch of the compact stage (reused every evaluation).
 #[derive(Debug, Clone, Default)]
 pub struct Scratch {
-    /// Touching pairs of this evaluation, in pair order.
-    pairs: Vec<u32>,
+    /// Touching pairs of this evaluation, in pair order, [`LANES`] a
+    /// chunk: the first `chunks_used` are this evaluation's.
+    chunks: Vec<PairChunk>,
+    chunks_used: usize,
     /// Touching particle–wall contacts (`particle * walls + wall`), in order.
     walls: Vec<u32>,
     /// Per body: Σ tangential forces of its contacts, N.
@@ -74,8 +78,12 @@ pub struct Scratch {
     /// each open record is still the one it wrote, unless the pairs were
     /// rebuilt since).
     records_at: Option<u64>,
-    /// The tangential pass's batch of contacts.
+    /// The tangential pass's batch of particle–wall contacts.
     batch: Box<Batch>,
+    /// The batches of pairs: eq. 1, the warm start, eqs. 2–7.
+    normal: Box<NormalLanes>,
+    warm: Box<WarmLanes>,
+    tangential: Box<TangentialLanes>,
 }
 
 /// Whether the compact stage computes this world's forces.
@@ -135,20 +143,29 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
 
     // Normal pass (eq. 1): every candidate; the touching ones are listed and
     // load their bodies, pairs first (in pair order), then walls.
-    s.pairs.clear();
+    s.chunks_used = 0;
+    let mut m = 0;
     for (k, &[i, j]) in w.neighbours.pairs.iter().enumerate() {
-        let (i, j) = (i as usize, j as usize);
-        let r = pair_normal(w, law, i, j);
-        if r.touching() {
-            body[i].load_force += normal_load(&r, 1.0);
-            body[j].load_force += normal_load(&r, -1.0);
-            body[i].count += 1;
-            body[j].count += 1;
-            pair[k] = r;
-            s.pairs.push(k as u32);
+        let (iu, ju) = (i as usize, j as usize);
+        // The touch test of `pair_normal`; eq. 1 of the touching pairs in
+        // batches.
+        let d = p.position[iu] - p.position[ju];
+        let reach = p.radius[iu] + p.radius[ju];
+        let dist2 = d.norm_squared();
+        if dist2 < reach * reach {
+            s.normal
+                .set(m, &PairNormalInput::of(w, iu, ju, d, dist2, reach), k as u32, [i, j]);
+            m += 1;
+            if m == LANES {
+                normal_loads(s, law, m, body);
+                m = 0;
+            }
         } else {
             if all_records || ps[k] != ContactState::Open {
-                pair[k] = r;
+                pair[k] = ContactResult {
+                    overlap: -1.0,
+                    ..Default::default()
+                };
             }
             // An open pair's history is already zero.
             if ps[k] != ContactState::Open {
@@ -158,11 +175,19 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
             }
         }
     }
+    normal_loads(s, law, m, body);
     s.walls.clear();
     for (i, b) in body.iter_mut().enumerate() {
         for wi in 0..nw {
             let c = i * nw + wi;
-            let r = wall_normal(w, law, i, wi);
+            let r = if w.walls[wi].surely_apart(&p.position[i], p.radius[i]) {
+                ContactResult {
+                    overlap: -1.0,
+                    ..Default::default()
+                }
+            } else {
+                wall_normal(w, law, i, wi)
+            };
             if r.touching() {
                 b.load_force += normal_load(&r, 1.0);
                 b.count += 1;
@@ -184,19 +209,21 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     // Warm start: each touching contact takes its previous tangential force
     // and moment (turned into its tangent plane) and adds them to its
     // bodies' loads, which the tangential terms of every contact need (eq. 7).
-    let pairs = &w.neighbours.pairs;
     let (sum_f, sum_t) = (&mut s.force, &mut s.torque);
     if tangential_pass {
         if friction {
             clear(sum_f, sum_t, n);
-            for &k in &s.pairs {
-                let k = k as usize;
-                let r = &mut pair[k];
-                r.tangential = onto_plane(&ph[k], &r.normal);
-                r.moment = onto_plane(&pm[k], &r.normal);
-                let [i, j] = pairs[k];
-                add(sum_f, sum_t, i as usize, r, 1.0, r.lever_i, false);
-                add(sum_f, sum_t, j as usize, r, -1.0, r.lever_j, false);
+            let warm = &mut s.warm;
+            for chunk in &mut s.chunks[..s.chunks_used] {
+                for l in 0..chunk.len {
+                    let k = chunk.pair[l] as usize;
+                    put(&mut warm.force_before, l, &ph[k]);
+                    put(&mut warm.moment_before, l, &pm[k]);
+                }
+                run_warm(warm, chunk);
+                for l in 0..chunk.len {
+                    add_lane(&warm.body_force, &warm.body_torque, l, sum_f, sum_t, chunk.bodies(l));
+                }
             }
             for &c in &s.walls {
                 let c = c as usize;
@@ -231,34 +258,27 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     let mut energy = 0.0;
     let mut worst = (0.0f64, usize::MAX);
     let batch = &mut s.batch;
-    for chunk in s.pairs.chunks(LANES) {
-        if tangential_pass {
-            for (l, &k) in chunk.iter().enumerate() {
-                let [i, j] = pairs[k as usize];
-                let k = k as usize;
-                batch.set(l, &pair_inputs(w, i as usize, j as usize, &pair[k], ps[k], body));
-            }
-            run(batch, law, kick);
+    let lanes = &mut s.tangential;
+    for chunk in &s.chunks[..s.chunks_used] {
+        for l in 0..chunk.len {
+            let [i, j] = chunk.bodies(l);
+            lanes.set(l, &PairBodies::of(w, i, j, body), ps[chunk.pair[l] as usize]);
         }
-        for (l, &k) in chunk.iter().enumerate() {
-            let k = k as usize;
-            let r = &mut pair[k];
-            let [i, j] = pairs[k];
-            let (i, j) = (i as usize, j as usize);
-            if tangential_pass {
-                let (twist, t) = batch.result(l);
-                write(law, r, &twist, &t);
-            }
+        run_tangential(lanes, chunk, law, kick);
+        for l in 0..chunk.len {
+            let k = chunk.pair[l] as usize;
+            let r = lanes.record(l, chunk);
+            let [i, j] = chunk.bodies(l);
+            add_lane(&lanes.body_force, &lanes.body_torque, l, sum_f, sum_t, [i, j]);
             ps[k] = r.state;
             (ph[k], pm[k]) = (r.tangential, r.moment);
-            add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
-            add(sum_f, sum_t, j, r, -1.0, r.lever_j, true);
             energy += r.energy;
             counts.add(r.state);
-            let rmin = p.radius[i].min(p.radius[j]);
-            if r.overlap / rmin > worst.0 {
-                worst = (r.overlap / rmin, i);
+            let ratio = chunk.overlap_ratio[l];
+            if ratio > worst.0 {
+                worst = (ratio, i);
             }
+            pair[k] = r;
         }
     }
     for chunk in s.walls.chunks(LANES) {
@@ -475,6 +495,297 @@ simd_versions! {
     fn run, run_versions(b: &mut Batch, law: &OquendoMunoz2008, kick: f64) = run_plain;
 }
 
+/// Eq. 1 of the first `m` pairs set in `s.normal` into the next chunk, and
+/// their normal forces and counts into their bodies' loads, in pair order.
+fn normal_loads(s: &mut Scratch, law: &OquendoMunoz2008, m: usize, body: &mut [BodyScratch]) {
+    if m == 0 {
+        return;
+    }
+    if s.chunks.len() == s.chunks_used {
+        s.chunks.push(PairChunk::default());
+    }
+    let chunk = &mut s.chunks[s.chunks_used];
+    s.chunks_used += 1;
+    chunk.len = m;
+    run_normal(&mut s.normal, chunk, law);
+    for l in 0..m {
+        let [i, j] = chunk.bodies(l);
+        let f = (chunk.elastic[l] + chunk.damping[l]) * get(&chunk.normal, l);
+        // `normal_load` of the record: sign × |F^n| × n̂.
+        body[i].load_force += 1.0 * f;
+        body[j].load_force += -1.0 * f;
+        body[i].count += 1;
+        body[j].count += 1;
+    }
+}
+
+type Row = [f64; LANES];
+type Rows3 = [[f64; LANES]; 3];
+
+/// Adds lane `l`'s contributions (`force`, `torque` rows of bodies i, j)
+/// to the two bodies' sums, i first.
+#[inline(always)]
+fn add_lane(
+    force: &[Rows3; 2],
+    torque: &[Rows3; 2],
+    l: usize,
+    sum_f: &mut [Vec3],
+    sum_t: &mut [Vec3],
+    bodies: [usize; 2],
+) {
+    for (s, a) in bodies.into_iter().enumerate() {
+        sum_f[a] += get(&force[s], l);
+        sum_t[a] += get(&torque[s], l);
+    }
+}
+
+/// Up to [`LANES`] touching pairs of one evaluation, in pair order: what eq.
+/// 1 gave them and their warm start, one row per quantity, read by the
+/// later passes in place.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct PairChunk {
+    len: usize,
+    /// Pair index, and its bodies i, j.
+    pair: [u32; LANES],
+    body: [[u32; LANES]; 2],
+    normal: Rows3,
+    overlap: Row,
+    elastic: Row,
+    damping: Row,
+    energy: Row,
+    lever: [Row; 2],
+    /// h / min(R_i, R_j).
+    overlap_ratio: Row,
+    /// The warm-started tangential force and moment (zero without friction).
+    warm_force: Rows3,
+    warm_moment: Rows3,
+}
+
+impl PairChunk {
+    #[inline(always)]
+    fn bodies(&self, l: usize) -> [usize; 2] {
+        [self.body[0][l] as usize, self.body[1][l] as usize]
+    }
+
+    /// The record of lane `l` before its tangential terms.
+    #[inline(always)]
+    fn record(&self, l: usize) -> ContactResult {
+        ContactResult {
+            normal: get(&self.normal, l),
+            overlap: self.overlap[l],
+            elastic: self.elastic[l],
+            damping: self.damping[l],
+            energy: self.energy[l],
+            tangential: get(&self.warm_force, l),
+            moment: get(&self.warm_moment, l),
+            lever_i: self.lever[0][l],
+            lever_j: self.lever[1][l],
+            state: ContactState::Sliding,
+            ..Default::default()
+        }
+    }
+}
+
+/// The inputs of eq. 1 of up to [`LANES`] touching pairs, one row per
+/// quantity ([`PairNormalInput`]).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct NormalLanes {
+    d: Rows3,
+    dist2: Row,
+    reach: Row,
+    radius: [Row; 2],
+    mass: [Row; 2],
+    e_star: Row,
+    share: [Row; 2],
+    dv: Rows3,
+    pair: [u32; LANES],
+    body: [[u32; LANES]; 2],
+}
+
+impl NormalLanes {
+    #[inline(always)]
+    fn set(&mut self, l: usize, c: &PairNormalInput, pair: u32, bodies: [u32; 2]) {
+        put(&mut self.d, l, &c.d);
+        (self.dist2[l], self.reach[l], self.e_star[l]) = (c.dist2, c.reach, c.e_star);
+        for s in 0..2 {
+            (self.radius[s][l], self.mass[s][l], self.share[s][l]) = (c.radius[s], c.mass[s], c.share[s]);
+            self.body[s][l] = bodies[s];
+        }
+        put(&mut self.dv, l, &c.dv);
+        self.pair[l] = pair;
+    }
+
+    #[inline(always)]
+    fn input(&self, l: usize) -> PairNormalInput {
+        PairNormalInput {
+            d: get(&self.d, l),
+            dist2: self.dist2[l],
+            reach: self.reach[l],
+            radius: [self.radius[0][l], self.radius[1][l]],
+            mass: [self.mass[0][l], self.mass[1][l]],
+            e_star: self.e_star[l],
+            share: [self.share[0][l], self.share[1][l]],
+            dv: get(&self.dv, l),
+        }
+    }
+}
+
+/// [`pair_normal_terms`] on every lane (lanes past the pairs set compute on
+/// stale inputs, and are not read).
+#[inline(always)]
+fn run_normal_plain(b: &mut NormalLanes, c: &mut PairChunk, law: &OquendoMunoz2008) {
+    for l in 0..LANES {
+        let r = pair_normal_terms(law, &b.input(l));
+        put(&mut c.normal, l, &r.normal);
+        (c.overlap[l], c.elastic[l], c.damping[l], c.energy[l]) = (r.overlap, r.elastic, r.damping, r.energy);
+        (c.lever[0][l], c.lever[1][l]) = (r.lever_i, r.lever_j);
+        c.overlap_ratio[l] = r.overlap / b.radius[0][l].min(b.radius[1][l]);
+        put(&mut c.warm_force, l, &Vec3::zeros());
+        put(&mut c.warm_moment, l, &Vec3::zeros());
+    }
+    c.pair = b.pair;
+    c.body = b.body;
+}
+
+simd_versions! {
+    /// [`run_normal_plain`] compiled for the CPU's widest SIMD.
+    fn run_normal, normal_versions(b: &mut NormalLanes, c: &mut PairChunk, law: &OquendoMunoz2008) = run_normal_plain;
+}
+
+/// The warm start of up to [`LANES`] touching pairs: their previous
+/// tangential force and moment in, turned into the new tangent plane (into
+/// the chunk) and their contributions to the two bodies' sums out.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct WarmLanes {
+    force_before: Rows3,
+    moment_before: Rows3,
+    // Results.
+    body_force: [Rows3; 2],
+    body_torque: [Rows3; 2],
+}
+
+#[inline(always)]
+fn run_warm_plain(b: &mut WarmLanes, c: &mut PairChunk) {
+    for l in 0..LANES {
+        let normal = get(&c.normal, l);
+        let r = ContactResult {
+            normal,
+            tangential: onto_plane(&get(&b.force_before, l), &normal),
+            moment: onto_plane(&get(&b.moment_before, l), &normal),
+            ..Default::default()
+        };
+        put(&mut c.warm_force, l, &r.tangential);
+        put(&mut c.warm_moment, l, &r.moment);
+        for (s, sign) in [1.0, -1.0].into_iter().enumerate() {
+            let (f, t, tw) = tangential_contribution(&r, sign, c.lever[s][l], false);
+            put(&mut b.body_force[s], l, &f);
+            put(&mut b.body_torque[s], l, &(t + tw));
+        }
+    }
+}
+
+simd_versions! {
+    /// [`run_warm_plain`] compiled for the CPU's widest SIMD.
+    fn run_warm, warm_versions(b: &mut WarmLanes, c: &mut PairChunk) = run_warm_plain;
+}
+
+/// Eqs. 2–7 of up to [`LANES`] touching pairs: their bodies
+/// ([`PairBodies`]) and previous states in (the rest from their chunk), the
+/// tangential terms and the contributions to the two bodies' final sums out.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct TangentialLanes {
+    omega: [Rows3; 2],
+    dv: Rows3,
+    mass: [Row; 2],
+    radius: [Row; 2],
+    split_inv_mass: [Row; 2],
+    split_inv_inertia: [Row; 2],
+    accel: [Rows3; 2],
+    alpha: [Rows3; 2],
+    previous: [ContactState; LANES],
+    // Results.
+    twist: Rows3,
+    twist_capped: [bool; LANES],
+    tangential: Rows3,
+    moment: Rows3,
+    state: [ContactState; LANES],
+    body_force: [Rows3; 2],
+    body_torque: [Rows3; 2],
+}
+
+impl TangentialLanes {
+    #[inline(always)]
+    fn set(&mut self, l: usize, b: &PairBodies, previous: ContactState) {
+        for s in 0..2 {
+            put(&mut self.omega[s], l, &b.omega[s]);
+            (self.mass[s][l], self.radius[s][l]) = (b.mass[s], b.radius[s]);
+            let t = &b.terms[s];
+            (self.split_inv_mass[s][l], self.split_inv_inertia[s][l]) = (t.split_inv_mass, t.split_inv_inertia);
+            put(&mut self.accel[s], l, &t.accel);
+            put(&mut self.alpha[s], l, &t.alpha);
+        }
+        put(&mut self.dv, l, &b.dv);
+        self.previous[l] = previous;
+    }
+
+    /// The bodies of lane `l`.
+    #[inline(always)]
+    fn bodies(&self, l: usize) -> PairBodies {
+        let terms = |s: usize| BodyTerms {
+            split_inv_mass: self.split_inv_mass[s][l],
+            split_inv_inertia: self.split_inv_inertia[s][l],
+            accel: get(&self.accel[s], l),
+            alpha: get(&self.alpha[s], l),
+        };
+        PairBodies {
+            omega: [get(&self.omega[0], l), get(&self.omega[1], l)],
+            dv: get(&self.dv, l),
+            mass: [self.mass[0][l], self.mass[1][l]],
+            radius: [self.radius[0][l], self.radius[1][l]],
+            terms: [terms(0), terms(1)],
+        }
+    }
+
+    /// The full record of lane `l` (as [`write`] completes it).
+    #[inline(always)]
+    fn record(&self, l: usize, c: &PairChunk) -> ContactResult {
+        ContactResult {
+            twist: get(&self.twist, l),
+            twist_capped: self.twist_capped[l],
+            tangential: get(&self.tangential, l),
+            moment: get(&self.moment, l),
+            state: self.state[l],
+            ..c.record(l)
+        }
+    }
+}
+
+/// [`pair_inputs_of`], [`solve`], [`write`] and each body's
+/// [`tangential_contribution`] on every lane.
+#[inline(always)]
+fn run_tangential_plain(b: &mut TangentialLanes, c: &PairChunk, law: &OquendoMunoz2008, kick: f64) {
+    for l in 0..LANES {
+        let mut r = c.record(l);
+        let (twist, t) = solve(law, &pair_inputs_of(&b.bodies(l), &r, b.previous[l]), kick);
+        write(law, &mut r, &twist, &t);
+        put(&mut b.twist, l, &r.twist);
+        b.twist_capped[l] = r.twist_capped;
+        put(&mut b.tangential, l, &r.tangential);
+        put(&mut b.moment, l, &r.moment);
+        b.state[l] = r.state;
+        for (s, (sign, lever)) in [(1.0, r.lever_i), (-1.0, r.lever_j)].into_iter().enumerate() {
+            let (f, tq, tw) = tangential_contribution(&r, sign, lever, true);
+            put(&mut b.body_force[s], l, &f);
+            put(&mut b.body_torque[s], l, &(tq + tw));
+        }
+    }
+}
+
+simd_versions! {
+    /// [`run_tangential_plain`] compiled for the CPU's widest SIMD.
+    fn run_tangential, tangential_versions(b: &mut TangentialLanes, c: &PairChunk, law: &OquendoMunoz2008, kick: f64) = run_tangential_plain;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -566,6 +877,98 @@ mod tests {
                 assert_eq!(bits(&t.moment), bits(&t_b.moment), "lane {l}");
                 assert_eq!(t.state, t_b.state, "lane {l}");
             }
+        }
+    }
+
+    /// Every SIMD width of the pair batches (eq. 1, the warm start, eqs.
+    /// 2–7) gives the plain loop's bits, lane by lane (printed with `{:?}`,
+    /// which round-trips every f64 and tells −0 from 0), on pairs in every
+    /// state with unequal bodies.
+    #[test]
+    fn pair_batches_give_the_same_bits_at_every_width() {
+        let law = OquendoMunoz2008 {
+            gamma_n: 3e6,
+            mu_k: 0.3,
+            mu_s: 0.4,
+            tan_theta_r: 0.05,
+            normal_torque: true,
+            torsional_friction: false,
+            clamp: true,
+        };
+        let mut rng = SplitMix64::new(11);
+        let mut u = |scale: f64| scale * (2.0 * rng.uniform() - 1.0);
+        let mut normal = Box::<NormalLanes>::default();
+        let mut warm = Box::<WarmLanes>::default();
+        let mut tangential = Box::<TangentialLanes>::default();
+        for l in 0..LANES {
+            // Overlaps of about a micrometre; the motions from rest to fast.
+            let scale = [1e-12, 1e-6, 1e-3, 1.0][(l / 4) % 4];
+            let radius = [1e-3 * (1.0 + u(0.2)), 1.1e-3 * (1.0 + u(0.2))];
+            let d = Vec3::new(u(1.0), u(1.0), u(1.0)).normalize() * (radius[0] + radius[1] - 2e-6 * (1.0 + u(0.5)));
+            let c = PairNormalInput {
+                d,
+                dist2: d.norm_squared(),
+                reach: radius[0] + radius[1],
+                radius,
+                mass: [1e-5 * (1.0 + u(0.5)), 2e-5 * (1.0 + u(0.5))],
+                e_star: 1.1e8,
+                share: [0.4, 0.6],
+                dv: Vec3::new(u(0.3), u(0.3), u(0.3)) * scale,
+            };
+            normal.set(l, &c, l as u32, [l as u32, l as u32 + 1]);
+            put(&mut warm.force_before, l, &Vec3::new(u(1e-3), u(1e-3), u(1e-3)));
+            put(&mut warm.moment_before, l, &Vec3::new(u(1e-7), u(1e-7), u(1e-7)));
+            let terms = |u: &mut dyn FnMut(f64) -> f64| BodyTerms {
+                split_inv_mass: 3e5 * (1.0 + u(0.5)),
+                split_inv_inertia: 7e11 * (1.0 + u(0.5)),
+                accel: Vec3::new(u(50.0), u(50.0), u(50.0)) * scale,
+                alpha: Vec3::new(u(1e5), u(1e5), u(1e5)) * scale,
+            };
+            let bodies = PairBodies {
+                omega: [
+                    Vec3::new(u(3e3), u(3e3), u(3e3)) * scale,
+                    Vec3::new(u(3e3), u(3e3), u(3e3)) * scale,
+                ],
+                dv: c.dv,
+                mass: c.mass,
+                radius,
+                terms: [terms(&mut u), terms(&mut u)],
+            };
+            let previous = [
+                ContactState::Open,
+                ContactState::Static,
+                ContactState::Rolling,
+                ContactState::Sliding,
+            ][l % 4];
+            tangential.set(l, &bodies, previous);
+        }
+        let run_all = |n: fn(&mut NormalLanes, &mut PairChunk, &OquendoMunoz2008),
+                       w: fn(&mut WarmLanes, &mut PairChunk),
+                       t: fn(&mut TangentialLanes, &PairChunk, &OquendoMunoz2008, f64)| {
+            let (mut nb, mut wb, mut tb) = (normal.clone(), warm.clone(), tangential.clone());
+            let mut c = PairChunk::default();
+            n(&mut nb, &mut c, &law);
+            w(&mut wb, &mut c);
+            t(&mut tb, &c, &law, 5e-6);
+            format!("{c:?} {wb:?} {tb:?}")
+        };
+        let plain = run_all(run_normal_plain, run_warm_plain, run_tangential_plain);
+        let mut t = tangential.clone();
+        let mut c = PairChunk::default();
+        run_normal_plain(&mut normal.clone(), &mut c, &law);
+        run_warm_plain(&mut warm.clone(), &mut c);
+        run_tangential_plain(&mut t, &c, &law, 5e-6);
+        let states: std::collections::BTreeSet<u8> = t.state.iter().map(|s| *s as u8).collect();
+        assert!(
+            states.len() >= 3,
+            "the case must reach static, rolling and sliding: {states:?}"
+        );
+        let versions = normal_versions::all()
+            .into_iter()
+            .zip(warm_versions::all())
+            .zip(tangential_versions::all());
+        for ((n, w), t) in versions {
+            assert_eq!(run_all(n, w, t), plain);
         }
     }
 }

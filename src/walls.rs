@@ -77,6 +77,22 @@ impl Wall {
         }
     }
 
+    /// Whether a sphere (centre `x`, radius `r`) certainly does not touch
+    /// this wall: a test without square root, with a margin far above
+    /// round-off, that [`Self::touch`] would confirm (an early out for the
+    /// force stages; a sphere near the surface is left to [`Self::touch`]).
+    #[inline]
+    pub fn surely_apart(&self, x: &Vec3, r: f64) -> bool {
+        match &self.shape {
+            WallShape::Plane { .. } => false,
+            WallShape::Cylinder { axis_x, axis_y, radius } => {
+                let (dx, dy) = (x.x - axis_x, x.y - axis_y);
+                let inner = radius - r;
+                inner > 0.0 && dx * dx + dy * dy < inner * inner * (1.0 - 1e-9)
+            }
+        }
+    }
+
     /// Signed distance of a point from the wall surface (positive inside).
     pub fn distance(&self, x: &Vec3) -> f64 {
         match &self.shape {
