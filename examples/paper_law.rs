@@ -3,7 +3,7 @@
 // insertion but no settling criterion, stepped through two phases (falling,
 // then the packing forming and at rest), one thread.
 // Wall time and this thread's CPU time (the machine may be shared).
-// args: falling packed
+// args: falling packed [ledger]: with `ledger`, the energy ledger is kept.
 use granudem::bench::throughput;
 use granudem::scene::Scene;
 use granudem::step::Stepper;
@@ -21,10 +21,14 @@ fn main() {
     source.as_object_mut().unwrap().remove("max_time");
     let scene = Scene::from_json(&base.to_string(), "calibration_default.json#base").unwrap();
     let mut world = scene.build().unwrap().world;
+    world.ledger_enabled = a.get(3).is_some_and(|s| s == "ledger");
     let mut stepper = Stepper::new();
     stepper.prime(&mut world).unwrap();
     let n = world.particles.len();
-    println!("N = {n}, dt = {:.3e} s, law {:?}", world.dt, world.law);
+    println!(
+        "N = {n}, dt = {:.3e} s, ledger {}, law {:?}",
+        world.dt, world.ledger_enabled, world.law
+    );
     for (name, steps) in [("falling", falling), ("packed", packed)] {
         let (t, c) = (Instant::now(), cpu_seconds());
         for _ in 0..steps {

@@ -573,9 +573,9 @@ fn tangential_sum<L: StageLaw>(
         f += ft;
         t += tq + tw;
         if let Some((mf, mt)) = mech.as_deref_mut() {
-            mf[DAMPING] += sign * r.damping * r.normal;
-            mt[TWIST] += tw;
             if L::HISTORY {
+                mf[DAMPING] += sign * r.damping * r.normal;
+                mt[TWIST] += tw;
                 // Tangential damping apart; the moment is the cdt torque.
                 let fd = sign * r.tangential_damping;
                 mf[DAMPING] += fd;
@@ -584,8 +584,7 @@ fn tangential_sum<L: StageLaw>(
                 mt[bucket(state)] += -lever * r.normal.cross(&(r.tangential - r.tangential_damping));
                 mt[ROLLING] += sign * r.moment;
             } else {
-                mf[bucket(state)] += ft;
-                mt[bucket(state)] += tq;
+                book(mf, mt, r, sign, state, (ft, tq, tw));
             }
         }
     };
@@ -603,6 +602,26 @@ fn tangential_sum<L: StageLaw>(
         }
     }
     (f, t)
+}
+
+/// The ledger's share of one touching contact of the paper's law on one of
+/// its bodies (`sign`, and `contribution` = [`tangential_contribution`] on
+/// that body): normal damping, the twisting torque, and the tangential
+/// force and torque in the mechanism of its state. Each body books its
+/// contacts in the order of its sums.
+#[inline]
+pub(crate) fn book(
+    mf: &mut [Vec3; MECHANISMS],
+    mt: &mut [Vec3; MECHANISMS],
+    r: &ContactResult,
+    sign: f64,
+    state: ContactState,
+    (ft, tq, tw): (Vec3, Vec3, Vec3),
+) {
+    mf[DAMPING] += sign * r.damping * r.normal;
+    mt[TWIST] += tw;
+    mf[bucket(state)] += ft;
+    mt[bucket(state)] += tq;
 }
 
 /// Per-evaluation context of the tangential pass.

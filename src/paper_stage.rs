@@ -42,9 +42,11 @@
 //! the pair touches or the pairs are rebuilt; observers read touching
 //! records only.
 //!
-//! Used when the energy ledger is off (its per-mechanism sums stay in the
-//! reference stage) and the reference stage would run serially (fewer than
-//! [`crate::forces::PARALLEL_MIN`] particles, or one thread).
+//! With the energy ledger on, each body's per-mechanism sums are booked as
+//! its final sums are added, in the same order
+//! ([`crate::forces::book`], as the reference's). Used where the reference
+//! stage would run serially (fewer than [`crate::forces::PARALLEL_MIN`]
+//! particles, or one thread).
 
 use crate::contact::normal_torque::Twist;
 use crate::contact::oquendo_munoz_2008::OquendoMunoz2008;
@@ -53,9 +55,9 @@ use crate::contact::static_friction::TangentialCompliance;
 use crate::contact::ContactState;
 use crate::error::Result;
 use crate::forces::{
-    bucket, normal_load, onto_plane, pair_inputs_of, pair_normal_terms, solve, tangential_contribution, wall_inputs,
-    wall_normal, write, BodyScratch, BodyTerms, ContactInputs, ContactResult, Forces, PairBodies, PairNormalInput,
-    StateCounts, DAMPING, MECHANISMS, PARALLEL_MIN,
+    book, bucket, normal_load, onto_plane, pair_inputs_of, pair_normal_terms, solve, tangential_contribution,
+    wall_inputs, wall_normal, write, BodyScratch, BodyTerms, ContactInputs, ContactResult, Forces, PairBodies,
+    PairNormalInput, StateCounts, DAMPING, MECHANISMS, PARALLEL_MIN,
 };
 use crate::particles::Vec3;
 use crate::simd::simd_versions;
@@ -88,9 +90,7 @@ pub struct Scratch {
 
 /// Whether the compact stage computes this world's forces.
 pub fn applies(forces: &Forces, world: &World) -> bool {
-    forces.fused.enabled
-        && !world.ledger_enabled
-        && (world.particles.len() < PARALLEL_MIN || rayon::current_num_threads() == 1)
+    forces.fused.enabled && (world.particles.len() < PARALLEL_MIN || rayon::current_num_threads() == 1)
 }
 
 /// The compact stage: forces and torques of all particles, states and
@@ -117,6 +117,14 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     }
     forces.pair.resize(npairs, ContactResult::default());
     forces.wall.resize(n * nw, ContactResult::default());
+    let ledger = world.ledger_enabled;
+    if ledger {
+        for m in [&mut forces.mech_force, &mut forces.mech_torque] {
+            m.clear();
+            m.resize(n, [Vec3::zeros(); MECHANISMS]);
+        }
+    }
+    let (mech_f, mech_t) = (&mut forces.mech_force[..], &mut forces.mech_torque[..]);
     let (pair, wall) = (&mut forces.pair[..], &mut forces.wall[..]);
     let s = &mut forces.paper;
     let body = &mut forces.body;
@@ -270,6 +278,12 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
             let r = lanes.record(l, chunk);
             let [i, j] = chunk.bodies(l);
             add_lane(&lanes.body_force, &lanes.body_torque, l, sum_f, sum_t, [i, j]);
+            if ledger {
+                for (a, sign, lever) in [(i, 1.0, r.lever_i), (j, -1.0, r.lever_j)] {
+                    let c = tangential_contribution(&r, sign, lever, true);
+                    book(&mut mech_f[a], &mut mech_t[a], &r, sign, r.state, c);
+                }
+            }
             ps[k] = r.state;
             (ph[k], pm[k]) = (r.tangential, r.moment);
             energy += r.energy;
@@ -300,6 +314,10 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
             ws[c] = r.state;
             wh[c] = [r.tangential, r.moment];
             add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
+            if ledger {
+                let c = tangential_contribution(r, 1.0, r.lever_i, true);
+                book(&mut mech_f[i], &mut mech_t[i], r, 1.0, r.state, c);
+            }
             energy += r.energy;
             counts.add(r.state);
             counts.wall += 1;

@@ -191,6 +191,16 @@ fn compact_stage_is_bit_identical_to_the_reference_stage() {
     );
 }
 
+/// With the ledger on, the compact stage books every mechanism's work as
+/// the reference does, to the bit (`assert_same` compares the ledgers).
+#[test]
+fn compact_stage_keeps_the_reference_ledger() {
+    let reference = run(false, true);
+    let compact = run(true, true);
+    assert!(reference.0.ledger.sliding > 0.0 && reference.0.ledger.rolling > 0.0);
+    assert_same(&reference, &compact, "compact stage, ledger on");
+}
+
 #[test]
 fn ledger_runs_keep_the_recorded_trajectory() {
     let (w, _, _) = run(true, true);
