@@ -261,7 +261,11 @@ impl Forces {
             }
             ContactLaw::OquendoMunoz2008(law) => self.evaluate_with(world, kick, law),
             ContactLaw::HertzHistory(law) if crate::fused::applies(self, world, &law) => {
-                crate::fused::evaluate(self, world, &law)
+                crate::fused::evaluate(self, world, &law)?;
+                if world.ledger_enabled {
+                    self.book_history_ledger(world);
+                }
+                Ok(())
             }
             ContactLaw::HertzHistory(law) => self.evaluate_with(world, kick, law),
         }
@@ -418,14 +422,8 @@ impl Forces {
             let w: &World = world;
             let (pair, wall, body) = (&self.pair, &self.wall, &self.body);
             if ledger {
-                let mut mech: Vec<([Vec3; MECHANISMS], [Vec3; MECHANISMS])> = vec![Default::default(); n];
-                each(&mut mech, parallel, |i, m| {
-                    let _ = tangential_sum::<L>(w, pair, wall, i, true, Some(m));
-                });
-                for (i, (mf, mt)) in mech.into_iter().enumerate() {
-                    self.mech_force[i] = mf;
-                    self.mech_torque[i] = mt;
-                }
+                let (mf, mt) = mechanisms::<L>(w, pair, wall, parallel);
+                (self.mech_force, self.mech_torque) = (mf, mt);
             }
             let mut ft: Vec<(Vec3, Vec3)> = vec![Default::default(); n];
             each(&mut ft, parallel, |i, x| {
@@ -474,14 +472,7 @@ impl Forces {
                     world.walls[wi].force -= f;
                     world.walls[wi].normal_load += r.elastic + r.damping;
                     self.wall_total[wi] += f;
-                    let m = &mut self.wall_mech[wi];
-                    m[DAMPING] += r.damping * r.normal;
-                    if L::HISTORY {
-                        m[DAMPING] += r.tangential_damping;
-                        m[bucket(world.wall_state[i * nw + wi])] += r.tangential - r.tangential_damping;
-                    } else {
-                        m[bucket(world.wall_state[i * nw + wi])] += r.tangential;
-                    }
+                    wall_mechanisms::<L>(&mut self.wall_mech[wi], r, world.wall_state[i * nw + wi]);
                     let ov = r.overlap / world.particles.radius[i];
                     if ov > worst.0 {
                         worst = (ov, i);
@@ -622,6 +613,62 @@ pub(crate) fn book(
     mt[TWIST] += tw;
     mf[bucket(state)] += ft;
     mt[bucket(state)] += tq;
+}
+
+/// Each particle's force and torque of each mechanism (the ledger's), from
+/// the per-contact records and states of an evaluation: [`tangential_sum`]
+/// of each particle with its shares.
+fn mechanisms<L: StageLaw>(
+    w: &World,
+    pair: &[ContactResult],
+    wall: &[ContactResult],
+    parallel: bool,
+) -> (Vec<[Vec3; MECHANISMS]>, Vec<[Vec3; MECHANISMS]>) {
+    let n = w.particles.len();
+    let mut mech: Vec<([Vec3; MECHANISMS], [Vec3; MECHANISMS])> = vec![Default::default(); n];
+    each(&mut mech, parallel, |i, m| {
+        let _ = tangential_sum::<L>(w, pair, wall, i, true, Some(m));
+    });
+    mech.into_iter().unzip()
+}
+
+/// Adds a touching particle–wall contact's force on the particle, by
+/// mechanism, to its wall's sums (the ledger's work of a moving wall).
+#[inline]
+fn wall_mechanisms<L: StageLaw>(m: &mut [Vec3; MECHANISMS], r: &ContactResult, state: ContactState) {
+    m[DAMPING] += r.damping * r.normal;
+    if L::HISTORY {
+        m[DAMPING] += r.tangential_damping;
+        m[bucket(state)] += r.tangential - r.tangential_damping;
+    } else {
+        m[bucket(state)] += r.tangential;
+    }
+}
+
+impl Forces {
+    /// The ledger's sums of the `hertz_history` law after the fused stage
+    /// ([`crate::fused`], with its per-contact records on): each particle's
+    /// and each wall's force and torque by mechanism, from the records, as
+    /// the reference stage books them.
+    fn book_history_ledger(&mut self, world: &mut World) {
+        world.neighbours.make_incidence(world.particles.len());
+        let world: &World = world;
+        let parallel = world.particles.len() >= PARALLEL_MIN && rayon::current_num_threads() > 1;
+        let (mf, mt) = mechanisms::<HertzHistory>(world, &self.pair, &self.wall, parallel);
+        (self.mech_force, self.mech_torque) = (mf, mt);
+        let nw = world.walls.len();
+        self.wall_mech.clear();
+        self.wall_mech.resize(nw, [Vec3::zeros(); MECHANISMS]);
+        self.wall_total.clear();
+        self.wall_total.resize(nw, Vec3::zeros());
+        for (c, r) in self.wall.iter().enumerate() {
+            if r.touching() {
+                let wi = c % nw;
+                self.wall_total[wi] += r.force();
+                wall_mechanisms::<HertzHistory>(&mut self.wall_mech[wi], r, world.wall_state[c]);
+            }
+        }
+    }
 }
 
 /// Per-evaluation context of the tangential pass.

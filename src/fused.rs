@@ -51,10 +51,11 @@
 //! both. No per-pair slots are written and nothing is gathered back: a
 //! slot a pair gathered back per body costs more than a second thread gains.
 //!
-//! Used when the law has no rolling resistance and the energy ledger is off
-//! (the ledger's per-mechanism accumulators stay in the reference stage).
-//! `Forces::pair` / `Forces::wall` (full per-contact records, for observers)
-//! are written only while [`Scratch::full_results`] is set (default: always).
+//! Used when the law has no rolling resistance. `Forces::pair` /
+//! `Forces::wall` (full per-contact records, for observers) are written
+//! only while [`Scratch::full_results`] is set (default: always) or the
+//! energy ledger is kept, whose per-mechanism sums are then booked from
+//! them as the reference stage books them (`Forces::book_history_ledger`).
 
 use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory, SQRT_FIVE_OVER_SIX};
 use crate::contact::ContactState;
@@ -405,7 +406,8 @@ struct WallTouched {
 
 /// Whether the fused stage computes this world's forces.
 pub fn applies(forces: &Forces, world: &World, law: &HertzHistory) -> bool {
-    forces.fused.enabled && law.mu_r == 0.0 && law.mu_r_wall == 0.0 && !world.ledger_enabled
+    let _ = world;
+    forces.fused.enabled && law.mu_r == 0.0 && law.mu_r_wall == 0.0
 }
 
 /// The particle fields the contacts read, as plain slices (their base
@@ -820,7 +822,9 @@ fn open() -> ContactResult {
 /// The fused stage: forces and torques of all particles, states and
 /// histories of all contacts, and the reductions of [`Forces`].
 pub fn evaluate(forces: &mut Forces, world: &mut World, law: &HertzHistory) -> Result<()> {
-    if forces.fused.full_results {
+    // The ledger's mechanisms are booked from the records
+    // (`Forces::book_history_ledger`).
+    if forces.fused.full_results || world.ledger_enabled {
         evaluate_with::<true>(forces, world, law)
     } else {
         evaluate_with::<false>(forces, world, law)

@@ -101,7 +101,7 @@ pub fn run_scene(scene: &Scene, progress: bool, vtk_out: Option<&Path>) -> Resul
     let mut done = 0u64;
     while done < steps {
         let chunk = every.min(steps - done);
-        stepper.steps(&mut world, chunk)?;
+        stepper.steps_to_observation(&mut world, chunk)?;
         done += chunk;
         if let Some(b) = &bar {
             b.set_position(done);

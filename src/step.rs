@@ -87,6 +87,21 @@ impl Stepper {
         Ok(())
     }
 
+    /// [`Self::steps`], with the per-contact records (`Forces::pair`,
+    /// `Forces::wall`, which observers read) built at the last step only:
+    /// the steps between two observations take the fused stage's SIMD
+    /// passes, which keep none, with the same bits
+    /// (tests/fused_force_stage.rs). The records are on again after it.
+    pub fn steps_to_observation(&mut self, world: &mut World, count: u64) -> Result<()> {
+        if count > 1 {
+            self.forces.fused.full_results = false;
+            let between = self.steps(world, count - 1);
+            self.forces.fused.full_results = true;
+            between?;
+        }
+        self.steps(world, count.min(1))
+    }
+
     /// §S: stop on non-finite state, energy growth beyond the ledger, or a
     /// particle that left its container.
     pub fn check(&self, world: &World) -> Result<()> {

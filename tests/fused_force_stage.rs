@@ -150,6 +150,8 @@ fn compare_one_evaluation(w: &World, st: &Stepper, tol: f64) -> usize {
         let (mut w, mut st) = (w.clone(), st.clone());
         st.forces.fused.enabled = fused;
         st.forces.fused.full_results = true;
+        // The ledger's sums by mechanism are compared too.
+        w.ledger_enabled = true;
         let dt = w.dt;
         st.forces.evaluate(&mut w, dt).unwrap();
         (w, st)
@@ -196,6 +198,18 @@ fn compare_one_evaluation(w: &World, st: &Stepper, tol: f64) -> usize {
             ),
         ),
     ];
+    let flat = |m: &[[Vec3; granudem::forces::MECHANISMS]]| m.iter().flatten().copied().collect::<Vec<_>>();
+    let (fr, ff) = (&sr.forces, &sf.forces);
+    let e = e.into_iter().chain([
+        ("ledger forces", rel(&flat(&fr.mech_force), &flat(&ff.mech_force))),
+        ("ledger torques", rel(&flat(&fr.mech_torque), &flat(&ff.mech_torque))),
+        ("ledger wall forces", rel(&flat(&fr.wall_mech), &flat(&ff.wall_mech))),
+        ("wall totals", rel(&fr.wall_total, &ff.wall_total)),
+    ]);
+    assert!(
+        ff.mech_force.len() == w.particles.len() && ff.wall_mech.len() == w.walls.len(),
+        "the fused stage booked the ledger"
+    );
     for (what, err) in e {
         eprintln!("{what}: {err:.2e}");
         assert!(err <= tol, "{what}: relative difference {err:.3e} > {tol:.0e}");
