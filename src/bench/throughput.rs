@@ -855,7 +855,7 @@ fn p3_rows(quick: bool, log: &impl Fn(&str)) -> Result<Vec<Row>> {
         (
             "p3/ledger_on",
             true,
-            "energy ledger kept (per-mechanism work; reference stage)",
+            "energy ledger kept (per-mechanism work booked from the per-contact records, built every step)",
             Box::new(|_| {}),
         ),
         (
