@@ -19,7 +19,7 @@ fn settle(steps: u64) -> (World, Stepper) {
     let p = throughput::positions(1, 21);
     let mut w = throughput::world(&p, steps.max(1), false).unwrap();
     let mut st = Stepper::new();
-    st.forces.fused.full_results = false;
+    st.forces.path.records = false;
     st.prime(&mut w).unwrap();
     for _ in 0..steps {
         st.step(&mut w).unwrap();
@@ -79,7 +79,7 @@ fn force_stage_and_step(c: &mut Criterion) {
     for (name, fused) in [("force stage, fused", true), ("force stage, reference", false)] {
         group.bench_function(name, |b| {
             let (mut w, mut st) = (w0.clone(), st0.clone());
-            st.forces.fused.enabled = fused;
+            st.forces.path.fast = fused;
             let dt = w.dt;
             b.iter(|| st.forces.evaluate(&mut w, dt).unwrap())
         });

@@ -34,8 +34,8 @@ fn main() {
         w.particles.angular_velocity[i] = nalgebra::Vector3::new(v[3], v[4], v[5]);
     }
     let mut st = Stepper::new();
-    st.forces.fused.enabled = fused;
-    st.forces.fused.full_results = full;
+    st.forces.path.fast = fused;
+    st.forces.path.records = full;
     st.prime(&mut w).unwrap();
     // Stepped on a pool thread, as `bench` does (the caller takes part in
     // each join instead of waiting for two workers).

@@ -205,12 +205,39 @@ pub struct Forces {
     /// Time drifted since the last evaluation, s (set by
     /// [`crate::integrate::drift`]): history springs advance by it.
     pub drifted: f64,
+    /// Which stage computes the forces and what it records: decided by the
+    /// driver, read by every stage.
+    pub path: Path,
     /// Scratch of the fused `hertz_history` stage ([`crate::fused`]).
     pub fused: crate::fused::Scratch,
     /// Per-particle scratch (loads, counts, warm loads).
     pub(crate) body: Vec<BodyScratch>,
     /// Scratch of the compact stage of the paper's law ([`crate::paper_stage`]).
     pub(crate) paper: crate::paper_stage::Scratch,
+}
+
+/// The force pipeline's options.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Path {
+    /// Use the fused stage ([`crate::fused`]) and the paper's law's compact
+    /// stage ([`crate::paper_stage`]) where they apply (default); false
+    /// forces the reference stage (for comparisons).
+    pub fast: bool,
+    /// Write the full per-contact records [`Forces::pair`] / [`Forces::wall`]
+    /// at each evaluation (observers read them; default). A driver that
+    /// observes rarely clears it and sets it for the evaluation before it
+    /// observes ([`crate::step::Stepper::steps_to_observation`]). The
+    /// paper's law's stages write them always.
+    pub records: bool,
+}
+
+impl Default for Path {
+    fn default() -> Self {
+        Path {
+            fast: true,
+            records: true,
+        }
+    }
 }
 
 /// Runs `f(index, item)` over a slice, in parallel when asked; each call

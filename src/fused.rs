@@ -53,7 +53,7 @@
 //!
 //! Used when the law has no rolling resistance. `Forces::pair` /
 //! `Forces::wall` (full per-contact records, for observers) are written
-//! only while [`Scratch::full_results`] is set (default: always) or the
+//! only while `Forces::path.records` is set (default: always) or the
 //! energy ledger is kept, whose per-mechanism sums are then booked from
 //! them as the reference stage books them (`Forces::book_history_ledger`).
 
@@ -72,14 +72,6 @@ const PARALLEL_MIN: usize = 2048;
 /// Scratch of the fused stage (reused every evaluation).
 #[derive(Debug, Clone)]
 pub struct Scratch {
-    /// Use the fused stage, and the paper's law's compact stage
-    /// ([`crate::paper_stage`]), where they apply (default); false forces
-    /// the reference stage (for comparisons).
-    pub enabled: bool,
-    /// Write the full per-contact records `Forces::pair` / `Forces::wall`
-    /// at each evaluation (observers read them). A driver that observes
-    /// rarely clears it and sets it for the evaluation before it observes.
-    pub full_results: bool,
     /// Take the AVX-512 pair and walls' passes (`fused/gather.rs`,
     /// `fused/gather_walls.rs`) where the CPU has them (default); false
     /// takes the portable batches everywhere (for comparisons: both give
@@ -153,8 +145,6 @@ pub struct Scratch {
 impl Default for Scratch {
     fn default() -> Self {
         Scratch {
-            enabled: true,
-            full_results: true,
             gather: true,
             force: Vec::new(),
             torque: Vec::new(),
@@ -407,7 +397,7 @@ struct WallTouched {
 /// Whether the fused stage computes this world's forces.
 pub fn applies(forces: &Forces, world: &World, law: &HertzHistory) -> bool {
     let _ = world;
-    forces.fused.enabled && law.mu_r == 0.0 && law.mu_r_wall == 0.0
+    forces.path.fast && law.mu_r == 0.0 && law.mu_r_wall == 0.0
 }
 
 /// The particle fields the contacts read, as plain slices (their base
@@ -824,7 +814,7 @@ fn open() -> ContactResult {
 pub fn evaluate(forces: &mut Forces, world: &mut World, law: &HertzHistory) -> Result<()> {
     // The ledger's mechanisms are booked from the records
     // (`Forces::book_history_ledger`).
-    if forces.fused.full_results || world.ledger_enabled {
+    if forces.path.records || world.ledger_enabled {
         evaluate_with::<true>(forces, world, law)
     } else {
         evaluate_with::<false>(forces, world, law)
@@ -2393,8 +2383,7 @@ mod tests {
             // a fall from rest.
             w.max_overlap_fraction = 0.25;
             let mut st = Stepper::new();
-            st.forces.fused.enabled = true;
-            st.forces.fused.full_results = full;
+            st.forces.path.records = full;
             st.prime(&mut w).unwrap();
             let mut scales = vec![];
             for _ in 0..100 {

@@ -90,7 +90,7 @@ pub struct Scratch {
 
 /// Whether the compact stage computes this world's forces.
 pub fn applies(forces: &Forces, world: &World) -> bool {
-    forces.fused.enabled && (world.particles.len() < PARALLEL_MIN || rayon::current_num_threads() == 1)
+    forces.path.fast && (world.particles.len() < PARALLEL_MIN || rayon::current_num_threads() == 1)
 }
 
 /// The compact stage: forces and torques of all particles, states and

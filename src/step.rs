@@ -94,9 +94,9 @@ impl Stepper {
     /// (tests/fused_force_stage.rs). The records are on again after it.
     pub fn steps_to_observation(&mut self, world: &mut World, count: u64) -> Result<()> {
         if count > 1 {
-            self.forces.fused.full_results = false;
+            self.forces.path.records = false;
             let between = self.steps(world, count - 1);
-            self.forces.fused.full_results = true;
+            self.forces.path.records = true;
             between?;
         }
         self.steps(world, count.min(1))

@@ -38,8 +38,8 @@ fn run_with(
         let p = throughput::positions(1, layers);
         let mut w = throughput::world(&p, steps, false).unwrap();
         let mut st = Stepper::new();
-        st.forces.fused.enabled = fused;
-        st.forces.fused.full_results = full;
+        st.forces.path.fast = fused;
+        st.forces.path.records = full;
         st.forces.fused.gather = gather;
         st.prime(&mut w).unwrap();
         let mut most = 0;
@@ -148,8 +148,8 @@ fn rel(a: &[Vec3], b: &[Vec3]) -> f64 {
 fn compare_one_evaluation(w: &World, st: &Stepper, tol: f64) -> usize {
     let eval = |fused: bool| {
         let (mut w, mut st) = (w.clone(), st.clone());
-        st.forces.fused.enabled = fused;
-        st.forces.fused.full_results = true;
+        st.forces.path.fast = fused;
+        st.forces.path.records = true;
         // The ledger's sums by mechanism are compared too.
         w.ledger_enabled = true;
         let dt = w.dt;
@@ -286,7 +286,7 @@ fn fused_stage_with_several_materials() {
         };
         run_edited(steps, edit, |w, st| {
             assert_eq!(w.materials.len(), 3);
-            st.forces.fused.full_results = false;
+            st.forces.path.records = false;
             st.forces.fused.gather = gather;
         })
     };
@@ -327,7 +327,7 @@ fn frictionless_bed_lanes_against_one_at_a_time_and_the_reference() {
                 let a = i as f64;
                 *om = Vec3::new((0.7 * a).sin(), (1.3 * a).cos(), (0.3 * a).sin()) * 50.0;
             }
-            st.forces.fused.full_results = full;
+            st.forces.path.records = full;
         })
     };
     let lanes = run(false);

@@ -58,7 +58,7 @@ fn scene(ledger: bool) -> Scene {
 fn run(compact: bool, ledger: bool) -> (World, Stepper, [usize; 4]) {
     let mut w = scene(ledger).build().unwrap().world;
     let mut st = Stepper::new();
-    st.forces.fused.enabled = compact;
+    st.forces.path.fast = compact;
     st.prime(&mut w).unwrap();
     let piston = w.walls.iter().position(|x| x.name == "piston").unwrap();
     let nw = w.walls.len();

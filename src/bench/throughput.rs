@@ -256,7 +256,7 @@ pub fn run_ours(
         let mut world = scene.build()?.world;
         let mut stepper = Stepper::new();
         // Observers read the per-contact records only at the end.
-        stepper.forces.fused.full_results = false;
+        stepper.forces.path.records = false;
         stepper.prime(&mut world)?;
         let mut rows = Vec::new();
         let n = world.particles.len();
@@ -472,7 +472,7 @@ pub fn paired_threads(world: &World, rounds: usize, steps: u64) -> Result<Vec<Ro
         pool(threads)?.install(|| {
             let mut w = world.clone();
             let mut stepper = Stepper::new();
-            stepper.forces.fused.full_results = false;
+            stepper.forces.path.records = false;
             stepper.prime(&mut w)?;
             let wall = timed_steps(&mut stepper, &mut w, steps)?;
             Ok((wall, fingerprint(&w)))
@@ -917,7 +917,7 @@ fn run_reference_stage(particles: &[[f64; 4]], steps: u64) -> Result<(Vec<Row>, 
         reset_peak_rss();
         let mut world = scene.build()?.world;
         let mut stepper = Stepper::new();
-        stepper.forces.fused.enabled = false;
+        stepper.forces.path.fast = false;
         stepper.prime(&mut world)?;
         let wall = timed_steps(&mut stepper, &mut world, steps)?;
         let n = world.particles.len();
