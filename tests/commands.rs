@@ -217,6 +217,13 @@ fn validate_quick_and_bench_quick_write_their_files() {
         throughput.lines().count() >= 2 && throughput.starts_with("scene,"),
         "throughput.csv: {throughput}"
     );
+    // The user's `run`, measured through its own path.
+    assert!(
+        throughput
+            .lines()
+            .any(|l| l.starts_with("settle_cylinder/run,granudem,4893,1,falling,")),
+        "no `run` row: {throughput}"
+    );
     assert_foreign_folder_refused(&["validate", "--quick"], &root);
     std::fs::remove_dir_all(&root).ok();
 }

@@ -272,6 +272,67 @@ pub fn run_ours(
     })
 }
 
+/// `granudem run` of the settle scene with the scene's own outputs (its
+/// rows, the energy ledger, orientations and interior sampling as the
+/// scene file leaves them to their defaults), one thread, through
+/// [`crate::run::run_scene`]: what a user's `granudem --threads 1 run`
+/// costs, the observations included and the set-up not (as the peers'
+/// "Loop time"). Its ratio to each peer's row of the same phase in `rows`
+/// is in its note and ratio columns.
+fn run_row(particles: &[[f64; 4]], steps: u64, rows: &[Row]) -> Result<Row> {
+    let scene = scene_with(particles, steps, true, |s| {
+        if let Some(o) = s["output"].as_object_mut() {
+            o.remove("ledger");
+            o.remove("orientation");
+        }
+    })?;
+    let out = pool(1)?.install(|| crate::run::run_scene(&scene, false, None))?;
+    let n = particles.len();
+    let mut r = Row::new(
+        "settle_cylinder/run",
+        "granudem",
+        n,
+        1,
+        "falling",
+        steps,
+        out.summary.wall_seconds,
+    );
+    r.contacts_per_particle = out.stepper.forces.counts.total() as f64 / n as f64;
+    r.neighbours_per_particle = out.world.neighbours.pairs.len() as f64 / n as f64;
+    let peer = |code: &str| {
+        rows.iter()
+            .filter(|p| p.code == code && p.n == n && p.phase == "falling" && p.steps == steps)
+            .min_by_key(|p| p.source != "measured")
+            .map(|p| (r.particle_steps_per_s / p.particle_steps_per_s, p.source.clone()))
+    };
+    let mut sources = Vec::new();
+    for (code, ratio) in [("liggghts", &mut r.ratio_liggghts), ("lammps", &mut r.ratio_lammps)] {
+        if let Some((x, src)) = peer(code) {
+            *ratio = x;
+            sources.push(src);
+        }
+    }
+    sources.dedup();
+    r.ratio_source = sources.join("+");
+    let ratio = |x: f64, peer: &str| {
+        if x.is_nan() {
+            format!("no {peer} row of these steps")
+        } else {
+            format!("x{x:.2} {peer}")
+        }
+    };
+    r.note = format!(
+        "`run` with the scene's outputs ({} rows; ledger {}, orientations {}, interior samples {}): {}, {}",
+        scene.output.rows,
+        scene.output.ledger,
+        scene.output.orientation,
+        scene.output.interior_samples,
+        ratio(r.ratio_liggghts, "LIGGGHTS"),
+        ratio(r.ratio_lammps, "LAMMPS")
+    );
+    Ok(r)
+}
+
 /// A peer code installed on this machine.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Peer {
@@ -811,6 +872,13 @@ pub fn measure(quick: bool, work: &Path, log: impl Fn(&str), save: impl Fn(&[Row
         rows.extend(stored);
     }
     fill_ratios(&mut rows);
+    partial(&rows)?;
+    log(&format!(
+        "granudem run, N = 4893, 1 thread, {falling} steps, the scene's default outputs"
+    ));
+    let run = run_row(&positions(1, 21), falling, &rows)?;
+    log(&run.note);
+    rows.push(run);
     partial(&rows)?;
     rows.extend(p3_rows(quick, &log)?);
     partial(&rows)?;
