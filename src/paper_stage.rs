@@ -372,12 +372,12 @@ fn add(force: &mut [Vec3], torque: &mut [Vec3], a: usize, r: &ContactResult, sig
     torque[a] += t + tw;
 }
 
-/// Contacts per batch of the tangential pass: two to eight registers a row
-/// at the CPU's width, so that the chains of square roots and divisions of
-/// eqs. 2–7 of several contacts overlap.
+/// Contacts per batch: two to eight registers a row at the CPU's width, so
+/// that the chains of square roots and divisions of several contacts
+/// overlap.
 const LANES: usize = 16;
 
-/// Eqs. 2–7 of up to [`LANES`] contacts, one row per quantity
+/// Eqs. 2–7 of up to [`LANES`] particle–wall contacts, one row per quantity
 /// ([`ContactInputs`] in, [`solve`]'s result out), so that [`run`]'s loop
 /// over them compiles to SIMD code: each lane performs the same IEEE
 /// operations in the same order as [`solve`] on one contact (no fused
