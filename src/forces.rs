@@ -287,7 +287,7 @@ impl Forces {
                 crate::paper_stage::evaluate(self, world, kick, &law)
             }
             ContactLaw::OquendoMunoz2008(law) => self.evaluate_with(world, kick, law),
-            ContactLaw::HertzHistory(law) if crate::fused::applies(self, world, &law) => {
+            ContactLaw::HertzHistory(law) if crate::fused::applies(self, &law) => {
                 crate::fused::evaluate(self, world, &law)?;
                 if world.ledger_enabled {
                     self.book_history_ledger(world);

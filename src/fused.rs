@@ -395,8 +395,7 @@ struct WallTouched {
 }
 
 /// Whether the fused stage computes this world's forces.
-pub fn applies(forces: &Forces, world: &World, law: &HertzHistory) -> bool {
-    let _ = world;
+pub fn applies(forces: &Forces, law: &HertzHistory) -> bool {
     forces.path.fast && law.mu_r == 0.0 && law.mu_r_wall == 0.0
 }
 

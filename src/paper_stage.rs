@@ -528,10 +528,9 @@ fn normal_loads(s: &mut Scratch, law: &OquendoMunoz2008, m: usize, body: &mut [B
     run_normal(&mut s.normal, chunk, law);
     for l in 0..m {
         let [i, j] = chunk.bodies(l);
-        let f = (chunk.elastic[l] + chunk.damping[l]) * get(&chunk.normal, l);
-        // `normal_load` of the record: sign × |F^n| × n̂.
-        body[i].load_force += 1.0 * f;
-        body[j].load_force += -1.0 * f;
+        let r = chunk.record(l);
+        body[i].load_force += normal_load(&r, 1.0);
+        body[j].load_force += normal_load(&r, -1.0);
         body[i].count += 1;
         body[j].count += 1;
     }
