@@ -227,7 +227,7 @@ pub struct Path {
     /// at each evaluation (observers read them; default). A driver that
     /// observes rarely clears it and sets it for the evaluation before it
     /// observes ([`crate::step::Stepper::steps_to_observation`]). The
-    /// paper's law's stages write them always.
+    /// reference stage writes them always.
     pub records: bool,
 }
 

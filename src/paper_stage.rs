@@ -33,9 +33,11 @@
 //! to the reference stage (`tests/paper_force_stage.rs`).
 //!
 //! The per-contact records `Forces::pair` / `Forces::wall` (observers read
-//! them) are the reference's: a touching contact's is rewritten every
-//! evaluation, an open one's only when it opens or after a neighbour
-//! rebuild (otherwise it is still the open record written before). One
+//! them) are the reference's, written only while `Forces::path.records` is
+//! set (but those of touching walls, which the tangential pass reads): a
+//! touching contact's is rewritten every such evaluation, an open one's
+//! only when it opens, after a neighbour rebuild or after an evaluation
+//! without records (otherwise it is still the open record written before). One
 //! exception, open either way: where a pair's overlap rounds to exactly 0
 //! (not touching, but not the early-out open record either), its record
 //! can hold overlap 0 or −1 where the reference's holds the other, until
@@ -106,6 +108,10 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     world.refresh_neighbours();
     world.keep_pair_moments();
     let npairs = world.neighbours.pairs.len();
+    // Without `path.records` no record is written but those of the touching
+    // walls (their tangential terms read them); the next evaluation with
+    // records then writes every one.
+    let records = forces.path.records;
     let mut all_records = world.neighbours.builds != builds
         || forces.paper.records_at != Some(forces.evaluations)
         || forces.pair.len() != npairs
@@ -149,8 +155,12 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     let w: &World = world;
     let p = &w.particles;
 
-    // Normal pass (eq. 1): every candidate; the touching ones are listed and
-    // load their bodies, pairs first (in pair order), then walls.
+    // Normal pass (eq. 1) and warm start: every candidate; the touching ones
+    // are listed and load their bodies, pairs first (in pair order), then
+    // walls. Each touching contact takes its previous tangential force and
+    // moment (turned into its tangent plane) and adds them to its bodies'
+    // warm loads, which the tangential terms of every contact need (eq. 7).
+    clear(&mut s.force, &mut s.torque, n);
     s.chunks_used = 0;
     let mut m = 0;
     for (k, &[i, j]) in w.neighbours.pairs.iter().enumerate() {
@@ -163,13 +173,17 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
         if dist2 < reach * reach {
             s.normal
                 .set(m, &PairNormalInput::of(w, iu, ju, d, dist2, reach), k as u32, [i, j]);
+            if friction {
+                put(&mut s.warm.force_before, m, &ph[k]);
+                put(&mut s.warm.moment_before, m, &pm[k]);
+            }
             m += 1;
             if m == LANES {
-                normal_loads(s, law, m, body);
+                normal_loads(s, law, m, body, friction);
                 m = 0;
             }
         } else {
-            if all_records || ps[k] != ContactState::Open {
+            if records && (all_records || ps[k] != ContactState::Open) {
                 pair[k] = ContactResult {
                     overlap: -1.0,
                     ..Default::default()
@@ -183,7 +197,8 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
             }
         }
     }
-    normal_loads(s, law, m, body);
+    normal_loads(s, law, m, body, friction);
+    let (sum_f, sum_t) = (&mut s.force, &mut s.torque);
     s.walls.clear();
     for (i, b) in body.iter_mut().enumerate() {
         for wi in 0..nw {
@@ -200,9 +215,15 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
                 b.load_force += normal_load(&r, 1.0);
                 b.count += 1;
                 wall[c] = r;
+                if friction {
+                    let r = &mut wall[c];
+                    r.tangential = onto_plane(&wh[c][0], &r.normal);
+                    r.moment = onto_plane(&wh[c][1], &r.normal);
+                    add(sum_f, sum_t, i, r, 1.0, r.lever_i, false);
+                }
                 s.walls.push(c as u32);
             } else {
-                if all_records || ws[c] != ContactState::Open {
+                if records && (all_records || ws[c] != ContactState::Open) {
                     wall[c] = r;
                 }
                 if ws[c] != ContactState::Open {
@@ -211,41 +232,14 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
                 }
             }
         }
-        b.warm_force = b.load_force;
-    }
-
-    // Warm start: each touching contact takes its previous tangential force
-    // and moment (turned into its tangent plane) and adds them to its
-    // bodies' loads, which the tangential terms of every contact need (eq. 7).
-    let (sum_f, sum_t) = (&mut s.force, &mut s.torque);
-    if tangential_pass {
+        // Every contact of body i has loaded it by now: pairs before walls.
         if friction {
-            clear(sum_f, sum_t, n);
-            let warm = &mut s.warm;
-            for chunk in &mut s.chunks[..s.chunks_used] {
-                for l in 0..chunk.len {
-                    let k = chunk.pair[l] as usize;
-                    put(&mut warm.force_before, l, &ph[k]);
-                    put(&mut warm.moment_before, l, &pm[k]);
-                }
-                run_warm(warm, chunk);
-                for l in 0..chunk.len {
-                    add_lane(&warm.body_force, &warm.body_torque, l, sum_f, sum_t, chunk.bodies(l));
-                }
-            }
-            for &c in &s.walls {
-                let c = c as usize;
-                let r = &mut wall[c];
-                r.tangential = onto_plane(&wh[c][0], &r.normal);
-                r.moment = onto_plane(&wh[c][1], &r.normal);
-                add(sum_f, sum_t, c / nw, r, 1.0, r.lever_i, false);
-            }
-            for (b, (f, t)) in body.iter_mut().zip(sum_f.iter().zip(sum_t.iter())) {
-                b.warm_force = b.load_force + f;
-                b.warm_torque = *t;
-            }
+            b.warm_force = b.load_force + sum_f[i];
+            b.warm_torque = sum_t[i];
+        } else {
+            b.warm_force = b.load_force;
         }
-        for (i, b) in body.iter_mut().enumerate() {
+        if tangential_pass {
             b.derive(p.mass[i], p.inertia[i]);
         }
     }
@@ -275,24 +269,30 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
         run_tangential(lanes, chunk, law, kick);
         for l in 0..chunk.len {
             let k = chunk.pair[l] as usize;
-            let r = lanes.record(l, chunk);
             let [i, j] = chunk.bodies(l);
             add_lane(&lanes.body_force, &lanes.body_torque, l, sum_f, sum_t, [i, j]);
-            if ledger {
-                for (a, sign, lever) in [(i, 1.0, r.lever_i), (j, -1.0, r.lever_j)] {
-                    let c = tangential_contribution(&r, sign, lever, true);
-                    book(&mut mech_f[a], &mut mech_t[a], &r, sign, r.state, c);
+            if ledger || records {
+                let r = lanes.record(l, chunk);
+                if ledger {
+                    for (a, sign, lever) in [(i, 1.0, r.lever_i), (j, -1.0, r.lever_j)] {
+                        let c = tangential_contribution(&r, sign, lever, true);
+                        book(&mut mech_f[a], &mut mech_t[a], &r, sign, r.state, c);
+                    }
+                }
+                if records {
+                    pair[k] = r;
                 }
             }
-            ps[k] = r.state;
-            (ph[k], pm[k]) = (r.tangential, r.moment);
-            energy += r.energy;
-            counts.add(r.state);
+            // The record's state, force, moment and energy.
+            let state = lanes.state[l];
+            ps[k] = state;
+            (ph[k], pm[k]) = (get(&lanes.tangential, l), get(&lanes.moment, l));
+            energy += chunk.energy[l];
+            counts.add(state);
             let ratio = chunk.overlap_ratio[l];
             if ratio > worst.0 {
                 worst = (ratio, i);
             }
-            pair[k] = r;
         }
     }
     for chunk in s.walls.chunks(LANES) {
@@ -351,7 +351,7 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     world.pair_moment = pm;
     world.wall_state = ws;
     world.wall_history = wh;
-    forces.paper.records_at = Some(forces.evaluations + 1);
+    forces.paper.records_at = records.then_some(forces.evaluations + 1);
     forces.finish(world, energy, counts, worst)
 }
 
@@ -514,8 +514,10 @@ simd_versions! {
 }
 
 /// Eq. 1 of the first `m` pairs set in `s.normal` into the next chunk, and
-/// their normal forces and counts into their bodies' loads, in pair order.
-fn normal_loads(s: &mut Scratch, law: &OquendoMunoz2008, m: usize, body: &mut [BodyScratch]) {
+/// their normal forces and counts into their bodies' loads, in pair order;
+/// with `friction`, their warm start (from `s.warm`) too, its contributions
+/// into the bodies' tangential sums `s.force`, `s.torque`.
+fn normal_loads(s: &mut Scratch, law: &OquendoMunoz2008, m: usize, body: &mut [BodyScratch], friction: bool) {
     if m == 0 {
         return;
     }
@@ -526,6 +528,9 @@ fn normal_loads(s: &mut Scratch, law: &OquendoMunoz2008, m: usize, body: &mut [B
     s.chunks_used += 1;
     chunk.len = m;
     run_normal(&mut s.normal, chunk, law);
+    if friction {
+        run_warm(&mut s.warm, chunk);
+    }
     for l in 0..m {
         let [i, j] = chunk.bodies(l);
         let r = chunk.record(l);
@@ -533,6 +538,16 @@ fn normal_loads(s: &mut Scratch, law: &OquendoMunoz2008, m: usize, body: &mut [B
         body[j].load_force += normal_load(&r, -1.0);
         body[i].count += 1;
         body[j].count += 1;
+        if friction {
+            add_lane(
+                &s.warm.body_force,
+                &s.warm.body_torque,
+                l,
+                &mut s.force,
+                &mut s.torque,
+                [i, j],
+            );
+        }
     }
 }
 

@@ -602,9 +602,7 @@ pub fn settle(world: &mut World, rest: &RestCriterion, max_time: f64, field: &st
     let check_every = ((1e-3 / world.dt).ceil() as u64).max(10);
     let t0 = world.time;
     loop {
-        for _ in 0..check_every {
-            stepper.step(world)?;
-        }
+        stepper.steps_to_observation(world, check_every)?;
         let obs = crate::observe::observe(world, &stepper, 0);
         if rest.at_rest(world, &obs) {
             break;

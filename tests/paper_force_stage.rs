@@ -53,9 +53,11 @@ fn scene(ledger: bool) -> Scene {
 }
 
 /// Runs `STEPS` steps through the compact stage (`compact`) or the
-/// reference; also returns the most static, rolling and sliding contacts
-/// seen at once, and the most particles touching the piston.
-fn run(compact: bool, ledger: bool) -> (World, Stepper, [usize; 4]) {
+/// reference, with the per-contact records at every `records_every`-th step
+/// (the last one included) as a driver that observes rarely asks; also
+/// returns the most static, rolling and sliding contacts seen at once, and
+/// the most particles touching the piston.
+fn run(compact: bool, ledger: bool, records_every: u64) -> (World, Stepper, [usize; 4]) {
     let mut w = scene(ledger).build().unwrap().world;
     let mut st = Stepper::new();
     st.forces.path.fast = compact;
@@ -67,7 +69,11 @@ fn run(compact: bool, ledger: bool) -> (World, Stepper, [usize; 4]) {
         if step == PISTON_STOPS {
             w.walls[piston].velocity = nalgebra::Vector3::zeros();
         }
+        st.forces.path.records = (STEPS - 1 - step) % records_every == 0;
         st.step(&mut w).unwrap();
+        if !st.forces.path.records {
+            continue;
+        }
         let c = st.forces.counts;
         let on_piston = (0..w.particles.len())
             .filter(|i| st.forces.wall[i * nw + piston].touching())
@@ -166,7 +172,7 @@ fn assert_same(a: &(World, Stepper, [usize; 4]), b: &(World, Stepper, [usize; 4]
 
 #[test]
 fn compact_stage_is_bit_identical_to_the_reference_stage() {
-    let reference = run(false, false);
+    let reference = run(false, false, 1);
     let most = reference.2;
     assert!(
         most.iter().all(|&m| m >= 10),
@@ -182,7 +188,7 @@ fn compact_stage_is_bit_identical_to_the_reference_stage() {
         FINGERPRINT,
         "reference stage against the recorded fingerprint"
     );
-    let compact = run(true, false);
+    let compact = run(true, false, 1);
     assert_same(&reference, &compact, "compact stage");
     assert_eq!(
         fingerprint(&compact.0),
@@ -195,15 +201,25 @@ fn compact_stage_is_bit_identical_to_the_reference_stage() {
 /// the reference does, to the bit (`assert_same` compares the ledgers).
 #[test]
 fn compact_stage_keeps_the_reference_ledger() {
-    let reference = run(false, true);
-    let compact = run(true, true);
+    let reference = run(false, true, 1);
+    let compact = run(true, true, 1);
     assert!(reference.0.ledger.sliding > 0.0 && reference.0.ledger.rolling > 0.0);
     assert_same(&reference, &compact, "compact stage, ledger on");
 }
 
+/// A driver that asks for the records only at the steps it observes (the
+/// calibration's checks, `run`'s output rows) gets the same trajectory and,
+/// at those steps, the same records: the steps between write none.
+#[test]
+fn records_only_where_observed_change_nothing() {
+    let reference = run(false, true, 1);
+    let compact = run(true, true, 7);
+    assert_same(&reference, &compact, "compact stage, records every 7th step");
+}
+
 #[test]
 fn ledger_runs_keep_the_recorded_trajectory() {
-    let (w, _, _) = run(true, true);
+    let (w, _, _) = run(true, true, 1);
     assert_eq!(
         fingerprint(&w),
         FINGERPRINT,

@@ -352,7 +352,9 @@ pub fn compress(world: &mut World, protocol: &Protocol) -> Result<Compression> {
     };
     let advance = |w: &mut World, stepper: &mut Stepper, tau: f64| -> Result<()> {
         let factor = (-w.dt / tau).exp();
-        for _ in 0..CHECK {
+        // The per-contact records, which the check reads, at its step only.
+        for k in 1..=CHECK {
+            stepper.forces.path.records = k == CHECK;
             stepper.step(w)?;
             apply_drag(w, factor);
         }
