@@ -43,7 +43,9 @@ pub struct InverseSpec {
     /// (the final verification excepted). Default 1800.
     #[serde(default = "default_wall_seconds")]
     pub wall_seconds: f64,
-    /// Points of the initial Latin hypercube. Default 5 per searched parameter.
+    /// Points of the initial Latin hypercube. Default: as many as fit the
+    /// wall-time budget at the pace of the noise replicates (run first), 2
+    /// to 5 per searched parameter.
     #[serde(default)]
     pub initial: Option<usize>,
     /// Seeds of the replicates at the box's centre (the realisation noise)

@@ -136,14 +136,15 @@ pub fn command(
     let search_box = SearchBox::of(&exp)?;
     let target = Target::load(target_path, &exp, search_box.dim())?;
     let spec = &exp.inverse;
-    let initial = spec.initial.unwrap_or(5 * search_box.dim());
+    let initial = spec.initial.unwrap_or(MIN_DESIGN_PER_PARAMETER * search_box.dim());
     let least = initial + 2 * spec.replicates;
     if spec.simulations < least {
         return Err(Error::input(
             "inverse.simulations",
             spec.simulations,
             format!(
-                "the initial design ({initial}), the noise replicates and one verification ({} each) need at least {least}",
+                "the initial design ({initial}{}), the noise replicates and one verification ({} each) need at least {least}",
+                if spec.initial.is_none() { " at least" } else { "" },
                 spec.replicates
             ),
         ));
@@ -208,7 +209,7 @@ pub fn command(
         slurm,
         out: out.to_path_buf(),
     };
-    let outcome = match search(&exp, &search_box, &target, initial, &mut runner) {
+    let outcome = match search(&exp, &search_box, &target, spec.initial, &mut runner) {
         Ok(o) => o,
         Err(Stop::Stopped) => {
             runner.finish();
@@ -276,6 +277,15 @@ struct Runner<'a> {
 }
 
 impl Runner<'_> {
+    /// Simulations that run at once: the threads, or on Slurm the array's
+    /// limit (unlimited: every one).
+    fn parallel(&self) -> usize {
+        match &self.slurm {
+            Some(opts) => opts.limit.unwrap_or(usize::MAX),
+            None => rayon::current_num_threads(),
+        }
+    }
+
     /// Wall time of the whole calibration so far (earlier invocations included), s.
     fn elapsed(&self) -> f64 {
         self.elapsed_before + self.started.elapsed().as_secs_f64()
@@ -457,11 +467,42 @@ fn noise_groups(sims: &[Simulation], cmp: &Comparison, target: &Target) -> Vec<V
     groups.into_iter().map(|(_, _, g)| g).collect()
 }
 
+/// Points per searched parameter of an initial design sized to the
+/// wall-time budget: at least this many…
+const MIN_DESIGN_PER_PARAMETER: usize = 2;
+/// …and at most this many (Loeppky et al. 2009 find about ten per input
+/// enough for a Gaussian process; the sequential design adds the rest
+/// where the optimum is).
+const MAX_DESIGN_PER_PARAMETER: usize = 5;
+
+/// The initial design's size when the experiment does not set it: as many
+/// points as fit in the wall-time budget, between
+/// [`MIN_DESIGN_PER_PARAMETER`] and [`MAX_DESIGN_PER_PARAMETER`] per
+/// parameter, with the replicates already run, one sequential batch and
+/// one verification still to come, at the replicates' pace (`pace`: the
+/// slowest of them, s) on `parallel` simulations at a time. It depends on
+/// journaled times only, so a resumed run (with the same threads) sizes it
+/// the same.
+fn design_size(spec: &super::experiment::InverseSpec, dim: usize, pace: f64, parallel: usize) -> usize {
+    let parallel = parallel.max(1);
+    let rounds = |k: usize| k.div_ceil(parallel) as f64;
+    let left = spec.wall_seconds - (rounds(spec.replicates) + rounds(spec.batch) + rounds(spec.replicates)) * pace;
+    let fits = if pace > 0.0 {
+        ((left.max(0.0) / pace).floor() as usize).saturating_mul(parallel)
+    } else {
+        usize::MAX
+    };
+    let room = spec.simulations.saturating_sub(2 * spec.replicates + spec.batch);
+    fits.min(room)
+        .min(MAX_DESIGN_PER_PARAMETER * dim)
+        .max(MIN_DESIGN_PER_PARAMETER * dim)
+}
+
 fn search(
     exp: &Experiment,
     b: &SearchBox,
     target: &Target,
-    initial: usize,
+    initial: Option<usize>,
     runner: &mut Runner,
 ) -> std::result::Result<Outcome, Stop> {
     let spec = &exp.inverse;
@@ -488,13 +529,31 @@ fn search(
         Ok::<_, Stop>(start..sims.len())
     };
 
-    // 1. The initial design and the noise replicates, as one batch.
-    let initial_batch: Vec<(Vec<f64>, Phase)> = search_box::latin_hypercube(initial, d, spec.seed)
-        .into_iter()
-        .map(|u| (u, Phase::Design))
-        .chain(std::iter::repeat_n((vec![0.5; d], Phase::Replicate), spec.replicates))
-        .collect();
-    add(runner, &mut sims, initial_batch, "initial design and noise replicates")?;
+    // 1. The initial design and the noise replicates: as one batch when the
+    // experiment sizes the design; else the replicates first, and a design
+    // of the size that fits the wall-time budget at their pace.
+    let design = |n: usize| {
+        search_box::latin_hypercube(n, d, spec.seed)
+            .into_iter()
+            .map(|u| (u, Phase::Design))
+    };
+    let replicates = || std::iter::repeat_n((vec![0.5; d], Phase::Replicate), spec.replicates);
+    match initial {
+        Some(n) => {
+            add(
+                runner,
+                &mut sims,
+                design(n).chain(replicates()).collect(),
+                "initial design and noise replicates",
+            )?;
+        }
+        None => {
+            add(runner, &mut sims, replicates().collect(), "noise replicates")?;
+            let pace = sims.iter().map(|s| s.result.wall_seconds).fold(0.0, f64::max);
+            let n = design_size(spec, d, pace, runner.parallel());
+            add(runner, &mut sims, design(n).collect(), "initial design")?;
+        }
+    }
     let first: Vec<&PointResult> = sims.iter().map(|s| &s.result).collect();
     let comparison = Comparison::choose(target, &levels, &first, spec.void_ratio)?;
     // The realisation noise: from the same-point groups where they came to
@@ -608,4 +667,37 @@ fn search(
         wall_seconds: runner.elapsed(),
         ended,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calibrate::experiment::InverseSpec;
+
+    /// The default budget (1800 s, 60 simulations, 3 replicates, batches of
+    /// 2) on four parameters: a design that fits the time left after the
+    /// replicates, one batch and a verification, within 2–5 per parameter.
+    #[test]
+    fn the_design_fills_the_wall_time_budget_within_its_bounds() {
+        let spec = InverseSpec::default();
+        // 140 s a simulation, two at a time: (1800 − 5 rounds) / 140 s = 7
+        // rounds of two.
+        assert_eq!(design_size(&spec, 4, 140.0, 2), 14);
+        // Fast simulations: the most per parameter.
+        assert_eq!(design_size(&spec, 4, 30.0, 2), 20);
+        // Slower than the budget allows: the least per parameter.
+        assert_eq!(design_size(&spec, 4, 1000.0, 2), 8);
+        // A cluster without an array limit runs every simulation at once:
+        // one round of 400 s is left after three…
+        assert_eq!(design_size(&spec, 4, 400.0, usize::MAX), 20);
+        // …and none after three of 600 s.
+        assert_eq!(design_size(&spec, 4, 600.0, usize::MAX), 8);
+        // The simulations' budget bounds it too: 24 − 2·3 − 2 = 16 of 20.
+        let small = InverseSpec {
+            simulations: 24,
+            ..InverseSpec::default()
+        };
+        assert_eq!(design_size(&small, 4, 30.0, 2), 16);
+        assert_eq!(design_size(&spec, 4, 0.0, 2), 20);
+    }
 }
