@@ -185,20 +185,20 @@ fn an_unreachable_target_is_said_so_and_a_resumed_search_takes_the_same_path() {
 }
 
 /// Recovery: the mean curve of three packings that granudem itself simulated
-/// at μk = 0.23, tanθr = 0.063 (off every point of the search's design),
+/// at μk = 0.15, tanθr = 0.063 (off every point of the search's design),
 /// with seeds 17–19 (seeds the search does not use) and their standard error
-/// as `e_sd`, is the target. The search on the recovery fixture (100 grains,
-/// box μk 0.05–0.45, tanθr 0.02–0.12) must reach it within twice the noise
-/// (the realisation noise and the target's `e_sd` in quadrature),
-/// and every parameter it marks identifiable must hold its true value in its
-/// `ci95`. At 100 grains the realisation noise (about 0.05 in e between
-/// seeds) hides both parameters' effects, so the honest answer there is that
-/// neither is identifiable; docs/inverse.md shows the recovery at 600 grains.
+/// as `e_sd`, is the target. The search on the recovery fixture (300 grains,
+/// global e, box μk 0.02–0.6, tanθr 0.02–0.12) must reach it within twice
+/// the noise (the realisation noise and the target's `e_sd` in quadrature),
+/// identify μk (which moves e(100 kPa) by about 0.15 across the box, against
+/// about 0.02 between seeds) with its true value inside its `ci95`, and say
+/// that tanθr (whose effect is within the noise) is not identifiable, its
+/// `ci95` the range that fits.
 #[test]
 fn a_simulated_curve_is_reached_and_its_intervals_hold_the_truth() {
     let dir = root("recovery");
     let fixture = format!("{}/tests/fixtures/inverse_recovery.json", env!("CARGO_MANIFEST_DIR"));
-    let truth = [("mu_k", 0.23), ("tan_theta_r", 0.063)];
+    let truth = [("mu_k", 0.15), ("tan_theta_r", 0.063)];
     // The target: the fixture at that one point with three seeds, the mean
     // and standard error of e where all three records are at rest.
     let mut exp: Value = serde_json::from_str(&read(Path::new(&fixture))).unwrap();
@@ -273,9 +273,21 @@ fn a_simulated_curve_is_reached_and_its_intervals_hold_the_truth() {
             q["value"], q["identifiable"]
         );
         assert!(
-            q["identifiable"] == false || (lo <= value && value <= hi),
+            lo <= value && value <= hi,
             "{name} = {value} is outside its ci95 [{lo}, {hi}]"
         );
     }
+    assert_eq!(
+        j["parameters"]["mu_k"]["identifiable"], true,
+        "mu_k's effect is several times the noise: {}",
+        j["message"]
+    );
+    // tanθr moves e by less than the noise across its box: a range, never a
+    // sharp value.
+    assert_eq!(
+        j["parameters"]["tan_theta_r"]["identifiable"], false,
+        "tan_theta_r's effect is within the noise: {}",
+        j["message"]
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
