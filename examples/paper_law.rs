@@ -3,7 +3,9 @@
 // insertion but no settling criterion, stepped through two phases (falling,
 // then the packing forming and at rest), one thread.
 // Wall time and this thread's CPU time (the machine may be shared).
-// args: falling packed [ledger]: with `ledger`, the energy ledger is kept.
+// args: falling packed [ledger] [checks]: with `ledger`, the energy ledger is
+// kept; with `checks`, the per-contact records are written at every 10th
+// step only, where the compression's servo reads them.
 use granudem::bench::throughput;
 use granudem::scene::Scene;
 use granudem::step::Stepper;
@@ -21,17 +23,22 @@ fn main() {
     source.as_object_mut().unwrap().remove("max_time");
     let scene = Scene::from_json(&base.to_string(), "calibration_default.json#base").unwrap();
     let mut world = scene.build().unwrap().world;
-    world.ledger_enabled = a.get(3).is_some_and(|s| s == "ledger");
+    world.ledger_enabled = a[3.min(a.len())..].iter().any(|s| s == "ledger");
+    let checks = a[3.min(a.len())..].iter().any(|s| s == "checks");
     let mut stepper = Stepper::new();
     stepper.prime(&mut world).unwrap();
     let n = world.particles.len();
     println!(
-        "N = {n}, dt = {:.3e} s, ledger {}, law {:?}",
-        world.dt, world.ledger_enabled, world.law
+        "N = {n}, dt = {:.3e} s, ledger {}, records {}, law {:?}",
+        world.dt,
+        world.ledger_enabled,
+        if checks { "every 10th step" } else { "every step" },
+        world.law
     );
     for (name, steps) in [("falling", falling), ("packed", packed)] {
         let (t, c) = (Instant::now(), cpu_seconds());
-        for _ in 0..steps {
+        for k in 1..=steps {
+            stepper.forces.path.records = !checks || k % 10 == 0;
             stepper.step(&mut world).unwrap();
         }
         let (s, c) = (t.elapsed().as_secs_f64(), cpu_seconds() - c);
