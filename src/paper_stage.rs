@@ -10,14 +10,15 @@
 //! dismissed without a square root, [`crate::walls::Wall::surely_apart`]),
 //! and the touching pairs go, [`LANES`] at a time in pair order, through
 //! three batches, each a plain loop over lanes that compiles to SIMD code:
-//! eq. 1 ([`crate::forces::pair_normal_terms`]) into a [`PairChunk`] with
-//! their normal loads scattered into the bodies; the warm start with its
-//! sums into the bodies; then the tangential terms (eqs. 2–7,
+//! eq. 1 ([`crate::forces::pair_normal_terms`]) into a [`PairChunk`] and
+//! the warm start on the same chunk, both in the normal pass, with their
+//! normal loads and warm sums scattered into the bodies; then, once every
+//! body is loaded, the tangential terms (eqs. 2–7,
 //! [`crate::forces::pair_inputs_of`] and [`crate::forces::solve`]), with
 //! the states, histories, records, final sums and reductions. Only the
 //! bodies' data are gathered into a batch; what eq. 1 gave a pair stays in
 //! its chunk for the later passes. The tangential terms of any contact need
-//! every body's warm-started loads (eq. 7), so those two passes cannot be
+//! every body's warm-started loads (eq. 7), so the two passes cannot be
 //! one; each body's final sums need only its own contacts' results, so they
 //! are added as each contact is solved. Particle–wall contacts go through
 //! one batch ([`Batch`]) for eqs. 2–7, the rest scalar.
