@@ -23,8 +23,8 @@ fn main() {
     source.as_object_mut().unwrap().remove("max_time");
     let scene = Scene::from_json(&base.to_string(), "calibration_default.json#base").unwrap();
     let mut world = scene.build().unwrap().world;
-    world.ledger_enabled = a[3.min(a.len())..].iter().any(|s| s == "ledger");
-    let checks = a[3.min(a.len())..].iter().any(|s| s == "checks");
+    world.ledger_enabled = a.iter().skip(3).any(|s| s == "ledger");
+    let checks = a.iter().skip(3).any(|s| s == "checks");
     let mut stepper = Stepper::new();
     stepper.prime(&mut world).unwrap();
     let n = world.particles.len();

@@ -190,6 +190,11 @@ fn compact_stage_is_bit_identical_to_the_reference_stage() {
     );
     let compact = run(true, false, 1);
     assert_same(&reference, &compact, "compact stage");
+    // A driver that asks for the records only at the steps it observes (the
+    // calibration's checks, `run`'s output rows) gets the same trajectory
+    // and, at those steps, the same records: the steps between write none.
+    let sparse = run(true, false, 7);
+    assert_same(&reference, &sparse, "compact stage, records every 7th step");
     assert_eq!(
         fingerprint(&compact.0),
         FINGERPRINT,
@@ -205,16 +210,8 @@ fn compact_stage_keeps_the_reference_ledger() {
     let compact = run(true, true, 1);
     assert!(reference.0.ledger.sliding > 0.0 && reference.0.ledger.rolling > 0.0);
     assert_same(&reference, &compact, "compact stage, ledger on");
-}
-
-/// A driver that asks for the records only at the steps it observes (the
-/// calibration's checks, `run`'s output rows) gets the same trajectory and,
-/// at those steps, the same records: the steps between write none.
-#[test]
-fn records_only_where_observed_change_nothing() {
-    let reference = run(false, true, 1);
-    let compact = run(true, true, 7);
-    assert_same(&reference, &compact, "compact stage, records every 7th step");
+    let sparse = run(true, true, 7);
+    assert_same(&reference, &sparse, "compact stage, ledger on, records every 7th step");
 }
 
 #[test]
