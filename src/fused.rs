@@ -53,14 +53,22 @@
 //!
 //! Used when the law has no rolling resistance. `Forces::pair` /
 //! `Forces::wall` (full per-contact records, for observers) are written
-//! only while `Forces::path.records` is set (default: always) or the
-//! energy ledger is kept, whose per-mechanism sums are then booked from
-//! them as the reference stage books them (`Forces::book_history_ledger`).
+//! only while `Forces::path.records` is set (default: always); the energy
+//! ledger's per-mechanism sums are then booked from them as the reference
+//! stage books them (`Forces::book_history_ledger`). Without the records,
+//! the portable passes' lanes hand on each touching contact's damping and
+//! spring forces for the ledger (`forces::WorkChunk`, sixteen contacts a
+//! chunk, as the lanes computed them) and their power at the evaluation's
+//! velocities; once the totals are known, one pass over the chunks sums
+//! the rate of change of that power under the evaluated forces, and the
+//! kicks book each mechanism's work from the two sums
+//! (`forces::WorkRates`): the trajectory is the same to the bit, the
+//! ledger the same to round-off (tests/fused_force_stage.rs).
 
 use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory, SQRT_FIVE_OVER_SIX};
 use crate::contact::ContactState;
 use crate::error::Result;
-use crate::forces::{ContactResult, Forces, StateCounts};
+use crate::forces::{ContactResult, ContactWorks, Forces, StateCounts, WorkChunk, WORK_LANES};
 use crate::fused_lanes::{self, LP};
 use crate::particles::Vec3;
 use crate::walls::WallShape;
@@ -136,6 +144,11 @@ pub struct Scratch {
     /// (counting the pass that made them).
     near_scale: u32,
     near_uses: u32,
+    /// With the energy ledger on: the pairs' `forces::ContactWork`s of
+    /// each half, and each body's accelerations (a, α) under the evaluated
+    /// forces, from which the evaluation's work rates are summed.
+    work: [ContactWorks; 2],
+    accel: Vec<[[f32; 3]; 2]>,
     /// Law constants of each ordered pair of materials, row-major.
     laws: Vec<PairLaw>,
     /// The law and material count `laws` was made for.
@@ -174,6 +187,8 @@ impl Default for Scratch {
             near_by_gather: false,
             near_scale: 1,
             near_uses: 0,
+            work: Default::default(),
+            accel: Vec::new(),
             laws: Vec::new(),
             laws_for: None,
         }
@@ -255,6 +270,9 @@ pub(crate) struct Sums<'a> {
     pub(crate) force: &'a mut [Sum4],
     pub(crate) torque: &'a mut [Sum4],
     pub(crate) base: usize,
+    /// With the ledger on, where each pair's dissipative forces go, in pair
+    /// order (`forces::ContactWork`).
+    pub(crate) work: Option<&'a mut ContactWorks>,
 }
 
 impl Sums<'_> {
@@ -392,6 +410,9 @@ struct WallTouch {
 struct WallTouched {
     list: Vec<WallTouch>,
     runs: Vec<(usize, usize)>,
+    /// With the ledger on, each contact's dissipative forces, in the order
+    /// of `list` (`forces::ContactWorks`).
+    work: ContactWorks,
 }
 
 /// Whether the fused stage computes this world's forces.
@@ -811,9 +832,11 @@ fn open() -> ContactResult {
 /// The fused stage: forces and torques of all particles, states and
 /// histories of all contacts, and the reductions of [`Forces`].
 pub fn evaluate(forces: &mut Forces, world: &mut World, law: &HertzHistory) -> Result<()> {
-    // The ledger's mechanisms are booked from the records
-    // (`Forces::book_history_ledger`).
-    if forces.path.records || world.ledger_enabled {
+    // With the records the ledger's mechanisms are booked from them
+    // (`Forces::book_history_ledger`); without, the lanes hand each
+    // touching contact's on (`forces::ContactWork`), from which the
+    // evaluation's work rates are summed (`Forces::work_rates`).
+    if forces.path.records {
         evaluate_with::<true>(forces, world, law)
     } else {
         evaluate_with::<false>(forces, world, law)
@@ -1134,15 +1157,19 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     torque.resize(n, Vec3::zeros());
     let parallel = n >= PARALLEL_MIN && rayon::current_num_threads() > 1;
     let advance = if forces.evaluations > 0 { forces.drifted } else { 0.0 };
+    // The ledger contact by contact, from the portable passes' lanes (the
+    // AVX-512 passes hand on no ledger).
+    let ledger = !FULL && world.ledger_enabled;
     let consts = |mu: f64| fused_lanes::Consts {
         advance,
         friction: mu > 0.0,
         limit: law.limit_force,
         mu,
+        ledger,
     };
     near_walls(s, world);
     let (pairs_fit, walls_fit) = gather_available(n, npairs, nw);
-    let gather = s.gather && pairs_fit;
+    let gather = s.gather && pairs_fit && !ledger;
     // (`near_moved` is true whenever the neighbours were rebuilt.) Each
     // pass reads only the lists it made.
     let use_list = near_may_hold && !near_moved && s.near_by_gather == gather;
@@ -1172,7 +1199,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         pairs: consts(law.mu),
         walls: consts(law.mu_wall),
         gather,
-        gather_walls: s.gather && walls_fit,
+        gather_walls: s.gather && walls_fit && !ledger,
         near: NearLists { use_list, margin },
         wall_near: &s.wall_near,
         wall_near_any: &s.wall_near_any,
@@ -1242,6 +1269,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
             wall_records: &mut wall_records,
             force_out: &mut force,
             torque_out: &mut torque,
+            work: &mut s.work,
         },
         parallel,
     );
@@ -1265,6 +1293,28 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     }
     for part in &wall_sums {
         part.add_to(&mut tally, &mut world.walls);
+    }
+    if ledger {
+        // The work rates of the contacts handed on, in the order of the
+        // parts (no per-body sums), and each wall's total force on the
+        // particles.
+        let p = &world.particles;
+        // (In single precision, as the chunks: one division a body.)
+        let single = |v: Vec3, m: f64| {
+            let q = (1.0 / m) as f32;
+            [v.x as f32 * q, v.y as f32 * q, v.z as f32 * q]
+        };
+        s.accel.clear();
+        s.accel
+            .extend((0..n).map(|i| [single(force[i], p.mass[i]), single(torque[i], p.inertia[i])]));
+        forces.work_rates = Some(crate::forces::WorkRates::of(
+            s.work.iter(),
+            [&s.wall_touched.work, &s.wall_touched_b.work].into_iter(),
+            &s.accel,
+        ));
+        forces.mech_force.clear();
+        forces.mech_torque.clear();
+        forces.wall_total.extend(world.walls.iter().map(|w| -w.force));
     }
     world.pair_state = ps;
     world.pair_history = ph;
@@ -1303,6 +1353,9 @@ struct PassOut<'a> {
     wall_records: &'a mut [ContactResult],
     force_out: &'a mut [Vec3],
     torque_out: &'a mut [Vec3],
+    /// The pairs' ledger, A's and B's (`forces::ContactWork`), with the
+    /// ledger on.
+    work: &'a mut [ContactWorks; 2],
 }
 
 /// A particle's wall contacts: adds them to its sums, writes their slots,
@@ -1528,6 +1581,50 @@ fn emit(
         ps[kl] = state;
         ph[kl] = g(&b.history, l);
     }
+    if let Some(work) = sums.work.as_deref_mut() {
+        ledger_of_lanes(work, &b.ledger, m, i, j, &b.sticks);
+    }
+}
+
+/// The first `m` lanes of a computed batch onto `work` as one
+/// [`WorkChunk`] (its lanes past `m` zero), and their powers to its sums,
+/// in order (`i`, `j`: their bodies).
+#[inline(always)]
+fn ledger_of_lanes(
+    work: &mut ContactWorks,
+    b: &fused_lanes::Ledger<LP>,
+    m: usize,
+    i: &[u32; LP],
+    j: &[u32; LP],
+    sticks: &[bool; LP],
+) {
+    const _: () = assert!(LP == WORK_LANES);
+    for l in 0..LP {
+        let (on, stick) = (l < m, sticks[l]);
+        let (d, s) = (b.power_damping[l], b.power_spring[l]);
+        work.power[0][l] += if on { d } else { 0.0 };
+        work.power[1][l] += if on && stick { s } else { 0.0 };
+        work.power[2][l] += if on && !stick { s } else { 0.0 };
+    }
+    let mut c = WorkChunk {
+        normal: b.normal,
+        lever_i: b.lever_i,
+        lever_j: b.lever_j,
+        i: *i,
+        j: *j,
+        sticks: *sticks,
+        ..Default::default()
+    };
+    // Lanes past m zero (a select, not a shorter loop: the loop compiles to
+    // SIMD code); their normals and levers, lane 0's, are finite.
+    for q in 0..3 {
+        for l in 0..LP {
+            let on = l < m;
+            c.damping[q][l] = if on { b.damping[q][l] } else { 0.0 };
+            c.spring[q][l] = if on { b.spring[q][l] } else { 0.0 };
+        }
+    }
+    work.chunks.push(c);
 }
 
 /// Up to [`LP`] touching particle–wall contacts waiting to be
@@ -1617,7 +1714,7 @@ impl WallBatch {
         to: &mut [Vec3],
         ws: &mut [ContactState],
         wh: &mut [[Vec3; 2]],
-        touched: &mut Vec<WallTouch>,
+        touched: &mut WallTouched,
     ) {
         let m = self.m;
         if m == 0 {
@@ -1633,7 +1730,7 @@ impl WallBatch {
             let force = g(&b.force, l);
             fo[q] += force;
             to[q] += g(&b.torque, l);
-            touched.push(WallTouch {
+            touched.list.push(WallTouch {
                 i: self.i[l],
                 wall: wi as u32,
                 sticks: b.sticks[l],
@@ -1650,6 +1747,10 @@ impl WallBatch {
                 ContactState::Sliding
             };
             wh[c] = [g(&b.history, l), Vec3::zeros()];
+        }
+        if cx.walls.ledger {
+            let wall = [wi as u32; LP];
+            ledger_of_lanes(&mut touched.work, &b.ledger, m, &self.i, &wall, &b.sticks);
         }
         self.m = 0;
     }
@@ -1708,11 +1809,11 @@ fn walls_lanes(
             if let Some((normal, h)) = cx.wall_geometry(a0 + q, wi) {
                 batch.push(cx, a0 + q, wi, c, normal, h, &wh[c][0]);
                 if batch.m == LP {
-                    batch.flush(cx, a0, wi, fo, to, ws, wh, &mut touched.list);
+                    batch.flush(cx, a0, wi, fo, to, ws, wh, touched);
                 }
             }
         }
-        batch.flush(cx, a0, wi, fo, to, ws, wh, &mut touched.list);
+        batch.flush(cx, a0, wi, fo, to, ws, wh, touched);
         touched.runs.push((start, touched.list.len()));
     }
 }
@@ -1972,6 +2073,10 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
         (&mut [], &mut [])
     };
     let (wt_a, wt_b) = (&mut *o.wall_touched, &mut *o.wall_touched_b);
+    let [work_a, work_b] = &mut *o.work;
+    work_a.clear();
+    work_b.clear();
+    let ledger = cx.pairs.ledger;
     let (fo_a, fo_b) = o.force_out[..n].split_at_mut(half);
     let (to_a, to_b) = o.torque_out[..n].split_at_mut(half);
     // Pass 2 of a part: totals and walls of its bodies a0.. (`fb`, `tb`:
@@ -2075,12 +2180,14 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
                     force: fa,
                     torque: ta,
                     base: 0,
+                    work: ledger.then_some(work_a),
                 },
             )
         };
         a_done.store(true, std::sync::atomic::Ordering::Release);
         wt_a.list.clear();
         wt_a.runs.clear();
+        wt_a.work.clear();
         totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, touch_a, found_a, wt_a, &[], &[]);
         (tally, reduce(0, ws_a, wsl_a, wt_a))
     };
@@ -2103,6 +2210,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
                 force: fb,
                 torque: tb,
                 base: half,
+                work: ledger.then_some(work_b),
             },
         );
         // B's totals of the bodies A's pairs reach need A's sums of them
@@ -2126,6 +2234,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
         };
         wt_b.list.clear();
         wt_b.runs.clear();
+        wt_b.work.clear();
         totals(
             reach_a, fo_far, to_far, ws_far, wh_far, wsl_far, wr_far, touch_b, found_b, wt_b, fb, tb,
         );
@@ -2352,6 +2461,7 @@ mod tests {
                 c(5, 1, false, 0.01),
             ],
             runs: vec![(0, 2), (2, 3), (3, 3), (3, 5), (5, 6)],
+            work: Default::default(),
         };
         let sums = wall_sums_listed(&touched);
         let order: Vec<(usize, f64)> = sums.touching.iter().map(|t| (t.0, t.1)).collect();

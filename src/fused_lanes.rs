@@ -37,6 +37,65 @@ pub(crate) struct Consts {
     pub limit: bool,
     /// μ of these contacts.
     pub mu: f64,
+    /// Write the ledger's rows of each lane ([`Ledger`]).
+    pub ledger: bool,
+}
+
+/// What the energy ledger needs of each lane of a batch
+/// (`forces::WorkChunk`): the damping force on i (normal and tangential),
+/// the rest of the tangential force (the spring), the normal and the
+/// levers, in single precision, and the power of both forces at the lane's
+/// velocities. Written only with [`Consts::ledger`].
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+pub(crate) struct Ledger<const N: usize> {
+    pub damping: [[f32; N]; 3],
+    pub spring: [[f32; N]; 3],
+    pub normal: [[f32; N]; 3],
+    pub lever_i: [f32; N],
+    pub lever_j: [f32; N],
+    pub power_damping: [f64; N],
+    pub power_spring: [f64; N],
+}
+
+impl<const N: usize> Default for Ledger<N> {
+    fn default() -> Self {
+        let (row, rows) = ([0.0; N], [[0.0; N]; 3]);
+        Ledger {
+            damping: rows,
+            spring: rows,
+            normal: rows,
+            lever_i: row,
+            lever_j: row,
+            power_damping: [0.0; N],
+            power_spring: [0.0; N],
+        }
+    }
+}
+
+impl<const N: usize> Ledger<N> {
+    /// Lane `l`'s rows from its normal `n`, levers, result `o`, relative
+    /// velocity `vrel` = v_i − v_j and `spin` = R'_i ω_i + R'_j ω_j. A force
+    /// F on i at the contact (−F on j) has the power F · (v_i − v_j) −
+    /// (n̂ × F) · spin = F · (vrel − spin × n̂): its torques' included.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn put(&mut self, l: usize, n: [f64; 3], li: f64, lj: f64, o: &Out, vrel: [f64; 3], spin: [f64; 3]) {
+        let td = o.tangential_damping;
+        let spring: [f64; 3] = std::array::from_fn(|q| o.tangential[q] - td[q]);
+        let damping: [f64; 3] = std::array::from_fn(|q| o.damping * n[q] + td[q]);
+        let w = cross(spin, n);
+        let rel = [vrel[0] - w[0], vrel[1] - w[1], vrel[2] - w[2]];
+        for q in 0..3 {
+            self.damping[q][l] = damping[q] as f32;
+            self.spring[q][l] = spring[q] as f32;
+            self.normal[q][l] = n[q] as f32;
+        }
+        self.lever_i[l] = li as f32;
+        self.lever_j[l] = lj as f32;
+        self.power_damping[l] = dot(damping, rel);
+        self.power_spring[l] = dot(spring, rel);
+    }
 }
 
 /// One contact's result.
@@ -354,6 +413,8 @@ pub(crate) struct Lanes<const N: usize = L> {
     /// it can be the largest so far: see `fused::Tally::overlap`).
     pub overlap: [f64; N],
     pub sticks: [bool; N],
+    /// The ledger's rows (with [`Consts::ledger`]).
+    pub ledger: Ledger<N>,
     /// [`by_trials!`]'s scratch, kept from batch to batch (a fresh one is
     /// zeroed first: a 1.3 kB `memset` call a batch).
     trials: Trials<N>,
@@ -383,6 +444,7 @@ impl<const N: usize> Default for Lanes<N> {
             energy: row,
             overlap: row,
             sticks: [false; N],
+            ledger: Ledger::default(),
             trials: Trials::default(),
         }
     }
@@ -476,11 +538,18 @@ impl<const N: usize> Lanes<N> {
     }
 }
 
-/// Lane `l`'s results from its trial and slide ratio.
+/// Lane `l`'s results from its trial and slide ratio (with `LEDGER`, its
+/// ledger's rows too).
 #[inline(always)]
-fn lane<const N: usize>(b: &mut Lanes<N>, l: usize, t: &Trial, ratio: f64, c: &Consts) {
+fn lane<const N: usize, const LEDGER: bool>(b: &mut Lanes<N>, l: usize, t: &Trial, ratio: f64, c: &Consts) {
     let (n, li, lj) = (t.n, t.li, t.lj);
     let o = core_finish(t.o, n, &t.spring, ratio, c);
+    if LEDGER {
+        let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
+        let (wi, wj) = (g3(&b.wi), g3(&b.wj));
+        let spin = std::array::from_fn(|q| li * wi[q] + lj * wj[q]);
+        b.ledger.put(l, n, li, lj, &o, g3(&b.vrel), spin);
+    }
     let fnorm = o.elastic + o.damping;
     for q in 0..3 {
         b.force[q][l] = fnorm * n[q] + o.tangential[q];
@@ -645,7 +714,7 @@ macro_rules! by_switches {
 /// sticks does not read the ratio. (A macro: as a generic function taking
 /// closures, the loops would run one lane at a time.)
 macro_rules! by_trials {
-    ($b:expr, $n:expr, $c:expr, $finish:ident) => {{
+    ($b:expr, $n:expr, $c:expr, $finish:path) => {{
         $b.geometry();
         for l in 0..$n {
             let t = $b.trial_of(l, $c);
@@ -671,7 +740,11 @@ pub(crate) fn run_lanes<const N: usize>(b: &mut Lanes<N>, c: &Consts) {
             b.m_star[l] = reduced(b.mi[l], b.mj[l]);
         }
     }
-    by_switches!(c, |c| by_trials!(b, N, c, lane))
+    if c.ledger {
+        by_switches!(c, |c| by_trials!(b, N, c, lane::<N, true>))
+    } else {
+        by_switches!(c, |c| by_trials!(b, N, c, lane::<N, false>))
+    }
 }
 
 /// [`run_lanes`] on the AVX-512 passes' batch, and on the portable one.
@@ -725,6 +798,7 @@ pub(crate) struct WallLanes<const N: usize = L> {
     pub energy: [f64; N],
     pub sticks: [bool; N],
     /// As [`Lanes`]'s.
+    pub ledger: Ledger<N>,
     trials: Trials<N>,
 }
 
@@ -746,6 +820,7 @@ impl<const N: usize> Default for WallLanes<N> {
             normal_load: row,
             energy: row,
             sticks: [false; N],
+            ledger: Ledger::default(),
             trials: Trials::default(),
         }
     }
@@ -838,10 +913,17 @@ impl<const N: usize> WallLanes<N> {
     }
 }
 
-/// Lane `l`'s results from its trial and slide ratio.
+/// Lane `l`'s results from its trial and slide ratio (with `LEDGER`, its
+/// ledger's rows too, lever R'_j 0).
 #[inline(always)]
-fn wall_lane<const N: usize>(b: &mut WallLanes<N>, l: usize, t: &Trial, ratio: f64, c: &Consts) {
+fn wall_lane<const N: usize, const LEDGER: bool>(b: &mut WallLanes<N>, l: usize, t: &Trial, ratio: f64, c: &Consts) {
     let o = core_finish(t.o, t.n, &t.spring, ratio, c);
+    if LEDGER {
+        let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
+        let w = g3(&b.w);
+        let spin = std::array::from_fn(|q| t.li * w[q]);
+        b.ledger.put(l, t.n, t.li, 0.0, &o, g3(&b.vrel), spin);
+    }
     let fnorm = o.elastic + o.damping;
     for q in 0..3 {
         b.force[q][l] = fnorm * t.n[q] + o.tangential[q];
@@ -856,7 +938,11 @@ fn wall_lane<const N: usize>(b: &mut WallLanes<N>, l: usize, t: &Trial, ratio: f
 /// All N lanes, compiled for the caller's SIMD width (`by_trials!`).
 #[inline(always)]
 pub(crate) fn run_wall_lanes<const N: usize>(b: &mut WallLanes<N>, c: &Consts) {
-    by_switches!(c, |c| by_trials!(b, N, c, wall_lane))
+    if c.ledger {
+        by_switches!(c, |c| by_trials!(b, N, c, wall_lane::<N, true>))
+    } else {
+        by_switches!(c, |c| by_trials!(b, N, c, wall_lane::<N, false>))
+    }
 }
 
 /// [`run_wall_lanes`] on the AVX-512 passes' batch, and on the portable one.
@@ -916,11 +1002,13 @@ mod tests {
     }
 
     fn check_wall_width<const N: usize>(run: fn(&mut WallLanes<N>, &Consts)) {
+        // With the ledger's rows, compared with the scalar calls too.
         let c = Consts {
             advance: 1e-5,
             friction: true,
             limit: true,
             mu: 0.5,
+            ledger: true,
         };
         {
             let mut b = WallLanes::<N>::default();
@@ -958,10 +1046,29 @@ mod tests {
                 assert_eq!(b.normal_load[l].to_bits(), fnorm.to_bits());
                 assert_eq!(b.energy[l].to_bits(), o.energy.to_bits());
                 assert_eq!(b.sticks[l], o.sticks);
+                let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
+                let w = g3(&b.w);
+                let mut one = Ledger::<N>::default();
+                one.put(l, g3(&b.n), li, 0.0, &o, g3(&b.vrel), [li * w[0], li * w[1], li * w[2]]);
+                assert_same_ledger(&b.ledger, &one, l);
                 sticks += o.sticks as usize;
             }
             assert!(sticks > 0 && sticks < N, "{sticks} of {N} stick: both branches tested");
         }
+    }
+
+    /// Lane `l` of the ledger's rows, bit for bit.
+    fn assert_same_ledger<const N: usize>(a: &Ledger<N>, b: &Ledger<N>, l: usize) {
+        for q in 0..3 {
+            assert_eq!(a.damping[q][l].to_bits(), b.damping[q][l].to_bits(), "ledger, lane {l}");
+            assert_eq!(a.spring[q][l].to_bits(), b.spring[q][l].to_bits(), "ledger, lane {l}");
+            assert_eq!(a.normal[q][l].to_bits(), b.normal[q][l].to_bits(), "ledger, lane {l}");
+        }
+        assert_eq!(a.lever_i[l].to_bits(), b.lever_i[l].to_bits(), "ledger, lane {l}");
+        assert_eq!(a.lever_j[l].to_bits(), b.lever_j[l].to_bits(), "ledger, lane {l}");
+        assert_eq!(a.power_damping[l].to_bits(), b.power_damping[l].to_bits(), "ledger, lane {l}");
+        assert_eq!(a.power_spring[l].to_bits(), b.power_spring[l].to_bits(), "ledger, lane {l}");
+        assert!(a.power_damping[l] != 0.0, "lane {l}: damping does work");
     }
 
     fn check_width<const N: usize>(run: fn(&mut Lanes<N>, &Consts), some_slide: bool) {
@@ -971,6 +1078,7 @@ mod tests {
             friction: true,
             limit: false,
             mu: 0.5,
+            ledger: true,
         };
         for l in 0..N {
             // Over the same range for any N: every lane touches.
@@ -999,7 +1107,7 @@ mod tests {
         let mut sticks = 0;
         for l in 0..N {
             // The scalar call, one lane at a time (not through a SIMD loop).
-            let (n, _, li, _, o) = std::hint::black_box(&b).pair_of(l, &c);
+            let (n, _, li, lj, o) = std::hint::black_box(&b).pair_of(l, &c);
             for q in 0..3 {
                 let f = (o.elastic + o.damping) * n[q] + o.tangential[q];
                 assert_eq!(b.force[q][l].to_bits(), f.to_bits(), "lane {l}");
@@ -1007,6 +1115,12 @@ mod tests {
                 assert_eq!(b.history[q][l].to_bits(), o.history[q].to_bits());
             }
             assert_eq!(b.sticks[l], o.sticks);
+            let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
+            let (wi, wj) = (g3(&b.wi), g3(&b.wj));
+            let spin = std::array::from_fn(|q| li * wi[q] + lj * wj[q]);
+            let mut one = Ledger::<N>::default();
+            one.put(l, n, li, lj, &o, g3(&b.vrel), spin);
+            assert_same_ledger(&b.ledger, &one, l);
             sticks += o.sticks as usize;
         }
         if some_slide {

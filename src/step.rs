@@ -61,14 +61,15 @@ impl Stepper {
 
     /// Advances the world by `count` steps of `world.dt`: the same bits and
     /// the same checks as `count` calls of [`Stepper::step`], in fewer passes
-    /// over the particles where the integrator allows (velocity Verlet
-    /// without the ledger: [`verlet::steps`]). For runs that do nothing to
-    /// the world between the steps.
+    /// over the particles where the integrator allows (velocity Verlet:
+    /// [`verlet::steps`]; with the ledger, whose work a kick books in the
+    /// same order either way, the fewer passes over the contacts' ledger).
+    /// For runs that do nothing to the world between the steps.
     pub fn steps(&mut self, world: &mut World, count: u64) -> Result<()> {
         if !self.primed {
             self.prime(world)?;
         }
-        if world.integrator != Integrator::Verlet || world.ledger_enabled {
+        if world.integrator != Integrator::Verlet {
             for _ in 0..count {
                 self.step(world)?;
             }

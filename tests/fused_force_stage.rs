@@ -337,3 +337,56 @@ fn frictionless_bed_lanes_against_one_at_a_time_and_the_reference() {
     assert_same(&lanes, &run(true), "frictionless, records on");
     compare_one_evaluation(&lanes.0, &lanes.1, 1e-12);
 }
+
+/// The settle scene with the energy ledger kept, `steps` steps through
+/// `Stepper::steps` (records on or off throughout) on `threads` threads.
+fn run_ledger(steps: u64, records: bool, threads: usize) -> (World, Stepper) {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        let p = throughput::positions(1, 21);
+        let mut w = throughput::world(&p, steps, true).unwrap();
+        let mut st = Stepper::new();
+        st.forces.path.records = records;
+        st.prime(&mut w).unwrap();
+        st.steps(&mut w, steps).unwrap();
+        (w, st)
+    })
+}
+
+/// Without the per-contact records the fused stage books the ledger from
+/// each evaluation's work rates (contact by contact, `forces::WorkRates`)
+/// instead of each body's sums by mechanism from the records: the same
+/// trajectory to the bit, and the same work of every mechanism to
+/// round-off (summed in another order); on two threads the same bits as
+/// on one.
+#[test]
+fn ledger_from_work_rates_books_what_the_records_book() {
+    // The bottom layers land, pile, stick and slide.
+    let steps = 3000;
+    let (wr, sr) = run_ledger(steps, true, 1);
+    let (wf, _) = run_ledger(steps, false, 1);
+    assert_eq!(bits(&wr.particles.position), bits(&wf.particles.position), "positions");
+    assert_eq!(bits(&wr.particles.velocity), bits(&wf.particles.velocity), "velocities");
+    assert!(sr.forces.counts.sliding > 0 && sr.forces.counts.static_ > 0, "{:?}", sr.forces.counts);
+    let (a, b) = (&wr.ledger, &wf.ledger);
+    let parts = [
+        ("normal damping", a.normal_damping, b.normal_damping),
+        ("static friction", a.static_friction, b.static_friction),
+        ("sliding", a.sliding, b.sliding),
+        ("rolling", a.rolling, b.rolling),
+        ("twist", a.twist, b.twist),
+        ("wall work", a.wall_work, b.wall_work),
+    ];
+    let scale = a.dissipated().abs();
+    assert!(a.normal_damping > 0.0 && a.sliding > 0.0, "{a:?}");
+    for (what, x, y) in parts {
+        eprintln!("{what}: records {x:.12e} J, work rates {y:.12e} J");
+        assert!(
+            (x - y).abs() <= 1e-9 * scale,
+            "{what}: {x:.12e} J from the records, {y:.12e} J from the work rates (scale {scale:.3e} J)"
+        );
+    }
+    let (w2, _) = run_ledger(steps, false, 2);
+    assert_eq!(bits(&w2.particles.position), bits(&wf.particles.position), "two threads: positions");
+    assert_eq!(w2.ledger, wf.ledger, "two threads: ledger");
+}

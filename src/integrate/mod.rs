@@ -29,50 +29,16 @@ use crate::world::World;
 const PARALLEL_MIN: usize = 4096;
 
 /// v += F/m τ and ω += T/I τ, with the ledger's work of each mechanism.
-pub fn kick(world: &mut World, forces: &Forces, tau: f64) {
+pub fn kick(world: &mut World, forces: &mut Forces, tau: f64) {
+    if world.ledger_enabled {
+        if !forces.mech_force.is_empty() {
+            kicks_with_ledger(world, forces, [tau]);
+            return;
+        }
+        book_rates(world, forces, [tau]);
+    }
     let rotate = forces.has_torque;
     let p = &mut world.particles;
-    if world.ledger_enabled {
-        let n = p.len();
-        let mut work = [0.0; MECHANISMS];
-        for i in 0..n {
-            let dv = p.force[i] * (tau / p.mass[i]);
-            let v_mean = p.velocity[i] + 0.5 * dv;
-            let mf = &forces.mech_force[i];
-            let mt = &forces.mech_torque[i];
-            let dw = if rotate {
-                p.torque[i] * (tau / p.inertia[i])
-            } else {
-                Vec3::zeros()
-            };
-            let w_mean = p.angular_velocity[i] + 0.5 * dw;
-            for k in 0..MECHANISMS {
-                work[k] += (mf[k].dot(&v_mean) + mt[k].dot(&w_mean)) * tau;
-            }
-            p.velocity[i] += dv;
-            p.angular_velocity[i] += dw;
-        }
-        // Moving walls: dissipation is F·(v_i − v_wall); the rest is wall work.
-        let mut wall_work = 0.0;
-        for (wi, wall) in world.walls.iter().enumerate() {
-            if wall.velocity != Vec3::zeros() {
-                for k in 0..MECHANISMS {
-                    work[k] -= forces.wall_mech[wi][k].dot(&wall.velocity) * tau;
-                }
-                wall_work += forces.wall_total[wi].dot(&wall.velocity) * tau;
-            }
-        }
-        let l = &mut world.ledger;
-        // Work done *by* a dissipative force is negative: the ledger keeps
-        // the dissipated energy, its opposite.
-        l.normal_damping -= work[crate::forces::DAMPING];
-        l.static_friction -= work[crate::forces::STATIC];
-        l.rolling -= work[crate::forces::ROLLING];
-        l.sliding -= work[crate::forces::SLIDING];
-        l.twist -= work[crate::forces::TWIST];
-        l.wall_work += wall_work;
-        return;
-    }
     let chunk = |v: &mut [Vec3], w: &mut [Vec3], f: &[Vec3], t: &[Vec3], m: &[f64], i: &[f64]| {
         kick_simd(flat_mut(v), flat(f), m, [tau]);
         if rotate {
@@ -99,12 +65,96 @@ pub fn kick(world: &mut World, forces: &Forces, tau: f64) {
     }
 }
 
+/// [`kick`] by `taus[0]`, then by `taus[1]`, … (the same forces), with the
+/// energy ledger of a stage that books its dissipative forces per body
+/// (`Forces::mech_force`): the work of each mechanism over each kick, F_k ·
+/// v̄ τ, at each body's mean velocity and spin over it (v̄ = v + ½ F/m τ),
+/// kick by kick: the additions of the calls one after the other.
+fn kicks_with_ledger<const K: usize>(world: &mut World, forces: &Forces, taus: [f64; K]) {
+    let rotate = forces.has_torque;
+    let p = &mut world.particles;
+    let n = p.len();
+    let mut work = [[0.0; MECHANISMS]; K];
+    // Kicks of the same τ divide once ([`repeats`]).
+    let repeat = repeats(taus);
+    for i in 0..n {
+        let (mut qm, mut qi) = (0.0, 0.0);
+        for (t, &tau) in taus.iter().enumerate() {
+            if !repeat[t] {
+                qm = tau / p.mass[i];
+                qi = tau / p.inertia[i];
+            }
+            let dv = p.force[i] * qm;
+            let v_mean = p.velocity[i] + 0.5 * dv;
+            let dw = if rotate { p.torque[i] * qi } else { Vec3::zeros() };
+            let w_mean = p.angular_velocity[i] + 0.5 * dw;
+            let (mf, mt) = (&forces.mech_force[i], &forces.mech_torque[i]);
+            for k in 0..MECHANISMS {
+                work[t][k] += (mf[k].dot(&v_mean) + mt[k].dot(&w_mean)) * tau;
+            }
+            p.velocity[i] += dv;
+            p.angular_velocity[i] += dw;
+        }
+    }
+    for (t, &tau) in taus.iter().enumerate() {
+        // Moving walls: dissipation is F·(v_i − v_wall); the rest is wall work.
+        for (wi, wall) in world.walls.iter().enumerate() {
+            if wall.velocity != Vec3::zeros() {
+                for k in 0..MECHANISMS {
+                    work[t][k] -= forces.wall_mech[wi][k].dot(&wall.velocity) * tau;
+                }
+            }
+        }
+        book(world, forces, &work[t], tau);
+    }
+}
+
+/// The ledger's work over kicks of `taus` (in order, the same forces) of
+/// a stage that booked its evaluation's work rates
+/// (`Forces::work_rates`, contact by contact, see
+/// `forces::WorkRates`): over a kick of τ that starts s after the
+/// evaluation, mechanism k does τ P_k + τ (½τ + s) A_k, its work at the
+/// bodies' mean velocities over the kick (v̄ = v + a (s + ½τ), v the
+/// velocity at the evaluation). Nothing to do a body: the kicks
+/// themselves are those without the ledger.
+fn book_rates<const K: usize>(world: &mut World, forces: &mut Forces, taus: [f64; K]) {
+    let Some(r) = forces.work_rates else {
+        return;
+    };
+    for tau in taus {
+        let s = forces.kicked;
+        let work: [f64; MECHANISMS] = std::array::from_fn(|k| tau * r.power[k] + tau * (0.5 * tau + s) * r.rate[k]);
+        book(world, forces, &work, tau);
+        forces.kicked += tau;
+    }
+}
+
+/// Books a kick of `tau`: the mechanisms' `work` (done by their forces)
+/// as dissipated energy, and the work of the moving walls.
+fn book(world: &mut World, forces: &Forces, work: &[f64; MECHANISMS], tau: f64) {
+    let mut wall_work = 0.0;
+    for (wi, wall) in world.walls.iter().enumerate() {
+        if wall.velocity != Vec3::zeros() {
+            wall_work += forces.wall_total[wi].dot(&wall.velocity) * tau;
+        }
+    }
+    let l = &mut world.ledger;
+    // Work done *by* a dissipative force is negative: the ledger keeps
+    // the dissipated energy, its opposite.
+    l.normal_damping -= work[crate::forces::DAMPING];
+    l.static_friction -= work[crate::forces::STATIC];
+    l.rolling -= work[crate::forces::ROLLING];
+    l.sliding -= work[crate::forces::SLIDING];
+    l.twist -= work[crate::forces::TWIST];
+    l.wall_work += wall_work;
+}
+
 /// [`kick`] by `tau_kick`, then [`drift`] by `tau_drift`, in one sweep over
 /// the bodies, a block at a time: each block's velocities are kicked and
 /// then drift its positions while they are in the first-level cache (the
 /// two apart read every velocity twice from memory). The same operations
-/// on each body as the two calls, hence the same bits. With the ledger on,
-/// the two calls.
+/// on each body as the two calls, hence the same bits. With the ledger
+/// booked per body, [`kicks_with_ledger`], then [`drift`].
 pub fn kick_drift(world: &mut World, forces: &mut Forces, tau_kick: f64, tau_drift: f64) {
     kicks_drift(world, forces, [tau_kick], tau_drift);
 }
@@ -115,14 +165,16 @@ pub fn kick_drift(world: &mut World, forces: &mut Forces, tau_kick: f64, tau_dri
 /// hence the same bits. Velocity Verlet's closing half-kick of one step and
 /// the next step's first half-kick use the same forces, so a run of steps
 /// needs one sweep between two force evaluations instead of two
-/// ([`verlet::steps`]). With the ledger on, the calls one after the other.
+/// ([`verlet::steps`]). With the ledger booked per body,
+/// [`kicks_with_ledger`], then [`drift`].
 pub fn kicks_drift<const K: usize>(world: &mut World, forces: &mut Forces, taus: [f64; K], tau_drift: f64) {
     if world.ledger_enabled {
-        for tau in taus {
-            kick(world, forces, tau);
+        if !forces.mech_force.is_empty() {
+            kicks_with_ledger(world, forces, taus);
+            drift(world, forces, tau_drift);
+            return;
         }
-        drift(world, forces, tau_drift);
-        return;
+        book_rates(world, forces, taus);
     }
     forces.drifted += tau_drift;
     let torque = forces.has_torque;
