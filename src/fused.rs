@@ -1299,14 +1299,12 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         // parts (no per-body sums), and each wall's total force on the
         // particles.
         let p = &world.particles;
-        // (In single precision, as the chunks: one division a body.)
-        let single = |v: Vec3, m: f64| {
-            let q = (1.0 / m) as f32;
-            [v.x as f32 * q, v.y as f32 * q, v.z as f32 * q]
-        };
-        s.accel.clear();
-        s.accel
-            .extend((0..n).map(|i| [single(force[i], p.mass[i]), single(torque[i], p.inertia[i])]));
+        // (In single precision, as the chunks.)
+        let single = |v: &Vec3, q: f32| [v.x as f32 * q, v.y as f32 * q, v.z as f32 * q];
+        s.accel.resize(n, [[0.0; 3]; 2]);
+        for (a, ((f, t), (m, i))) in s.accel.iter_mut().zip(force.iter().zip(&torque).zip(p.mass.iter().zip(&p.inertia))) {
+            *a = [single(f, 1.0 / *m as f32), single(t, 1.0 / *i as f32)];
+        }
         forces.work_rates = Some(crate::forces::WorkRates::of(
             s.work.iter(),
             [&s.wall_touched.work, &s.wall_touched_b.work].into_iter(),
@@ -1606,15 +1604,11 @@ fn ledger_of_lanes(
         work.power[1][l] += if on && stick { s } else { 0.0 };
         work.power[2][l] += if on && !stick { s } else { 0.0 };
     }
-    let mut c = WorkChunk {
-        normal: b.normal,
-        lever_i: b.lever_i,
-        lever_j: b.lever_j,
-        i: *i,
-        j: *j,
-        sticks: *sticks,
-        ..Default::default()
-    };
+    // Written in place (a chunk is a kilobyte).
+    work.chunks.push(WorkChunk::default());
+    let c = work.chunks.last_mut().expect("just pushed");
+    (c.normal, c.lever_i, c.lever_j) = (b.normal, b.lever_i, b.lever_j);
+    (c.i, c.j, c.sticks) = (*i, *j, *sticks);
     // Lanes past m zero (a select, not a shorter loop: the loop compiles to
     // SIMD code); their normals and levers, lane 0's, are finite.
     for q in 0..3 {
@@ -1624,7 +1618,6 @@ fn ledger_of_lanes(
             c.spring[q][l] = if on { b.spring[q][l] } else { 0.0 };
         }
     }
-    work.chunks.push(c);
 }
 
 /// Up to [`LP`] touching particle–wall contacts waiting to be

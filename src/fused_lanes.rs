@@ -82,8 +82,11 @@ impl<const N: usize> Ledger<N> {
     #[inline(always)]
     fn put(&mut self, l: usize, n: [f64; 3], li: f64, lj: f64, o: &Out, vrel: [f64; 3], spin: [f64; 3]) {
         let td = o.tangential_damping;
-        let spring: [f64; 3] = std::array::from_fn(|q| o.tangential[q] - td[q]);
-        let damping: [f64; 3] = std::array::from_fn(|q| o.damping * n[q] + td[q]);
+        // (Arrays written out: the lanes' loop compiles to SIMD code.)
+        let t = o.tangential;
+        let spring = [t[0] - td[0], t[1] - td[1], t[2] - td[2]];
+        let d = o.damping;
+        let damping = [d * n[0] + td[0], d * n[1] + td[1], d * n[2] + td[2]];
         let w = cross(spin, n);
         let rel = [vrel[0] - w[0], vrel[1] - w[1], vrel[2] - w[2]];
         for q in 0..3 {
@@ -547,7 +550,7 @@ fn lane<const N: usize, const LEDGER: bool>(b: &mut Lanes<N>, l: usize, t: &Tria
     if LEDGER {
         let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
         let (wi, wj) = (g3(&b.wi), g3(&b.wj));
-        let spin = std::array::from_fn(|q| li * wi[q] + lj * wj[q]);
+        let spin = [li * wi[0] + lj * wj[0], li * wi[1] + lj * wj[1], li * wi[2] + lj * wj[2]];
         b.ledger.put(l, n, li, lj, &o, g3(&b.vrel), spin);
     }
     let fnorm = o.elastic + o.damping;
@@ -921,7 +924,7 @@ fn wall_lane<const N: usize, const LEDGER: bool>(b: &mut WallLanes<N>, l: usize,
     if LEDGER {
         let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
         let w = g3(&b.w);
-        let spin = std::array::from_fn(|q| t.li * w[q]);
+        let spin = [t.li * w[0], t.li * w[1], t.li * w[2]];
         b.ledger.put(l, t.n, t.li, 0.0, &o, g3(&b.vrel), spin);
     }
     let fnorm = o.elastic + o.damping;
