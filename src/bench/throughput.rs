@@ -923,7 +923,7 @@ fn p3_rows(quick: bool, log: &impl Fn(&str)) -> Result<Vec<Row>> {
         (
             "p3/ledger_on",
             true,
-            "energy ledger kept (per-mechanism work booked from the per-contact records, built every step)",
+            "energy ledger kept (the fused stage's lanes hand on each contact's damping and spring forces; their work rates summed once an evaluation)",
             Box::new(|_| {}),
         ),
         (
