@@ -1299,11 +1299,14 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         // parts (no per-body sums), and each wall's total force on the
         // particles.
         let p = &world.particles;
-        // (In single precision, as the chunks.)
-        let single = |v: &Vec3, q: f32| [v.x as f32 * q, v.y as f32 * q, v.z as f32 * q];
+        // (Rounded once to single precision, as the chunks.)
+        let single = |v: &Vec3, m: f64| {
+            let q = 1.0 / m;
+            [(v.x * q) as f32, (v.y * q) as f32, (v.z * q) as f32]
+        };
         s.accel.resize(n, [[0.0; 3]; 2]);
         for (a, ((f, t), (m, i))) in s.accel.iter_mut().zip(force.iter().zip(&torque).zip(p.mass.iter().zip(&p.inertia))) {
-            *a = [single(f, 1.0 / *m as f32), single(t, 1.0 / *i as f32)];
+            *a = [single(f, *m), single(t, *i)];
         }
         forces.work_rates = Some(crate::forces::WorkRates::of(
             s.work.iter(),

@@ -338,13 +338,14 @@ fn frictionless_bed_lanes_against_one_at_a_time_and_the_reference() {
     compare_one_evaluation(&lanes.0, &lanes.1, 1e-12);
 }
 
-/// The settle scene with the energy ledger kept, `steps` steps through
-/// `Stepper::steps` (records on or off throughout) on `threads` threads.
-fn run_ledger(steps: u64, records: bool, threads: usize) -> (World, Stepper) {
+/// The settle scene edited by `edit`, with the energy ledger kept, `steps`
+/// steps through `Stepper::steps` (records on or off throughout) on
+/// `threads` threads.
+fn run_ledger(steps: u64, records: bool, threads: usize, edit: fn(&mut serde_json::Value)) -> (World, Stepper) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let p = throughput::positions(1, 21);
-        let mut w = throughput::world(&p, steps, true).unwrap();
+        let mut w = throughput::scene_with(&p, steps, true, edit).unwrap().build().unwrap().world;
         let mut st = Stepper::new();
         st.forces.path.records = records;
         st.prime(&mut w).unwrap();
@@ -358,13 +359,10 @@ fn run_ledger(steps: u64, records: bool, threads: usize) -> (World, Stepper) {
 /// instead of each body's sums by mechanism from the records: the same
 /// trajectory to the bit, and the same work of every mechanism to
 /// round-off (summed in another order); on two threads the same bits as
-/// on one.
-#[test]
-fn ledger_from_work_rates_books_what_the_records_book() {
-    // The bottom layers land, pile, stick and slide.
-    let steps = 3000;
-    let (wr, sr) = run_ledger(steps, true, 1);
-    let (wf, _) = run_ledger(steps, false, 1);
+/// on one. `edit` sets the scene; returns the ledger.
+fn assert_ledgers_agree(steps: u64, edit: fn(&mut serde_json::Value)) -> granudem::world::Ledger {
+    let (wr, sr) = run_ledger(steps, true, 1, edit);
+    let (wf, _) = run_ledger(steps, false, 1, edit);
     assert_eq!(bits(&wr.particles.position), bits(&wf.particles.position), "positions");
     assert_eq!(bits(&wr.particles.velocity), bits(&wf.particles.velocity), "velocities");
     assert!(sr.forces.counts.sliding > 0 && sr.forces.counts.static_ > 0, "{:?}", sr.forces.counts);
@@ -377,7 +375,7 @@ fn ledger_from_work_rates_books_what_the_records_book() {
         ("twist", a.twist, b.twist),
         ("wall work", a.wall_work, b.wall_work),
     ];
-    let scale = a.dissipated().abs();
+    let scale = a.dissipated().abs().max(a.wall_work.abs());
     assert!(a.normal_damping > 0.0 && a.sliding > 0.0, "{a:?}");
     for (what, x, y) in parts {
         eprintln!("{what}: records {x:.12e} J, work rates {y:.12e} J");
@@ -386,7 +384,26 @@ fn ledger_from_work_rates_books_what_the_records_book() {
             "{what}: {x:.12e} J from the records, {y:.12e} J from the work rates (scale {scale:.3e} J)"
         );
     }
-    let (w2, _) = run_ledger(steps, false, 2);
+    let (w2, _) = run_ledger(steps, false, 2, edit);
     assert_eq!(bits(&w2.particles.position), bits(&wf.particles.position), "two threads: positions");
     assert_eq!(w2.ledger, wf.ledger, "two threads: ledger");
+    wr.ledger
+}
+
+#[test]
+fn ledger_from_work_rates_books_what_the_records_book() {
+    // The bottom layers land, pile, stick and slide.
+    assert_ledgers_agree(3000, |_| {});
+}
+
+/// The same with a piston coming down onto the falling column: the work of
+/// a moving wall, and the dissipation at its contacts, which move with it.
+#[test]
+fn ledger_from_work_rates_with_a_moving_piston() {
+    let top = throughput::positions(1, 21).iter().map(|p| p[2] + p[3]).fold(0.0, f64::max);
+    assert!((top - 0.044).abs() < 1e-4, "the column's top {top} m moved: set the piston again");
+    let ledger = assert_ledgers_agree(3000, |s| {
+        s["container"]["piston"] = serde_json::json!({"z": 0.0445, "velocity": -0.1});
+    });
+    assert!(ledger.wall_work > 0.0, "the piston pushes on the grains: {ledger:?}");
 }
