@@ -15,11 +15,12 @@
 //! The contact law is matched once per evaluation ([`Forces::evaluate`]);
 //! the passes are generic over it ([`StageLaw`]), so each law gets its own
 //! monomorphised routine and no pair pays for a dynamic dispatch. Two
-//! faster stages apply where they can: for the paper's law with the ledger
-//! off on one thread, [`crate::paper_stage`] (the same passes over the
-//! touching contacts only; the same bits); for `hertz_history` without
+//! faster stages apply where they can: for the paper's law on one thread
+//! (or below 2048 particles), [`crate::paper_stage`] (the same passes over
+//! the touching contacts only; the same bits); for `hertz_history` without
 //! rolling resistance, [`crate::fused`] (one pass, SIMD lanes; the same
-//! numbers to round-off). The
+//! numbers to round-off; without records it books the ledger from its
+//! work rates, [`WorkRates`]). The
 //! peer-compatible law (`hertz_history`, SPEC §M9) is explicit: its second
 //! pass needs no loads, only each contact's spring history, which is kept
 //! in `World::pair_history` (ξ; the pairs' `pair_moment` stay zero, and the
