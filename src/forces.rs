@@ -1477,7 +1477,12 @@ mod tests {
     fn chunks(n: usize) -> (Vec<WorkChunk>, Vec<[[f32; 3]; 2]>) {
         let x = |k: usize| ((k * 7919 % 1000) as f32 / 500.0) - 1.0;
         let accel = (0..n)
-            .map(|i| [std::array::from_fn(|e| 9.0 * x(6 * i + e)), std::array::from_fn(|e| 50.0 * x(6 * i + 3 + e))])
+            .map(|i| {
+                [
+                    std::array::from_fn(|e| 9.0 * x(6 * i + e)),
+                    std::array::from_fn(|e| 50.0 * x(6 * i + 3 + e)),
+                ]
+            })
             .collect();
         let chunks = (0..5)
             .map(|c| {
@@ -1528,7 +1533,11 @@ mod tests {
             assert_eq!(*first.get_or_insert(bits), bits, "every width the same bits");
             for q in 0..3 {
                 let sum: f64 = acc[q].iter().sum();
-                assert!((sum - direct[q]).abs() <= 1e-5 * direct[q].abs().max(1.0), "{q}: {sum} against {}", direct[q]);
+                assert!(
+                    (sum - direct[q]).abs() <= 1e-5 * direct[q].abs().max(1.0),
+                    "{q}: {sum} against {}",
+                    direct[q]
+                );
             }
         }
         assert!(direct.iter().all(|d| d.abs() > 1e-3), "{direct:?}");

@@ -1305,7 +1305,11 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
             [(v.x * q) as f32, (v.y * q) as f32, (v.z * q) as f32]
         };
         s.accel.resize(n, [[0.0; 3]; 2]);
-        for (a, ((f, t), (m, i))) in s.accel.iter_mut().zip(force.iter().zip(&torque).zip(p.mass.iter().zip(&p.inertia))) {
+        for (a, ((f, t), (m, i))) in s
+            .accel
+            .iter_mut()
+            .zip(force.iter().zip(&torque).zip(p.mass.iter().zip(&p.inertia)))
+        {
             *a = [single(f, *m), single(t, *i)];
         }
         forces.work_rates = Some(crate::forces::WorkRates::of(

@@ -550,7 +550,11 @@ fn lane<const N: usize, const LEDGER: bool>(b: &mut Lanes<N>, l: usize, t: &Tria
     if LEDGER {
         let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
         let (wi, wj) = (g3(&b.wi), g3(&b.wj));
-        let spin = [li * wi[0] + lj * wj[0], li * wi[1] + lj * wj[1], li * wi[2] + lj * wj[2]];
+        let spin = [
+            li * wi[0] + lj * wj[0],
+            li * wi[1] + lj * wj[1],
+            li * wi[2] + lj * wj[2],
+        ];
         b.ledger.put(l, n, li, lj, &o, g3(&b.vrel), spin);
     }
     let fnorm = o.elastic + o.damping;
@@ -1069,8 +1073,16 @@ mod tests {
         }
         assert_eq!(a.lever_i[l].to_bits(), b.lever_i[l].to_bits(), "ledger, lane {l}");
         assert_eq!(a.lever_j[l].to_bits(), b.lever_j[l].to_bits(), "ledger, lane {l}");
-        assert_eq!(a.power_damping[l].to_bits(), b.power_damping[l].to_bits(), "ledger, lane {l}");
-        assert_eq!(a.power_spring[l].to_bits(), b.power_spring[l].to_bits(), "ledger, lane {l}");
+        assert_eq!(
+            a.power_damping[l].to_bits(),
+            b.power_damping[l].to_bits(),
+            "ledger, lane {l}"
+        );
+        assert_eq!(
+            a.power_spring[l].to_bits(),
+            b.power_spring[l].to_bits(),
+            "ledger, lane {l}"
+        );
         assert!(a.power_damping[l] != 0.0, "lane {l}: damping does work");
     }
 

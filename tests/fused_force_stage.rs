@@ -345,7 +345,11 @@ fn run_ledger(steps: u64, records: bool, threads: usize, edit: fn(&mut serde_jso
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let p = throughput::positions(1, 21);
-        let mut w = throughput::scene_with(&p, steps, true, edit).unwrap().build().unwrap().world;
+        let mut w = throughput::scene_with(&p, steps, true, edit)
+            .unwrap()
+            .build()
+            .unwrap()
+            .world;
         let mut st = Stepper::new();
         st.forces.path.records = records;
         st.prime(&mut w).unwrap();
@@ -365,7 +369,11 @@ fn assert_ledgers_agree(steps: u64, edit: fn(&mut serde_json::Value)) -> granude
     let (wf, _) = run_ledger(steps, false, 1, edit);
     assert_eq!(bits(&wr.particles.position), bits(&wf.particles.position), "positions");
     assert_eq!(bits(&wr.particles.velocity), bits(&wf.particles.velocity), "velocities");
-    assert!(sr.forces.counts.sliding > 0 && sr.forces.counts.static_ > 0, "{:?}", sr.forces.counts);
+    assert!(
+        sr.forces.counts.sliding > 0 && sr.forces.counts.static_ > 0,
+        "{:?}",
+        sr.forces.counts
+    );
     let (a, b) = (&wr.ledger, &wf.ledger);
     let parts = [
         ("normal damping", a.normal_damping, b.normal_damping),
@@ -385,7 +393,11 @@ fn assert_ledgers_agree(steps: u64, edit: fn(&mut serde_json::Value)) -> granude
         );
     }
     let (w2, _) = run_ledger(steps, false, 2, edit);
-    assert_eq!(bits(&w2.particles.position), bits(&wf.particles.position), "two threads: positions");
+    assert_eq!(
+        bits(&w2.particles.position),
+        bits(&wf.particles.position),
+        "two threads: positions"
+    );
     assert_eq!(w2.ledger, wf.ledger, "two threads: ledger");
     wr.ledger
 }
@@ -400,8 +412,14 @@ fn ledger_from_work_rates_books_what_the_records_book() {
 /// a moving wall, and the dissipation at its contacts, which move with it.
 #[test]
 fn ledger_from_work_rates_with_a_moving_piston() {
-    let top = throughput::positions(1, 21).iter().map(|p| p[2] + p[3]).fold(0.0, f64::max);
-    assert!((top - 0.044).abs() < 1e-4, "the column's top {top} m moved: set the piston again");
+    let top = throughput::positions(1, 21)
+        .iter()
+        .map(|p| p[2] + p[3])
+        .fold(0.0, f64::max);
+    assert!(
+        (top - 0.044).abs() < 1e-4,
+        "the column's top {top} m moved: set the piston again"
+    );
     let ledger = assert_ledgers_agree(3000, |s| {
         s["container"]["piston"] = serde_json::json!({"z": 0.0445, "velocity": -0.1});
     });
