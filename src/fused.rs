@@ -144,7 +144,7 @@ pub struct Scratch {
     /// (counting the pass that made them).
     near_scale: u32,
     near_uses: u32,
-    /// With the energy ledger on: the pairs' `forces::ContactWork`s of
+    /// With the energy ledger on: the pairs' `forces::ContactWorks` of
     /// each half, and each body's accelerations (a, α) under the evaluated
     /// forces, from which the evaluation's work rates are summed.
     work: [ContactWorks; 2],
@@ -271,7 +271,7 @@ pub(crate) struct Sums<'a> {
     pub(crate) torque: &'a mut [Sum4],
     pub(crate) base: usize,
     /// With the ledger on, where each pair's dissipative forces go, in pair
-    /// order (`forces::ContactWork`).
+    /// order (`forces::ContactWorks`).
     pub(crate) work: Option<&'a mut ContactWorks>,
 }
 
@@ -834,7 +834,7 @@ fn open() -> ContactResult {
 pub fn evaluate(forces: &mut Forces, world: &mut World, law: &HertzHistory) -> Result<()> {
     // With the records the ledger's mechanisms are booked from them
     // (`Forces::book_history_ledger`); without, the lanes hand each
-    // touching contact's on (`forces::ContactWork`), from which the
+    // touching contact's on (`forces::WorkChunk`), from which the
     // evaluation's work rates are summed (`Forces::work_rates`).
     if forces.path.records {
         evaluate_with::<true>(forces, world, law)
@@ -1358,7 +1358,7 @@ struct PassOut<'a> {
     wall_records: &'a mut [ContactResult],
     force_out: &'a mut [Vec3],
     torque_out: &'a mut [Vec3],
-    /// The pairs' ledger, A's and B's (`forces::ContactWork`), with the
+    /// The pairs' ledger, A's and B's (`forces::ContactWorks`), with the
     /// ledger on.
     work: &'a mut [ContactWorks; 2],
 }

@@ -74,17 +74,18 @@ impl<const N: usize> Default for Ledger<N> {
 }
 
 impl<const N: usize> Ledger<N> {
-    /// Lane `l`'s rows from its normal `n`, levers, result `o`, relative
-    /// velocity `vrel` = v_i − v_j and `spin` = R'_i ω_i + R'_j ω_j. A force
-    /// F on i at the contact (−F on j) has the power F · (v_i − v_j) −
-    /// (n̂ × F) · spin = F · (vrel − spin × n̂): its torques' included.
-    #[allow(clippy::too_many_arguments)]
+    /// Lane `l`'s rows from its trial `t` (normal and levers; R'_j 0 for a
+    /// wall), result `o`, relative velocity `vrel` = v_i − v_j and `spin` =
+    /// R'_i ω_i + R'_j ω_j. A force F on i at the contact (−F on j) has the
+    /// power F · (v_i − v_j) − (n̂ × F) · spin = F · (vrel − spin × n̂): its
+    /// torques' included.
     #[inline(always)]
-    fn put(&mut self, l: usize, n: [f64; 3], li: f64, lj: f64, o: &Out, vrel: [f64; 3], spin: [f64; 3]) {
+    fn put(&mut self, l: usize, t: &Trial, o: &Out, vrel: [f64; 3], spin: [f64; 3]) {
+        let (n, li, lj) = (t.n, t.li, t.lj);
         let td = o.tangential_damping;
         // (Arrays written out: the lanes' loop compiles to SIMD code.)
-        let t = o.tangential;
-        let spring = [t[0] - td[0], t[1] - td[1], t[2] - td[2]];
+        let f = o.tangential;
+        let spring = [f[0] - td[0], f[1] - td[1], f[2] - td[2]];
         let d = o.damping;
         let damping = [d * n[0] + td[0], d * n[1] + td[1], d * n[2] + td[2]];
         let w = cross(spin, n);
@@ -555,7 +556,7 @@ fn lane<const N: usize, const LEDGER: bool>(b: &mut Lanes<N>, l: usize, t: &Tria
             li * wi[1] + lj * wj[1],
             li * wi[2] + lj * wj[2],
         ];
-        b.ledger.put(l, n, li, lj, &o, g3(&b.vrel), spin);
+        b.ledger.put(l, t, &o, g3(&b.vrel), spin);
     }
     let fnorm = o.elastic + o.damping;
     for q in 0..3 {
@@ -929,7 +930,7 @@ fn wall_lane<const N: usize, const LEDGER: bool>(b: &mut WallLanes<N>, l: usize,
         let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
         let w = g3(&b.w);
         let spin = [t.li * w[0], t.li * w[1], t.li * w[2]];
-        b.ledger.put(l, t.n, t.li, 0.0, &o, g3(&b.vrel), spin);
+        b.ledger.put(l, t, &o, g3(&b.vrel), spin);
     }
     let fnorm = o.elastic + o.damping;
     for q in 0..3 {
@@ -1056,7 +1057,12 @@ mod tests {
                 let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
                 let w = g3(&b.w);
                 let mut one = Ledger::<N>::default();
-                one.put(l, g3(&b.n), li, 0.0, &o, g3(&b.vrel), [li * w[0], li * w[1], li * w[2]]);
+                let t = Trial {
+                    n: g3(&b.n),
+                    li,
+                    ..Default::default()
+                };
+                one.put(l, &t, &o, g3(&b.vrel), [li * w[0], li * w[1], li * w[2]]);
                 assert_same_ledger(&b.ledger, &one, l);
                 sticks += o.sticks as usize;
             }
@@ -1134,7 +1140,13 @@ mod tests {
             let (wi, wj) = (g3(&b.wi), g3(&b.wj));
             let spin = std::array::from_fn(|q| li * wi[q] + lj * wj[q]);
             let mut one = Ledger::<N>::default();
-            one.put(l, n, li, lj, &o, g3(&b.vrel), spin);
+            let t = Trial {
+                n,
+                li,
+                lj,
+                ..Default::default()
+            };
+            one.put(l, &t, &o, g3(&b.vrel), spin);
             assert_same_ledger(&b.ledger, &one, l);
             sticks += o.sticks as usize;
         }
