@@ -425,3 +425,42 @@ fn ledger_from_work_rates_with_a_moving_piston() {
     });
     assert!(ledger.wall_work > 0.0, "the piston pushes on the grains: {ledger:?}");
 }
+
+/// A bed of eight layers thrown at the floor at 1 m/s: its lists are
+/// outrun within two evaluations while it flies (10 µm a step against
+/// an allowance of 9.8 µm at the narrowest margin), and last longer
+/// once it has come to rest, so the margin takes all three scales; the
+/// run is bit for bit the one without lists (the per-contact records
+/// on: every candidate tested at every evaluation).
+#[test]
+fn near_margin_follows_the_motion_and_changes_no_bit() {
+    let p = throughput::positions(1, 8);
+    let run = |full: bool| {
+        let mut w = throughput::world(&p, 10000, false).unwrap();
+        for v in w.particles.velocity.iter_mut() {
+            v.z = -1.0;
+        }
+        // The impact overlaps more than the scene's bound, set from
+        // a fall from rest.
+        w.max_overlap_fraction = 0.25;
+        let mut st = Stepper::new();
+        st.forces.path.records = full;
+        st.prime(&mut w).unwrap();
+        let mut scales = vec![];
+        for _ in 0..100 {
+            st.steps(&mut w, 100).unwrap();
+            scales.push(st.forces.fused.near_scale());
+        }
+        (w, scales)
+    };
+    let (lists, scales) = run(false);
+    let (full, _) = run(true);
+    for s in [1, 2, 4] {
+        assert!(scales.contains(&s), "scale {s} never taken: {scales:?}");
+    }
+    let (a, b) = (&lists.particles, &full.particles);
+    assert_eq!(bits(&a.position), bits(&b.position), "positions");
+    assert_eq!(bits(&a.velocity), bits(&b.velocity), "velocities");
+    assert_eq!(bits(&a.angular_velocity), bits(&b.angular_velocity), "spins");
+    assert_eq!(bits(&lists.pair_history), bits(&full.pair_history), "pair histories");
+}

@@ -28,7 +28,7 @@ fn hertz_history_ledger_closes() {
     for _ in 0..50_000 {
         stepper.step(&mut world).unwrap();
     }
-    let closure = granudem::observe::closure(&world, &stepper);
+    let closure = stepper.closure(&world);
     let l = world.ledger;
     let lost = e0 - granudem::observe::total_energy(&world);
     println!("E0 {e0:.6e} J, lost {lost:.6e} J, ledger {l:?}, closure {closure:.3e} J");

@@ -100,7 +100,7 @@ fn closure_at(n: usize, floor: bool, friction: bool, f: f64, duration: f64) -> c
     while world.time < duration {
         st.step(&mut world)?;
     }
-    Ok(crate::observe::closure(&world, &st).abs() / st.energy_scale)
+    Ok(st.closure(&world).abs() / st.energy_scale)
 }
 
 /// A two-grain oblique collision with spins, damped and frictional.

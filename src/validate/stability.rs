@@ -169,7 +169,7 @@ fn run(scene: &str, integrator: &str, e: f64, f: f64) -> (f64, f64, crate::Resul
                     st.step(&mut w)?;
                 }
                 st.check(&w)?;
-                crate::observe::closure(&w, &st).abs() / st.energy_scale
+                st.closure(&w).abs() / st.energy_scale
             }
             _ => {
                 let e0 = crate::observe::elastic_energy(&w);

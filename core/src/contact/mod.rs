@@ -15,25 +15,12 @@ pub mod oquendo_munoz_2008;
 pub mod rolling_cdt_ai_2011;
 pub mod rolling_friction;
 pub mod sliding_friction;
+pub mod state;
 pub mod static_friction;
 
 pub use hertz_mindlin_liggghts::HertzHistory;
 pub use oquendo_munoz_2008::OquendoMunoz2008;
-
-/// Explicit state of a contact at the last force evaluation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[repr(u8)]
-pub enum ContactState {
-    /// Not touching (h ≤ 0).
-    #[default]
-    Open = 0,
-    /// Holding: no slip, no roll (eq. 7).
-    Static = 1,
-    /// Rolling without sliding (eqs. 5–6).
-    Rolling = 2,
-    /// Sliding (eqs. 3–4); also a frictionless touching contact.
-    Sliding = 3,
-}
+pub use state::ContactState;
 
 /// The contact law of a scene, chosen once per run (the force stage
 /// matches on it once per evaluation and runs a routine monomorphised for

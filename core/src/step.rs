@@ -34,11 +34,11 @@ impl Stepper {
     pub fn prime(&mut self, world: &mut World) -> Result<()> {
         self.forces.evaluate(world, world.dt)?;
         if world.container.is_none() && world.potential_zero_z.is_none() {
-            world.potential_zero_z = Some(crate::observe::lowest_bottom(world));
+            world.potential_zero_z = Some(crate::energy::lowest_bottom(world));
         }
-        let e = crate::observe::total_energy(world);
+        let e = crate::energy::total_energy(world);
         self.initial_energy = e;
-        self.energy_scale = crate::observe::energy_scale(world);
+        self.energy_scale = crate::energy::energy_scale(world);
         self.primed = true;
         Ok(())
     }
@@ -103,6 +103,11 @@ impl Stepper {
         self.steps(world, count.min(1))
     }
 
+    /// The ledger's closure error E(t) + dissipated − wall work − E(0), J.
+    pub fn closure(&self, world: &World) -> f64 {
+        crate::energy::total_energy(world) + world.ledger.dissipated() - world.ledger.wall_work - self.initial_energy
+    }
+
     /// §S: stop on non-finite state, energy growth beyond the ledger, or a
     /// particle that left its container.
     pub fn check(&self, world: &World) -> Result<()> {
@@ -122,7 +127,7 @@ impl Stepper {
             }
         }
         if world.ledger_enabled {
-            let closure = crate::observe::closure(world, self);
+            let closure = self.closure(world);
             // The ledger closes to O(dt²) of the energy scale; an error of
             // the order of the energy itself is growth, not integration error.
             if closure > 0.5 * self.energy_scale {
@@ -140,53 +145,5 @@ impl Stepper {
             }
         }
         Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::bench::throughput;
-    use crate::particles::bits;
-
-    /// `steps` in uneven runs, across the stability checks, gives the bits
-    /// of as many calls of `step`: positions, velocities, spins,
-    /// orientations, forces, the step count and the time; with the ledger
-    /// on (one step at a time) as well. From a bed whose layers have met.
-    #[test]
-    fn runs_of_steps_equal_steps_one_at_a_time() {
-        let particles = throughput::positions(3, 3);
-        for ledger in [false, true] {
-            let mut one = throughput::world(&particles, 2140, ledger).unwrap();
-            one.track_orientation = true;
-            let mut s1 = Stepper::new();
-            for _ in 0..2000 {
-                s1.step(&mut one).unwrap();
-            }
-            assert!(s1.forces.counts.total() > particles.len(), "the layers have met");
-            let mut runs = one.clone();
-            let mut s2 = s1.clone();
-            for _ in 0..140 {
-                s1.step(&mut one).unwrap();
-            }
-            for count in [7, 43, 1, 0, 49, 40] {
-                s2.steps(&mut runs, count).unwrap();
-            }
-            let (a, b) = (&one.particles, &runs.particles);
-            assert!(s1.forces.has_torque, "the test's bed has friction torques");
-            assert_eq!(bits(&a.position), bits(&b.position), "positions, ledger {ledger}");
-            assert_eq!(bits(&a.velocity), bits(&b.velocity), "velocities, ledger {ledger}");
-            assert_eq!(bits(&a.angular_velocity), bits(&b.angular_velocity), "spins");
-            assert_eq!(bits(&a.force), bits(&b.force), "forces");
-            let q = |p: &crate::particles::Particles| -> Vec<[u64; 4]> {
-                p.orientation
-                    .iter()
-                    .map(|q| q.coords.map(f64::to_bits).into())
-                    .collect()
-            };
-            assert_eq!(q(a), q(b), "orientations");
-            assert_eq!((one.step, one.time.to_bits()), (runs.step, runs.time.to_bits()));
-            assert_eq!(one.step, 2140);
-        }
     }
 }

@@ -96,10 +96,8 @@ impl Particles {
     }
 }
 
-/// Each vector's components as bits, for the tests that compare two runs
-/// bit for bit.
-#[cfg(test)]
-pub(crate) fn bits(v: &[Vec3]) -> Vec<[u64; 3]> {
+/// Each vector's components as bits, for comparing two runs bit for bit.
+pub fn bits(v: &[Vec3]) -> Vec<[u64; 3]> {
     v.iter()
         .map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
         .collect()

@@ -27,9 +27,9 @@
 
 use std::arch::x86_64::*;
 
-use super::{lane_state, Cx, Sums, Tally};
+use super::context::{lane_state, Cx, Sums, Tally};
+use super::lanes::{self, Aligned, Lanes, L};
 use crate::contact::ContactState;
-use crate::fused_lanes::{self, Aligned, Lanes, L};
 use crate::particles::Vec3;
 
 /// Whether this CPU has what the pass uses (decided once).
@@ -479,7 +479,7 @@ unsafe fn compute(
                 }
             }
         }
-        fused_lanes::run_lanes(b, &cx.pairs);
+        lanes::run_lanes(b, &cx.pairs);
         emit(cx, b, lanes, &ka, &ia, &ja, tally, ps, ph, sums);
         c += L;
     }

@@ -57,14 +57,17 @@ use crate::contact::oquendo_munoz_2008::{TangentialInput, TangentialPart};
 use crate::contact::static_friction::TangentialCompliance;
 use crate::contact::ContactState;
 use crate::error::Result;
-use crate::forces::{
-    book, bucket, normal_load, onto_plane, pair_inputs_of, pair_normal_terms, solve, tangential_contribution,
-    wall_inputs, wall_normal, write, BodyScratch, BodyTerms, ContactInputs, ContactResult, Forces, PairBodies,
-    PairNormalInput, StateCounts, DAMPING, MECHANISMS, PARALLEL_MIN,
-};
 use crate::particles::Vec3;
 use crate::simd::simd_versions;
 use crate::world::World;
+
+use super::mechanisms::{bucket, DAMPING, MECHANISMS};
+use super::paper_contact::{
+    pair_inputs_of, pair_normal_terms, solve, wall_inputs, wall_normal, write, ContactInputs, PairBodies,
+    PairNormalInput,
+};
+use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, StateCounts, PARALLEL_MIN};
+use super::sums::{book, normal_load, onto_plane, tangential_contribution};
 
 /// Scratch of the compact stage (reused every evaluation).
 #[derive(Debug, Clone, Default)]
@@ -92,14 +95,20 @@ pub struct Scratch {
 }
 
 /// Whether the compact stage computes this world's forces.
-pub fn applies(forces: &Forces, world: &World) -> bool {
+pub(super) fn applies(forces: &Evaluation, world: &World) -> bool {
     forces.path.fast && (world.particles.len() < PARALLEL_MIN || rayon::current_num_threads() == 1)
 }
 
 /// The compact stage: forces and torques of all particles, states and
 /// histories of all contacts, the records and the reductions of [`Forces`].
 /// `kick` as in [`Forces::evaluate`].
-pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &OquendoMunoz2008) -> Result<()> {
+pub(super) fn evaluate(
+    forces: &mut Evaluation,
+    scratch: &mut Scratch,
+    world: &mut World,
+    kick: f64,
+    law: &OquendoMunoz2008,
+) -> Result<()> {
     let friction = law.has_friction();
     let tangential_pass = friction || law.has_twist();
     forces.has_torque = tangential_pass;
@@ -114,7 +123,7 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     // records then writes every one.
     let records = forces.path.records;
     let mut all_records = world.neighbours.builds != builds
-        || forces.paper.records_at != Some(forces.evaluations)
+        || scratch.records_at != Some(forces.evaluations)
         || forces.pair.len() != npairs
         || forces.wall.len() != n * nw;
     if world.wall_state.len() != n * nw {
@@ -133,7 +142,7 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     }
     let (mech_f, mech_t) = (&mut forces.mech_force[..], &mut forces.mech_torque[..]);
     let (pair, wall) = (&mut forces.pair[..], &mut forces.wall[..]);
-    let s = &mut forces.paper;
+    let s = &mut *scratch;
     let body = &mut forces.body;
     body.clear();
     body.extend(world.particles.mass.iter().map(|m| {
@@ -352,7 +361,7 @@ pub fn evaluate(forces: &mut Forces, world: &mut World, kick: f64, law: &Oquendo
     world.pair_moment = pm;
     world.wall_state = ws;
     world.wall_history = wh;
-    forces.paper.records_at = records.then_some(forces.evaluations + 1);
+    scratch.records_at = records.then_some(forces.evaluations + 1);
     forces.finish(world, energy, counts, worst)
 }
 

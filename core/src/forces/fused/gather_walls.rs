@@ -24,16 +24,16 @@
 
 use std::arch::x86_64::*;
 
+use super::context::{Cx, WallSlot};
 use super::gather::{first, gather3, Found, CHUNK};
-use super::{Cx, WallSlot};
+use super::lanes::{self, WallLanes, L};
 use crate::contact::ContactState;
-use crate::fused_lanes::{self, WallLanes, L};
 use crate::particles::Vec3;
 use crate::walls::WallShape;
 
 /// Whether 32-bit gather indices reach every wall contact's history
 /// (6 c for the n·nw contacts) and every position (3 i).
-pub(in crate::fused) fn indices_fit(n: usize, nw: usize) -> bool {
+pub(super) fn indices_fit(n: usize, nw: usize) -> bool {
     let max = i32::MAX as usize;
     n <= max / 3 && n.saturating_mul(nw.max(1)) < max / 6
 }
@@ -50,7 +50,7 @@ pub(in crate::fused) fn indices_fit(n: usize, nw: usize) -> bool {
 /// particle is below the length of the particle fields.
 #[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq")]
-pub(in crate::fused) unsafe fn pass(
+pub(super) unsafe fn pass(
     cx: &Cx,
     a0: usize,
     fo: &mut [Vec3],
@@ -311,7 +311,7 @@ unsafe fn compute(
                 }
             }
         }
-        fused_lanes::run_wall_lanes(b, &cx.walls);
+        lanes::run_wall_lanes(b, &cx.walls);
         let g = |a: &[[f64; L]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
         for l in 0..lanes {
             let (q, cl) = (ia[l] as usize - a0, ca[l] as usize);

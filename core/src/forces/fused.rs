@@ -34,7 +34,7 @@
 //!
 //! Walls: each wall keeps the particles that can touch it before the next
 //! neighbour build ([`near_walls`]); those are tested without a branch and
-//! the touching ones computed in lanes too ([`fused_lanes::WallLanes`]),
+//! the touching ones computed in lanes too ([`lanes::WallLanes`]),
 //! each added to its particle's total in wall order, as one at a time. On
 //! CPUs with AVX-512 the pass of `fused/gather_walls.rs` does it with
 //! gathers, as the pairs' (same bits).
@@ -65,14 +65,17 @@
 //! (`forces::WorkRates`): the trajectory is the same to the bit, the
 //! ledger the same to round-off (tests/fused_force_stage.rs).
 
-use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory, SQRT_FIVE_OVER_SIX};
+use super::records::{ContactResult, Evaluation};
+use super::work_rates::{ContactWorks, WorkChunk, WorkRates, WORK_LANES};
+use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory};
 use crate::contact::ContactState;
 use crate::error::Result;
-use crate::forces::{ContactResult, ContactWorks, Forces, StateCounts, WorkChunk, WORK_LANES};
-use crate::fused_lanes::{self, LP};
 use crate::particles::Vec3;
 use crate::walls::WallShape;
 use crate::world::World;
+use context::{lane_state, near_scale, Bodies, Cx, NearList, NearLists, PairLaw, Slot, Sum4, Sums, Tally, Touch};
+use context::{open, WallSlot, WallTouch, WallTouched, NEAR_MARGIN};
+use lanes::LP;
 
 /// Below this many particles the stage runs on one thread.
 const PARALLEL_MIN: usize = 2048;
@@ -155,6 +158,15 @@ pub struct Scratch {
     laws_for: Option<(HertzHistory, usize)>,
 }
 
+impl Scratch {
+    /// The near lists' margin in use, in units of the narrowest (1, 2 or 4):
+    /// it widens while lists are outrun within a few evaluations and
+    /// narrows while they last.
+    pub fn near_scale(&self) -> u32 {
+        self.near_scale
+    }
+}
+
 impl Default for Scratch {
     fn default() -> Self {
         Scratch {
@@ -195,240 +207,9 @@ impl Default for Scratch {
     }
 }
 
-/// The law's constants for one pair of materials.
-#[derive(Debug, Clone, Copy, Default)]
-struct PairLaw {
-    /// (4/3) E*: k_n = this · √(R* h), Pa.
-    kn: f64,
-    /// γ_n = this · √(m* √(R* h)).
-    cn: f64,
-    /// 8 G*: k_t = this · √(R* h), Pa.
-    kt: f64,
-    /// γ_t = this · √(m* √(R* h)) (0 without tangential damping).
-    ct: f64,
-}
-
-impl PairLaw {
-    fn new(law: &HertzHistory, e_star: f64, g_star: f64) -> Self {
-        // γ = −2√(5/6) β √(S m*) with S_n = 2E* a, S_t = 8G* a, a = √(R* h).
-        let c = -2.0 * SQRT_FIVE_OVER_SIX * law.beta;
-        PairLaw {
-            kn: 4.0 / 3.0 * e_star,
-            cn: c * (2.0 * e_star).sqrt(),
-            kt: 8.0 * g_star,
-            ct: if law.tangential_damping {
-                c * (8.0 * g_star).sqrt()
-            } else {
-                0.0
-            },
-        }
-    }
-}
-
-/// One touching pair's contribution: `force` to i and −`force` to j,
-/// `torque_i` to i and `torque_j` to j.
-#[derive(Debug, Clone, Copy, Default)]
-struct Slot {
-    force: Vec3,
-    torque_i: Vec3,
-    torque_j: Vec3,
-}
-
-/// A body's force or torque sum, padded to four numbers (the fourth stays
-/// zero), so that the AVX-512 pass and the portable batch on an AVX CPU
-/// ([`Sums::add_lanes_avx`]) add a contribution with one 256-bit load, add
-/// and store; the additions of x, y and z are those of `Vec3`.
-#[derive(Debug, Clone, Copy, Default)]
-#[repr(C, align(32))]
-pub(crate) struct Sum4(pub(crate) [f64; 4]);
-
-impl Sum4 {
-    fn of(v: Vec3) -> Self {
-        Sum4([v.x, v.y, v.z, 0.0])
-    }
-    #[inline(always)]
-    fn vec(self) -> Vec3 {
-        Vec3::new(self.0[0], self.0[1], self.0[2])
-    }
-    #[inline(always)]
-    fn add(&mut self, v: &Vec3) {
-        self.0[0] += v.x;
-        self.0[1] += v.y;
-        self.0[2] += v.z;
-    }
-    #[inline(always)]
-    fn sub(&mut self, v: &Vec3) {
-        self.0[0] -= v.x;
-        self.0[1] -= v.y;
-        self.0[2] -= v.z;
-    }
-}
-
-/// Where a part of the pair pass adds its pairs: the force and torque sums
-/// of bodies `base..base + force.len()` (every i and j of the part's pairs).
-pub(crate) struct Sums<'a> {
-    pub(crate) force: &'a mut [Sum4],
-    pub(crate) torque: &'a mut [Sum4],
-    pub(crate) base: usize,
-    /// With the ledger on, where each pair's dissipative forces go, in pair
-    /// order (`forces::ContactWorks`).
-    pub(crate) work: Option<&'a mut ContactWorks>,
-}
-
-impl Sums<'_> {
-    /// Pair (i, j)'s contribution, in the order the reference stage adds it:
-    /// the force to i, i's torque, minus the force to j, j's torque.
-    #[inline(always)]
-    fn add(&mut self, i: usize, j: usize, sl: &Slot) {
-        let (i, j) = (i - self.base, j - self.base);
-        // SAFETY: base ≤ i < j < base + len (check_pairs, and the parts'
-        // bounds in `passes`), both sums have len entries.
-        unsafe {
-            self.force.get_unchecked_mut(i).add(&sl.force);
-            self.torque.get_unchecked_mut(i).add(&sl.torque_i);
-            self.force.get_unchecked_mut(j).sub(&sl.force);
-            self.torque.get_unchecked_mut(j).add(&sl.torque_j);
-        }
-    }
-
-    /// [`Self::add`] of the first `m` lanes of a computed batch, in order
-    /// (the same additions), by AVX: each half of the lanes' force and
-    /// torques transposed in registers to one padded 4-vector a lane (the
-    /// fourth number zero: 0 + 0 and 0 − 0 leave the sums' zero), then
-    /// added to the sums with one 256-bit load, operation and store each.
-    /// Without `torques` (no friction: every lane's torques are ±0, and a
-    /// sum that starts at +0 stays +0 whether they are added or not) only
-    /// the forces are added: the same bits.
-    ///
-    /// # Safety
-    /// The CPU has AVX; the lanes' i and j are pairs of the part (as `add`).
-    #[cfg(target_arch = "x86_64")]
-    #[inline(always)]
-    unsafe fn add_lanes_avx(
-        &mut self,
-        b: &fused_lanes::Lanes<LP>,
-        m: usize,
-        i: &[u32; LP],
-        j: &[u32; LP],
-        torques: bool,
-    ) {
-        use std::arch::x86_64::*;
-        // (Macros, not closures: a closure is not compiled with the
-        // caller's features, and stays a call.)
-        macro_rules! quads {
-            ($a:expr, $h:expr) => {{
-                let row = |q: usize| $a[q][4 * $h..].as_ptr();
-                let (x, y, z) = (
-                    _mm256_loadu_pd(row(0)),
-                    _mm256_loadu_pd(row(1)),
-                    _mm256_loadu_pd(row(2)),
-                );
-                let o = _mm256_setzero_pd();
-                // x0 y0 x2 y2, x1 y1 x3 y3, z0 0 z2 0, z1 0 z3 0.
-                let (xy0, xy1) = (_mm256_unpacklo_pd(x, y), _mm256_unpackhi_pd(x, y));
-                let (z0, z1) = (_mm256_unpacklo_pd(z, o), _mm256_unpackhi_pd(z, o));
-                [
-                    _mm256_permute2f128_pd::<0x20>(xy0, z0),
-                    _mm256_permute2f128_pd::<0x20>(xy1, z1),
-                    _mm256_permute2f128_pd::<0x31>(xy0, z0),
-                    _mm256_permute2f128_pd::<0x31>(xy1, z1),
-                ]
-            }};
-        }
-        let (force, torque) = (
-            self.force.as_mut_ptr() as *mut f64,
-            self.torque.as_mut_ptr() as *mut f64,
-        );
-        macro_rules! apply {
-            ($op:ident, $s:expr, $v:expr) => {{
-                let s = $s;
-                _mm256_store_pd(s, $op(_mm256_load_pd(s), $v));
-            }};
-        }
-        if !torques {
-            for h in 0..m.div_ceil(4) {
-                let f = quads!(b.force, h);
-                for (q, f) in f.iter().enumerate().take(m - 4 * h) {
-                    let l = 4 * h + q;
-                    let (il, jl) = (4 * (i[l] as usize - self.base), 4 * (j[l] as usize - self.base));
-                    apply!(_mm256_add_pd, force.add(il), *f);
-                    apply!(_mm256_sub_pd, force.add(jl), *f);
-                }
-            }
-            return;
-        }
-        for h in 0..LP / 4 {
-            if 4 * h >= m {
-                break;
-            }
-            let (f, ti, tj) = (quads!(b.force, h), quads!(b.torque_i, h), quads!(b.torque_j, h));
-            for q in 0..4 {
-                let l = 4 * h + q;
-                if l >= m {
-                    break;
-                }
-                let (il, jl) = (4 * (i[l] as usize - self.base), 4 * (j[l] as usize - self.base));
-                apply!(_mm256_add_pd, force.add(il), f[q]);
-                apply!(_mm256_add_pd, torque.add(il), ti[q]);
-                apply!(_mm256_sub_pd, force.add(jl), f[q]);
-                apply!(_mm256_add_pd, torque.add(jl), tj[q]);
-            }
-        }
-    }
-}
-
-/// One touching particle–wall contact, for the serial reduction.
-#[derive(Debug, Clone, Copy, Default)]
-struct WallSlot {
-    /// Total force on the particle, N.
-    force: Vec3,
-    /// Normal force (elastic + damping), N.
-    normal_load: f64,
-    energy: f64,
-    /// Overlap / radius.
-    overlap_ratio: f64,
-}
-
-/// One touching particle–wall contact of the portable walls' pass
-/// ([`walls_lanes`]), for the serial reduction: the pass meets them wall
-/// by wall, each wall's in particle order, and writes them here one after
-/// the other instead of into the (particle, wall) slots, whose entries
-/// are far apart (about one particle in eight touches a wall);
-/// [`wall_sums_listed`] puts them back in (particle, wall) order.
-#[derive(Debug, Clone, Copy)]
-struct WallTouch {
-    /// The particle.
-    i: u32,
-    wall: u32,
-    sticks: bool,
-    slot: WallSlot,
-}
-
-/// A part's [`WallTouch`]es, and where each run of one wall's contacts
-/// (one call of [`walls_lanes`], one wall) starts and ends in `list`.
-#[derive(Debug, Clone, Default)]
-struct WallTouched {
-    list: Vec<WallTouch>,
-    runs: Vec<(usize, usize)>,
-    /// With the ledger on, each contact's dissipative forces, in the order
-    /// of `list` (`forces::ContactWorks`).
-    work: ContactWorks,
-}
-
 /// Whether the fused stage computes this world's forces.
-pub fn applies(forces: &Forces, law: &HertzHistory) -> bool {
+pub(super) fn applies(forces: &Evaluation, law: &HertzHistory) -> bool {
     forces.path.fast && law.mu_r == 0.0 && law.mu_r_wall == 0.0
-}
-
-/// The particle fields the contacts read, as plain slices (their base
-/// pointers stay in registers across the loop).
-struct Bodies<'a> {
-    position: &'a [Vec3],
-    velocity: &'a [Vec3],
-    angular_velocity: &'a [Vec3],
-    radius: &'a [f64],
-    mass: &'a [f64],
-    material: &'a [u16],
 }
 
 /// Unchecked element access: every index the passes use is below the
@@ -441,366 +222,18 @@ macro_rules! at {
     };
 }
 
+mod context;
 #[cfg(target_arch = "x86_64")]
 mod gather;
 #[cfg(target_arch = "x86_64")]
 mod gather_walls;
+mod lanes;
 #[cfg(target_arch = "x86_64")]
 use gather::Found;
 /// The AVX-512 pass's scratch; nothing elsewhere.
 #[cfg(not(target_arch = "x86_64"))]
 #[derive(Debug, Default, Clone)]
 struct Found;
-
-/// Per-evaluation constants.
-struct Cx<'a> {
-    world: &'a World,
-    p: Bodies<'a>,
-    laws: &'a [PairLaw],
-    nm: usize,
-    /// Constants of the particle–particle and particle–wall contacts.
-    pairs: fused_lanes::Consts,
-    walls: fused_lanes::Consts,
-    /// Take the AVX-512 pair pass ([`Scratch::gather`], and the CPU has it).
-    gather: bool,
-    /// Take the AVX-512 walls' pass (the same, and its indices fit).
-    gather_walls: bool,
-    /// The pair passes' near lists.
-    near: NearLists,
-    /// Per wall: the particles that can touch it ([`near_walls`]).
-    wall_near: &'a [Vec<u32>],
-    /// The particles that can touch some wall, in order.
-    wall_near_any: &'a [u32],
-    /// Every particle's radius and mass, where all have the same
-    /// ([`one_size`]): the batches hold them once instead of gathering
-    /// them for each lane.
-    one_size: Option<(f64, f64)>,
-}
-
-/// Which candidates the pair passes test (see `gather::pass`,
-/// [`rows_pass`]).
-#[derive(Debug, Clone, Copy)]
-struct NearLists {
-    /// Only the near ones listed by the last pass over all of them (still
-    /// valid: same neighbour build and margin, and no particle has moved
-    /// half the margin since).
-    use_list: bool,
-    /// Gap below which a candidate is listed as near, m.
-    margin: f64,
-}
-
-/// The near lists' margin, as a fraction of the neighbour skin. A smaller
-/// margin lists fewer candidates that do not touch, but its lists are
-/// outrun and made again sooner; 0.05 balances the two in a settled bed
-/// and in a fall, for the AVX-512 pass and the portable one alike.
-const NEAR_MARGIN: f64 = 0.05;
-
-/// The near lists' next margin, in units of [`NEAR_MARGIN`], after lists
-/// made at `scale` were outrun by the particles' motion (not ended by a
-/// neighbour build) when they had served `uses` evaluations: doubled (up
-/// to 4) when they lasted at most two, halved when they lasted eight or
-/// more. A list costs a full pass over the candidates to make, and a
-/// wider margin lists more candidates that do not touch, so the wider
-/// margin pays only while the narrower one's lists last about two
-/// evaluations or less, as they do while the bed is falling fast. The
-/// margin changes nothing but which candidates are tested (every touching
-/// one is listed at any margin): the same bits.
-fn near_scale(scale: u32, uses: u32) -> u32 {
-    if uses <= 2 {
-        (2 * scale).min(4)
-    } else if uses >= 8 {
-        (scale / 2).max(1)
-    } else {
-        scale
-    }
-}
-
-/// The portable pair pass's near candidates of one part (see
-/// [`rows_pass`]): `len` of them in pair order, each its pair (i, j), its
-/// index in the part's pairs, and 1 where it touched at the last
-/// evaluation (its contact state is then not open).
-#[derive(Debug, Clone, Default)]
-struct NearList {
-    pairs: Vec<[u32; 2]>,
-    k: Vec<u32>,
-    was: Vec<u8>,
-    len: usize,
-}
-
-/// What one touching contact produced (the compiler drops what a caller
-/// does not read).
-struct Touch {
-    normal: Vec3,
-    overlap: f64,
-    elastic: f64,
-    damping: f64,
-    /// Tangential force on i (spring, capped, plus damping), N.
-    tangential: Vec3,
-    tangential_damping: Vec3,
-    history: Vec3,
-    state: ContactState,
-    lever_i: f64,
-    lever_j: f64,
-    /// n̂ × F^t.
-    cross: Vec3,
-    energy: f64,
-}
-
-impl Touch {
-    /// Total force on i, N.
-    #[inline(always)]
-    fn force(&self) -> Vec3 {
-        (self.elastic + self.damping) * self.normal + self.tangential
-    }
-
-    fn record(&self) -> ContactResult {
-        ContactResult {
-            normal: self.normal,
-            overlap: self.overlap,
-            elastic: self.elastic,
-            damping: self.damping,
-            energy: self.energy,
-            tangential: self.tangential,
-            lever_i: self.lever_i,
-            lever_j: self.lever_j,
-            state: self.state,
-            tangential_damping: self.tangential_damping,
-            history: self.history,
-            ..Default::default()
-        }
-    }
-}
-
-impl Cx<'_> {
-    /// The law's constants of the material pair (k, l), as [`fused_lanes::core`] takes them.
-    #[inline(always)]
-    fn law_of(&self, k: usize, l: usize) -> [f64; 4] {
-        let pl = &self.laws[k * self.nm + l];
-        [pl.kn, pl.cn, pl.kt, pl.ct]
-    }
-
-    /// With one material, the lanes' rows of its law constants (set once,
-    /// they stay); with several, `None` (each lane takes its pair's).
-    fn single_law<const N: usize>(&self) -> Option<[[f64; N]; 4]> {
-        (self.nm == 1).then(|| self.law_of(0, 0).map(|x| [x; N]))
-    }
-
-    /// A [`Touch`] from [`fused_lanes::core`]'s result.
-    #[inline(always)]
-    fn touch(normal: [f64; 3], h: f64, lever_i: f64, lever_j: f64, o: &fused_lanes::Out) -> Touch {
-        let v = |a: [f64; 3]| Vec3::new(a[0], a[1], a[2]);
-        Touch {
-            normal: v(normal),
-            overlap: h,
-            elastic: o.elastic,
-            damping: o.damping,
-            tangential: v(o.tangential),
-            tangential_damping: v(o.tangential_damping),
-            history: v(o.history),
-            state: if o.sticks {
-                ContactState::Static
-            } else {
-                ContactState::Sliding
-            },
-            lever_i,
-            lever_j,
-            cross: v(o.cross),
-            energy: o.energy,
-        }
-    }
-
-    /// Pair (i, j), touching, one at a time (the same operations as a lane
-    /// of [`fused_lanes::Lanes`], hence the same bits): `d` = x_i − x_j.
-    #[inline(always)]
-    fn pair(&self, i: usize, j: usize, d: Vec3, hist: &Vec3) -> Touch {
-        let p = &self.p;
-        let a = |v: Vec3| [v.x, v.y, v.z];
-        let d = a(d);
-        let (n, h, li, lj, o) = fused_lanes::pair(
-            d,
-            d[0] * d[0] + d[1] * d[1] + d[2] * d[2],
-            at!(p.radius, i),
-            at!(p.radius, j),
-            at!(p.mass, i),
-            at!(p.mass, j),
-            a(at!(p.velocity, i) - at!(p.velocity, j)),
-            a(at!(p.angular_velocity, i)),
-            a(at!(p.angular_velocity, j)),
-            a(*hist),
-            self.law_of(at!(p.material, i) as usize, at!(p.material, j) as usize),
-            &self.pairs,
-        );
-        Self::touch(n, h, li, lj, &o)
-    }
-
-    /// Particle i against wall `wi`: the normal (from the wall to the
-    /// particle) and the overlap, if touching.
-    #[inline(always)]
-    fn wall_geometry(&self, i: usize, wi: usize) -> Option<(Vec3, f64)> {
-        let p = &self.p;
-        let wall = &self.world.walls[wi];
-        let (x, r) = (at!(p.position, i), at!(p.radius, i));
-        match wall.shape {
-            WallShape::Plane { point, normal } => {
-                let h = r - (x - point).dot(&normal);
-                (h > 0.0).then_some((normal, h))
-            }
-            WallShape::Cylinder { axis_x, axis_y, radius } => {
-                let (dx, dy) = (x.x - axis_x, x.y - axis_y);
-                let rho2 = dx * dx + dy * dy;
-                // Inside the inner cylinder of radius R − r: no contact
-                // (rho + r − R ≤ 0), without the square root.
-                let inner = radius - r;
-                if inner > 0.0 && rho2 <= inner * inner {
-                    return None;
-                }
-                let c = wall.touch(&x, r, 0.0)?;
-                (c.overlap > 0.0).then_some((c.normal, c.overlap))
-            }
-        }
-    }
-
-    /// The particles of `a0..a0 + len` (`len` = the part's wall states `ws`
-    /// over `nw`) touching wall `wi`, without a branch on the test (the
-    /// decisions of [`Self::wall_geometry`]), among those that can
-    /// ([`near_walls`]): their offsets from `a0` into the front of `list`,
-    /// those whose contact opened since the last evaluation into its back.
-    /// Returns both counts.
-    #[inline(always)]
-    fn wall_scan(&self, wi: usize, a0: usize, ws: &[ContactState], nw: usize, list: &mut [u32]) -> (usize, usize) {
-        let p = &self.p;
-        let len = ws.len() / nw;
-        let near = &self.wall_near[wi];
-        let near =
-            &near[near.partition_point(|&i| (i as usize) < a0)..near.partition_point(|&i| (i as usize) < a0 + len)];
-        assert!(list.len() >= near.len() && a0 + len <= p.radius.len());
-        let end = list.len() - 1;
-        let (mut m, mut opened) = (0, 0);
-        macro_rules! scan {
-            (|$x:ident, $r:ident| $touches:expr) => {
-                for &i in near {
-                    let (i, q) = (i as usize, i as usize - a0);
-                    let ($x, $r) = (at!(p.position, i), at!(p.radius, i));
-                    let t: bool = $touches;
-                    let was = ws[q * nw + wi] != ContactState::Open;
-                    list[m] = q as u32;
-                    list[end - opened] = q as u32;
-                    m += t as usize;
-                    opened += (!t & was) as usize;
-                }
-            };
-        }
-        match self.world.walls[wi].shape {
-            WallShape::Plane { point, normal } => scan!(|x, r| r - (x - point).dot(&normal) > 0.0),
-            WallShape::Cylinder { axis_x, axis_y, radius } => scan!(|x, r| {
-                let (dx, dy) = (x.x - axis_x, x.y - axis_y);
-                let rho2 = dx * dx + dy * dy;
-                let inner = radius - r;
-                let inside = (inner > 0.0) & (rho2 <= inner * inner);
-                !inside & ((rho2.sqrt() + r) - radius > 0.0)
-            }),
-        }
-        (m, opened)
-    }
-
-    /// Particle i against wall `wi`, if touching.
-    #[inline(always)]
-    fn wall(&self, i: usize, wi: usize, hist: &Vec3) -> Option<Touch> {
-        let p = &self.p;
-        let wall = &self.world.walls[wi];
-        let r = at!(p.radius, i);
-        let (normal, h) = self.wall_geometry(i, wi)?;
-        let li = r - 0.5 * h;
-        let a = |v: Vec3| [v.x, v.y, v.z];
-        let n = a(normal);
-        let w = at!(p.angular_velocity, i);
-        let o = fused_lanes::core(
-            n,
-            h,
-            r,
-            at!(p.mass, i),
-            a(at!(p.velocity, i) - wall.velocity),
-            [li * w.x, li * w.y, li * w.z],
-            a(*hist),
-            self.law_of(at!(p.material, i) as usize, wall.material as usize),
-            &self.walls,
-        );
-        Some(Self::touch(n, h, li, 0.0, &o))
-    }
-
-    /// The touching candidates of row `k0..k1` of particle i into `out`
-    /// (no branch on the distance test or the state); pairs that opened are
-    /// reset, and with `FULL` the open ones' records written. With `LIST`,
-    /// the row's near candidates (gap below `self.near.margin`: |d|² <
-    /// (R_i + R_j + margin)², so every touching one is near) are appended
-    /// to `near`, with whether each touched. Returns the count.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn touching_of_row<const FULL: bool, const LIST: bool>(
-        &self,
-        i: usize,
-        k0: usize,
-        k1: usize,
-        pairs: &[[u32; 2]],
-        ps: &mut [ContactState],
-        ph: &mut [Vec3],
-        rec: &mut [ContactResult],
-        out: &mut [u32],
-        near: &mut NearList,
-    ) -> usize {
-        let p = &self.p;
-        let (xi, ri) = (at!(p.position, i), at!(p.radius, i));
-        let margin = self.near.margin;
-        let (mut m, mut opened, mut nl) = (0, 0, near.len);
-        if LIST {
-            assert!(k1 <= pairs.len() && pairs.len() <= near.k.len());
-            assert!(near.pairs.len() == near.k.len() && near.was.len() == near.k.len());
-        }
-        for k in k0..k1 {
-            let j = at!(pairs, k)[1] as usize;
-            let d = xi - at!(p.position, j);
-            let reach = ri + at!(p.radius, j);
-            let d2 = d.norm_squared();
-            let touching = d2 < reach * reach;
-            // The touching candidates from the front of `out`, the pairs
-            // that opened since the last evaluation from its back: both
-            // written every time, the cursors advanced by the tests.
-            let was = at!(ps, k) != ContactState::Open;
-            // SAFETY: `out` has room for the longest row (see `evaluate_with`),
-            // and m + opened never exceeds the row's length.
-            unsafe {
-                *out.get_unchecked_mut(m) = k as u32;
-                *out.get_unchecked_mut(out.len() - 1 - opened) = k as u32;
-            }
-            m += touching as usize;
-            opened += (!touching & was) as usize;
-            if FULL && !touching {
-                rec[k] = open();
-            }
-            if LIST {
-                let wide = reach + margin;
-                // SAFETY: `near` has room for every candidate of the part
-                // (asserted), and nl counts at most the candidates before k.
-                unsafe {
-                    *near.pairs.get_unchecked_mut(nl) = [i as u32, j as u32];
-                    *near.k.get_unchecked_mut(nl) = k as u32;
-                    *near.was.get_unchecked_mut(nl) = touching as u8;
-                }
-                nl += (d2 < wide * wide) as usize;
-            }
-        }
-        if LIST {
-            near.len = nl;
-        }
-        // An open pair's history is zero.
-        for q in 0..opened {
-            let k = out[out.len() - 1 - q] as usize;
-            ps[k] = ContactState::Open;
-            ph[k] = Vec3::zeros();
-        }
-        m
-    }
-}
 
 /// Whether the AVX-512 pair and walls' passes can run: the CPU has their
 /// instructions and their 32-bit indices reach n particles, `npairs` pairs
@@ -821,25 +254,22 @@ fn gather_available(n: usize, npairs: usize, nw: usize) -> (bool, bool) {
     }
 }
 
-/// An open contact's record (as the reference writes it).
-fn open() -> ContactResult {
-    ContactResult {
-        overlap: -1.0,
-        ..Default::default()
-    }
-}
-
 /// The fused stage: forces and torques of all particles, states and
 /// histories of all contacts, and the reductions of [`Forces`].
-pub fn evaluate(forces: &mut Forces, world: &mut World, law: &HertzHistory) -> Result<()> {
+pub(super) fn evaluate(
+    forces: &mut Evaluation,
+    scratch: &mut Scratch,
+    world: &mut World,
+    law: &HertzHistory,
+) -> Result<()> {
     // With the records the ledger's mechanisms are booked from them
     // (`Forces::book_history_ledger`); without, the lanes hand each
     // touching contact's on (`forces::WorkChunk`), from which the
     // evaluation's work rates are summed (`Forces::work_rates`).
     if forces.path.records {
-        evaluate_with::<true>(forces, world, law)
+        evaluate_with::<true>(forces, scratch, world, law)
     } else {
-        evaluate_with::<false>(forces, world, law)
+        evaluate_with::<false>(forces, scratch, world, law)
     }
 }
 
@@ -990,102 +420,12 @@ fn check_pairs(world: &World) {
     );
 }
 
-/// Running reductions of the pair pass, combined in pair order.
-#[derive(Clone, Copy)]
-struct Tally {
-    counts: StateCounts,
-    worst: (f64, usize),
-    energy: f64,
-}
-
-impl Tally {
-    fn new() -> Self {
-        Tally {
-            counts: StateCounts::default(),
-            worst: (0.0, usize::MAX),
-            energy: 0.0,
-        }
-    }
-    /// One contact of particle i, its overlap ratio computed.
-    #[inline(always)]
-    fn add(&mut self, state: ContactState, ratio: f64, i: usize, energy: f64) {
-        self.counts.add(state);
-        if ratio > self.worst.0 {
-            self.worst = (ratio, i);
-        }
-        self.energy += energy;
-    }
-    /// The worst overlap with particle i's contact of overlap `h` between
-    /// radii `ri`, `rj`: the ratio h / min(R_i, R_j), as the scalar stage
-    /// takes it, divided out only where it can exceed the worst so far
-    /// ([`may_exceed`]). The same first maximum, without a division a
-    /// contact.
-    #[inline(always)]
-    fn overlap(&mut self, h: f64, ri: f64, rj: f64, i: usize) {
-        let r = ri.min(rj);
-        if h > may_exceed(self.worst.0, r) {
-            let ratio = h / r;
-            if ratio > self.worst.0 {
-                self.worst = (ratio, i);
-            }
-        }
-    }
-    /// Whether some lane of a batch may have an overlap ratio above the
-    /// worst so far: [`Tally::overlap`]'s bound on all N lanes at once (no branch a lane), with the worst at the batch's
-    /// start. The worst only grows along the batch, and the bound with it,
-    /// so a lane below this bound is below its own: where none is above,
-    /// taking `overlap` lane by lane would change nothing.
-    #[inline(always)]
-    fn any_may_exceed<const N: usize>(&self, h: &[f64; N], ri: &[f64; N], rj: &[f64; N]) -> bool {
-        let worst = self.worst.0;
-        let mut any = false;
-        for l in 0..N {
-            any |= h[l] > may_exceed(worst, ri[l].min(rj[l]));
-        }
-        any
-    }
-    /// Counts the states of a computed batch's lanes (`sticks`, the first
-    /// `m`): static where a lane sticks (with friction), else sliding —
-    /// without a branch on each lane (which lanes stick is unpredictable).
-    #[inline(always)]
-    fn count_lanes(&mut self, friction: bool, sticks: &[bool]) {
-        let sticking = if friction {
-            sticks.iter().map(|&s| s as usize).sum()
-        } else {
-            0
-        };
-        self.counts.static_ += sticking;
-        self.counts.sliding += sticks.len() - sticking;
-    }
-    /// `other` follows `self` in pair order.
-    fn then(mut self, other: Tally) -> Tally {
-        let (a, b) = (&mut self.counts, other.counts);
-        a.static_ += b.static_;
-        a.rolling += b.rolling;
-        a.sliding += b.sliding;
-        a.wall += b.wall;
-        if other.worst.0 > self.worst.0 {
-            self.worst = other.worst;
-        }
-        self.energy += other.energy;
-        self
-    }
-}
-
-/// A bound below which an overlap h cannot have h / r > `worst`: if the
-/// rounded quotient h / r exceeds `worst`, then h ≥ worst · r (1 − 2⁻⁵³),
-/// while this product, rounded twice, stays below worst · r (1 − 10⁻¹²)
-/// (1 + 2⁻⁵³)², which is smaller (normal numbers). So skipping the
-/// division at h ≤ the bound never skips a new maximum.
-#[inline(always)]
-fn may_exceed(worst: f64, r: f64) -> f64 {
-    worst * r * MAY_EXCEED
-}
-
-/// [`may_exceed`]'s factor 1 − 10⁻¹² (also in `gather::emit`'s vector form).
-const MAY_EXCEED: f64 = 1.0 - 1e-12;
-
-fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: &HertzHistory) -> Result<()> {
+fn evaluate_with<const FULL: bool>(
+    forces: &mut Evaluation,
+    scratch: &mut Scratch,
+    world: &mut World,
+    law: &HertzHistory,
+) -> Result<()> {
     forces.has_torque = law.has_friction() || law.has_rolling();
     let n = world.particles.len();
     let nw = world.walls.len();
@@ -1096,7 +436,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     // has moved more than 0.49 of it (0.5 less a round-off's allowance),
     // one not listed has a gap above zero.
     let base = NEAR_MARGIN * world.neighbours.skin;
-    let near = &forces.fused;
+    let near = &*scratch;
     let margin = base * near.near_scale as f64;
     let near_may_hold = !FULL
         && near.near_builds == world.neighbours.builds
@@ -1113,9 +453,9 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     // last; the new ones are made at the margin that follows.
     let outrun = near_may_hold && near_moved && world.neighbours.builds == builds;
     let npairs = world.neighbours.pairs.len();
-    if forces.fused.checked_builds != world.neighbours.builds {
+    if scratch.checked_builds != world.neighbours.builds {
         check_pairs(world);
-        forces.fused.checked_builds = world.neighbours.builds;
+        scratch.checked_builds = world.neighbours.builds;
     }
     // The law has no moments: the stage keeps none (24 bytes a candidate
     // pair; a stage that reads them starts from zero ones, as this one
@@ -1127,7 +467,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         world.wall_state = vec![ContactState::Open; n * nw];
         world.wall_history = vec![[Vec3::zeros(); 2]; n * nw];
     }
-    let s = &mut forces.fused;
+    let s = scratch;
     let nm = world.materials.len();
     if s.laws_for != Some((*law, nm)) {
         s.laws = (0..nm * nm)
@@ -1160,7 +500,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
     // The ledger contact by contact, from the portable passes' lanes (the
     // AVX-512 passes hand on no ledger).
     let ledger = !FULL && world.ledger_enabled;
-    let consts = |mu: f64| fused_lanes::Consts {
+    let consts = |mu: f64| lanes::Consts {
         advance,
         friction: mu > 0.0,
         limit: law.limit_force,
@@ -1312,7 +652,7 @@ fn evaluate_with<const FULL: bool>(forces: &mut Forces, world: &mut World, law: 
         {
             *a = [single(f, *m), single(t, *i)];
         }
-        forces.work_rates = Some(crate::forces::WorkRates::of(
+        forces.work_rates = Some(WorkRates::of(
             s.work.iter(),
             [&s.wall_touched.work, &s.wall_touched_b.work].into_iter(),
             &s.accel,
@@ -1435,7 +775,7 @@ fn one_size(radius: &[f64], mass: &[f64]) -> Option<(f64, f64)> {
 
 /// Up to [`LP`] touching pairs waiting to be computed together.
 struct Batch {
-    lanes: fused_lanes::Lanes<LP>,
+    lanes: lanes::Lanes<LP>,
     /// Pair index (local to the pass's arrays), i and j of each lane.
     k: [u32; LP],
     i: [u32; LP],
@@ -1447,7 +787,7 @@ struct Batch {
 
 impl Batch {
     fn new(cx: &Cx) -> Self {
-        let mut lanes = fused_lanes::Lanes::<LP>::default();
+        let mut lanes = lanes::Lanes::<LP>::default();
         let single = cx.single_law();
         let one_law = single.is_some();
         if let Some(law) = single {
@@ -1478,7 +818,7 @@ impl Batch {
         put(&mut b.d, xi - at!(p.position, j));
         put(&mut b.vrel, at!(p.velocity, i) - at!(p.velocity, j));
         // Without friction the law reads no spin and no spring
-        // ([`fused_lanes::core_trial`]): none gathered.
+        // ([`lanes::core_trial`]): none gathered.
         if cx.pairs.friction {
             put(&mut b.wi, at!(p.angular_velocity, i));
             put(&mut b.wj, at!(p.angular_velocity, j));
@@ -1517,19 +857,9 @@ impl Batch {
         }
         self.lanes.pad(m);
         // Inlined: [`rows_pass`] compiles it at the CPU's width.
-        fused_lanes::run_lanes(&mut self.lanes, &cx.pairs);
+        lanes::run_lanes(&mut self.lanes, &cx.pairs);
         emit(cx, &self.lanes, m, &self.k, &self.i, &self.j, tally, ps, ph, sums);
         self.m = 0;
-    }
-}
-
-/// A computed pair lane's contact state (see [`Tally::count_lanes`]).
-#[inline(always)]
-fn lane_state(friction: bool, sticks: bool) -> ContactState {
-    if friction && sticks {
-        ContactState::Static
-    } else {
-        ContactState::Sliding
     }
 }
 
@@ -1542,7 +872,7 @@ fn lane_state(friction: bool, sticks: bool) -> ContactState {
 #[inline(always)]
 fn emit(
     cx: &Cx,
-    b: &fused_lanes::Lanes<LP>,
+    b: &lanes::Lanes<LP>,
     m: usize,
     k: &[u32; LP],
     i: &[u32; LP],
@@ -1597,7 +927,7 @@ fn emit(
 #[inline(always)]
 fn ledger_of_lanes(
     work: &mut ContactWorks,
-    b: &fused_lanes::Ledger<LP>,
+    b: &lanes::Ledger<LP>,
     m: usize,
     i: &[u32; LP],
     j: &[u32; LP],
@@ -1631,7 +961,7 @@ fn ledger_of_lanes(
 /// computed together (the portable and the AVX-512 paths alike; with
 /// `FULL` the walls are computed one at a time by [`walls_of`]).
 struct WallBatch {
-    lanes: fused_lanes::WallLanes<LP>,
+    lanes: lanes::WallLanes<LP>,
     /// Particle, and index of the contact in the part's wall arrays.
     i: [u32; LP],
     c: [u32; LP],
@@ -1645,7 +975,7 @@ struct WallBatch {
 
 impl WallBatch {
     fn new(cx: &Cx) -> Self {
-        let mut lanes = fused_lanes::WallLanes::<LP>::default();
+        let mut lanes = lanes::WallLanes::<LP>::default();
         let single = cx.single_law();
         let one_law = single.is_some();
         if let Some(law) = single {
@@ -1723,7 +1053,7 @@ impl WallBatch {
         let b = &mut self.lanes;
         b.pad(m);
         // Inlined: [`walls_pass`] compiles it at the CPU's width.
-        fused_lanes::run_wall_lanes(b, &cx.walls);
+        lanes::run_wall_lanes(b, &cx.walls);
         let g = |a: &[[f64; LP]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
         for l in 0..m {
             let (q, c) = (self.i[l] as usize - a0, self.c[l] as usize);
@@ -2400,9 +1730,6 @@ unsafe impl Sync for SharedSums {}
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bench::throughput;
-    use crate::particles::bits;
-    use crate::step::Stepper;
 
     #[test]
     fn near_scale_widens_for_short_lists_and_narrows_for_long_ones() {
@@ -2472,44 +1799,5 @@ mod tests {
         let n = sums.tally.counts;
         assert_eq!((n.wall, n.static_, n.sliding), (6, 3, 3));
         assert_eq!(sums.tally.worst, (0.03, 2));
-    }
-
-    /// A bed of eight layers thrown at the floor at 1 m/s: its lists are
-    /// outrun within two evaluations while it flies (10 µm a step against
-    /// an allowance of 9.8 µm at the narrowest margin), and last longer
-    /// once it has come to rest, so the margin takes all three scales; the
-    /// run is bit for bit the one without lists (the per-contact records
-    /// on: every candidate tested at every evaluation).
-    #[test]
-    fn near_margin_follows_the_motion_and_changes_no_bit() {
-        let p = throughput::positions(1, 8);
-        let run = |full: bool| {
-            let mut w = throughput::world(&p, 10000, false).unwrap();
-            for v in w.particles.velocity.iter_mut() {
-                v.z = -1.0;
-            }
-            // The impact overlaps more than the scene's bound, set from
-            // a fall from rest.
-            w.max_overlap_fraction = 0.25;
-            let mut st = Stepper::new();
-            st.forces.path.records = full;
-            st.prime(&mut w).unwrap();
-            let mut scales = vec![];
-            for _ in 0..100 {
-                st.steps(&mut w, 100).unwrap();
-                scales.push(st.forces.fused.near_scale);
-            }
-            (w, scales)
-        };
-        let (lists, scales) = run(false);
-        let (full, _) = run(true);
-        for s in [1, 2, 4] {
-            assert!(scales.contains(&s), "scale {s} never taken: {scales:?}");
-        }
-        let (a, b) = (&lists.particles, &full.particles);
-        assert_eq!(bits(&a.position), bits(&b.position), "positions");
-        assert_eq!(bits(&a.velocity), bits(&b.velocity), "velocities");
-        assert_eq!(bits(&a.angular_velocity), bits(&b.angular_velocity), "spins");
-        assert_eq!(bits(&lists.pair_history), bits(&full.pair_history), "pair histories");
     }
 }

@@ -29,7 +29,7 @@
 use super::cundall_strack_1979::{tangential_spring, Spring};
 use super::normal_force::NormalForce;
 use super::rolling_cdt_ai_2011::cdt_torque;
-use super::ContactState;
+use super::state::ContactState;
 use crate::particles::Vec3;
 
 /// √(5/6), the factor LIGGGHTS writes as `sqrtFiveOverSix`.

@@ -26,8 +26,8 @@ use super::normal_force::{hertz_energy, oquendo_munoz_normal, NormalForce};
 use super::normal_torque::{capped_twisting_torque, torsional_friction_bound, Twist};
 use super::rolling_friction::rolling_moment_cap;
 use super::sliding_friction::kinetic_friction;
+use super::state::ContactState;
 use super::static_friction::TangentialCompliance;
-use super::ContactState;
 use crate::particles::Vec3;
 
 /// Parameters of the law; see the scene documentation for units.

@@ -1,0 +1,108 @@
+//! The force stage of a step: contacts → forces.
+//!
+//! Two passes, because the static and rolling states (eqs. 5–7) need the
+//! tangential load of each contact, i.e. every other force on its bodies:
+//!
+//! 1. normal forces (eq. 1) of all pair and wall contacts, plus gravity,
+//!    gathered per particle ("loads"), and each particle's contact count;
+//! 2. tangential forces and moments (eqs. 3–7) from those loads, and the
+//!    twisting torques (eq. 2), both of which use the contact counts.
+//!
+//! Every pass writes each result into its own slot (per pair, per
+//! particle–wall contact), then each particle gathers its contributions in
+//! a fixed order: the result is bit-identical for any number of threads.
+//!
+//! The contact law is matched once per evaluation ([`Forces::evaluate`]);
+//! the passes are generic over it ([`StageLaw`]), so each law gets its own
+//! monomorphised routine and no pair pays for a dynamic dispatch. Two
+//! faster stages apply where they can: for the paper's law on one thread
+//! (or below 2048 particles), [`crate::paper_stage`] (the same passes over
+//! the touching contacts only; the same bits); for `hertz_history` without
+//! rolling resistance, [`crate::fused`] (one pass, SIMD lanes; the same
+//! numbers to round-off; without records it books the ledger from its
+//! work rates, [`WorkRates`]). The
+//! peer-compatible law (`hertz_history`, SPEC §M9) is explicit: its second
+//! pass needs no loads, only each contact's spring history, which is kept
+//! in `World::pair_history` (ξ; the pairs' `pair_moment` stay zero, and the
+//! fused stage keeps none) and
+//! `wall_history` (`[ξ, 0]`), world frame, and
+//! advanced by ξ += v_t τ with τ the time drifted since the previous
+//! evaluation (dt per Verlet step; not at the priming evaluation, as
+//! LIGGGHTS does not at set-up).
+//!
+//! Ledger of `hertz_history`: normal and tangential damping are booked as
+//! `normal_damping`, the cdt torque as `rolling`, the spring force as
+//! `static_friction` while it sticks and as `sliding` at the Coulomb cap.
+//! The spring's stored energy ½k_t|ξ|² is not part of the elastic energy
+//! (which is the Hertz energy of the normal force only): it sits in
+//! `static_friction`, which is therefore not a dissipation but the net
+//! work absorbed by the springs (stored + lost when they slip or when k_t
+//! changes with h). Every force is booked, so the closure is unchanged.
+
+pub mod fused;
+mod mechanisms;
+mod paper;
+mod paper_contact;
+mod records;
+mod reference;
+mod sums;
+mod work_rates;
+
+use crate::contact::ContactLaw;
+use crate::error::Result;
+use crate::world::World;
+
+pub use mechanisms::{DAMPING, MECHANISMS, ROLLING, SLIDING, STATIC, TWIST};
+pub use records::{instability, BodyScratch, ContactResult, Evaluation, Path, StateCounts};
+
+/// The force pipeline's state between steps: what the last evaluation
+/// wrote ([`Evaluation`], which `Forces` dereferences to) and each fast
+/// stage's own scratch, which only that stage reads.
+#[derive(Debug, Default, Clone)]
+pub struct Forces {
+    pub evaluation: Evaluation,
+    /// Scratch of the fused `hertz_history` stage.
+    pub fused: fused::Scratch,
+    /// Scratch of the compact stage of the paper's law.
+    paper: paper::Scratch,
+}
+
+impl std::ops::Deref for Forces {
+    type Target = Evaluation;
+    fn deref(&self) -> &Evaluation {
+        &self.evaluation
+    }
+}
+
+impl std::ops::DerefMut for Forces {
+    fn deref_mut(&mut self) -> &mut Evaluation {
+        &mut self.evaluation
+    }
+}
+
+impl Forces {
+    /// Computes forces and torques on all particles at the current
+    /// positions and velocities. `kick` is the duration of the velocity
+    /// update that will use these forces (the stick constraints aim to stop
+    /// residual slip over it).
+    pub fn evaluate(&mut self, world: &mut World, kick: f64) -> Result<()> {
+        self.evaluation.work_rates = None;
+        self.evaluation.kicked = 0.0;
+        match world.law {
+            ContactLaw::OquendoMunoz2008(law) if paper::applies(&self.evaluation, world) => {
+                paper::evaluate(&mut self.evaluation, &mut self.paper, world, kick, &law)
+            }
+            ContactLaw::OquendoMunoz2008(law) => reference::evaluate(&mut self.evaluation, world, kick, law),
+            ContactLaw::HertzHistory(law) if fused::applies(&self.evaluation, &law) => {
+                fused::evaluate(&mut self.evaluation, &mut self.fused, world, &law)?;
+                // Without the records the stage booked the ledger's work
+                // rates contact by contact ([`Evaluation::work_rates`]).
+                if world.ledger_enabled && self.path.records {
+                    reference::book_history_ledger(&mut self.evaluation, world);
+                }
+                Ok(())
+            }
+            ContactLaw::HertzHistory(law) => reference::evaluate(&mut self.evaluation, world, kick, law),
+        }
+    }
+}

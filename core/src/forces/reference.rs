@@ -1,0 +1,619 @@
+//! The reference stage: every pair and every particle–wall contact in two
+//! passes, for any law ([`StageLaw`]), with the per-contact records always
+//! written. The other stages give its numbers faster where they apply.
+
+use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory, HistoryInput};
+use crate::contact::oquendo_munoz_2008::OquendoMunoz2008;
+use crate::contact::ContactState;
+use crate::error::Result;
+use crate::particles::Vec3;
+use crate::world::World;
+
+use super::mechanisms::{bucket, DAMPING, MECHANISMS, ROLLING, TWIST};
+use super::paper_contact::{pair_inputs, pair_normal, solve, tangent, wall_inputs, wall_normal, write};
+use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, StateCounts, PARALLEL_MIN};
+use super::sums::{book, each, each_chunk, normal_load, onto_plane, tangential_contribution};
+
+/// The reference stage: [`crate::forces::Forces::evaluate`] for one law,
+/// monomorphised, every pair and wall contact in two passes.
+pub(super) fn evaluate<L: StageLaw>(ev: &mut Evaluation, world: &mut World, kick: f64, law: L) -> Result<()> {
+    let friction = law.has_friction();
+    ev.has_torque = law.has_torque();
+    let n = world.particles.len();
+    let nw = world.walls.len();
+    // Neighbours; contact state and history follow their pairs.
+    world.refresh_neighbours();
+    world.keep_pair_moments();
+    world.neighbours.make_incidence(n);
+    let npairs = world.neighbours.pairs.len();
+    if world.wall_state.len() != n * nw {
+        world.wall_state = vec![ContactState::Open; n * nw];
+        world.wall_history = vec![[Vec3::zeros(); 2]; n * nw];
+    }
+    ev.pair.resize(npairs, ContactResult::default());
+    ev.wall.resize(n * nw, ContactResult::default());
+    ev.body.resize(n, BodyScratch::default());
+    let ledger = world.ledger_enabled;
+    if ledger {
+        ev.mech_force.resize(n, [Vec3::zeros(); MECHANISMS]);
+        ev.mech_torque.resize(n, [Vec3::zeros(); MECHANISMS]);
+    }
+    let parallel = n >= PARALLEL_MIN;
+
+    // Pass 1: normal forces (eq. 1), then loads and contact counts.
+    {
+        let w: &World = world;
+        each(&mut ev.pair, parallel, |k, out| {
+            let [i, j] = w.neighbours.pairs[k];
+            *out = law.pair_normal(w, i as usize, j as usize);
+        });
+        each_chunk(&mut ev.wall, nw, parallel, |i, ws| {
+            for (wi, out) in ws.iter_mut().enumerate() {
+                *out = law.wall_normal(w, i, wi);
+            }
+        });
+        let (pair, wall) = (&ev.pair, &ev.wall);
+        each(&mut ev.body, parallel, |i, b| {
+            let mut f = w.particles.mass[i] * w.gravity;
+            let mut c = 0u32;
+            for (k, side) in w.neighbours.incident_or_empty(i) {
+                let r = &pair[k];
+                if r.touching() {
+                    f += normal_load(r, if side == 0 { 1.0 } else { -1.0 });
+                    c += 1;
+                }
+            }
+            for r in wall[i * nw..(i + 1) * nw].iter().filter(|r| r.touching()) {
+                f += normal_load(r, 1.0);
+                c += 1;
+            }
+            *b = BodyScratch {
+                load_force: f,
+                count: c,
+                warm_force: f,
+                warm_torque: Vec3::zeros(),
+                derived: BodyTerms::default(),
+            };
+        });
+    }
+
+    // Pass 2: tangential forces and moments (eqs. 3–7), warm-started
+    // from each contact's previous ones, and twisting torques (eq. 2).
+    if law.has_tangential_pass() {
+        if L::WARM_START && friction {
+            let (ph, pm, wh) = (&world.pair_history, &world.pair_moment, &world.wall_history);
+            let warm = |hist: &[Vec3; 2], out: &mut ContactResult| {
+                if out.touching() {
+                    out.tangential = onto_plane(&hist[0], &out.normal);
+                    out.moment = onto_plane(&hist[1], &out.normal);
+                }
+            };
+            each(&mut ev.pair, parallel, |k, out| warm(&[ph[k], pm[k]], out));
+            each(&mut ev.wall, parallel, |k, out| warm(&wh[k], out));
+            let w: &World = world;
+            let (pair, wall) = (&ev.pair, &ev.wall);
+            each(&mut ev.body, parallel, |i, b| {
+                let (f, t) = tangential_sum::<L>(w, pair, wall, i, false, None);
+                b.warm_force = b.load_force + f;
+                b.warm_torque = t;
+            });
+        }
+        if L::WARM_START {
+            let p = &world.particles;
+            each(&mut ev.body, parallel, |i, b| b.derive(p.mass[i], p.inertia[i]));
+        }
+        let w: &World = world;
+        let body = &ev.body;
+        let states = &world.pair_state;
+        let (ph, pm, wh) = (&world.pair_history, &world.pair_moment, &world.wall_history);
+        // Time drifted since the last evaluation, for history laws (ξ is
+        // advanced like a position, by the drifts: dt per Verlet step,
+        // the drifts between stages for PEFRL, whose stages would
+        // otherwise each add v_t dt, four per step); 0 at the priming
+        // evaluation.
+        let advance = if ev.evaluations > 0 { ev.drifted } else { 0.0 };
+        let cx = Tangential { body, kick, advance };
+        each(&mut ev.pair, parallel, |k, out| {
+            if out.touching() {
+                let [i, j] = w.neighbours.pairs[k];
+                law.pair_tangential(w, i as usize, j as usize, out, states[k], &[ph[k], pm[k]], &cx);
+            }
+        });
+        let wstates = &world.wall_state;
+        each_chunk(&mut ev.wall, nw, parallel, |i, ws| {
+            for (wi, out) in ws.iter_mut().enumerate() {
+                if out.touching() {
+                    let c = i * nw + wi;
+                    law.wall_tangential(w, i, wi, out, wstates[c], &wh[c], &cx);
+                }
+            }
+        });
+    }
+
+    // States and histories of this evaluation.
+    let keep = |r: &ContactResult| {
+        if r.touching() {
+            (r.state, L::history(r))
+        } else {
+            (ContactState::Open, [Vec3::zeros(); 2])
+        }
+    };
+    for (((r, s), h), m) in ev
+        .pair
+        .iter()
+        .zip(world.pair_state.iter_mut())
+        .zip(world.pair_history.iter_mut())
+        .zip(world.pair_moment.iter_mut())
+    {
+        (*s, [*h, *m]) = keep(r);
+    }
+    for ((r, s), h) in ev
+        .wall
+        .iter()
+        .zip(world.wall_state.iter_mut())
+        .zip(world.wall_history.iter_mut())
+    {
+        (*s, *h) = keep(r);
+    }
+
+    // Final gather per particle (force and torque are taken out of the
+    // world so that the gather can read the rest of it).
+    let mut force_out = std::mem::take(&mut world.particles.force);
+    let mut torque_out = std::mem::take(&mut world.particles.torque);
+    force_out.resize(n, Vec3::zeros());
+    torque_out.resize(n, Vec3::zeros());
+    {
+        let w: &World = world;
+        let (pair, wall, body) = (&ev.pair, &ev.wall, &ev.body);
+        if ledger {
+            let (mf, mt) = mechanisms::<L>(w, pair, wall, parallel);
+            (ev.mech_force, ev.mech_torque) = (mf, mt);
+        }
+        let mut ft: Vec<(Vec3, Vec3)> = vec![Default::default(); n];
+        each(&mut ft, parallel, |i, x| {
+            let (f, t) = tangential_sum::<L>(w, pair, wall, i, true, None);
+            *x = (body[i].load_force + f, t);
+        });
+        for (i, (f, t)) in ft.into_iter().enumerate() {
+            force_out[i] = f;
+            torque_out[i] = t;
+        }
+    }
+    world.particles.force = force_out;
+    world.particles.torque = torque_out;
+
+    // Serial reductions in a fixed order: walls, energy, counts, limits.
+    ev.wall_mech.clear();
+    ev.wall_mech.resize(nw, [Vec3::zeros(); MECHANISMS]);
+    ev.wall_total.clear();
+    ev.wall_total.resize(nw, Vec3::zeros());
+    for wall in world.walls.iter_mut() {
+        wall.force = Vec3::zeros();
+        wall.normal_load = 0.0;
+    }
+    let mut counts = StateCounts::default();
+    let mut energy = 0.0;
+    let mut worst = (0.0f64, usize::MAX);
+    for (k, r) in ev.pair.iter().enumerate() {
+        if r.touching() {
+            energy += r.energy;
+            counts.add(world.pair_state[k]);
+            let [i, j] = world.neighbours.pairs[k];
+            let rmin = world.particles.radius[i as usize].min(world.particles.radius[j as usize]);
+            if r.overlap / rmin > worst.0 {
+                worst = (r.overlap / rmin, i as usize);
+            }
+        }
+    }
+    for i in 0..n {
+        for wi in 0..nw {
+            let r = &ev.wall[i * nw + wi];
+            if r.touching() {
+                energy += r.energy;
+                counts.add(world.wall_state[i * nw + wi]);
+                counts.wall += 1;
+                let f = r.force();
+                world.walls[wi].force -= f;
+                world.walls[wi].normal_load += r.elastic + r.damping;
+                ev.wall_total[wi] += f;
+                wall_mechanisms::<L>(&mut ev.wall_mech[wi], r, world.wall_state[i * nw + wi]);
+                let ov = r.overlap / world.particles.radius[i];
+                if ov > worst.0 {
+                    worst = (ov, i);
+                }
+            }
+        }
+    }
+    ev.finish(world, energy, counts, worst)
+}
+
+/// Σ over particle i's contacts of the tangential forces and torques (lever
+/// torques, moments and, with `twist`, twisting torques) currently in the
+/// results; with `mech`, each mechanism's share (including damping) for the
+/// ledger instead.
+#[inline]
+fn tangential_sum<L: StageLaw>(
+    w: &World,
+    pair: &[ContactResult],
+    wall: &[ContactResult],
+    i: usize,
+    twist: bool,
+    mut mech: Option<&mut ([Vec3; MECHANISMS], [Vec3; MECHANISMS])>,
+) -> (Vec3, Vec3) {
+    let nw = w.walls.len();
+    let (mut f, mut t) = (Vec3::zeros(), Vec3::zeros());
+    let mut add = |r: &ContactResult, sign: f64, lever: f64, state: ContactState| {
+        let (ft, tq, tw) = tangential_contribution(r, sign, lever, twist);
+        f += ft;
+        t += tq + tw;
+        if let Some((mf, mt)) = mech.as_deref_mut() {
+            if L::HISTORY {
+                mf[DAMPING] += sign * r.damping * r.normal;
+                mt[TWIST] += tw;
+                // Tangential damping apart; the moment is the cdt torque.
+                let fd = sign * r.tangential_damping;
+                mf[DAMPING] += fd;
+                mt[DAMPING] += -lever * r.normal.cross(&r.tangential_damping);
+                mf[bucket(state)] += ft - fd;
+                mt[bucket(state)] += -lever * r.normal.cross(&(r.tangential - r.tangential_damping));
+                mt[ROLLING] += sign * r.moment;
+            } else {
+                book(mf, mt, r, sign, state, (ft, tq, tw));
+            }
+        }
+    };
+    for (k, side) in w.neighbours.incident_or_empty(i) {
+        let r = &pair[k];
+        if r.touching() {
+            let (sign, lever) = if side == 0 { (1.0, r.lever_i) } else { (-1.0, r.lever_j) };
+            add(r, sign, lever, w.pair_state[k]);
+        }
+    }
+    for wi in 0..nw {
+        let r = &wall[i * nw + wi];
+        if r.touching() {
+            add(r, 1.0, r.lever_i, w.wall_state[i * nw + wi]);
+        }
+    }
+    (f, t)
+}
+
+/// Each particle's force and torque of each mechanism (the ledger's), from
+/// the per-contact records and states of an evaluation: [`tangential_sum`]
+/// of each particle with its shares.
+fn mechanisms<L: StageLaw>(
+    w: &World,
+    pair: &[ContactResult],
+    wall: &[ContactResult],
+    parallel: bool,
+) -> (Vec<[Vec3; MECHANISMS]>, Vec<[Vec3; MECHANISMS]>) {
+    let n = w.particles.len();
+    let mut mech: Vec<([Vec3; MECHANISMS], [Vec3; MECHANISMS])> = vec![Default::default(); n];
+    each(&mut mech, parallel, |i, m| {
+        let _ = tangential_sum::<L>(w, pair, wall, i, true, Some(m));
+    });
+    mech.into_iter().unzip()
+}
+
+/// Adds a touching particle–wall contact's force on the particle, by
+/// mechanism, to its wall's sums (the ledger's work of a moving wall).
+#[inline]
+fn wall_mechanisms<L: StageLaw>(m: &mut [Vec3; MECHANISMS], r: &ContactResult, state: ContactState) {
+    m[DAMPING] += r.damping * r.normal;
+    if L::HISTORY {
+        m[DAMPING] += r.tangential_damping;
+        m[bucket(state)] += r.tangential - r.tangential_damping;
+    } else {
+        m[bucket(state)] += r.tangential;
+    }
+}
+
+/// The ledger's sums of the `hertz_history` law after the fused stage
+/// ([`super::fused`], with its per-contact records on): each particle's
+/// and each wall's force and torque by mechanism, from the records, as
+/// the reference stage books them.
+pub(super) fn book_history_ledger(ev: &mut Evaluation, world: &mut World) {
+    world.neighbours.make_incidence(world.particles.len());
+    let world: &World = world;
+    let parallel = world.particles.len() >= PARALLEL_MIN && rayon::current_num_threads() > 1;
+    let (mf, mt) = mechanisms::<HertzHistory>(world, &ev.pair, &ev.wall, parallel);
+    (ev.mech_force, ev.mech_torque) = (mf, mt);
+    let nw = world.walls.len();
+    ev.wall_mech.clear();
+    ev.wall_mech.resize(nw, [Vec3::zeros(); MECHANISMS]);
+    ev.wall_total.clear();
+    ev.wall_total.resize(nw, Vec3::zeros());
+    for (c, r) in ev.wall.iter().enumerate() {
+        if r.touching() {
+            let wi = c % nw;
+            ev.wall_total[wi] += r.force();
+            wall_mechanisms::<HertzHistory>(&mut ev.wall_mech[wi], r, world.wall_state[c]);
+        }
+    }
+}
+
+/// Per-evaluation context of the tangential pass.
+pub(super) struct Tangential<'a> {
+    /// Loads of each body (warm-started laws).
+    body: &'a [BodyScratch],
+    /// Duration of the kick that will use these forces, s.
+    kick: f64,
+    /// Time since the last evaluation (history laws), s.
+    advance: f64,
+}
+
+/// What the force stage needs of a contact law. Implemented per law so
+/// that [`Forces::evaluate`] matches once and runs a routine monomorphised
+/// for it.
+pub(super) trait StageLaw: Copy + Send + Sync {
+    /// The tangential pass needs each body's warm-started loads (eq. 7).
+    const WARM_START: bool;
+    /// The law keeps a spring history: tangential damping and the rolling
+    /// moment are booked apart in the ledger.
+    const HISTORY: bool;
+    fn has_friction(&self) -> bool;
+    /// Whether the second pass has anything to do.
+    fn has_tangential_pass(&self) -> bool;
+    /// Whether any torque can arise (otherwise rotation is skipped, §P3).
+    fn has_torque(&self) -> bool;
+    fn pair_normal(&self, w: &World, i: usize, j: usize) -> ContactResult;
+    fn wall_normal(&self, w: &World, i: usize, wi: usize) -> ContactResult;
+    #[allow(clippy::too_many_arguments)]
+    fn pair_tangential(
+        &self,
+        w: &World,
+        i: usize,
+        j: usize,
+        out: &mut ContactResult,
+        previous: ContactState,
+        hist: &[Vec3; 2],
+        cx: &Tangential,
+    );
+    #[allow(clippy::too_many_arguments)]
+    fn wall_tangential(
+        &self,
+        w: &World,
+        i: usize,
+        wi: usize,
+        out: &mut ContactResult,
+        previous: ContactState,
+        hist: &[Vec3; 2],
+        cx: &Tangential,
+    );
+    /// What the world keeps of a touching contact for the next evaluation.
+    fn history(r: &ContactResult) -> [Vec3; 2];
+}
+
+impl StageLaw for OquendoMunoz2008 {
+    const WARM_START: bool = true;
+    const HISTORY: bool = false;
+    #[inline]
+    fn has_friction(&self) -> bool {
+        OquendoMunoz2008::has_friction(self)
+    }
+    #[inline]
+    fn has_tangential_pass(&self) -> bool {
+        OquendoMunoz2008::has_friction(self) || self.has_twist()
+    }
+    #[inline]
+    fn has_torque(&self) -> bool {
+        OquendoMunoz2008::has_friction(self) || self.has_twist()
+    }
+    #[inline]
+    fn pair_normal(&self, w: &World, i: usize, j: usize) -> ContactResult {
+        pair_normal(w, self, i, j)
+    }
+    #[inline]
+    fn wall_normal(&self, w: &World, i: usize, wi: usize) -> ContactResult {
+        wall_normal(w, self, i, wi)
+    }
+    #[inline]
+    fn pair_tangential(
+        &self,
+        w: &World,
+        i: usize,
+        j: usize,
+        out: &mut ContactResult,
+        previous: ContactState,
+        _hist: &[Vec3; 2],
+        cx: &Tangential,
+    ) {
+        let c = pair_inputs(w, i, j, out, previous, cx.body);
+        let (twist, t) = solve(self, &c, cx.kick);
+        write(self, out, &twist, &t);
+    }
+    #[inline]
+    fn wall_tangential(
+        &self,
+        w: &World,
+        i: usize,
+        wi: usize,
+        out: &mut ContactResult,
+        previous: ContactState,
+        _hist: &[Vec3; 2],
+        cx: &Tangential,
+    ) {
+        let c = wall_inputs(w, i, wi, out, previous, cx.body);
+        let (twist, t) = solve(self, &c, cx.kick);
+        write(self, out, &twist, &t);
+    }
+    #[inline]
+    fn history(r: &ContactResult) -> [Vec3; 2] {
+        [r.tangential, r.moment]
+    }
+}
+
+impl StageLaw for HertzHistory {
+    const WARM_START: bool = false;
+    const HISTORY: bool = true;
+    #[inline]
+    fn has_friction(&self) -> bool {
+        HertzHistory::has_friction(self)
+    }
+    #[inline]
+    fn has_tangential_pass(&self) -> bool {
+        HertzHistory::has_friction(self) || self.has_rolling()
+    }
+    #[inline]
+    fn has_torque(&self) -> bool {
+        HertzHistory::has_friction(self) || self.has_rolling()
+    }
+    #[inline]
+    fn pair_normal(&self, w: &World, i: usize, j: usize) -> ContactResult {
+        let p = &w.particles;
+        let d = p.position[i] - p.position[j];
+        let reach = p.radius[i] + p.radius[j];
+        let dist2 = d.norm_squared();
+        if dist2 >= reach * reach {
+            return ContactResult {
+                overlap: -1.0,
+                ..Default::default()
+            };
+        }
+        let dist = dist2.sqrt();
+        let h = reach - dist;
+        let normal = d / dist;
+        let r_star = p.radius[i] * p.radius[j] / reach;
+        let m_ij = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+        let vn = (p.velocity[i] - p.velocity[j]).dot(&normal);
+        let (f, energy) = self.normal(w.e_star(p.material[i], p.material[j]), r_star, m_ij, h, vn);
+        ContactResult {
+            normal,
+            overlap: h,
+            elastic: f.elastic,
+            damping: f.damping,
+            energy,
+            // LIGGGHTS' contact-point lever arms (`cri`, `crj`).
+            lever_i: p.radius[i] - 0.5 * h,
+            lever_j: p.radius[j] - 0.5 * h,
+            state: ContactState::Sliding,
+            ..Default::default()
+        }
+    }
+    #[inline]
+    fn wall_normal(&self, w: &World, i: usize, wi: usize) -> ContactResult {
+        let p = &w.particles;
+        let wall = &w.walls[wi];
+        let Some(c) = wall.touch(&p.position[i], p.radius[i], 0.0) else {
+            return ContactResult {
+                overlap: -1.0,
+                ..Default::default()
+            };
+        };
+        if c.overlap <= 0.0 {
+            return ContactResult {
+                overlap: -1.0,
+                ..Default::default()
+            };
+        }
+        let vn = (p.velocity[i] - wall.velocity).dot(&c.normal);
+        let (f, energy) = self.normal(
+            w.e_star(p.material[i], wall.material),
+            p.radius[i],
+            p.mass[i],
+            c.overlap,
+            vn,
+        );
+        ContactResult {
+            normal: c.normal,
+            overlap: c.overlap,
+            elastic: f.elastic,
+            damping: f.damping,
+            energy,
+            lever_i: p.radius[i] - 0.5 * c.overlap,
+            lever_j: 0.0,
+            state: ContactState::Sliding,
+            ..Default::default()
+        }
+    }
+    #[inline]
+    fn pair_tangential(
+        &self,
+        w: &World,
+        i: usize,
+        j: usize,
+        out: &mut ContactResult,
+        _previous: ContactState,
+        hist: &[Vec3; 2],
+        cx: &Tangential,
+    ) {
+        let p = &w.particles;
+        let n = out.normal;
+        let (li, lj) = (out.lever_i, out.lever_j);
+        let vrel = p.velocity[i] - p.velocity[j];
+        let slip = tangent(
+            vrel - (li * p.angular_velocity[i] + lj * p.angular_velocity[j]).cross(&n),
+            &n,
+        );
+        let (a, b) = (
+            &w.materials[p.material[i] as usize],
+            &w.materials[p.material[j] as usize],
+        );
+        let g = liggghts_shear_modulus(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio);
+        let r_star = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
+        let t = self.tangential(&HistoryInput {
+            normal: n,
+            normal_force: out.elastic + out.damping,
+            elastic_force: out.elastic,
+            history: hist[0],
+            slip,
+            spin: p.angular_velocity[i] - p.angular_velocity[j],
+            advance: cx.advance,
+            tangential_stiffness: 8.0 * g * (r_star * out.overlap).sqrt(),
+            reduced_mass: p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]),
+            reduced_radius: r_star,
+            mu: self.mu,
+            mu_r: self.mu_r,
+        });
+        out.tangential = t.force;
+        out.tangential_damping = t.damping;
+        out.history = t.history;
+        out.moment = t.rolling_torque;
+        out.state = t.state;
+    }
+    #[inline]
+    fn wall_tangential(
+        &self,
+        w: &World,
+        i: usize,
+        wi: usize,
+        out: &mut ContactResult,
+        _previous: ContactState,
+        hist: &[Vec3; 2],
+        cx: &Tangential,
+    ) {
+        let p = &w.particles;
+        let wall = &w.walls[wi];
+        let n = out.normal;
+        let li = out.lever_i;
+        let slip = tangent(p.velocity[i] - wall.velocity - li * p.angular_velocity[i].cross(&n), &n);
+        let (a, b) = (
+            &w.materials[p.material[i] as usize],
+            &w.materials[wall.material as usize],
+        );
+        let g = liggghts_shear_modulus(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio);
+        let t = self.tangential(&HistoryInput {
+            normal: n,
+            normal_force: out.elastic + out.damping,
+            elastic_force: out.elastic,
+            history: hist[0],
+            slip,
+            spin: p.angular_velocity[i],
+            advance: cx.advance,
+            tangential_stiffness: 8.0 * g * (p.radius[i] * out.overlap).sqrt(),
+            reduced_mass: p.mass[i],
+            reduced_radius: p.radius[i],
+            mu: self.mu_wall,
+            mu_r: self.mu_r_wall,
+        });
+        out.tangential = t.force;
+        out.tangential_damping = t.damping;
+        out.history = t.history;
+        out.moment = t.rolling_torque;
+        out.state = t.state;
+    }
+    #[inline]
+    fn history(r: &ContactResult) -> [Vec3; 2] {
+        [r.history, Vec3::zeros()]
+    }
+}

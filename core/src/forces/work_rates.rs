@@ -1,0 +1,229 @@
+//! The ledger's work of the forces, booked contact by contact: what a stage
+//! hands on of its contacts ([`WorkChunk`], [`ContactWorks`]) and the sums
+//! the kicks book from ([`WorkRates`]).
+
+use super::mechanisms::{DAMPING, MECHANISMS, SLIDING, STATIC};
+
+/// Contacts a [`WorkChunk`].
+pub(crate) const WORK_LANES: usize = 16;
+
+/// Up to [`WORK_LANES`] touching contacts' dissipative forces for the
+/// ledger, as a stage hands them on for the rate of change of their power
+/// under the evaluated forces (see [`WorkRates`]), structure of arrays (as
+/// the stage's lanes compute them, and as [`WorkRates::of`] reads them, a
+/// lane a contact). The torque of a tangential force F on a body is −R' n̂
+/// × F (the same sign on both bodies, see [`tangential_contribution`]), so
+/// a contact keeps its normal and the two levers. Lanes past the contacts
+/// have zero forces. In single precision: the rate's share of a kick's work is
+/// of the order of the kick over the contact's duration, and its relative
+/// round-off 6e-8 (tests/fused_force_stage.rs bounds the whole ledger's
+/// difference from the per-body booking).
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+pub(crate) struct WorkChunk {
+    /// Normal plus tangential damping force on i, N.
+    pub(crate) damping: [[f32; WORK_LANES]; 3],
+    /// The rest of the tangential force on i (the spring, or the Coulomb
+    /// force when it slides), N.
+    pub(crate) spring: [[f32; WORK_LANES]; 3],
+    /// The unit normal n̂ from j (or the wall) to i.
+    pub(crate) normal: [[f32; WORK_LANES]; 3],
+    /// Levers R'_i and R'_j (0 for a wall), m.
+    pub(crate) lever_i: [f32; WORK_LANES],
+    pub(crate) lever_j: [f32; WORK_LANES],
+    /// Body i (a particle) and body j (a particle; unread for a wall).
+    pub(crate) i: [u32; WORK_LANES],
+    pub(crate) j: [u32; WORK_LANES],
+    /// The spring sticks (the ledger's static friction) or slides
+    /// (sliding): the laws that hand on chunks have no rolling state.
+    pub(crate) sticks: [bool; WORK_LANES],
+}
+
+/// What a part of a stage hands on for the ledger: its contacts'
+/// [`WorkChunk`]s, and the sums of their powers at the evaluation's
+/// velocities, F · (v_i − v_j) − (n̂ × F) · (R'_i ω_i + R'_j ω_j), of
+/// damping, of the sticking springs and of the sliding ones, lane by lane
+/// of the chunks, W.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct ContactWorks {
+    pub(crate) chunks: Vec<WorkChunk>,
+    pub(crate) power: [[f64; WORK_LANES]; 3],
+}
+
+impl ContactWorks {
+    pub(crate) fn clear(&mut self) {
+        self.chunks.clear();
+        self.power = [[0.0; WORK_LANES]; 3];
+    }
+}
+
+/// The ledger's work of an evaluation's forces, by mechanism, booked
+/// contact by contact. Over a kick, each body moves at its mean velocity
+/// v̄ = v + a (s + ½τ) (v at the evaluation, a = F/m its acceleration
+/// under the evaluated forces, s the time kicked since), and spins at
+/// ω̄ = ω + α (s + ½τ). A contact's work over the kick is then τ P + τ (s +
+/// ½τ) A with P its power at the evaluation's velocities and A = F · (a_i −
+/// a_j) − (n̂ × F) · (R'_i α_i + R'_j α_j) = F · (a_i − a_j − (R'_i α_i +
+/// R'_j α_j) × n̂) (a wall neither accelerates nor turns): the per-body
+/// booking's F_k · v̄ τ, summed contact by contact, so
+/// the ledger's closure stays the integrator's error on the conservative
+/// forces alone.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct WorkRates {
+    /// Σ P of each mechanism, W.
+    pub(crate) power: [f64; MECHANISMS],
+    /// Σ A of each mechanism, W/s.
+    pub(crate) rate: [f64; MECHANISMS],
+}
+
+impl WorkRates {
+    /// Sums the parts of `pairs` and of `walls` (in order), with
+    /// `accel[i]` = (a_i, α_i), the bodies' accelerations under the
+    /// evaluated forces.
+    pub(crate) fn of<'a>(
+        pairs: impl Iterator<Item = &'a ContactWorks>,
+        walls: impl Iterator<Item = &'a ContactWorks>,
+        accel: &[[[f32; 3]; 2]],
+    ) -> Self {
+        // Each lane's sums of damping, sticking and sliding springs (in
+        // double precision), added up lane by lane at the end.
+        let mut acc = [[0.0f64; WORK_LANES]; 3];
+        let mut power = [[0.0f64; WORK_LANES]; 3];
+        for (works, wall) in pairs.map(|w| (w, false)).chain(walls.map(|w| (w, true))) {
+            for (sum, part) in power.iter_mut().flatten().zip(works.power.iter().flatten()) {
+                *sum += part;
+            }
+            chunks_rates(&works.chunks, accel, wall, &mut acc);
+        }
+        let mut r = WorkRates::default();
+        for (q, k) in [DAMPING, STATIC, SLIDING].into_iter().enumerate() {
+            r.power[k] = power[q].iter().sum();
+            r.rate[k] = acc[q].iter().sum();
+        }
+        r
+    }
+}
+
+/// The [`WorkChunk`]s' rates A into each lane's sums `acc` (damping,
+/// sticking springs, sliding springs): each chunk's bodies' accelerations
+/// gathered a lane at a time, the rest in loops over the lanes that compile
+/// to SIMD code (the same operations on each lane at any width, without
+/// fused multiply–adds: the same bits).
+#[inline(always)]
+fn chunks_rates_lanes(chunks: &[WorkChunk], accel: &[[[f32; 3]; 2]], wall: bool, acc: &mut [[f64; WORK_LANES]; 3]) {
+    const W: usize = WORK_LANES;
+    for c in chunks {
+        // a_i − a_j and R'_i α_i + R'_j α_j of each lane.
+        let (mut da, mut turn) = ([[0.0f32; W]; 3], [[0.0f32; W]; 3]);
+        for l in 0..W {
+            let [ai, wi] = accel[c.i[l] as usize];
+            let [aj, wj] = if wall { [[0.0; 3]; 2] } else { accel[c.j[l] as usize] };
+            for e in 0..3 {
+                da[e][l] = ai[e] - aj[e];
+                turn[e][l] = c.lever_i[l] * wi[e] + c.lever_j[l] * wj[e];
+            }
+        }
+        for l in 0..W {
+            let n = [c.normal[0][l], c.normal[1][l], c.normal[2][l]];
+            let t = [turn[0][l], turn[1][l], turn[2][l]];
+            // The contact point's relative acceleration, a_i − a_j − turn × n̂.
+            let x = [
+                da[0][l] - (t[1] * n[2] - t[2] * n[1]),
+                da[1][l] - (t[2] * n[0] - t[0] * n[2]),
+                da[2][l] - (t[0] * n[1] - t[1] * n[0]),
+            ];
+            let d = c.damping[0][l] * x[0] + c.damping[1][l] * x[1] + c.damping[2][l] * x[2];
+            let s = c.spring[0][l] * x[0] + c.spring[1][l] * x[1] + c.spring[2][l] * x[2];
+            let stick = if c.sticks[l] { 1.0 } else { 0.0 };
+            acc[0][l] += d as f64;
+            acc[1][l] += (s * stick) as f64;
+            acc[2][l] += (s * (1.0 - stick)) as f64;
+        }
+    }
+}
+
+crate::simd::simd_versions! {
+    /// [`chunks_rates_lanes`] at the CPU's widest SIMD width.
+    fn chunks_rates, rates_versions(
+        chunks: &[WorkChunk],
+        accel: &[[[f32; 3]; 2]],
+        wall: bool,
+        acc: &mut [[f64; WORK_LANES]; 3],
+    ) = chunks_rates_lanes;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::Vec3;
+
+    /// Chunks of made-up contacts among `n` bodies, with accelerations.
+    fn chunks(n: usize) -> (Vec<WorkChunk>, Vec<[[f32; 3]; 2]>) {
+        let x = |k: usize| ((k * 7919 % 1000) as f32 / 500.0) - 1.0;
+        let accel = (0..n)
+            .map(|i| {
+                [
+                    std::array::from_fn(|e| 9.0 * x(6 * i + e)),
+                    std::array::from_fn(|e| 50.0 * x(6 * i + 3 + e)),
+                ]
+            })
+            .collect();
+        let chunks = (0..5)
+            .map(|c| {
+                let mut w = WorkChunk::default();
+                for l in 0..WORK_LANES {
+                    let k = 100 * c + l;
+                    for e in 0..3 {
+                        w.damping[e][l] = x(k + e);
+                        w.spring[e][l] = 0.3 * x(k + 11 + e);
+                        w.normal[e][l] = [0.6, 0.0, 0.8][e];
+                    }
+                    (w.lever_i[l], w.lever_j[l]) = (1e-3, 2e-3);
+                    (w.i[l], w.j[l]) = ((k % n) as u32, ((k + 3) % n) as u32);
+                    w.sticks[l] = k % 3 != 0;
+                }
+                w
+            })
+            .collect();
+        (chunks, accel)
+    }
+
+    /// Each contact's rate F · (a_i − a_j − (R'_i α_i + R'_j α_j) × n̂) of
+    /// the chunks at every SIMD width the CPU has: the same bits, and the
+    /// sums of the direct formula in double precision to single precision's
+    /// round-off.
+    #[test]
+    fn work_rates_are_the_contacts_rates_at_every_width() {
+        let (chunks, accel) = chunks(40);
+        let mut direct = [0.0f64; 3];
+        for c in &chunks {
+            for l in 0..WORK_LANES {
+                let v = |a: [f32; 3]| Vec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
+                let [ai, wi] = accel[c.i[l] as usize].map(v);
+                let [aj, wj] = accel[c.j[l] as usize].map(v);
+                let n = Vec3::new(c.normal[0][l] as f64, c.normal[1][l] as f64, c.normal[2][l] as f64);
+                let turn = c.lever_i[l] as f64 * wi + c.lever_j[l] as f64 * wj;
+                let x = ai - aj - turn.cross(&n);
+                let f = |r: &[[f32; WORK_LANES]; 3]| Vec3::new(r[0][l] as f64, r[1][l] as f64, r[2][l] as f64);
+                direct[0] += f(&c.damping).dot(&x);
+                direct[if c.sticks[l] { 1 } else { 2 }] += f(&c.spring).dot(&x);
+            }
+        }
+        let mut first = None;
+        for run in rates_versions::all() {
+            let mut acc = [[0.0; WORK_LANES]; 3];
+            run(&chunks, &accel, false, &mut acc);
+            let bits = acc.map(|r| r.map(f64::to_bits));
+            assert_eq!(*first.get_or_insert(bits), bits, "every width the same bits");
+            for q in 0..3 {
+                let sum: f64 = acc[q].iter().sum();
+                assert!(
+                    (sum - direct[q]).abs() <= 1e-5 * direct[q].abs().max(1.0),
+                    "{q}: {sum} against {}",
+                    direct[q]
+                );
+            }
+        }
+        assert!(direct.iter().all(|d| d.abs() > 1e-3), "{direct:?}");
+    }
+}
