@@ -1,5 +1,5 @@
-//! The fused `hertz_history` force stage (`src/fused.rs`, `src/fused_lanes.rs`)
-//! against the reference stage (`src/forces.rs`) on the settle-cylinder
+//! The fused `hertz_history` force stage (`core/src/forces/fused.rs`, `core/src/forces/fused/lanes.rs`)
+//! against the reference stage (`core/src/forces/reference.rs`) on the settle-cylinder
 //! scene (the peers' positions, N = 4893):
 //! - from the same states (taken along a reference trajectory with
 //!   thousands of sticking and sliding contacts), one evaluation of each
@@ -10,7 +10,7 @@
 //!   and without the full per-contact records (which compute the pairs one
 //!   at a time instead of in SIMD lanes), and with the AVX-512 pair pass or
 //!   the portable one. That every SIMD width gives the
-//!   same bits is a unit test of `src/fused_lanes.rs`.
+//!   same bits is a unit test of `core/src/forces/fused/lanes.rs`.
 
 use granudem::bench::throughput;
 use granudem::contact::ContactState;

@@ -1,5 +1,5 @@
-//! The paper's law through the compact force stage (`src/paper_stage.rs`)
-//! against the reference stage (`src/forces.rs`): same trajectories, forces,
+//! The paper's law through the compact force stage (`core/src/forces/paper.rs`)
+//! against the reference stage (`core/src/forces/reference.rs`): same trajectories, forces,
 //! torques, states, histories, energies and per-contact records, bit for
 //! bit, on 150 polydisperse grains thrown down into the paper's cylinder
 //! and compressed by a moving piston that then stops and lets the packing

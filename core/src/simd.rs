@@ -1,4 +1,4 @@
-//! Which SIMD code the batched kernels take ([`crate::fused_lanes`], the
+//! Which SIMD code the batched kernels take (`forces/fused/lanes.rs`, the
 //! orientation update of [`crate::integrate::omelyan_quaternion`]), decided
 //! once at run time. Each kernel is one plain loop over independent lanes,
 //! compiled three times (AVX-512, AVX2, the baseline's SSE2): every width

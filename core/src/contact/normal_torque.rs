@@ -83,7 +83,7 @@ pub fn capped_twisting_torque(
     let cap = relative_spin.dot(normal).abs() / (kick.abs() * split_inverse_inertia);
     let m = t.norm();
     // Written as selects, without branches, so that a loop of contacts
-    // compiles to SIMD code (`crate::paper_stage`): the torque is the least
+    // compiles to SIMD code (`forces/paper.rs`): the torque is the least
     // of the three, and the arithmetic of each choice is that of its case.
     let bounded = m > bound && bound <= cap;
     let capped = !bounded && m > cap;

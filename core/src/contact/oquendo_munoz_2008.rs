@@ -166,7 +166,7 @@ impl OquendoMunoz2008 {
     ///
     /// Written as selects, without branches: every case is computed and
     /// the contact's is chosen, so that a loop of contacts compiles to SIMD
-    /// code (`crate::paper_stage`); each case's arithmetic is its own, so
+    /// code (`forces/paper.rs`); each case's arithmetic is its own, so
     /// the choice gives the same numbers as a branch to it would.
     #[inline(always)]
     pub fn tangential(&self, t: &TangentialInput) -> TangentialPart {

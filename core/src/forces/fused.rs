@@ -24,7 +24,7 @@
 //! its touching pairs without a branch on the distance test (a candidate's
 //! index is written, and the cursor advances by the test's outcome), then
 //! the touching ones are computed eight at a time in SIMD lanes
-//! ([`crate::fused_lanes`]): the distance test is unpredictable, and a
+//! (`forces/fused/lanes.rs`): the distance test is unpredictable, and a
 //! mispredicted branch costs as much as a third of a contact. On CPUs with
 //! AVX-512 both steps take the pass of `fused/gather.rs` instead (eight
 //! candidates tested at once and compressed into the touching list, each
@@ -55,7 +55,7 @@
 //! `Forces::wall` (full per-contact records, for observers) are written
 //! only while `Forces::path.records` is set (default: always); the energy
 //! ledger's per-mechanism sums are then booked from them as the reference
-//! stage books them (`Forces::book_history_ledger`). Without the records,
+//! stage books them (`reference::book_history_ledger`). Without the records,
 //! the portable passes' lanes hand on each touching contact's damping and
 //! spring forces for the ledger (`forces::WorkChunk`, sixteen contacts a
 //! chunk, as the lanes computed them) and their power at the evaluation's
@@ -263,7 +263,7 @@ pub(super) fn evaluate(
     law: &HertzHistory,
 ) -> Result<()> {
     // With the records the ledger's mechanisms are booked from them
-    // (`Forces::book_history_ledger`); without, the lanes hand each
+    // (`reference::book_history_ledger`); without, the lanes hand each
     // touching contact's on (`forces::WorkChunk`), from which the
     // evaluation's work rates are summed (`Forces::work_rates`).
     if forces.path.records {

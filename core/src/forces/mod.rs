@@ -1,7 +1,21 @@
-//! The force stage of a step: contacts → forces.
+//! The force pipeline of a step: contacts → forces. This module owns the
+//! choice of stage and its dispatch ([`Forces::evaluate`]); its files:
 //!
-//! Two passes, because the static and rolling states (eqs. 5–7) need the
-//! tangential load of each contact, i.e. every other force on its bodies:
+//! - shared by every stage: `records.rs` (each contact's record, the
+//!   counts, each body's loads, the [`Path`] options and the
+//!   [`Evaluation`] every stage writes), `mechanisms.rs` (the ledger's
+//!   mechanisms), `sums.rs` (what a record exerts on each of its bodies,
+//!   thread-independent loops), `work_rates.rs` (the ledger booked contact
+//!   by contact), `paper_contact.rs` (one contact of the paper's law from
+//!   the terms of [`crate::contact`]);
+//! - the stages, which use only those files and never one another:
+//!   `reference.rs` (any law, every contact in two passes), `paper.rs`
+//!   (the paper's law over the touching contacts only), [`fused`]
+//!   (`hertz_history` in one pass of SIMD lanes).
+//!
+//! The reference stage takes two passes, because the static and rolling
+//! states (eqs. 5–7) need the tangential load of each contact, i.e. every
+//! other force on its bodies:
 //!
 //! 1. normal forces (eq. 1) of all pair and wall contacts, plus gravity,
 //!    gathered per particle ("loads"), and each particle's contact count;
@@ -13,14 +27,14 @@
 //! a fixed order: the result is bit-identical for any number of threads.
 //!
 //! The contact law is matched once per evaluation ([`Forces::evaluate`]);
-//! the passes are generic over it ([`StageLaw`]), so each law gets its own
+//! the reference passes are generic over it, so each law gets its own
 //! monomorphised routine and no pair pays for a dynamic dispatch. Two
 //! faster stages apply where they can: for the paper's law on one thread
-//! (or below 2048 particles), [`crate::paper_stage`] (the same passes over
+//! (or below 2048 particles), `forces/paper.rs` (the same passes over
 //! the touching contacts only; the same bits); for `hertz_history` without
-//! rolling resistance, [`crate::fused`] (one pass, SIMD lanes; the same
+//! rolling resistance, [`crate::forces::fused`] (one pass, SIMD lanes; the same
 //! numbers to round-off; without records it books the ledger from its
-//! work rates, [`WorkRates`]). The
+//! work rates, `work_rates.rs`). The
 //! peer-compatible law (`hertz_history`, SPEC §M9) is explicit: its second
 //! pass needs no loads, only each contact's spring history, which is kept
 //! in `World::pair_history` (ξ; the pairs' `pair_moment` stay zero, and the

@@ -181,11 +181,11 @@ pub struct Evaluation {
 /// The force pipeline's options.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Path {
-    /// Use the fused stage ([`crate::fused`]) and the paper's law's compact
-    /// stage ([`crate::paper_stage`]) where they apply (default); false
+    /// Use the fused stage ([`crate::forces::fused`]) and the paper's law's compact
+    /// stage (`forces/paper.rs`) where they apply (default); false
     /// forces the reference stage (for comparisons).
     pub fast: bool,
-    /// Write the full per-contact records [`Forces::pair`] / [`Forces::wall`]
+    /// Write the full per-contact records [`Evaluation::pair`] / [`Evaluation::wall`]
     /// at each evaluation (observers read them; default). A driver that
     /// observes rarely clears it and sets it for the evaluation before it
     /// observes ([`crate::step::Stepper::steps_to_observation`]). The

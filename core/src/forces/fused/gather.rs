@@ -16,7 +16,7 @@
 //!   (R_i + R_j)²);
 //! - [`compute`]: eight touching pairs at a time — what `compact` found
 //!   loaded as it lies, the rest gathered straight into a lane register,
-//!   the law of [`crate::fused_lanes`] run on them, and each pair's results
+//!   the law of `forces/fused/lanes.rs` run on them, and each pair's results
 //!   handed on in pair order, as the portable batch does (force sums,
 //!   state, history, tally);
 //! - [`pass`]: the two over a part's candidates, [`CHUNK`] at a time, so

@@ -15,7 +15,7 @@
 //!   order; contacts that opened since the last evaluation are reset;
 //! - [`compute`]: eight touching contacts at a time — the rest of their
 //!   inputs gathered straight into lane registers, the law of
-//!   [`crate::fused_lanes`] run on them, and each contact handed on in
+//!   `forces/fused/lanes.rs` run on them, and each contact handed on in
 //!   order, as the portable batch does: added to its particle's totals,
 //!   its slot, state and history written;
 //!

@@ -1,7 +1,7 @@
 //! The `hertz_history` contact law (SPEC §M9, LIGGGHTS `model hertz
 //! tangential history`; physics in [`crate::contact::hertz_mindlin_liggghts`]
 //! and [`crate::contact::cundall_strack_1979`]) written on plain numbers,
-//! for the fused stage ([`crate::fused`]), several contacts at once.
+//! for the fused stage ([`crate::forces::fused`]), several contacts at once.
 //!
 //! [`core`] is one contact after its geometry; [`pair`] adds a pair's
 //! geometry. Both are branch-free (the Coulomb cap is a select), so a loop
