@@ -19,6 +19,7 @@ pub mod calibrate;
 pub mod cli;
 pub mod closed_form;
 pub mod fit;
+pub mod output_dir;
 pub mod reference;
 pub mod run;
 pub mod track;

@@ -1,14 +1,14 @@
 //! `granudem run SCENE.json`: run a scene and write `summary.json`,
 //! `series.csv` and `particles.csv` (§C).
 
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::observe::{observe, Observation};
+use crate::output_dir::{check_output_dir, prepare_output_dir, write_atomic};
 use crate::scene::{Scene, Timing};
 use crate::step::Stepper;
 use crate::world::World;
@@ -157,50 +157,6 @@ pub fn run_scene(scene: &Scene, progress: bool, vtk_out: Option<&Path>) -> Resul
         track,
         draw_shot,
     })
-}
-
-/// Name of the marker file that says a folder holds granudem's own output.
-pub const MARKER: &str = ".granudem-output";
-
-/// Refuses, before any work, a folder `prepare_output_dir` would refuse.
-pub fn check_output_dir(dir: &Path) -> Result<()> {
-    if dir.exists() {
-        if !dir.is_dir() {
-            return Err(Error::input("--out", dir.display(), "exists and is not a folder"));
-        }
-        let marked = dir.join(MARKER).exists();
-        let empty = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?.next().is_none();
-        if !marked && !empty {
-            return Err(Error::input(
-                "--out",
-                dir.display(),
-                "the folder exists, is not empty and was not written by granudem; choose another --out or empty it",
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// Makes `dir` ready for output. A folder that exists, is not empty and
-/// does not hold granudem's marker is refused (the user's files are never
-/// overwritten); one that holds earlier output of granudem is reused, and
-/// the overwrite is announced.
-pub fn prepare_output_dir(dir: &Path, quiet: bool) -> Result<()> {
-    check_output_dir(dir)?;
-    if dir.join(MARKER).exists() && !quiet {
-        eprintln!("note: replacing earlier granudem output in {}", dir.display());
-    }
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    write_atomic(&dir.join(MARKER), b"granudem output folder\n")
-}
-
-/// Writes a file via a temporary name and a rename: never a partial file.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp: PathBuf = path.with_extension("partial");
-    let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-    f.write_all(bytes).map_err(|e| Error::io(&tmp, e))?;
-    f.sync_all().ok();
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
 
 fn fmt_opt(x: Option<f64>) -> String {

@@ -9,8 +9,8 @@ use std::fmt::Write;
 use std::path::Path;
 
 use crate::error::Result;
+use crate::output_dir::write_atomic;
 use crate::particles::Vec3;
-use crate::run::write_atomic;
 use crate::step::Stepper;
 use crate::walls::WallShape;
 use crate::world::World;

@@ -512,7 +512,7 @@ fn fit_curve_file_writes_every_key() {
     assert_eq!(
         leftovers,
         vec![
-            std::ffi::OsString::from(granudem::run::MARKER),
+            std::ffi::OsString::from(granudem::output_dir::MARKER),
             std::ffi::OsString::from("fit.json")
         ]
     );

@@ -127,7 +127,21 @@ impl Stepper {
             }
         }
         if world.ledger_enabled {
-            let closure = self.closure(world);
+            // The closure with the elastic energy the last evaluation
+            // summed where the bodies have not moved since (every Verlet
+            // step ends so), instead of a pass over every contact again.
+            let f = &self.forces;
+            let closure = if f.evaluations > 0 && f.drifted == 0.0 {
+                world.kinetic_energy()
+                    + world.rotational_energy()
+                    + f.elastic_energy
+                    + crate::energy::potential_energy(world)
+                    + world.ledger.dissipated()
+                    - world.ledger.wall_work
+                    - self.initial_energy
+            } else {
+                self.closure(world)
+            };
             // The ledger closes to O(dt²) of the energy scale; an error of
             // the order of the energy itself is growth, not integration error.
             if closure > 0.5 * self.energy_scale {

@@ -18,7 +18,7 @@ use std::path::Path;
 
 /// `granudem bench`: writes the benchmark outputs under `out`.
 pub fn command(quick: bool, out: &Path, quiet: bool) -> crate::Result<()> {
-    crate::run::check_output_dir(out)?;
+    crate::output_dir::check_output_dir(out)?;
     let t = std::time::Instant::now();
     let records = accuracy_cost::measure(quick, |line| {
         if !quiet {
@@ -26,13 +26,13 @@ pub fn command(quick: bool, out: &Path, quiet: bool) -> crate::Result<()> {
         }
     })?;
     let orders = accuracy_cost::orders(&records);
-    crate::run::prepare_output_dir(out, quiet)?;
-    crate::run::write_atomic(&out.join("accuracy_cost.csv"), accuracy_cost::csv(&records).as_bytes())?;
-    crate::run::write_atomic(
+    crate::output_dir::prepare_output_dir(out, quiet)?;
+    crate::output_dir::write_atomic(&out.join("accuracy_cost.csv"), accuracy_cost::csv(&records).as_bytes())?;
+    crate::output_dir::write_atomic(
         &out.join("accuracy_cost_orders.csv"),
         accuracy_cost::orders_csv(&orders).as_bytes(),
     )?;
-    crate::run::write_atomic(
+    crate::output_dir::write_atomic(
         &out.join("accuracy_cost.svg"),
         accuracy_cost::figure(&records)?.as_bytes(),
     )?;
@@ -49,7 +49,7 @@ pub fn command(quick: bool, out: &Path, quiet: bool) -> crate::Result<()> {
                 eprintln!("bench: {line}");
             }
         },
-        |rows| crate::run::write_atomic(&csv_path, throughput::csv(rows).as_bytes()),
+        |rows| crate::output_dir::write_atomic(&csv_path, throughput::csv(rows).as_bytes()),
     )?;
     if !quiet {
         println!("{}", throughput::table(&rows));

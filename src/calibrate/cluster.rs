@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use super::experiment::{Experiment, Point};
 use super::sweep::{self, PointResult};
 use crate::error::{Error, Result};
-use crate::run::{check_output_dir, prepare_output_dir, write_atomic};
+use crate::output_dir::{check_output_dir, prepare_output_dir, write_atomic};
 
 /// The resource lines of the array job.
 #[derive(Debug, Clone)]
@@ -73,14 +73,6 @@ fn fingerprint(text: &str) -> Result<String> {
 struct PointFile {
     experiment: String,
     result: PointResult,
-}
-
-/// Writes `bytes` to `path` through a temporary file of this process's own
-/// (two runs of one point never share one) and a rename.
-fn write_own_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension(format!("{}.partial", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(|e| Error::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
 
 /// `calibrate --plan`: writes `experiment.json`, `plan.csv` and
@@ -235,7 +227,7 @@ pub fn point(out: &Path, k: usize, quiet: bool) -> Result<()> {
         Ok(result) => {
             let file = PointFile { experiment, result };
             let line = serde_json::to_string(&file).map_err(|e| Error::Failed(e.to_string()))?;
-            write_own_atomic(&dir.join(format!("{}.json", p.id)), line.as_bytes())?;
+            write_atomic(&dir.join(format!("{}.json", p.id)), line.as_bytes())?;
             let r = &file.result;
             if !quiet {
                 println!("point {k} ({}) done in {:.1} s", p.id, r.wall_seconds);
@@ -243,7 +235,7 @@ pub fn point(out: &Path, k: usize, quiet: bool) -> Result<()> {
             Ok(())
         }
         Err(e) => {
-            write_own_atomic(&failed, format!("{e}\n").as_bytes())?;
+            write_atomic(&failed, format!("{e}\n").as_bytes())?;
             Err(e)
         }
     }

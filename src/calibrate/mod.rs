@@ -14,7 +14,7 @@ pub mod sweep;
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::run::{check_output_dir, prepare_output_dir, write_atomic};
+use crate::output_dir::{check_output_dir, prepare_output_dir, write_atomic};
 use experiment::Experiment;
 
 /// The embedded default experiment (`experiments/calibration_default.json`).

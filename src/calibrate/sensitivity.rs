@@ -276,7 +276,7 @@ pub fn table_frame(rows: &[Sensitivity]) -> Result<DataFrame> {
 pub fn write_csv(df: &mut DataFrame, path: &std::path::Path) -> Result<()> {
     let mut buf = Vec::new();
     CsvWriter::new(&mut buf).finish(df).map_err(pl)?;
-    crate::run::write_atomic(path, &buf)
+    crate::output_dir::write_atomic(path, &buf)
 }
 
 /// The table as Markdown, with the spread beside each elasticity.

@@ -307,7 +307,7 @@ pub fn reopen_journal(journal: &Path) -> Result<Vec<PointResult>> {
         text.push_str(&serde_json::to_string(r).map_err(|e| Error::Failed(e.to_string()))?);
         text.push('\n');
     }
-    crate::run::write_atomic(journal, text.as_bytes())?;
+    crate::output_dir::write_atomic(journal, text.as_bytes())?;
     Ok(done)
 }
 

@@ -67,13 +67,13 @@ pub struct FitReport {
 /// Reads `curve` (CSV with header columns `p_pa,e`, other columns ignored),
 /// fits Bauer's law and the two-point estimate, and writes
 /// `out_dir/fit.json`. The folder follows the `--out` rules of every
-/// command ([`crate::run::prepare_output_dir`]): a fresh or granudem-written
+/// command ([`crate::output_dir::prepare_output_dir`]): a fresh or granudem-written
 /// folder is used, a foreign non-empty one is refused before any work.
 /// Bad input gives [`Error::Input`] naming file, line and column, and
 /// writes nothing; `fit.json` is written to a temporary name and renamed,
 /// so it is either complete or absent.
 pub fn fit_curve_file(curve: &Path, out_dir: &Path, quiet: bool) -> Result<FitReport> {
-    crate::run::check_output_dir(out_dir)?;
+    crate::output_dir::check_output_dir(out_dir)?;
     let csv = read_curve_csv(curve)?;
     let source = csv.source();
     let checked = Curve::checked(&csv.p_pa, &csv.e, &source)?;
@@ -86,8 +86,8 @@ pub fn fit_curve_file(curve: &Path, out_dir: &Path, quiet: bool) -> Result<FitRe
     let mut json =
         serde_json::to_string_pretty(&report).map_err(|err| Error::Failed(format!("serialising fit.json: {err}")))?;
     json.push('\n');
-    crate::run::prepare_output_dir(out_dir, quiet)?;
-    crate::run::write_atomic(&out_dir.join("fit.json"), json.as_bytes())?;
+    crate::output_dir::prepare_output_dir(out_dir, quiet)?;
+    crate::output_dir::write_atomic(&out_dir.join("fit.json"), json.as_bytes())?;
     Ok(report)
 }
 

@@ -322,23 +322,23 @@ pub fn catalogue(quick: bool, mut log: impl FnMut(&str)) -> Vec<Row> {
 /// `granudem validate`: runs the catalogue, writes `validation.csv` (and
 /// `billiard.svg`) under `out`, prints the table; returns whether all pass.
 pub fn command(quick: bool, out: &Path, quiet: bool) -> crate::Result<bool> {
-    crate::run::check_output_dir(out)?;
+    crate::output_dir::check_output_dir(out)?;
     let t = Instant::now();
     let rows = catalogue(quick, |line| {
         if !quiet {
             eprintln!("validate: {line}");
         }
     });
-    crate::run::prepare_output_dir(out, quiet)?;
-    crate::run::write_atomic(&out.join("validation.csv"), csv(&rows).as_bytes())?;
+    crate::output_dir::prepare_output_dir(out, quiet)?;
+    crate::output_dir::write_atomic(&out.join("validation.csv"), csv(&rows).as_bytes())?;
     if !quick {
         let sweep = stability::LAST_CSV.lock().unwrap_or_else(|e| e.into_inner()).take();
         if let Some(sweep) = sweep {
-            crate::run::write_atomic(&out.join("stability.csv"), sweep.as_bytes())?;
+            crate::output_dir::write_atomic(&out.join("stability.csv"), sweep.as_bytes())?;
         }
     }
     let svg = billiard::figure()?;
-    crate::run::write_atomic(&out.join("billiard.svg"), svg.as_bytes())?;
+    crate::output_dir::write_atomic(&out.join("billiard.svg"), svg.as_bytes())?;
     if !quiet {
         println!("{}", print_table(&rows));
         println!("{}", summary(&rows));

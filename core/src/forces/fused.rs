@@ -67,6 +67,8 @@
 
 use super::records::{ContactResult, Evaluation};
 use super::work_rates::{ContactWorks, WorkChunk, WorkRates, WORK_LANES};
+use rayon::prelude::*;
+
 use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory};
 use crate::contact::ContactState;
 use crate::error::Result;
@@ -645,17 +647,18 @@ fn evaluate_with<const FULL: bool>(
             [(v.x * q) as f32, (v.y * q) as f32, (v.z * q) as f32]
         };
         s.accel.resize(n, [[0.0; 3]; 2]);
-        for (a, ((f, t), (m, i))) in s
-            .accel
-            .iter_mut()
-            .zip(force.iter().zip(&torque).zip(p.mass.iter().zip(&p.inertia)))
-        {
-            *a = [single(f, *m), single(t, *i)];
+        let each =
+            |(k, a): (usize, &mut [[f32; 3]; 2])| *a = [single(&force[k], p.mass[k]), single(&torque[k], p.inertia[k])];
+        if parallel {
+            s.accel.par_iter_mut().enumerate().for_each(each);
+        } else {
+            s.accel.iter_mut().enumerate().for_each(each);
         }
         forces.work_rates = Some(WorkRates::of(
             s.work.iter(),
             [&s.wall_touched.work, &s.wall_touched_b.work].into_iter(),
             &s.accel,
+            parallel,
         ));
         forces.mech_force.clear();
         forces.mech_torque.clear();

@@ -2,6 +2,8 @@
 //! hands on of its contacts ([`WorkChunk`], [`ContactWorks`]) and the sums
 //! the kicks book from ([`WorkRates`]).
 
+use rayon::prelude::*;
+
 use super::mechanisms::{DAMPING, MECHANISMS, SLIDING, STATIC};
 
 /// Contacts a [`WorkChunk`].
@@ -79,21 +81,37 @@ pub(crate) struct WorkRates {
 impl WorkRates {
     /// Sums the parts of `pairs` and of `walls` (in order), with
     /// `accel[i]` = (a_i, α_i), the bodies' accelerations under the
-    /// evaluated forces.
+    /// evaluated forces. Each part's rates are summed on their own (on
+    /// several threads with `parallel`), then the parts' sums in order:
+    /// the same bits on any number of threads.
     pub(crate) fn of<'a>(
         pairs: impl Iterator<Item = &'a ContactWorks>,
         walls: impl Iterator<Item = &'a ContactWorks>,
         accel: &[[[f32; 3]; 2]],
+        parallel: bool,
     ) -> Self {
+        let parts: Vec<(&ContactWorks, bool)> = pairs.map(|w| (w, false)).chain(walls.map(|w| (w, true))).collect();
         // Each lane's sums of damping, sticking and sliding springs (in
         // double precision), added up lane by lane at the end.
+        let part = |&(works, wall): &(&ContactWorks, bool)| {
+            let mut acc = [[0.0f64; WORK_LANES]; 3];
+            chunks_rates(&works.chunks, accel, wall, &mut acc);
+            acc
+        };
+        let accs: Vec<[[f64; WORK_LANES]; 3]> = if parallel {
+            parts.par_iter().map(part).collect()
+        } else {
+            parts.iter().map(part).collect()
+        };
         let mut acc = [[0.0f64; WORK_LANES]; 3];
         let mut power = [[0.0f64; WORK_LANES]; 3];
-        for (works, wall) in pairs.map(|w| (w, false)).chain(walls.map(|w| (w, true))) {
+        for ((works, _), a) in parts.iter().zip(&accs) {
             for (sum, part) in power.iter_mut().flatten().zip(works.power.iter().flatten()) {
                 *sum += part;
             }
-            chunks_rates(&works.chunks, accel, wall, &mut acc);
+            for (sum, part) in acc.iter_mut().flatten().zip(a.iter().flatten()) {
+                *sum += part;
+            }
         }
         let mut r = WorkRates::default();
         for (q, k) in [DAMPING, STATIC, SLIDING].into_iter().enumerate() {

@@ -43,7 +43,7 @@ use super::experiment::{Experiment, Point};
 use super::oedometer::log_schedule;
 use super::sweep::{self, PointResult};
 use crate::error::{Error, Result};
-use crate::run::{check_output_dir, prepare_output_dir, write_atomic};
+use crate::output_dir::{check_output_dir, prepare_output_dir, write_atomic};
 use misfit::{Comparison, CurveSurrogate};
 use search_box::SearchBox;
 use target::Target;

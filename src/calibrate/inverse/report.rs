@@ -12,7 +12,7 @@ use super::{Outcome, Phase};
 use crate::calibrate::experiment::PARAMETERS;
 use crate::calibrate::report::{plot_err, pressure_label, short, void_ratio_chart, SYMBOLS};
 use crate::error::{Error, Result};
-use crate::run::write_atomic;
+use crate::output_dir::write_atomic;
 
 /// A parameter whose interval spans more than this share of its box (in the
 /// search coordinates) is not identified by the curve.
