@@ -249,7 +249,9 @@ pub(super) fn evaluate(
         } else {
             b.warm_force = b.load_force;
         }
-        if tangential_pass {
+        // Only a body's contacts read its derived terms: one with none
+        // skips the divisions.
+        if tangential_pass && b.count > 0 {
             b.derive(p.mass[i], p.inertia[i]);
         }
     }

@@ -116,7 +116,11 @@ pub(super) fn evaluate<L: StageLaw>(ev: &mut Evaluation, world: &mut World, kick
         each(&mut ev.pair, parallel, |k, out| {
             if out.touching() {
                 let [i, j] = w.neighbours.pairs[k];
-                law.pair_tangential(w, i as usize, j as usize, out, states[k], &[ph[k], pm[k]], &cx);
+                let kept = Kept {
+                    state: states[k],
+                    history: &[ph[k], pm[k]],
+                };
+                law.pair_tangential(w, i as usize, j as usize, out, kept, &cx);
             }
         });
         let wstates = &world.wall_state;
@@ -124,7 +128,11 @@ pub(super) fn evaluate<L: StageLaw>(ev: &mut Evaluation, world: &mut World, kick
             for (wi, out) in ws.iter_mut().enumerate() {
                 if out.touching() {
                     let c = i * nw + wi;
-                    law.wall_tangential(w, i, wi, out, wstates[c], &wh[c], &cx);
+                    let kept = Kept {
+                        state: wstates[c],
+                        history: &wh[c],
+                    };
+                    law.wall_tangential(w, i, wi, out, kept, &cx);
                 }
             }
         });
@@ -342,6 +350,14 @@ pub(super) struct Tangential<'a> {
     advance: f64,
 }
 
+/// What the world kept of a touching contact from the last evaluation:
+/// its state and its history (tangential force and moment, or ξ).
+#[derive(Clone, Copy)]
+pub(super) struct Kept<'a> {
+    state: ContactState,
+    history: &'a [Vec3; 2],
+}
+
 /// What the force stage needs of a contact law. Implemented per law so
 /// that [`Forces::evaluate`] matches once and runs a routine monomorphised
 /// for it.
@@ -358,28 +374,8 @@ pub(super) trait StageLaw: Copy + Send + Sync {
     fn has_torque(&self) -> bool;
     fn pair_normal(&self, w: &World, i: usize, j: usize) -> ContactResult;
     fn wall_normal(&self, w: &World, i: usize, wi: usize) -> ContactResult;
-    #[allow(clippy::too_many_arguments)]
-    fn pair_tangential(
-        &self,
-        w: &World,
-        i: usize,
-        j: usize,
-        out: &mut ContactResult,
-        previous: ContactState,
-        hist: &[Vec3; 2],
-        cx: &Tangential,
-    );
-    #[allow(clippy::too_many_arguments)]
-    fn wall_tangential(
-        &self,
-        w: &World,
-        i: usize,
-        wi: usize,
-        out: &mut ContactResult,
-        previous: ContactState,
-        hist: &[Vec3; 2],
-        cx: &Tangential,
-    );
+    fn pair_tangential(&self, w: &World, i: usize, j: usize, out: &mut ContactResult, kept: Kept, cx: &Tangential);
+    fn wall_tangential(&self, w: &World, i: usize, wi: usize, out: &mut ContactResult, kept: Kept, cx: &Tangential);
     /// What the world keeps of a touching contact for the next evaluation.
     fn history(r: &ContactResult) -> [Vec3; 2];
 }
@@ -408,31 +404,15 @@ impl StageLaw for OquendoMunoz2008 {
         wall_normal(w, self, i, wi)
     }
     #[inline]
-    fn pair_tangential(
-        &self,
-        w: &World,
-        i: usize,
-        j: usize,
-        out: &mut ContactResult,
-        previous: ContactState,
-        _hist: &[Vec3; 2],
-        cx: &Tangential,
-    ) {
+    fn pair_tangential(&self, w: &World, i: usize, j: usize, out: &mut ContactResult, kept: Kept, cx: &Tangential) {
+        let previous = kept.state;
         let c = pair_inputs(w, i, j, out, previous, cx.body);
         let (twist, t) = solve(self, &c, cx.kick);
         write(self, out, &twist, &t);
     }
     #[inline]
-    fn wall_tangential(
-        &self,
-        w: &World,
-        i: usize,
-        wi: usize,
-        out: &mut ContactResult,
-        previous: ContactState,
-        _hist: &[Vec3; 2],
-        cx: &Tangential,
-    ) {
+    fn wall_tangential(&self, w: &World, i: usize, wi: usize, out: &mut ContactResult, kept: Kept, cx: &Tangential) {
+        let previous = kept.state;
         let c = wall_inputs(w, i, wi, out, previous, cx.body);
         let (twist, t) = solve(self, &c, cx.kick);
         write(self, out, &twist, &t);
@@ -527,16 +507,8 @@ impl StageLaw for HertzHistory {
         }
     }
     #[inline]
-    fn pair_tangential(
-        &self,
-        w: &World,
-        i: usize,
-        j: usize,
-        out: &mut ContactResult,
-        _previous: ContactState,
-        hist: &[Vec3; 2],
-        cx: &Tangential,
-    ) {
+    fn pair_tangential(&self, w: &World, i: usize, j: usize, out: &mut ContactResult, kept: Kept, cx: &Tangential) {
+        let hist = kept.history;
         let p = &w.particles;
         let n = out.normal;
         let (li, lj) = (out.lever_i, out.lever_j);
@@ -572,16 +544,8 @@ impl StageLaw for HertzHistory {
         out.state = t.state;
     }
     #[inline]
-    fn wall_tangential(
-        &self,
-        w: &World,
-        i: usize,
-        wi: usize,
-        out: &mut ContactResult,
-        _previous: ContactState,
-        hist: &[Vec3; 2],
-        cx: &Tangential,
-    ) {
+    fn wall_tangential(&self, w: &World, i: usize, wi: usize, out: &mut ContactResult, kept: Kept, cx: &Tangential) {
+        let hist = kept.history;
         let p = &w.particles;
         let wall = &w.walls[wi];
         let n = out.normal;
