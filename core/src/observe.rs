@@ -1,19 +1,18 @@
 //! Observables (§O): energies (from [`crate::energy`]) and the ledger's
-//! closure, momenta, contacts by
-//! state, coordination number, void ratio (global and interior), pressures
-//! from the walls and from the Love–Weber stress, and the rest criterion
-//! (§G4).
+//! closure, momenta, contacts by state, coordination number, void ratio
+//! (global and interior), pressures from the walls and from the
+//! Love–Weber stress, and the rest criterion (§G4).
 
 use serde::Serialize;
 
 use crate::forces::StateCounts;
 use crate::particles::Vec3;
 use crate::step::Stepper;
+use crate::world::{Ledger, World};
 
 pub use crate::energy::{
     elastic_energy, energy_scale, lowest_bottom, potential_energy, potential_reference, total_energy,
 };
-use crate::world::{Ledger, World};
 
 /// Pressures measured on a cylindrical container: the sample's mean stress
 /// from the forces its boundary exerts ([`wall_pressures`]).
