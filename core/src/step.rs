@@ -105,7 +105,18 @@ impl Stepper {
 
     /// The ledger's closure error E(t) + dissipated − wall work − E(0), J.
     pub fn closure(&self, world: &World) -> f64 {
-        crate::energy::total_energy(world) + world.ledger.dissipated() - world.ledger.wall_work - self.initial_energy
+        self.closure_with(world, crate::energy::elastic_energy(world))
+    }
+
+    /// [`Self::closure`] with the contacts' elastic energy given, J.
+    fn closure_with(&self, world: &World, elastic: f64) -> f64 {
+        world.kinetic_energy()
+            + world.rotational_energy()
+            + elastic
+            + crate::energy::potential_energy(world)
+            + world.ledger.dissipated()
+            - world.ledger.wall_work
+            - self.initial_energy
     }
 
     /// §S: stop on non-finite state, energy growth beyond the ledger, or a
@@ -132,13 +143,7 @@ impl Stepper {
             // step ends so), instead of a pass over every contact again.
             let f = &self.forces;
             let closure = if f.evaluations > 0 && f.drifted == 0.0 {
-                world.kinetic_energy()
-                    + world.rotational_energy()
-                    + f.elastic_energy
-                    + crate::energy::potential_energy(world)
-                    + world.ledger.dissipated()
-                    - world.ledger.wall_work
-                    - self.initial_energy
+                self.closure_with(world, f.elastic_energy)
             } else {
                 self.closure(world)
             };
