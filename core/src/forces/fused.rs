@@ -655,8 +655,8 @@ fn evaluate_with<const FULL: bool>(
             s.accel.iter_mut().enumerate().for_each(each);
         }
         forces.work_rates = Some(WorkRates::of(
-            s.work.iter(),
-            [&s.wall_touched.work, &s.wall_touched_b.work].into_iter(),
+            [&s.work[0], &s.work[1]],
+            [&s.wall_touched.work, &s.wall_touched_b.work],
             &s.accel,
             parallel,
         ));

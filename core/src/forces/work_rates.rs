@@ -84,13 +84,13 @@ impl WorkRates {
     /// evaluated forces. Each part's rates are summed on their own (on
     /// several threads with `parallel`), then the parts' sums in order:
     /// the same bits on any number of threads.
-    pub(crate) fn of<'a>(
-        pairs: impl Iterator<Item = &'a ContactWorks>,
-        walls: impl Iterator<Item = &'a ContactWorks>,
+    pub(crate) fn of(
+        pairs: [&ContactWorks; 2],
+        walls: [&ContactWorks; 2],
         accel: &[[[f32; 3]; 2]],
         parallel: bool,
     ) -> Self {
-        let parts: Vec<(&ContactWorks, bool)> = pairs.map(|w| (w, false)).chain(walls.map(|w| (w, true))).collect();
+        let parts = [(pairs[0], false), (pairs[1], false), (walls[0], true), (walls[1], true)];
         // Each lane's sums of damping, sticking and sliding springs (in
         // double precision), added up lane by lane at the end.
         let part = |&(works, wall): &(&ContactWorks, bool)| {
@@ -98,11 +98,12 @@ impl WorkRates {
             chunks_rates(&works.chunks, accel, wall, &mut acc);
             acc
         };
-        let accs: Vec<[[f64; WORK_LANES]; 3]> = if parallel {
-            parts.par_iter().map(part).collect()
+        let mut accs = [[[0.0f64; WORK_LANES]; 3]; 4];
+        if parallel {
+            accs.par_iter_mut().zip(&parts).for_each(|(a, p)| *a = part(p));
         } else {
-            parts.iter().map(part).collect()
-        };
+            accs.iter_mut().zip(&parts).for_each(|(a, p)| *a = part(p));
+        }
         let mut acc = [[0.0f64; WORK_LANES]; 3];
         let mut power = [[0.0f64; WORK_LANES]; 3];
         for ((works, _), a) in parts.iter().zip(&accs) {
