@@ -8,7 +8,9 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use granudem::bench::throughput;
-use granudem::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory, HistoryInput};
+use granudem::contact::geometry::Geometry;
+use granudem::contact::HertzHistory;
+use granudem::material::Material;
 use granudem::neighbours::VerletList;
 use granudem::particles::Vec3;
 use granudem::step::Stepper;
@@ -28,32 +30,36 @@ fn settle(steps: u64) -> (World, Stepper) {
 }
 
 fn contact_force(c: &mut Criterion) {
-    let law = HertzHistory::new(0.5, 0.5, 0.0);
-    let (e, nu) = (5e6, 0.25);
-    let e_star = e / (2.0 * (1.0 - nu * nu));
-    let g = liggghts_shear_modulus(e, nu, e, nu);
-    let m = 4.0 / 3.0 * std::f64::consts::PI * 1e-9 * 2500.0;
+    let law = HertzHistory::new(0.5, 0.5, 0.0).terms();
+    let material = Material {
+        youngs_modulus: 5e6,
+        poisson_ratio: 0.25,
+        density: 2500.0,
+    };
+    let nu = material.poisson_ratio;
+    let m = 4.0 / 3.0 * std::f64::consts::PI * 1e-9 * material.density;
+    let geometry = |h: f64, vn: f64| Geometry {
+        normal: Vec3::z(),
+        overlap: h,
+        radius: [1e-3, 1e-3],
+        reduced_radius: 5e-4,
+        reduced_mass: 0.5 * m,
+        velocity: Vec3::new(1e-4, 2e-5, vn),
+        angular_velocity: [Vec3::zeros(); 2],
+        effective_modulus: material.youngs_modulus / (2.0 * (1.0 - nu * nu)),
+        share: [0.5, 0.5],
+        materials: [material; 2],
+        wall: false,
+    };
     let mut group = c.benchmark_group("contact_force");
     group.throughput(Throughput::Elements(1));
     group.bench_function("hertz_history normal + tangential (sticking)", |b| {
         b.iter(|| {
-            let h = black_box(2e-6);
-            let (f, energy) = law.normal(e_star, 5e-4, 0.5 * m, h, black_box(-1e-3));
-            let t = law.tangential(&HistoryInput {
-                normal: Vec3::z(),
-                normal_force: f.elastic + f.damping,
-                elastic_force: f.elastic,
-                history: black_box(Vec3::new(1e-8, 0.0, 0.0)),
-                slip: Vec3::new(1e-4, 2e-5, 0.0),
-                spin: Vec3::zeros(),
-                advance: 1e-5,
-                tangential_stiffness: 8.0 * g * (5e-4f64 * h).sqrt(),
-                reduced_mass: 0.5 * m,
-                reduced_radius: 5e-4,
-                mu: 0.5,
-                mu_r: 0.0,
-            });
-            black_box((f, energy, t.force, t.history))
+            let g = geometry(black_box(2e-6), black_box(-1e-3));
+            let contact = law.normal_part(&g);
+            let history = black_box(Vec3::new(1e-8, 0.0, 0.0));
+            let (spring, rolling) = law.tangential_part(&g, &contact, &history, 1e-5);
+            black_box((contact.normal, contact.energy, spring.force, spring.history, rolling))
         })
     });
     group.finish();

@@ -12,8 +12,13 @@ use std::collections::BTreeMap;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+use crate::contact::cundall_strack_1979::CundallStrack;
 use crate::contact::hertz_mindlin_liggghts::beta_from_restitution;
+use crate::contact::hertz_mindlin_liggghts::LiggghtsHertz;
+use crate::contact::normal_force::OquendoMunozNormal;
+use crate::contact::rolling_cdt_ai_2011::Cdt;
 use crate::contact::{ContactLaw, HertzHistory, OquendoMunoz2008};
+use crate::contact::{NormalChoice, RollingChoice, TangentialChoice, TermsLaw};
 use crate::error::{Error, Result};
 use crate::material::Material;
 use crate::observe::RestCriterion;
@@ -122,7 +127,7 @@ pub enum ContactSpec {
     /// damping γ_t = −2√(5/6)β√(8G*√(R*h) m*) while sticking; cdt rolling
     /// torque μr R* k_n h opposing ω_i − ω_j. Walls enter E* and G* with their
     /// own material and R* = R, m* = m, like LIGGGHTS primitive walls.
-    /// Velocity Verlet only (the history advances once per step).
+    /// The history advances by the time drifted since the last evaluation.
     #[serde(rename = "hertz_history")]
     HertzHistory {
         /// Coefficient of normal restitution e, dimensionless, in (0, 1]
@@ -150,6 +155,157 @@ pub enum ContactSpec {
         #[serde(default)]
         limit_force: bool,
     },
+    /// A law composed of terms, one per role, as LIGGGHTS composes its
+    /// models (`contact::terms`): a normal force, optionally a tangential
+    /// spring and a rolling torque, each term with its own parameters.
+    /// For example the paper's eq. 1 with a Cundall–Strack spring:
+    /// `{"law": "terms", "normal": {"term": "oquendo_munoz_2008",
+    /// "gamma_n": 1e6}, "tangential": {"term": "cundall_strack_1979",
+    /// "mu": 0.3}}`.
+    Terms {
+        /// The normal force.
+        normal: NormalTermSpec,
+        /// The tangential force. Default: none (frictionless).
+        #[serde(default)]
+        tangential: Option<TangentialTermSpec>,
+        /// The rolling resistance. Default: none.
+        #[serde(default)]
+        rolling: Option<RollingTermSpec>,
+    },
+}
+
+/// A normal term of a composed law, chosen by `term`.
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "term", deny_unknown_fields)]
+pub enum NormalTermSpec {
+    /// The paper's eq. 1: Hertz force with √h damping, the paper's contact
+    /// point (levers R − s h).
+    #[serde(rename = "oquendo_munoz_2008")]
+    OquendoMunoz2008 {
+        /// Normal damping γn, m^{-1/2} s^{-1} (≥ 0).
+        gamma_n: f64,
+        /// Clamp the total normal force at zero. Default true.
+        #[serde(default = "default_true")]
+        clamp: bool,
+    },
+    /// LIGGGHTS `model hertz`: damping from a restitution coefficient,
+    /// levers R − h/2.
+    #[serde(rename = "liggghts_hertz")]
+    LiggghtsHertz {
+        /// Coefficient of normal restitution e, in (0, 1].
+        restitution: f64,
+        /// Clamp the total normal force at zero (`limitForce`). Default false.
+        #[serde(default)]
+        limit_force: bool,
+    },
+}
+
+/// A tangential term of a composed law, chosen by `term`.
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "term", deny_unknown_fields)]
+pub enum TangentialTermSpec {
+    /// Cundall–Strack spring with history, Mindlin's k_t = 8G*√(R*h), Coulomb
+    /// cap μ|F^n|.
+    #[serde(rename = "cundall_strack_1979")]
+    CundallStrack1979 {
+        /// Coulomb coefficient μ of particle–particle contacts (≥ 0).
+        mu: f64,
+        /// μ of particle–wall contacts (≥ 0). Default: `mu`.
+        #[serde(default)]
+        mu_wall: Option<f64>,
+        /// Tangential damping −γ_t v_t while the spring sticks, γ_t =
+        /// −2√(5/6)β√(k_t m*) with β of this restitution coefficient, in (0,
+        /// 1] (LIGGGHTS `tangential_damping`). Default: none.
+        #[serde(default)]
+        damping_restitution: Option<f64>,
+    },
+}
+
+/// A rolling term of a composed law, chosen by `term`.
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "term", deny_unknown_fields)]
+pub enum RollingTermSpec {
+    /// Constant directional torque μr R* k_n h (LIGGGHTS `rolling_friction cdt`).
+    #[serde(rename = "cdt_ai_2011")]
+    CdtAi2011 {
+        /// μr of particle–particle contacts (≥ 0).
+        mu_r: f64,
+        /// μr of particle–wall contacts (≥ 0). Default: `mu_r`.
+        #[serde(default)]
+        mu_r_wall: Option<f64>,
+    },
+}
+
+/// A restitution coefficient in (0, 1], or an error naming `field`.
+fn restitution(field: &str, e: f64) -> Result<f64> {
+    if e.is_finite() && e > 0.0 && e <= 1.0 {
+        Ok(e)
+    } else {
+        Err(Error::input(
+            field,
+            e,
+            "the coefficient of restitution must lie in (0, 1]",
+        ))
+    }
+}
+
+impl NormalTermSpec {
+    fn term(&self) -> Result<NormalChoice> {
+        Ok(match *self {
+            NormalTermSpec::OquendoMunoz2008 { gamma_n, clamp } => {
+                finite_nonneg("contact.normal.gamma_n", gamma_n)?;
+                NormalChoice::OquendoMunoz2008(OquendoMunozNormal { gamma_n, clamp })
+            }
+            NormalTermSpec::LiggghtsHertz {
+                restitution: e,
+                limit_force,
+            } => NormalChoice::LiggghtsHertz(LiggghtsHertz {
+                beta: beta_from_restitution(restitution("contact.normal.restitution", e)?),
+                limit_force,
+            }),
+        })
+    }
+}
+
+impl TangentialTermSpec {
+    fn term(&self) -> Result<TangentialChoice> {
+        Ok(match *self {
+            TangentialTermSpec::CundallStrack1979 {
+                mu,
+                mu_wall,
+                damping_restitution,
+            } => {
+                finite_nonneg("contact.tangential.mu", mu)?;
+                let mu_wall = mu_wall.unwrap_or(mu);
+                finite_nonneg("contact.tangential.mu_wall", mu_wall)?;
+                let damping_beta = match damping_restitution {
+                    Some(e) => Some(beta_from_restitution(restitution(
+                        "contact.tangential.damping_restitution",
+                        e,
+                    )?)),
+                    None => None,
+                };
+                TangentialChoice::CundallStrack1979(CundallStrack {
+                    mu,
+                    mu_wall,
+                    damping_beta,
+                })
+            }
+        })
+    }
+}
+
+impl RollingTermSpec {
+    fn term(&self) -> Result<RollingChoice> {
+        Ok(match *self {
+            RollingTermSpec::CdtAi2011 { mu_r, mu_r_wall } => {
+                finite_nonneg("contact.rolling.mu_r", mu_r)?;
+                let mu_r_wall = mu_r_wall.unwrap_or(mu_r);
+                finite_nonneg("contact.rolling.mu_r_wall", mu_r_wall)?;
+                RollingChoice::CdtAi2011(Cdt { mu_r, mu_r_wall })
+            }
+        })
+    }
 }
 
 /// Cylindrical container with a floor.
@@ -456,6 +612,21 @@ impl Scene {
                     limit_force,
                 }))
             }
+            ContactSpec::Terms {
+                ref normal,
+                ref tangential,
+                ref rolling,
+            } => Ok(ContactLaw::Terms(TermsLaw {
+                normal: normal.term()?,
+                tangential: match tangential {
+                    Some(t) => t.term()?,
+                    None => TangentialChoice::None,
+                },
+                rolling: match rolling {
+                    Some(r) => r.term()?,
+                    None => RollingChoice::None,
+                },
+            })),
         }
     }
 

@@ -551,27 +551,62 @@ pub fn rows(quick: bool) -> Vec<Row> {
         }
     }
     history_rows(&mut rows, quick);
+    terms_rows(&mut rows, quick);
     rows
 }
 
-/// A two-body impact of the `hertz_history` law integrated directly: the
-/// normal Hertz force with LIGGGHTS' restitution damping and the
-/// Cundall–Strack spring k_t = 8 G* √(R* h) with its Coulomb cap μ|F^n|,
-/// contact-point lever arms R − h/2 (as the law), no tangential damping, in
-/// the plane of the impact (normal overlap h, slip u along its initial
-/// direction). Symplectic Euler at t_c/200000 per step: the error of this
-/// reference is O(1e-5), far below the tolerances, so a row compares the
-/// simulator's own time-step error (as `e_vs_ode` does for the normal).
+/// A two-body impact of a law with a Cundall–Strack spring integrated
+/// directly: the normal force ([`SpringNormal`]), the spring k_t = 8 G*
+/// √(R* h) with its Coulomb cap μ|F^n|, contact-point levers R_b − s_b h
+/// (as the law), no tangential damping, in the plane of the impact (normal
+/// overlap h, slip u along its initial direction). Symplectic Euler at
+/// t_c/200000 per step: the error of this reference is O(1e-5), far below
+/// the tolerances, so a row compares the simulator's own time-step error
+/// (as `e_vs_ode` does for the normal).
 #[derive(Debug, Clone, Copy)]
 struct HistoryImpact {
     m_star: f64,
     e_star: f64,
     r_star: f64,
     g_star: f64,
-    beta: f64,
+    normal: SpringNormal,
     mu: f64,
     /// 1/m, 1/I and R of body 0, and of body 1 (zeros for a wall but R).
     bodies: [(f64, f64, f64); 2],
+    /// The share s_b of the overlap by which each body's lever shortens.
+    share: [f64; 2],
+}
+
+/// The normal force beside the spring: LIGGGHTS' Hertz force with damping
+/// β (`hertz_history`: levers R − h/2) or the paper's eq. 1 with γn,
+/// clamped (the composed law of eq. 1 and the spring: levers R − s h, the
+/// whole overlap on the sphere against a wall).
+#[derive(Debug, Clone, Copy)]
+enum SpringNormal {
+    Liggghts { beta: f64 },
+    Paper { gamma_n: f64 },
+}
+
+impl HistoryImpact {
+    /// F^n at overlap h > 0 and approach speed w = dh/dt.
+    fn normal_force(&self, h: f64, w: f64) -> f64 {
+        use crate::contact::hertz_mindlin_liggghts::liggghts_hertz_normal;
+        use crate::contact::normal_force::{hertz_stiffness, oquendo_munoz_normal};
+        let f = match self.normal {
+            SpringNormal::Liggghts { beta } => {
+                liggghts_hertz_normal(self.e_star, self.r_star, self.m_star, beta, h, -w, false)
+            }
+            SpringNormal::Paper { gamma_n } => oquendo_munoz_normal(
+                hertz_stiffness(self.e_star, self.r_star),
+                h,
+                self.m_star,
+                gamma_n,
+                -w,
+                true,
+            ),
+        };
+        f.total()
+    }
 }
 
 /// What the reference impact gives: (e, Δslip, Δv_t of body 0), from the
@@ -579,11 +614,10 @@ struct HistoryImpact {
 /// and `spin` Ω_b = (ω_b × n̂)·t̂ of each body (slip u = v_rel − Σ R'_b Ω_b,
 /// so that the lever R' = R − h/2 changing with h is followed exactly).
 fn history_reference(c: &HistoryImpact, vn: f64, v_rel: f64, spin: [f64; 2]) -> (f64, f64, f64) {
-    use crate::contact::hertz_mindlin_liggghts::liggghts_hertz_normal;
     let (_, tc) = scenes::hertz_closed_form(c.m_star, c.r_star, c.e_star, vn);
     let dt = tc / 200_000.0;
     let slip = |v_rel: f64, spin: &[f64; 2], h: f64| -> f64 {
-        v_rel - (0..2).map(|b| (c.bodies[b].2 - 0.5 * h) * spin[b]).sum::<f64>()
+        v_rel - (0..2).map(|b| (c.bodies[b].2 - c.share[b] * h) * spin[b]).sum::<f64>()
     };
     let u0 = slip(v_rel, &spin, 0.0);
     // h overlap, w = dh/dt, xi spring; v_rel, v0 (body 0) and spins evolve.
@@ -597,8 +631,7 @@ fn history_reference(c: &HistoryImpact, vn: f64, v_rel: f64, spin: [f64; 2]) -> 
             break;
         }
         let hp = h.max(0.0);
-        let f = liggghts_hertz_normal(c.e_star, c.r_star, c.m_star, c.beta, hp, -w, false);
-        let fn_total = if hp > 0.0 { f.elastic + f.damping } else { 0.0 };
+        let fn_total = if hp > 0.0 { c.normal_force(hp, w) } else { 0.0 };
         let kt = 8.0 * c.g_star * (c.r_star * hp).sqrt();
         let ft = if hp > 0.0 {
             let trial = -kt * xi;
@@ -616,7 +649,7 @@ fn history_reference(c: &HistoryImpact, vn: f64, v_rel: f64, spin: [f64; 2]) -> 
         vr += ft * (c.bodies[0].0 + c.bodies[1].0) * dt;
         v0 += ft * c.bodies[0].0 * dt;
         for b in 0..2 {
-            om[b] -= (c.bodies[b].2 - 0.5 * hp) * ft * c.bodies[b].1 * dt;
+            om[b] -= (c.bodies[b].2 - c.share[b] * hp) * ft * c.bodies[b].1 * dt;
         }
         h += w * dt;
         if h > 0.0 {
@@ -636,9 +669,49 @@ fn history_case_rows(
     mu: f64,
     dt_fraction: f64,
 ) -> crate::Result<Vec<Row>> {
-    use crate::contact::hertz_mindlin_liggghts::{beta_from_restitution, liggghts_shear_modulus};
+    use crate::contact::hertz_mindlin_liggghts::beta_from_restitution;
     let contact = json!({"law": "hertz_history", "restitution": restitution, "mu": mu, "tangential_damping": false});
-    let o = two_body_at(a, b, wall, contact, dt_fraction)?;
+    let normal = SpringNormal::Liggghts {
+        beta: beta_from_restitution(restitution),
+    };
+    let case = SpringCase {
+        a,
+        b,
+        wall,
+        contact,
+        normal,
+        mu,
+        dt_fraction,
+    };
+    spring_case_rows(label, &case)
+}
+
+/// One impact of body `a` against `b` or a plane of `wall`, with a law of
+/// a normal force and a Cundall–Strack spring (`contact`; its normal force
+/// `normal`, friction `mu`), at dt = `dt_fraction` × min(T_R, t_c).
+struct SpringCase {
+    a: Body,
+    b: Option<Body>,
+    wall: Mat,
+    contact: Value,
+    normal: SpringNormal,
+    mu: f64,
+    dt_fraction: f64,
+}
+
+/// Rows of one [`SpringCase`] against [`history_reference`].
+fn spring_case_rows(label: &str, case: &SpringCase) -> crate::Result<Vec<Row>> {
+    use crate::contact::hertz_mindlin_liggghts::liggghts_shear_modulus;
+    let SpringCase {
+        a,
+        b,
+        wall,
+        normal,
+        mu,
+        dt_fraction,
+        ..
+    } = *case;
+    let o = two_body_at(a, b, wall, case.contact.clone(), dt_fraction)?;
     let other = b.map(|b| b.mat).unwrap_or(wall);
     let (va, vb) = (a.mat.plane_modulus(), other.plane_modulus());
     let m0 = a.mat.mass(a.r);
@@ -655,9 +728,17 @@ fn history_case_rows(
         e_star: va * vb / (va + vb),
         r_star,
         g_star: liggghts_shear_modulus(a.mat.e, a.mat.nu, other.e, other.nu),
-        beta: beta_from_restitution(restitution),
+        normal,
         mu,
         bodies: [body(a.mat, a.r), b1],
+        share: match (normal, b) {
+            (SpringNormal::Liggghts { .. }, _) => [0.5, 0.5],
+            (SpringNormal::Paper { .. }, None) => [1.0, 0.0],
+            (SpringNormal::Paper { .. }, Some(b)) => {
+                let (v0, v1) = (a.mat.plane_modulus(), b.mat.plane_modulus());
+                [v1 / (v0 + v1), v0 / (v0 + v1)]
+            }
+        },
     };
     let vn = o.imp.vn_in;
     // Tangent t̂ of the initial slip and each body's Ω = (ω × n̂)·t̂.
@@ -822,5 +903,88 @@ fn history_rows(rows: &mut Vec<Row>, quick: bool) {
             let res = history_case_rows(&label, a, Some(b), mat, 0.5, 0.4, dt_fraction);
             push(rows, label, res);
         }
+    }
+}
+
+/// The contact of a law composed of the paper's eq. 1 (γn) and a
+/// Cundall–Strack spring (μ, no tangential damping): a combination of
+/// terms (`contact::terms`) that neither the paper nor `hertz_history` is.
+fn eq1_spring(gamma_n: f64, mu: f64) -> (Value, SpringNormal) {
+    let contact = json!({
+        "law": "terms",
+        "normal": {"term": "oquendo_munoz_2008", "gamma_n": gamma_n},
+        "tangential": {"term": "cundall_strack_1979", "mu": mu},
+    });
+    (contact, SpringNormal::Paper { gamma_n })
+}
+
+/// Tests 4, 6 and 7 over their whole range, stick phase included, with the
+/// composed law of the paper's eq. 1 and a Cundall–Strack spring
+/// ([`eq1_spring`]), against the same law's impact integrated directly: the
+/// stick range that the paper's law cannot express (its `n/a` rows above),
+/// with the paper's normal force and γn fitted as in its rows.
+fn terms_rows(rows: &mut Vec<Row>, quick: bool) {
+    let case = |rows: &mut Vec<Row>, label: String, a: Body, b: Option<Body>, wall: Mat, gamma_n: f64, mu: f64| {
+        let (contact, normal) = eq1_spring(gamma_n, mu);
+        let c = SpringCase {
+            a,
+            b,
+            wall,
+            contact,
+            normal,
+            mu,
+            dt_fraction: crate::timestep::DEFAULT_FRACTION,
+        };
+        match spring_case_rows(&label, &c) {
+            Ok(mut r) => rows.append(&mut r),
+            Err(e) => rows.push(Row::error(label, &e)),
+        }
+    };
+    // Test 4: γn for e = 0.98 at the normal speed of θ = 45°, as above.
+    let r4: f64 = 0.0025;
+    let v_ox = AL_OXIDE.plane_modulus();
+    let v_al = AL_ALLOY_4.plane_modulus();
+    let k4 = 4.0 / 3.0 * (v_ox * v_al / (v_ox + v_al)) * r4.sqrt();
+    let gamma4 = gamma_for(0.98, AL_OXIDE.mass(r4), k4, 3.9 * 0.5f64.sqrt());
+    let thetas: &[f64] = if quick {
+        &[20.0]
+    } else {
+        &[5.0, 15.0, 25.0, 35.0, 45.0, 60.0, 80.0]
+    };
+    for &theta in thetas {
+        let t = f64::to_radians(theta);
+        let a = on_plane(AL_OXIDE, r4, 3.9 * t.sin(), 3.9 * t.cos(), 0.0);
+        let label = format!("chung_ooi/4,eq1+cundall_strack,theta={theta}deg");
+        case(rows, label, a, None, AL_ALLOY_4, gamma4, 0.092);
+    }
+    if quick {
+        return;
+    }
+    // Test 6: γn for e = 0.5 at 0.2 m/s, μ = 0.4, spins from stick to sliding.
+    let r: f64 = 0.1;
+    let gamma6 = gamma_for(0.5, AL_ALLOY.mass(r), stiffness_on_rigid(AL_ALLOY, r), 0.2);
+    for &w0 in &[0.175, 1.0, 2.0, 4.0, 10.0, 21.0] {
+        let label = format!("chung_ooi/6,eq1+cundall_strack,al_alloy,w0={w0}rad/s");
+        let a = on_plane(AL_ALLOY, r, 0.0, 0.2, w0);
+        case(rows, label, a, None, AL_ALLOY.rigid_partner(), gamma6, 0.4);
+    }
+    // Test 7: two Al alloy spheres at ±0.2 m/s, equal spins.
+    let k7 = 4.0 / 3.0 * (AL_ALLOY.plane_modulus() / 2.0) * (0.5 * r).sqrt();
+    let gamma7 = gamma_for(0.5, 0.5 * AL_ALLOY.mass(r), k7, 0.4);
+    for &w0 in &[1.0, 4.0, 10.0] {
+        let label = format!("chung_ooi/7,eq1+cundall_strack,al_alloy,w0={w0}rad/s");
+        let a = Body {
+            mat: AL_ALLOY,
+            r,
+            pos: [-r * 1.0005, 0.0, 0.0],
+            vel: [0.2, 0.0, 0.0],
+            omega: [0.0, w0, 0.0],
+        };
+        let b = Body {
+            pos: [r * 1.0005, 0.0, 0.0],
+            vel: [-0.2, 0.0, 0.0],
+            ..a
+        };
+        case(rows, label, a, Some(b), AL_ALLOY, gamma7, 0.4);
     }
 }

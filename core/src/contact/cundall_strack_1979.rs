@@ -16,19 +16,62 @@
 //! A fresh contact with a large slip and γ_t > 0 therefore gets |F^t| = γ_t|v_t| ≫ μ|F^n|
 //! on its first evaluation (`reference/billiard/README.md`).
 
+use super::geometry::Geometry;
+use super::restitution_damping::liggghts_damping;
+pub use super::terms::Spring;
+use super::terms::{NormalForce, TangentialTerm};
 use crate::particles::Vec3;
 
-/// Result of one spring update.
-#[derive(Debug, Clone, Copy)]
-pub struct Spring {
-    /// Tangential force on i, N.
-    pub force: Vec3,
-    /// Damping part of `force` (−γ_t v_t while sticking, else 0), N.
-    pub damping: Vec3,
-    /// New spring displacement ξ, m.
-    pub history: Vec3,
-    /// Whether the Coulomb cap was reached.
-    pub sliding: bool,
+/// The Cundall–Strack term of a composed law (`contact::terms`): Mindlin's
+/// stiffness k_t = 8 G* √(R* h) (G* of [`liggghts_shear_modulus`]), the
+/// Coulomb cap μ|F^n|, and LIGGGHTS' tangential damping
+/// γ_t = −2√(5/6) β √(k_t m*) while the spring sticks when `damping_beta`
+/// is set ([`super::restitution_damping`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CundallStrack {
+    /// μ of particle–particle contacts (0: no tangential force).
+    pub mu: f64,
+    /// μ of particle–wall contacts.
+    pub mu_wall: f64,
+    /// β of the tangential damping (`restitution_damping`), or none.
+    pub damping_beta: Option<f64>,
+}
+
+/// Effective shear modulus G* = 1/(2(2−ν_i)(1+ν_i)/E_i + 2(2−ν_j)(1+ν_j)/E_j)
+/// as LIGGGHTS (= E/(4(2−ν)(1+ν)) for one material), Pa.
+#[inline]
+pub fn liggghts_shear_modulus(e_i: f64, nu_i: f64, e_j: f64, nu_j: f64) -> f64 {
+    1.0 / (2.0 * (2.0 - nu_i) * (1.0 + nu_i) / e_i + 2.0 * (2.0 - nu_j) * (1.0 + nu_j) / e_j)
+}
+
+impl TangentialTerm for CundallStrack {
+    fn active(&self) -> bool {
+        self.mu > 0.0 || self.mu_wall > 0.0
+    }
+
+    #[inline(always)]
+    fn force(&self, g: &Geometry, f: &NormalForce, slip: &Vec3, history: &Vec3, advance: f64) -> Spring {
+        let mu = if g.wall { self.mu_wall } else { self.mu };
+        if mu <= 0.0 {
+            return Spring::NONE;
+        }
+        let [a, b] = &g.materials;
+        let shear = liggghts_shear_modulus(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio);
+        let stiffness = 8.0 * shear * (g.reduced_radius * g.overlap).sqrt();
+        let damping = match self.damping_beta {
+            Some(beta) => liggghts_damping(beta, stiffness, g.reduced_mass),
+            None => 0.0,
+        };
+        tangential_spring(
+            history,
+            &g.normal,
+            slip,
+            advance,
+            stiffness,
+            damping,
+            mu * f.total().abs(),
+        )
+    }
 }
 
 /// One update of the Cundall–Strack spring; `cap` = μ|F^n|, N.

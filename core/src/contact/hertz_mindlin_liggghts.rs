@@ -26,28 +26,14 @@
 //! Reference: C. Kloss et al., Prog. Comput. Fluid Dyn. 12 (2012) 140;
 //! LIGGGHTS-PUBLIC 3.8.0 source; measured in `reference/CONVENTIONS.md`.
 
-use super::cundall_strack_1979::{tangential_spring, Spring};
-use super::normal_force::NormalForce;
-use super::rolling_cdt_ai_2011::cdt_torque;
-use super::state::ContactState;
-use crate::particles::Vec3;
+use super::cundall_strack_1979::CundallStrack;
+use super::geometry::Geometry;
+use super::rolling_cdt_ai_2011::Cdt;
+use super::terms::{NormalTerm, Terms};
 
-/// √(5/6), the factor LIGGGHTS writes as `sqrtFiveOverSix`.
-pub const SQRT_FIVE_OVER_SIX: f64 = 0.912_870_929_175_276_9;
-
-/// β = ln e / √(ln²e + π²) of a restitution coefficient e ∈ (0, 1] (β = 0 at e = 1).
-#[inline]
-pub fn beta_from_restitution(restitution: f64) -> f64 {
-    let l = restitution.ln();
-    l / (l * l + std::f64::consts::PI * std::f64::consts::PI).sqrt()
-}
-
-/// LIGGGHTS damping coefficient −2√(5/6) β √(S m*) for a stiffness S
-/// (S_n = 2E*√(R*h) normal, S_t = 8G*√(R*h) tangential), kg/s.
-#[inline(always)]
-pub fn liggghts_damping(beta: f64, stiffness: f64, reduced_mass: f64) -> f64 {
-    -2.0 * SQRT_FIVE_OVER_SIX * beta * (stiffness * reduced_mass).sqrt()
-}
+pub use super::cundall_strack_1979::liggghts_shear_modulus;
+pub use super::normal_force::NormalForce;
+pub use super::restitution_damping::{beta_from_restitution, liggghts_damping, SQRT_FIVE_OVER_SIX};
 
 /// The LIGGGHTS Hertz normal force for overlap h > 0 and normal velocity
 /// v_n (negative approaching). With `limit_force` the total is kept ≥ 0
@@ -73,12 +59,41 @@ pub fn liggghts_hertz_normal(
     NormalForce { elastic, damping }
 }
 
-/// Effective shear modulus G* = 1/(2(2−ν_i)(1+ν_i)/E_i + 2(2−ν_j)(1+ν_j)/E_j)
-/// as LIGGGHTS (= E/(4(2−ν)(1+ν)) for one material), Pa.
-#[inline]
-pub fn liggghts_shear_modulus(e_i: f64, nu_i: f64, e_j: f64, nu_j: f64) -> f64 {
-    1.0 / (2.0 * (2.0 - nu_i) * (1.0 + nu_i) / e_i + 2.0 * (2.0 - nu_j) * (1.0 + nu_j) / e_j)
+/// LIGGGHTS' Hertz normal force as the normal term of a composed law
+/// (`contact::terms`), with LIGGGHTS' contact point: levers R − h/2 (`cri`,
+/// `crj`; R_i − h/2 against a wall).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiggghtsHertz {
+    /// β of the normal damping ([`beta_from_restitution`]).
+    pub beta: f64,
+    /// `limitForce`: total normal force ≥ 0.
+    pub limit_force: bool,
 }
+
+impl NormalTerm for LiggghtsHertz {
+    #[inline(always)]
+    fn force(&self, g: &Geometry) -> (NormalForce, f64) {
+        let f = liggghts_hertz_normal(
+            g.effective_modulus,
+            g.reduced_radius,
+            g.reduced_mass,
+            self.beta,
+            g.overlap,
+            g.normal_velocity(),
+            self.limit_force,
+        );
+        (f, 0.4 * f.elastic * g.overlap)
+    }
+
+    #[inline(always)]
+    fn levers(&self, g: &Geometry) -> [f64; 2] {
+        let h = g.overlap;
+        [g.radius[0] - 0.5 * h, if g.wall { 0.0 } else { g.radius[1] - 0.5 * h }]
+    }
+}
+
+/// `hertz_history` as a combination of terms.
+pub type HertzHistoryTerms = Terms<LiggghtsHertz, CundallStrack, Cdt>;
 
 /// Parameters of the peer-compatible law (scene `contact.law = "hertz_history"`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -101,48 +116,6 @@ pub struct HertzHistory {
     pub limit_force: bool,
 }
 
-/// The tangential and rolling terms of one contact at one evaluation.
-#[derive(Debug, Clone, Copy)]
-pub struct HistoryPart {
-    /// Tangential force on i (spring, capped, plus damping), N.
-    pub force: Vec3,
-    /// The damping part of `force`, N.
-    pub damping: Vec3,
-    /// The new spring displacement ξ, world frame, m.
-    pub history: Vec3,
-    /// cdt rolling torque on i (−on j), N m.
-    pub rolling_torque: Vec3,
-    pub state: ContactState,
-}
-
-/// Kinematics of one contact for the tangential terms.
-#[derive(Debug, Clone, Copy)]
-pub struct HistoryInput {
-    pub normal: Vec3,
-    /// Total normal force F^n (elastic + damping), N.
-    pub normal_force: f64,
-    /// Elastic normal force k_n h, N.
-    pub elastic_force: f64,
-    /// Spring displacement ξ stored at the last evaluation (world frame), m.
-    pub history: Vec3,
-    /// Contact-point relative velocity in the tangent plane, m/s.
-    pub slip: Vec3,
-    /// ω_i − ω_j (ω_i on a wall), rad/s.
-    pub spin: Vec3,
-    /// Time since the last evaluation (0: do not advance the history, as
-    /// LIGGGHTS at set-up), s.
-    pub advance: f64,
-    /// k_t = 8 G* √(R* h), N/m.
-    pub tangential_stiffness: f64,
-    /// m* (m_i on a wall), kg.
-    pub reduced_mass: f64,
-    /// R* (R_i on a wall): the cdt lever, m.
-    pub reduced_radius: f64,
-    /// μ and μr of this contact.
-    pub mu: f64,
-    pub mu_r: f64,
-}
-
 impl HertzHistory {
     /// A law with LIGGGHTS defaults (tangential damping on, no force limit).
     pub fn new(restitution: f64, mu: f64, mu_r: f64) -> Self {
@@ -158,26 +131,25 @@ impl HertzHistory {
         }
     }
 
-    /// The normal force and elastic energy (2/5) k_n h² of a contact.
-    #[inline(always)]
-    pub fn normal(
-        &self,
-        effective_modulus: f64,
-        reduced_radius: f64,
-        reduced_mass: f64,
-        overlap: f64,
-        normal_velocity: f64,
-    ) -> (NormalForce, f64) {
-        let f = liggghts_hertz_normal(
-            effective_modulus,
-            reduced_radius,
-            reduced_mass,
-            self.beta,
-            overlap,
-            normal_velocity,
-            self.limit_force,
-        );
-        (f, 0.4 * f.elastic * overlap)
+    /// The law as its terms: LIGGGHTS' Hertz force, the Cundall–Strack
+    /// spring (damped with the normal β when `tangential_damping`) and the
+    /// cdt torque.
+    pub fn terms(&self) -> HertzHistoryTerms {
+        Terms {
+            normal: LiggghtsHertz {
+                beta: self.beta,
+                limit_force: self.limit_force,
+            },
+            tangential: CundallStrack {
+                mu: self.mu,
+                mu_wall: self.mu_wall,
+                damping_beta: self.tangential_damping.then_some(self.beta),
+            },
+            rolling: Cdt {
+                mu_r: self.mu_r,
+                mu_r_wall: self.mu_r_wall,
+            },
+        }
     }
 
     /// Whether any contact can have a tangential force.
@@ -189,66 +161,11 @@ impl HertzHistory {
     pub fn has_rolling(&self) -> bool {
         self.mu_r > 0.0 || self.mu_r_wall > 0.0
     }
-
-    /// Tangential spring with history and Coulomb cap, tangential damping,
-    /// and the cdt rolling torque.
-    #[inline(always)]
-    pub fn tangential(&self, t: &HistoryInput) -> HistoryPart {
-        let (force, damping, history, state) = if t.mu > 0.0 {
-            let gamma_t = if self.tangential_damping {
-                liggghts_damping(self.beta, t.tangential_stiffness, t.reduced_mass)
-            } else {
-                0.0
-            };
-            let Spring {
-                force,
-                damping,
-                history,
-                sliding,
-            } = tangential_spring(
-                &t.history,
-                &t.normal,
-                &t.slip,
-                t.advance,
-                t.tangential_stiffness,
-                gamma_t,
-                t.mu * t.normal_force.abs(),
-            );
-            let state = if sliding {
-                ContactState::Sliding
-            } else {
-                ContactState::Static
-            };
-            (force, damping, history, state)
-        } else {
-            (Vec3::zeros(), Vec3::zeros(), Vec3::zeros(), ContactState::Sliding)
-        };
-        let rolling_torque = if t.mu_r > 0.0 {
-            cdt_torque(t.mu_r, t.elastic_force, t.reduced_radius, &t.spin, &t.normal)
-        } else {
-            Vec3::zeros()
-        };
-        HistoryPart {
-            force,
-            damping,
-            history,
-            rolling_torque,
-            state,
-        }
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn beta_of_half_and_one() {
-        assert_eq!(beta_from_restitution(1.0), 0.0);
-        // √5 |β(0.5)| = 0.48177 (reference/settle_cylinder/README.md).
-        let b = beta_from_restitution(0.5);
-        assert!((5f64.sqrt() * b.abs() - 0.48177).abs() < 1e-5, "{b}");
-    }
 
     #[test]
     fn damping_is_the_documented_equivalent_form() {

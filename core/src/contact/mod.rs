@@ -5,22 +5,37 @@
 //! [`hertz_mindlin_liggghts`] from [`cundall_strack_1979`] and
 //! [`rolling_cdt_ai_2011`]. [`lammps_viscoelastic`] is the §M10 mapping of
 //! the paper's damping onto LAMMPS `damping viscoelastic`.
+//!
+//! Laws whose tangential force depends on the contact alone are also
+//! composed at run time from their terms ([`terms`]: a normal, a
+//! tangential and a rolling term, each read through one [`geometry`] for
+//! pairs and walls); `hertz_history` is one such combination
+//! ([`hertz_mindlin_liggghts::HertzHistory::terms`]).
 
 pub mod cundall_strack_1979;
+pub mod geometry;
 pub mod hertz_mindlin_liggghts;
 pub mod lammps_viscoelastic;
 pub mod normal_force;
 pub mod normal_torque;
 pub mod oquendo_munoz_2008;
+pub mod restitution_damping;
 pub mod rolling_cdt_ai_2011;
 pub mod rolling_friction;
 pub mod sliding_friction;
 pub mod state;
 pub mod static_friction;
+pub mod terms;
 
 pub use hertz_mindlin_liggghts::HertzHistory;
 pub use oquendo_munoz_2008::OquendoMunoz2008;
 pub use state::ContactState;
+
+use cundall_strack_1979::CundallStrack;
+use hertz_mindlin_liggghts::LiggghtsHertz;
+use normal_force::OquendoMunozNormal;
+use rolling_cdt_ai_2011::Cdt;
+use terms::{NoRolling, NoTangential, NormalTerm, RollingTerm, TangentialTerm, Terms};
 
 /// The contact law of a scene, chosen once per run (the force stage
 /// matches on it once per evaluation and runs a routine monomorphised for
@@ -31,4 +46,83 @@ pub enum ContactLaw {
     OquendoMunoz2008(OquendoMunoz2008),
     /// Hertz + Cundall–Strack history + cdt rolling, as LIGGGHTS (§M9).
     HertzHistory(HertzHistory),
+    /// A combination of terms ([`terms`]).
+    Terms(TermsLaw),
+}
+
+/// A law composed of terms (scene `law = "terms"`): one choice per role.
+/// Adding a term is its file, a variant here and its arm in
+/// [`TermsLaw::visit`], which compiles the force stage for every
+/// combination.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TermsLaw {
+    pub normal: NormalChoice,
+    pub tangential: TangentialChoice,
+    pub rolling: RollingChoice,
+}
+
+/// The normal terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NormalChoice {
+    /// The paper's eq. 1.
+    OquendoMunoz2008(OquendoMunozNormal),
+    /// LIGGGHTS `model hertz`.
+    LiggghtsHertz(LiggghtsHertz),
+}
+
+/// The tangential terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TangentialChoice {
+    None,
+    CundallStrack1979(CundallStrack),
+}
+
+/// The rolling terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RollingChoice {
+    None,
+    CdtAi2011(Cdt),
+}
+
+/// Something done with a composed law, compiled for its combination.
+pub trait LawVisitor {
+    type Output;
+    fn visit<N: NormalTerm, T: TangentialTerm, R: RollingTerm>(self, law: Terms<N, T, R>) -> Self::Output;
+}
+
+impl TermsLaw {
+    /// Runs `v` on this combination, as its own monomorphised routine.
+    pub fn visit<V: LawVisitor>(&self, v: V) -> V::Output {
+        match self.normal {
+            NormalChoice::OquendoMunoz2008(n) => self.with_normal(n, v),
+            NormalChoice::LiggghtsHertz(n) => self.with_normal(n, v),
+        }
+    }
+
+    fn with_normal<N: NormalTerm, V: LawVisitor>(&self, normal: N, v: V) -> V::Output {
+        match self.tangential {
+            TangentialChoice::None => self.with_tangential(normal, NoTangential, v),
+            TangentialChoice::CundallStrack1979(t) => self.with_tangential(normal, t, v),
+        }
+    }
+
+    fn with_tangential<N: NormalTerm, T: TangentialTerm, V: LawVisitor>(
+        &self,
+        normal: N,
+        tangential: T,
+        v: V,
+    ) -> V::Output {
+        match self.rolling {
+            RollingChoice::None => v.visit(Terms {
+                normal,
+                tangential,
+                rolling: NoRolling,
+            }),
+            RollingChoice::CdtAi2011(rolling) => v.visit(Terms {
+                normal,
+                tangential,
+                rolling,
+            }),
+        }
+    }
 }

@@ -15,27 +15,14 @@
 //! slightly; the validation accounts for it. A scene can switch the clamp
 //! off to match LAMMPS `pair granular` without `limit_damping`.
 
+use super::geometry::Geometry;
+pub use super::terms::NormalForce;
+use super::terms::NormalTerm;
+
 /// Hertz stiffness k = (4/3) E* √R*, N/m^{3/2}.
 #[inline]
 pub fn hertz_stiffness(effective_modulus: f64, reduced_radius: f64) -> f64 {
     4.0 / 3.0 * effective_modulus * reduced_radius.sqrt()
-}
-
-/// The normal force of eq. 1, split into its two terms (scalars along n̂).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct NormalForce {
-    /// Elastic (Hertz) part k h^{3/2}, N.
-    pub elastic: f64,
-    /// Damping part as applied (after the clamp), N.
-    pub damping: f64,
-}
-
-impl NormalForce {
-    /// |F^n| = elastic + damping (≥ 0 when clamped), N.
-    #[inline]
-    pub fn total(&self) -> f64 {
-        self.elastic + self.damping
-    }
 }
 
 /// Eq. 1 for overlap `overlap` = h > 0 and normal relative velocity
@@ -62,6 +49,39 @@ pub fn oquendo_munoz_normal(
 #[inline]
 pub fn hertz_energy(stiffness: f64, overlap: f64) -> f64 {
     0.4 * stiffness * overlap * overlap * overlap.sqrt()
+}
+
+/// Eq. 1 as the normal term of a composed law (`contact::terms`), with
+/// the paper's contact point: each sphere's lever reaches it, R'_i = R_i −
+/// s_ij h (R_i − h against a wall, which does not deform; docs/model.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OquendoMunozNormal {
+    /// γn, m^{-1/2} s^{-1}.
+    pub gamma_n: f64,
+    /// Clamp the total at zero.
+    pub clamp: bool,
+}
+
+impl NormalTerm for OquendoMunozNormal {
+    #[inline(always)]
+    fn force(&self, g: &Geometry) -> (NormalForce, f64) {
+        let k = hertz_stiffness(g.effective_modulus, g.reduced_radius);
+        let f = oquendo_munoz_normal(
+            k,
+            g.overlap,
+            g.reduced_mass,
+            self.gamma_n,
+            g.normal_velocity(),
+            self.clamp,
+        );
+        (f, hertz_energy(k, g.overlap))
+    }
+
+    #[inline(always)]
+    fn levers(&self, g: &Geometry) -> [f64; 2] {
+        let h = g.overlap;
+        [g.radius[0] - g.share[0] * h, g.radius[1] - g.share[1] * h]
+    }
 }
 
 #[cfg(test)]

@@ -12,7 +12,34 @@
 //! same; compare with the paper's eqs. 5–6, [`super::rolling_friction`],
 //! which stop the roll).
 
+use super::geometry::Geometry;
+use super::terms::{NormalForce, RollingTerm};
 use crate::particles::Vec3;
+
+/// The cdt term of a composed law (`contact::terms`), lever R*.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cdt {
+    /// μr of particle–particle contacts (0: off).
+    pub mu_r: f64,
+    /// μr of particle–wall contacts.
+    pub mu_r_wall: f64,
+}
+
+impl RollingTerm for Cdt {
+    fn active(&self) -> bool {
+        self.mu_r > 0.0 || self.mu_r_wall > 0.0
+    }
+
+    #[inline(always)]
+    fn torque(&self, g: &Geometry, f: &NormalForce) -> Vec3 {
+        let mu_r = if g.wall { self.mu_r_wall } else { self.mu_r };
+        if mu_r > 0.0 {
+            cdt_torque(mu_r, f.elastic, g.reduced_radius, &g.spin(), &g.normal)
+        } else {
+            Vec3::zeros()
+        }
+    }
+}
 
 /// The cdt torque on i, N m.
 #[inline]

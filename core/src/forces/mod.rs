@@ -54,6 +54,7 @@
 //! changes with h). Every force is booked, so the closure is unchanged.
 
 pub mod fused;
+mod geometry;
 mod mechanisms;
 mod paper;
 mod paper_contact;
@@ -62,7 +63,8 @@ mod reference;
 mod sums;
 mod work_rates;
 
-use crate::contact::ContactLaw;
+use crate::contact::terms::{NormalTerm, RollingTerm, TangentialTerm, Terms};
+use crate::contact::{ContactLaw, LawVisitor};
 use crate::error::Result;
 use crate::world::World;
 
@@ -116,7 +118,26 @@ impl Forces {
                 }
                 Ok(())
             }
-            ContactLaw::HertzHistory(law) => reference::evaluate(&mut self.evaluation, world, kick, law),
+            ContactLaw::HertzHistory(law) => reference::evaluate(&mut self.evaluation, world, kick, law.terms()),
+            ContactLaw::Terms(law) => law.visit(Reference {
+                ev: &mut self.evaluation,
+                world,
+                kick,
+            }),
         }
+    }
+}
+
+/// The reference stage of a composed law, for its combination.
+struct Reference<'a> {
+    ev: &'a mut Evaluation,
+    world: &'a mut World,
+    kick: f64,
+}
+
+impl LawVisitor for Reference<'_> {
+    type Output = Result<()>;
+    fn visit<N: NormalTerm, T: TangentialTerm, R: RollingTerm>(self, law: Terms<N, T, R>) -> Result<()> {
+        reference::evaluate(self.ev, self.world, self.kick, law)
     }
 }

@@ -2,15 +2,18 @@
 //! passes, for any law ([`StageLaw`]), with the per-contact records always
 //! written. The other stages give its numbers faster where they apply.
 
-use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory, HistoryInput};
+use crate::contact::geometry::Geometry;
+use crate::contact::hertz_mindlin_liggghts::HertzHistoryTerms;
 use crate::contact::oquendo_munoz_2008::OquendoMunoz2008;
+use crate::contact::terms::{Contact, NormalForce, NormalTerm, RollingTerm, TangentialTerm, Terms};
 use crate::contact::ContactState;
 use crate::error::Result;
 use crate::particles::Vec3;
 use crate::world::World;
 
+use super::geometry;
 use super::mechanisms::{bucket, DAMPING, MECHANISMS, ROLLING, TWIST};
-use super::paper_contact::{pair_inputs, pair_normal, solve, tangent, wall_inputs, wall_normal, write};
+use super::paper_contact::{pair_inputs, pair_normal, solve, wall_inputs, wall_normal, write};
 use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, StateCounts, PARALLEL_MIN};
 use super::sums::{book, each, each_chunk, normal_load, onto_plane, tangential_contribution};
 
@@ -324,7 +327,7 @@ pub(super) fn book_history_ledger(ev: &mut Evaluation, world: &mut World) {
     world.neighbours.make_incidence(world.particles.len());
     let world: &World = world;
     let parallel = world.particles.len() >= PARALLEL_MIN && rayon::current_num_threads() > 1;
-    let (mf, mt) = mechanisms::<HertzHistory>(world, &ev.pair, &ev.wall, parallel);
+    let (mf, mt) = mechanisms::<HertzHistoryTerms>(world, &ev.pair, &ev.wall, parallel);
     (ev.mech_force, ev.mech_torque) = (mf, mt);
     let nw = world.walls.len();
     ev.wall_mech.clear();
@@ -335,7 +338,7 @@ pub(super) fn book_history_ledger(ev: &mut Evaluation, world: &mut World) {
         if r.touching() {
             let wi = c % nw;
             ev.wall_total[wi] += r.force();
-            wall_mechanisms::<HertzHistory>(&mut ev.wall_mech[wi], r, world.wall_state[c]);
+            wall_mechanisms::<HertzHistoryTerms>(&mut ev.wall_mech[wi], r, world.wall_state[c]);
         }
     }
 }
@@ -423,161 +426,98 @@ impl StageLaw for OquendoMunoz2008 {
     }
 }
 
-impl StageLaw for HertzHistory {
+impl<N: NormalTerm, T: TangentialTerm, R: RollingTerm> StageLaw for Terms<N, T, R> {
     const WARM_START: bool = false;
     const HISTORY: bool = true;
     #[inline]
     fn has_friction(&self) -> bool {
-        HertzHistory::has_friction(self)
+        self.tangential.active()
     }
     #[inline]
     fn has_tangential_pass(&self) -> bool {
-        HertzHistory::has_friction(self) || self.has_rolling()
+        self.tangential.active() || self.rolling.active()
     }
     #[inline]
     fn has_torque(&self) -> bool {
-        HertzHistory::has_friction(self) || self.has_rolling()
+        self.tangential.active() || self.rolling.active()
     }
     #[inline]
     fn pair_normal(&self, w: &World, i: usize, j: usize) -> ContactResult {
-        let p = &w.particles;
-        let d = p.position[i] - p.position[j];
-        let reach = p.radius[i] + p.radius[j];
-        let dist2 = d.norm_squared();
-        if dist2 >= reach * reach {
-            return ContactResult {
-                overlap: -1.0,
-                ..Default::default()
-            };
-        }
-        let dist = dist2.sqrt();
-        let h = reach - dist;
-        let normal = d / dist;
-        let r_star = p.radius[i] * p.radius[j] / reach;
-        let m_ij = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
-        let vn = (p.velocity[i] - p.velocity[j]).dot(&normal);
-        let (f, energy) = self.normal(w.e_star(p.material[i], p.material[j]), r_star, m_ij, h, vn);
-        ContactResult {
-            normal,
-            overlap: h,
-            elastic: f.elastic,
-            damping: f.damping,
-            energy,
-            // LIGGGHTS' contact-point lever arms (`cri`, `crj`).
-            lever_i: p.radius[i] - 0.5 * h,
-            lever_j: p.radius[j] - 0.5 * h,
-            state: ContactState::Sliding,
-            ..Default::default()
-        }
+        geometry::pair(w, i, j).map_or_else(open, |g| terms_normal(self, &g))
     }
     #[inline]
     fn wall_normal(&self, w: &World, i: usize, wi: usize) -> ContactResult {
-        let p = &w.particles;
-        let wall = &w.walls[wi];
-        let Some(c) = wall.touch(&p.position[i], p.radius[i], 0.0) else {
-            return ContactResult {
-                overlap: -1.0,
-                ..Default::default()
-            };
-        };
-        if c.overlap <= 0.0 {
-            return ContactResult {
-                overlap: -1.0,
-                ..Default::default()
-            };
-        }
-        let vn = (p.velocity[i] - wall.velocity).dot(&c.normal);
-        let (f, energy) = self.normal(
-            w.e_star(p.material[i], wall.material),
-            p.radius[i],
-            p.mass[i],
-            c.overlap,
-            vn,
-        );
-        ContactResult {
-            normal: c.normal,
-            overlap: c.overlap,
-            elastic: f.elastic,
-            damping: f.damping,
-            energy,
-            lever_i: p.radius[i] - 0.5 * c.overlap,
-            lever_j: 0.0,
-            state: ContactState::Sliding,
-            ..Default::default()
-        }
+        geometry::wall(w, i, wi).map_or_else(open, |g| terms_normal(self, &g))
     }
     #[inline]
     fn pair_tangential(&self, w: &World, i: usize, j: usize, out: &mut ContactResult, kept: Kept, cx: &Tangential) {
-        let hist = kept.history;
-        let p = &w.particles;
-        let n = out.normal;
-        let (li, lj) = (out.lever_i, out.lever_j);
-        let vrel = p.velocity[i] - p.velocity[j];
-        let slip = tangent(
-            vrel - (li * p.angular_velocity[i] + lj * p.angular_velocity[j]).cross(&n),
-            &n,
-        );
-        let (a, b) = (
-            &w.materials[p.material[i] as usize],
-            &w.materials[p.material[j] as usize],
-        );
-        let g = liggghts_shear_modulus(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio);
-        let r_star = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
-        let t = self.tangential(&HistoryInput {
-            normal: n,
-            normal_force: out.elastic + out.damping,
-            elastic_force: out.elastic,
-            history: hist[0],
-            slip,
-            spin: p.angular_velocity[i] - p.angular_velocity[j],
-            advance: cx.advance,
-            tangential_stiffness: 8.0 * g * (r_star * out.overlap).sqrt(),
-            reduced_mass: p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]),
-            reduced_radius: r_star,
-            mu: self.mu,
-            mu_r: self.mu_r,
-        });
-        out.tangential = t.force;
-        out.tangential_damping = t.damping;
-        out.history = t.history;
-        out.moment = t.rolling_torque;
-        out.state = t.state;
+        if let Some(g) = geometry::pair(w, i, j) {
+            terms_tangential(self, &g, out, kept, cx);
+        }
     }
     #[inline]
     fn wall_tangential(&self, w: &World, i: usize, wi: usize, out: &mut ContactResult, kept: Kept, cx: &Tangential) {
-        let hist = kept.history;
-        let p = &w.particles;
-        let wall = &w.walls[wi];
-        let n = out.normal;
-        let li = out.lever_i;
-        let slip = tangent(p.velocity[i] - wall.velocity - li * p.angular_velocity[i].cross(&n), &n);
-        let (a, b) = (
-            &w.materials[p.material[i] as usize],
-            &w.materials[wall.material as usize],
-        );
-        let g = liggghts_shear_modulus(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio);
-        let t = self.tangential(&HistoryInput {
-            normal: n,
-            normal_force: out.elastic + out.damping,
-            elastic_force: out.elastic,
-            history: hist[0],
-            slip,
-            spin: p.angular_velocity[i],
-            advance: cx.advance,
-            tangential_stiffness: 8.0 * g * (p.radius[i] * out.overlap).sqrt(),
-            reduced_mass: p.mass[i],
-            reduced_radius: p.radius[i],
-            mu: self.mu_wall,
-            mu_r: self.mu_r_wall,
-        });
-        out.tangential = t.force;
-        out.tangential_damping = t.damping;
-        out.history = t.history;
-        out.moment = t.rolling_torque;
-        out.state = t.state;
+        if let Some(g) = geometry::wall(w, i, wi) {
+            terms_tangential(self, &g, out, kept, cx);
+        }
     }
     #[inline]
     fn history(r: &ContactResult) -> [Vec3; 2] {
         [r.history, Vec3::zeros()]
     }
+}
+
+/// The record of a contact that does not touch.
+fn open() -> ContactResult {
+    ContactResult {
+        overlap: -1.0,
+        ..Default::default()
+    }
+}
+
+/// A touching contact's record after the normal term of a composed law.
+#[inline(always)]
+fn terms_normal<N: NormalTerm, T: TangentialTerm, R: RollingTerm>(law: &Terms<N, T, R>, g: &Geometry) -> ContactResult {
+    let c = law.normal_part(g);
+    ContactResult {
+        normal: g.normal,
+        overlap: g.overlap,
+        elastic: c.normal.elastic,
+        damping: c.normal.damping,
+        energy: c.energy,
+        lever_i: c.levers[0],
+        lever_j: c.levers[1],
+        state: ContactState::Sliding,
+        ..Default::default()
+    }
+}
+
+/// The tangential and rolling terms of a composed law into a touching
+/// contact's record (its normal part from [`terms_normal`]).
+#[inline(always)]
+fn terms_tangential<N: NormalTerm, T: TangentialTerm, R: RollingTerm>(
+    law: &Terms<N, T, R>,
+    g: &Geometry,
+    out: &mut ContactResult,
+    kept: Kept,
+    cx: &Tangential,
+) {
+    let c = Contact {
+        normal: NormalForce {
+            elastic: out.elastic,
+            damping: out.damping,
+        },
+        energy: out.energy,
+        levers: [out.lever_i, out.lever_j],
+    };
+    let (spring, rolling) = law.tangential_part(g, &c, &kept.history[0], cx.advance);
+    out.tangential = spring.force;
+    out.tangential_damping = spring.damping;
+    out.history = spring.history;
+    out.moment = rolling;
+    out.state = if spring.sliding {
+        ContactState::Sliding
+    } else {
+        ContactState::Static
+    };
 }

@@ -1,0 +1,98 @@
+//! Laws composed of terms (`contact::terms`, scene `law = "terms"`):
+//! - `hertz_history` is its own combination of terms: the same scene with
+//!   the law spelled out term by term gives the same trajectory to the bit;
+//! - a combination that no named law is (the paper's eq. 1 with a
+//!   Cundall–Strack spring and the cdt torque) keeps the energy ledger
+//!   closed, with the integrator's dt² convergence.
+//!
+//! Its impacts against a direct integration are validation rows
+//! (`chung_ooi/*,eq1+cundall_strack`, docs/validation.md).
+
+mod common;
+
+use granudem::observe::observe;
+use granudem::step::Stepper;
+use granudem::timestep::DEFAULT_FRACTION;
+use serde_json::{json, Value};
+
+/// The 600-sphere pour with `contact`, for `duration` s at `fraction`:
+/// its positions and angular velocities at the end, and the observation.
+fn pour(contact: Value, duration: f64, fraction: f64) -> (Vec<[f64; 6]>, granudem::observe::Observation) {
+    let mut scene = common::example("pour_cylinder");
+    scene["contact"] = contact;
+    scene["time"]["dt_fraction"] = fraction.into();
+    scene["time"]["duration"] = duration.into();
+    let built = common::build(&scene);
+    let mut world = built.world;
+    let mut stepper = Stepper::new();
+    stepper.prime(&mut world).unwrap();
+    for _ in 0..built.timing.steps {
+        stepper.step(&mut world).unwrap();
+    }
+    let p = &world.particles;
+    let state = (0..p.len())
+        .map(|i| {
+            let (x, w) = (p.position[i], p.angular_velocity[i]);
+            [x.x, x.y, x.z, w.x, w.y, w.z]
+        })
+        .collect();
+    (state, observe(&world, &stepper, 0))
+}
+
+#[test]
+fn hertz_history_is_its_combination_of_terms() {
+    // Rolling resistance on, so that both runs take the reference stage.
+    let named = json!({"law": "hertz_history", "restitution": 0.5, "mu": 0.4, "mu_r": 0.05, "limit_force": true});
+    let spelled = json!({
+        "law": "terms",
+        "normal": {"term": "liggghts_hertz", "restitution": 0.5, "limit_force": true},
+        "tangential": {"term": "cundall_strack_1979", "mu": 0.4, "damping_restitution": 0.5},
+        "rolling": {"term": "cdt_ai_2011", "mu_r": 0.05},
+    });
+    let (a, oa) = pour(named, 0.04, DEFAULT_FRACTION);
+    let (b, ob) = pour(spelled, 0.04, DEFAULT_FRACTION);
+    let touching = |o: &granudem::observe::Observation| o.contacts.static_ + o.contacts.rolling + o.contacts.sliding;
+    assert!(touching(&oa) > 100, "the grains must have landed: {:?}", oa.contacts);
+    assert_eq!(oa.contacts, ob.contacts);
+    let differ = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+    assert_eq!(differ, 0, "{differ} of {} grains differ", a.len());
+}
+
+#[test]
+fn a_new_combination_keeps_the_ledger_closed() {
+    let contact = json!({
+        "law": "terms",
+        "normal": {"term": "oquendo_munoz_2008", "gamma_n": 2e6},
+        "tangential": {"term": "cundall_strack_1979", "mu": 0.4},
+        "rolling": {"term": "cdt_ai_2011", "mu_r": 0.02},
+    });
+    let (_, o1) = pour(contact.clone(), 0.04, DEFAULT_FRACTION);
+    let (_, o2) = pour(contact, 0.04, DEFAULT_FRACTION / 2.0);
+    let (c1, c2) = (o1.closure_rel, o2.closure_rel);
+    println!(
+        "closure {c1:.3e}, at dt/2 {c2:.3e}, ratio {:.2}; ledger {:?}",
+        c1 / c2,
+        o1.ledger
+    );
+    assert!(
+        o1.contacts.sliding + o1.contacts.static_ > 100,
+        "the grains must have landed: {:?}",
+        o1.contacts
+    );
+    for (name, w) in [
+        ("normal damping", o1.ledger.normal_damping),
+        ("sliding", o1.ledger.sliding),
+        ("rolling", o1.ledger.rolling),
+    ] {
+        assert!(w > 0.0, "{name} must dissipate in this scene (ledger {w:.3e} J)");
+    }
+    assert!(
+        c1.abs() < 1e-4,
+        "closure at the default dt: {c1:.3e} of the initial energy > 1e-4"
+    );
+    assert!(
+        (3.2..5.0).contains(&(c1 / c2)),
+        "halving dt divided the closure error by {:.2}, not ~4 (dt²)",
+        c1 / c2
+    );
+}
