@@ -57,9 +57,15 @@ fn contact_force(c: &mut Criterion) {
         b.iter(|| {
             let g = geometry(black_box(2e-6), black_box(-1e-3));
             let contact = law.normal_part(&g);
-            let history = black_box(Vec3::new(1e-8, 0.0, 0.0));
+            let history = black_box([Vec3::new(1e-8, 0.0, 0.0), Vec3::zeros()]);
             let (spring, rolling) = law.tangential_part(&g, &contact, &history, 1e-5);
-            black_box((contact.normal, contact.energy, spring.force, spring.history, rolling))
+            black_box((
+                contact.normal,
+                contact.energy,
+                spring.force,
+                spring.history,
+                rolling.torque,
+            ))
         })
     });
     group.finish();

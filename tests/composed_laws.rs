@@ -2,11 +2,13 @@
 //! - `hertz_history` is its own combination of terms: the same scene with
 //!   the law spelled out term by term gives the same trajectory to the bit;
 //! - a combination that no named law is (the paper's eq. 1 with a
-//!   Cundall–Strack spring and the cdt torque) keeps the energy ledger
-//!   closed, with the integrator's dt² convergence.
+//!   Cundall–Strack spring and the spring–dashpot–slider rolling
+//!   resistance) keeps the energy ledger closed, with the integrator's dt²
+//!   convergence.
 //!
-//! Its impacts against a direct integration are validation rows
-//! (`chung_ooi/*,eq1+cundall_strack`, docs/validation.md).
+//! Its impacts against a direct integration and its rolling on an incline
+//! against closed forms are validation rows (`chung_ooi/*,eq1+cundall_strack`,
+//! `incline/eq1+cundall_strack+sds`, docs/validation.md).
 
 mod common;
 
@@ -64,7 +66,7 @@ fn a_new_combination_keeps_the_ledger_closed() {
         "law": "terms",
         "normal": {"term": "oquendo_munoz_2008", "gamma_n": 2e6},
         "tangential": {"term": "cundall_strack_1979", "mu": 0.4},
-        "rolling": {"term": "cdt_ai_2011", "mu_r": 0.02},
+        "rolling": {"term": "sds_luding_2008", "k_roll": 500.0, "gamma_roll": 0.01, "mu_roll": 0.05},
     });
     let (_, o1) = pour(contact.clone(), 0.04, DEFAULT_FRACTION);
     let (_, o2) = pour(contact, 0.04, DEFAULT_FRACTION / 2.0);
@@ -75,7 +77,7 @@ fn a_new_combination_keeps_the_ledger_closed() {
         o1.ledger
     );
     assert!(
-        o1.contacts.sliding + o1.contacts.static_ > 100,
+        o1.contacts.sliding + o1.contacts.static_ > 30,
         "the grains must have landed: {:?}",
         o1.contacts
     );

@@ -17,6 +17,7 @@ use crate::contact::hertz_mindlin_liggghts::beta_from_restitution;
 use crate::contact::hertz_mindlin_liggghts::LiggghtsHertz;
 use crate::contact::normal_force::OquendoMunozNormal;
 use crate::contact::rolling_cdt_ai_2011::Cdt;
+use crate::contact::rolling_sds_luding_2008::Sds;
 use crate::contact::{ContactLaw, HertzHistory, OquendoMunoz2008};
 use crate::contact::{NormalChoice, RollingChoice, TangentialChoice, TermsLaw};
 use crate::error::{Error, Result};
@@ -234,6 +235,18 @@ pub enum RollingTermSpec {
         #[serde(default)]
         mu_r_wall: Option<f64>,
     },
+    /// Spring–dashpot–slider with a rolling history (LAMMPS `rolling sds`):
+    /// torque R* n̂ × F_roll, |F_roll| ≤ μ_roll |F^n|.
+    #[serde(rename = "sds_luding_2008")]
+    SdsLuding2008 {
+        /// Rolling stiffness k_roll, N/m (> 0).
+        k_roll: f64,
+        /// Rolling damping γ_roll, N s/m (≥ 0). Default 0.
+        #[serde(default)]
+        gamma_roll: f64,
+        /// Rolling friction coefficient μ_roll (≥ 0).
+        mu_roll: f64,
+    },
 }
 
 /// A restitution coefficient in (0, 1], or an error naming `field`.
@@ -303,6 +316,26 @@ impl RollingTermSpec {
                 let mu_r_wall = mu_r_wall.unwrap_or(mu_r);
                 finite_nonneg("contact.rolling.mu_r_wall", mu_r_wall)?;
                 RollingChoice::CdtAi2011(Cdt { mu_r, mu_r_wall })
+            }
+            RollingTermSpec::SdsLuding2008 {
+                k_roll,
+                gamma_roll,
+                mu_roll,
+            } => {
+                if !(k_roll.is_finite() && k_roll > 0.0) {
+                    return Err(Error::input(
+                        "contact.rolling.k_roll",
+                        k_roll,
+                        "must be a positive stiffness in N/m",
+                    ));
+                }
+                finite_nonneg("contact.rolling.gamma_roll", gamma_roll)?;
+                finite_nonneg("contact.rolling.mu_roll", mu_roll)?;
+                RollingChoice::SdsLuding2008(Sds {
+                    k_roll,
+                    gamma_roll,
+                    mu_roll,
+                })
             }
         })
     }

@@ -22,6 +22,7 @@ pub mod oquendo_munoz_2008;
 pub mod restitution_damping;
 pub mod rolling_cdt_ai_2011;
 pub mod rolling_friction;
+pub mod rolling_sds_luding_2008;
 pub mod sliding_friction;
 pub mod state;
 pub mod static_friction;
@@ -35,6 +36,7 @@ use cundall_strack_1979::CundallStrack;
 use hertz_mindlin_liggghts::LiggghtsHertz;
 use normal_force::OquendoMunozNormal;
 use rolling_cdt_ai_2011::Cdt;
+use rolling_sds_luding_2008::Sds;
 use terms::{NoRolling, NoTangential, NormalTerm, RollingTerm, TangentialTerm, Terms};
 
 /// The contact law of a scene, chosen once per run (the force stage
@@ -82,6 +84,7 @@ pub enum TangentialChoice {
 pub enum RollingChoice {
     None,
     CdtAi2011(Cdt),
+    SdsLuding2008(Sds),
 }
 
 /// Something done with a composed law, compiled for its combination.
@@ -119,6 +122,11 @@ impl TermsLaw {
                 rolling: NoRolling,
             }),
             RollingChoice::CdtAi2011(rolling) => v.visit(Terms {
+                normal,
+                tangential,
+                rolling,
+            }),
+            RollingChoice::SdsLuding2008(rolling) => v.visit(Terms {
                 normal,
                 tangential,
                 rolling,

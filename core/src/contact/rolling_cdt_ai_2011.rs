@@ -13,7 +13,7 @@
 //! which stop the roll).
 
 use super::geometry::Geometry;
-use super::terms::{NormalForce, RollingTerm};
+use super::terms::{NormalForce, Rolling, RollingTerm};
 use crate::particles::Vec3;
 
 /// The cdt term of a composed law (`contact::terms`), lever R*.
@@ -31,12 +31,15 @@ impl RollingTerm for Cdt {
     }
 
     #[inline(always)]
-    fn torque(&self, g: &Geometry, f: &NormalForce) -> Vec3 {
+    fn torque(&self, g: &Geometry, f: &NormalForce, _: &Vec3, _: f64) -> Rolling {
         let mu_r = if g.wall { self.mu_r_wall } else { self.mu_r };
         if mu_r > 0.0 {
-            cdt_torque(mu_r, f.elastic, g.reduced_radius, &g.spin(), &g.normal)
+            Rolling {
+                torque: cdt_torque(mu_r, f.elastic, g.reduced_radius, &g.spin(), &g.normal),
+                history: Vec3::zeros(),
+            }
         } else {
-            Vec3::zeros()
+            Rolling::NONE
         }
     }
 }

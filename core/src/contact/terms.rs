@@ -12,7 +12,8 @@
 //! - tangential: the Cundall–Strack spring with history and Coulomb cap
 //!   ([`super::cundall_strack_1979::CundallStrack`]), or none;
 //! - rolling: the constant directional torque
-//!   ([`super::rolling_cdt_ai_2011::Cdt`]), or none.
+//!   ([`super::rolling_cdt_ai_2011::Cdt`]), the spring–dashpot–slider
+//!   ([`super::rolling_sds_luding_2008::Sds`]), or none.
 //!
 //! These are the laws whose tangential force depends on the contact alone.
 //! The paper's own tangential terms (eqs. 3–7) are not among them: their
@@ -81,12 +82,30 @@ pub trait TangentialTerm: Copy + Send + Sync {
     fn force(&self, g: &Geometry, f: &NormalForce, slip: &Vec3, history: &Vec3, advance: f64) -> Spring;
 }
 
-/// A rolling resistance model.
+/// A rolling term's result for one contact.
+#[derive(Debug, Clone, Copy)]
+pub struct Rolling {
+    /// Rolling torque on i (−on j), N m.
+    pub torque: Vec3,
+    /// New rolling history (world frame; zero for a model without one).
+    pub history: Vec3,
+}
+
+impl Rolling {
+    /// No rolling torque.
+    pub const NONE: Rolling = Rolling {
+        torque: Vec3::new(0.0, 0.0, 0.0),
+        history: Vec3::new(0.0, 0.0, 0.0),
+    };
+}
+
+/// A rolling resistance model, with a history kept per contact if it needs one.
 pub trait RollingTerm: Copy + Send + Sync {
     /// Whether any contact can have a rolling torque.
     fn active(&self) -> bool;
-    /// The rolling torque on i (−on j), N m.
-    fn torque(&self, g: &Geometry, f: &NormalForce) -> Vec3;
+    /// The rolling torque of a contact with normal force `f`, the history
+    /// kept at the last evaluation and the time `advance` drifted since.
+    fn torque(&self, g: &Geometry, f: &NormalForce, history: &Vec3, advance: f64) -> Rolling;
 }
 
 /// No tangential force.
@@ -112,8 +131,8 @@ impl RollingTerm for NoRolling {
         false
     }
     #[inline(always)]
-    fn torque(&self, _: &Geometry, _: &NormalForce) -> Vec3 {
-        Vec3::zeros()
+    fn torque(&self, _: &Geometry, _: &NormalForce, _: &Vec3, _: f64) -> Rolling {
+        Rolling::NONE
     }
 }
 
@@ -148,10 +167,13 @@ impl<N: NormalTerm, T: TangentialTerm, R: RollingTerm> Terms<N, T, R> {
     }
 
     /// The tangential and rolling terms of a contact whose normal part is
-    /// `c`: the spring and the rolling torque on i.
+    /// `c`, from the histories kept at the last evaluation ([tangential,
+    /// rolling]): the spring and the rolling torque on i.
     #[inline(always)]
-    pub fn tangential_part(&self, g: &Geometry, c: &Contact, history: &Vec3, advance: f64) -> (Spring, Vec3) {
-        let spring = self.tangential.force(g, &c.normal, &g.slip(c.levers), history, advance);
-        (spring, self.rolling.torque(g, &c.normal))
+    pub fn tangential_part(&self, g: &Geometry, c: &Contact, history: &[Vec3; 2], advance: f64) -> (Spring, Rolling) {
+        let spring = self
+            .tangential
+            .force(g, &c.normal, &g.slip(c.levers), &history[0], advance);
+        (spring, self.rolling.torque(g, &c.normal, &history[1], advance))
     }
 }

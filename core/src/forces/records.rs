@@ -49,6 +49,8 @@ pub struct ContactResult {
     pub tangential_damping: Vec3,
     /// Spring displacement ξ of the tangential history (`hertz_history`), m.
     pub history: Vec3,
+    /// Rolling history of a rolling spring (`rolling_sds_luding_2008`), m.
+    pub rolling_history: Vec3,
 }
 
 impl ContactResult {

@@ -463,7 +463,7 @@ impl<N: NormalTerm, T: TangentialTerm, R: RollingTerm> StageLaw for Terms<N, T, 
     }
     #[inline]
     fn history(r: &ContactResult) -> [Vec3; 2] {
-        [r.history, Vec3::zeros()]
+        [r.history, r.rolling_history]
     }
 }
 
@@ -510,11 +510,12 @@ fn terms_tangential<N: NormalTerm, T: TangentialTerm, R: RollingTerm>(
         energy: out.energy,
         levers: [out.lever_i, out.lever_j],
     };
-    let (spring, rolling) = law.tangential_part(g, &c, &kept.history[0], cx.advance);
+    let (spring, rolling) = law.tangential_part(g, &c, kept.history, cx.advance);
     out.tangential = spring.force;
     out.tangential_damping = spring.damping;
     out.history = spring.history;
-    out.moment = rolling;
+    out.moment = rolling.torque;
+    out.rolling_history = rolling.history;
     out.state = if spring.sliding {
         ContactState::Sliding
     } else {
