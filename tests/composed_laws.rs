@@ -13,7 +13,6 @@
 mod common;
 
 use granudem::observe::observe;
-use granudem::step::Stepper;
 use granudem::timestep::DEFAULT_FRACTION;
 use serde_json::{json, Value};
 
@@ -24,13 +23,7 @@ fn pour(contact: Value, duration: f64, fraction: f64) -> (Vec<[f64; 6]>, granude
     scene["contact"] = contact;
     scene["time"]["dt_fraction"] = fraction.into();
     scene["time"]["duration"] = duration.into();
-    let built = common::build(&scene);
-    let mut world = built.world;
-    let mut stepper = Stepper::new();
-    stepper.prime(&mut world).unwrap();
-    for _ in 0..built.timing.steps {
-        stepper.step(&mut world).unwrap();
-    }
+    let (world, stepper) = common::run_to_end(&scene);
     let p = &world.particles;
     let state = (0..p.len())
         .map(|i| {

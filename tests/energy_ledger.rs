@@ -5,7 +5,6 @@
 mod common;
 
 use granudem::observe::observe;
-use granudem::step::Stepper;
 use granudem::timestep::DEFAULT_FRACTION;
 
 /// Closure error (relative to the initial energy) after the first 40 ms of
@@ -14,13 +13,7 @@ fn closure(fraction: f64) -> (f64, granudem::world::Ledger) {
     let mut scene = common::example("pour_cylinder");
     scene["time"]["dt_fraction"] = fraction.into();
     scene["time"]["duration"] = 0.04.into();
-    let built = common::build(&scene);
-    let mut world = built.world;
-    let mut stepper = Stepper::new();
-    stepper.prime(&mut world).unwrap();
-    for _ in 0..built.timing.steps {
-        stepper.step(&mut world).unwrap();
-    }
+    let (world, stepper) = common::run_to_end(&scene);
     let obs = observe(&world, &stepper, 0);
     (obs.closure_rel, obs.ledger)
 }

@@ -621,13 +621,7 @@ impl Scene {
                 tangential_damping,
                 limit_force,
             } => {
-                if !(restitution.is_finite() && restitution > 0.0 && restitution <= 1.0) {
-                    return Err(Error::input(
-                        "contact.restitution",
-                        restitution,
-                        "the coefficient of restitution must lie in (0, 1]",
-                    ));
-                }
+                let restitution = self::restitution("contact.restitution", restitution)?;
                 finite_nonneg("contact.mu", mu)?;
                 finite_nonneg("contact.mu_r", mu_r)?;
                 let mu_wall = mu_wall.unwrap_or(mu);

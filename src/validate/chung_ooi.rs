@@ -239,6 +239,24 @@ fn gamma_for(e: f64, m_star: f64, k: f64, v0: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// Test 7's two spheres of `mat` and radius `r` at ±0.2 m/s along x, both
+/// spinning at ω0 = `w0` about y.
+fn twin_spheres(mat: Mat, r: f64, w0: f64) -> (Body, Body) {
+    let a = Body {
+        mat,
+        r,
+        pos: [-r * 1.0005, 0.0, 0.0],
+        vel: [0.2, 0.0, 0.0],
+        omega: [0.0, w0, 0.0],
+    };
+    let b = Body {
+        pos: [r * 1.0005, 0.0, 0.0],
+        vel: [-0.2, 0.0, 0.0],
+        ..a
+    };
+    (a, b)
+}
+
 fn on_plane(mat: Mat, r: f64, vt: f64, vn: f64, omega_y: f64) -> Body {
     Body {
         mat,
@@ -486,18 +504,7 @@ pub fn rows(quick: bool) -> Vec<Row> {
                 let r: f64 = 0.1;
                 let k = 4.0 / 3.0 * (mat.plane_modulus() / 2.0) * (0.5 * r).sqrt();
                 let gamma = gamma_for(0.5, 0.5 * mat.mass(r), k, 0.4);
-                let a = Body {
-                    mat,
-                    r,
-                    pos: [-r * 1.0005, 0.0, 0.0],
-                    vel: [0.2, 0.0, 0.0],
-                    omega: [0.0, 10.0, 0.0],
-                };
-                let b = Body {
-                    pos: [r * 1.0005, 0.0, 0.0],
-                    vel: [-0.2, 0.0, 0.0],
-                    ..a
-                };
+                let (a, b) = twin_spheres(mat, r, 10.0);
                 let o = two_body(a, Some(b), mat, json!({"gamma_n": gamma, "mu_k": 0.4, "mu_s": 0.4}))?;
                 let mut rs = Vec::new();
                 rs.push(Row::rel(&label, "e", o.imp.restitution(), 0.5, 2e-3));
@@ -858,19 +865,7 @@ fn history_rows(rows: &mut Vec<Row>, quick: bool) {
     for &(name, mat) in &[("al_alloy", AL_ALLOY), ("copper", COPPER)] {
         for &w0 in &[1.0, 4.0, 10.0] {
             let (label, dt_fraction) = history_case(format!("chung_ooi/7,hertz_history,{name},w0={w0}rad/s"));
-            let r = 0.1;
-            let a = Body {
-                mat,
-                r,
-                pos: [-r * 1.0005, 0.0, 0.0],
-                vel: [0.2, 0.0, 0.0],
-                omega: [0.0, w0, 0.0],
-            };
-            let b = Body {
-                pos: [r * 1.0005, 0.0, 0.0],
-                vel: [-0.2, 0.0, 0.0],
-                ..a
-            };
+            let (a, b) = twin_spheres(mat, 0.1, w0);
             let res = history_case_rows(&label, a, Some(b), mat, 0.5, 0.4, dt_fraction);
             push(rows, label, res);
         }
@@ -973,18 +968,7 @@ fn terms_rows(rows: &mut Vec<Row>, quick: bool) {
     let gamma7 = gamma_for(0.5, 0.5 * AL_ALLOY.mass(r), k7, 0.4);
     for &w0 in &[1.0, 4.0, 10.0] {
         let label = format!("chung_ooi/7,eq1+cundall_strack,al_alloy,w0={w0}rad/s");
-        let a = Body {
-            mat: AL_ALLOY,
-            r,
-            pos: [-r * 1.0005, 0.0, 0.0],
-            vel: [0.2, 0.0, 0.0],
-            omega: [0.0, w0, 0.0],
-        };
-        let b = Body {
-            pos: [r * 1.0005, 0.0, 0.0],
-            vel: [-0.2, 0.0, 0.0],
-            ..a
-        };
+        let (a, b) = twin_spheres(AL_ALLOY, r, w0);
         case(rows, label, a, Some(b), AL_ALLOY, gamma7, 0.4);
     }
 }

@@ -17,6 +17,19 @@ pub fn build(v: &Value) -> Built {
     scene.build().unwrap_or_else(|e| panic!("scene does not build: {e}"))
 }
 
+/// Builds a scene and steps it through its whole duration: the world and
+/// the stepper at the end.
+pub fn run_to_end(v: &Value) -> (granudem::world::World, granudem::step::Stepper) {
+    let built = build(v);
+    let mut world = built.world;
+    let mut stepper = granudem::step::Stepper::new();
+    stepper.prime(&mut world).unwrap();
+    for _ in 0..built.timing.steps {
+        stepper.step(&mut world).unwrap();
+    }
+    (world, stepper)
+}
+
 /// Relative error |a − b|/|b|.
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
