@@ -7,7 +7,8 @@
 //!   mechanisms), `sums.rs` (what a record exerts on each of its bodies,
 //!   thread-independent loops), `work_rates.rs` (the ledger booked contact
 //!   by contact), `paper_contact.rs` (one contact of the paper's law from
-//!   the terms of [`crate::contact`]);
+//!   the terms of [`crate::contact`]), `geometry.rs` (the geometry of a
+//!   pair or a particle–wall contact, which the composed laws' terms read);
 //! - the stages, which use only those files and never one another:
 //!   `reference.rs` (any law, every contact in two passes), `paper.rs`
 //!   (the paper's law over the touching contacts only), [`fused`]
@@ -28,7 +29,8 @@
 //!
 //! The contact law is matched once per evaluation ([`Forces::evaluate`]);
 //! the reference passes are generic over it, so each law gets its own
-//! monomorphised routine and no pair pays for a dynamic dispatch. Two
+//! monomorphised routine and no pair pays for a dynamic dispatch; a law
+//! composed of terms (`contact::TermsLaw`) gets one for its combination. Two
 //! faster stages apply where they can: for the paper's law on one thread
 //! (or below 2048 particles), `forces/paper.rs` (the same passes over
 //! the touching contacts only; the same bits); for `hertz_history` without
