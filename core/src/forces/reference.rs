@@ -451,15 +451,13 @@ impl<N: NormalTerm, T: TangentialTerm, R: RollingTerm> StageLaw for Terms<N, T, 
     }
     #[inline]
     fn pair_tangential(&self, w: &World, i: usize, j: usize, out: &mut ContactResult, kept: Kept, cx: &Tangential) {
-        if let Some(g) = geometry::pair(w, i, j) {
-            terms_tangential(self, &g, out, kept, cx);
-        }
+        let g = geometry::pair_at(w, i, j, out.normal, out.overlap);
+        terms_tangential(self, &g, out, kept, cx);
     }
     #[inline]
     fn wall_tangential(&self, w: &World, i: usize, wi: usize, out: &mut ContactResult, kept: Kept, cx: &Tangential) {
-        if let Some(g) = geometry::wall(w, i, wi) {
-            terms_tangential(self, &g, out, kept, cx);
-        }
+        let g = geometry::wall_at(w, i, wi, out.normal, out.overlap);
+        terms_tangential(self, &g, out, kept, cx);
     }
     #[inline]
     fn history(r: &ContactResult) -> [Vec3; 2] {
