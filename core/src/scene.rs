@@ -291,13 +291,9 @@ impl TangentialTermSpec {
                 finite_nonneg("contact.tangential.mu", mu)?;
                 let mu_wall = mu_wall.unwrap_or(mu);
                 finite_nonneg("contact.tangential.mu_wall", mu_wall)?;
-                let damping_beta = match damping_restitution {
-                    Some(e) => Some(beta_from_restitution(restitution(
-                        "contact.tangential.damping_restitution",
-                        e,
-                    )?)),
-                    None => None,
-                };
+                let damping_beta = damping_restitution
+                    .map(|e| restitution("contact.tangential.damping_restitution", e).map(beta_from_restitution))
+                    .transpose()?;
                 TangentialChoice::CundallStrack1979(CundallStrack {
                     mu,
                     mu_wall,
