@@ -10,7 +10,8 @@
 //!   and without the full per-contact records (which compute the pairs one
 //!   at a time instead of in SIMD lanes), and with the AVX-512 pair pass or
 //!   the portable one. That every SIMD width gives the
-//!   same bits is a unit test of `core/src/forces/fused/lanes.rs`.
+//!   same bits is a unit test of `core/src/forces/fused/lanes.rs`;
+//! - with cdt rolling resistance too, and the ledger of its torques.
 
 use granudem::bench::throughput;
 use granudem::contact::ContactState;
@@ -338,6 +339,57 @@ fn frictionless_bed_lanes_against_one_at_a_time_and_the_reference() {
     compare_one_evaluation(&lanes.0, &lanes.1, 1e-12);
 }
 
+/// cdt rolling resistance (μr = 0.05 between grains, 0.1 on the walls):
+/// the lanes add each contact's rolling torque to its bodies' torques. The
+/// lanes against the pairs and walls one at a time with their records, bit
+/// for bit, and against the reference stage (`contact::rolling_cdt_ai_2011`
+/// in the composed law) to round-off, after the bed has formed its
+/// contacts; a spinning bed, so that every contact rolls.
+#[test]
+fn rolling_resistance_lanes_against_one_at_a_time_and_the_reference() {
+    let steps = 1500;
+    let run = |full: bool| {
+        run_edited(steps, rolling, |w, st| {
+            for (i, om) in w.particles.angular_velocity.iter_mut().enumerate() {
+                let a = i as f64;
+                *om = Vec3::new((0.7 * a).sin(), (1.3 * a).cos(), (0.3 * a).sin()) * 50.0;
+            }
+            st.forces.path.records = full;
+        })
+    };
+    let lanes = run(false);
+    assert!(lanes.2 > 1000, "{} contacts", lanes.2);
+    assert!(lanes.1.forces.counts.wall > 0, "{:?}", lanes.1.forces.counts);
+    // The records' moments are the rolling torques.
+    let full = run(true);
+    assert_same(&lanes, &full, "rolling resistance, records on");
+    let rolling_pairs = full
+        .1
+        .forces
+        .pair
+        .iter()
+        .filter(|r| r.touching() && r.moment != Vec3::zeros())
+        .count();
+    let rolling_walls = full
+        .1
+        .forces
+        .wall
+        .iter()
+        .filter(|r| r.touching() && r.moment != Vec3::zeros())
+        .count();
+    assert!(
+        rolling_pairs > 1000 && rolling_walls > 0,
+        "{rolling_pairs} pairs, {rolling_walls} walls roll"
+    );
+    compare_one_evaluation(&lanes.0, &lanes.1, 1e-12);
+}
+
+/// The settle scene's contact law with cdt rolling resistance.
+fn rolling(s: &mut serde_json::Value) {
+    s["contact"]["mu_r"] = serde_json::json!(0.05);
+    s["contact"]["mu_r_wall"] = serde_json::json!(0.1);
+}
+
 /// The settle scene edited by `edit`, with the energy ledger kept, `steps`
 /// steps through `Stepper::steps` (records on or off throughout) on
 /// `threads` threads.
@@ -406,6 +458,14 @@ fn assert_ledgers_agree(steps: u64, edit: fn(&mut serde_json::Value)) -> granude
 fn ledger_from_work_rates_books_what_the_records_book() {
     // The bottom layers land, pile, stick and slide.
     assert_ledgers_agree(3000, |_| {});
+}
+
+/// The same with cdt rolling resistance: each contact's rolling torque is
+/// booked as `rolling`, from its own row of the work rates.
+#[test]
+fn ledger_from_work_rates_with_rolling_resistance() {
+    let ledger = assert_ledgers_agree(3000, rolling);
+    assert!(ledger.rolling > 0.0, "the cdt torques dissipate: {ledger:?}");
 }
 
 /// The same with a piston coming down onto the falling column: the work of

@@ -210,8 +210,8 @@ impl Default for Scratch {
 }
 
 /// Whether the fused stage computes this world's forces.
-pub(super) fn applies(forces: &Evaluation, law: &HertzHistory) -> bool {
-    forces.path.fast && law.mu_r == 0.0 && law.mu_r_wall == 0.0
+pub(super) fn applies(forces: &Evaluation, _law: &HertzHistory) -> bool {
+    forces.path.fast
 }
 
 /// Unchecked element access: every index the passes use is below the
@@ -502,16 +502,18 @@ fn evaluate_with<const FULL: bool>(
     // The ledger contact by contact, from the portable passes' lanes (the
     // AVX-512 passes hand on no ledger).
     let ledger = !FULL && world.ledger_enabled;
-    let consts = |mu: f64| lanes::Consts {
+    let consts = |mu: f64, mu_r: f64| lanes::Consts {
         advance,
         friction: mu > 0.0,
         limit: law.limit_force,
         mu,
         ledger,
+        mu_r,
     };
     near_walls(s, world);
     let (pairs_fit, walls_fit) = gather_available(n, npairs, nw);
-    let gather = s.gather && pairs_fit && !ledger;
+    // (The AVX-512 passes compute no rolling resistance either.)
+    let gather = s.gather && pairs_fit && !ledger && law.mu_r == 0.0;
     // (`near_moved` is true whenever the neighbours were rebuilt.) Each
     // pass reads only the lists it made.
     let use_list = near_may_hold && !near_moved && s.near_by_gather == gather;
@@ -538,10 +540,10 @@ fn evaluate_with<const FULL: bool>(
         },
         laws: &s.laws,
         nm,
-        pairs: consts(law.mu),
-        walls: consts(law.mu_wall),
+        pairs: consts(law.mu, law.mu_r),
+        walls: consts(law.mu_wall, law.mu_r_wall),
         gather,
-        gather_walls: s.gather && walls_fit && !ledger,
+        gather_walls: s.gather && walls_fit && !ledger && law.mu_r_wall == 0.0,
         near: NearLists { use_list, margin },
         wall_near: &s.wall_near,
         wall_near_any: &s.wall_near_any,
@@ -658,6 +660,7 @@ fn evaluate_with<const FULL: bool>(
             [&s.work[0], &s.work[1]],
             [&s.wall_touched.work, &s.wall_touched_b.work],
             &s.accel,
+            [law.mu_r > 0.0, law.mu_r_wall > 0.0],
             parallel,
         ));
         forces.mech_force.clear();
@@ -727,7 +730,7 @@ fn walls_of<const FULL: bool>(
             Some(c) => {
                 let fi = c.force();
                 *f += fi;
-                *t += -c.lever_i * c.cross;
+                *t += c.torques(cx.walls.mu_r > 0.0)[0];
                 wslot[wi] = WallSlot {
                     force: fi,
                     normal_load: c.elastic + c.damping,
@@ -755,12 +758,13 @@ fn walls_of<const FULL: bool>(
 
 /// One touching pair's slot and its tally.
 #[inline(always)]
-fn pair_slot(c: &Touch, i: usize, ri: f64, rj: f64, tally: &mut Tally) -> Slot {
+fn pair_slot(c: &Touch, i: usize, ri: f64, rj: f64, rolling: bool, tally: &mut Tally) -> Slot {
     tally.add(c.state, c.overlap / ri.min(rj), i, c.energy);
+    let [torque_i, torque_j] = c.torques(rolling);
     Slot {
         force: c.force(),
-        torque_i: -c.lever_i * c.cross,
-        torque_j: -c.lever_j * c.cross,
+        torque_i,
+        torque_j,
     }
 }
 
@@ -820,11 +824,13 @@ impl Batch {
         };
         put(&mut b.d, xi - at!(p.position, j));
         put(&mut b.vrel, at!(p.velocity, i) - at!(p.velocity, j));
-        // Without friction the law reads no spin and no spring
-        // ([`lanes::core_trial`]): none gathered.
-        if cx.pairs.friction {
+        // Without friction the law reads no spring ([`lanes::core_trial`]),
+        // and without rolling resistance either no spin: none gathered.
+        if cx.pairs.friction || cx.pairs.mu_r > 0.0 {
             put(&mut b.wi, at!(p.angular_velocity, i));
             put(&mut b.wj, at!(p.angular_velocity, j));
+        }
+        if cx.pairs.friction {
             put(&mut b.hist, *hist);
         }
         if !b.one_size {
@@ -898,7 +904,7 @@ fn emit(
         // SAFETY: the CPU has AVX2, hence AVX; the pairs are the part's.
         #[cfg(target_arch = "x86_64")]
         unsafe {
-            sums.add_lanes_avx(b, m, i, j, friction);
+            sums.add_lanes_avx(b, m, i, j, friction || cx.pairs.mu_r > 0.0);
         }
     }
     for l in 0..m {
@@ -939,10 +945,11 @@ fn ledger_of_lanes(
     const _: () = assert!(LP == WORK_LANES);
     for l in 0..LP {
         let (on, stick) = (l < m, sticks[l]);
-        let (d, s) = (b.power_damping[l], b.power_spring[l]);
+        let (d, s, r) = (b.power_damping[l], b.power_spring[l], b.power_rolling[l]);
         work.power[0][l] += if on { d } else { 0.0 };
         work.power[1][l] += if on && stick { s } else { 0.0 };
         work.power[2][l] += if on && !stick { s } else { 0.0 };
+        work.power[3][l] += if on { r } else { 0.0 };
     }
     // Written in place (a chunk is a kilobyte).
     work.chunks.push(WorkChunk::default());
@@ -956,6 +963,7 @@ fn ledger_of_lanes(
             let on = l < m;
             c.damping[q][l] = if on { b.damping[q][l] } else { 0.0 };
             c.spring[q][l] = if on { b.spring[q][l] } else { 0.0 };
+            c.rolling[q][l] = if on { b.rolling[q][l] } else { 0.0 };
         }
     }
 }
@@ -1012,8 +1020,10 @@ impl WallBatch {
         put(&mut b.n, n);
         put(&mut b.vrel, at!(p.velocity, i) - wall.velocity);
         // As the pairs' (`Batch::push`).
-        if cx.walls.friction {
+        if cx.walls.friction || cx.walls.mu_r > 0.0 {
             put(&mut b.w, at!(p.angular_velocity, i));
+        }
+        if cx.walls.friction {
             put(&mut b.hist, *hist);
         }
         b.h[l] = h;
@@ -1217,7 +1227,7 @@ fn pairs_pass<const FULL: bool>(
             let j = at!(pairs, k)[1] as usize;
             // One at a time, with the full record (same bits as a lane).
             let c = cx.pair(i, j, xi - at!(cx.p.position, j), &ph[k]);
-            let sl = pair_slot(&c, i, at!(radius, i), at!(radius, j), &mut tally);
+            let sl = pair_slot(&c, i, at!(radius, i), at!(radius, j), cx.pairs.mu_r > 0.0, &mut tally);
             sums.add(i, j, &sl);
             ps[k] = c.state;
             ph[k] = c.history;

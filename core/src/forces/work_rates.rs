@@ -4,7 +4,7 @@
 
 use rayon::prelude::*;
 
-use super::mechanisms::{DAMPING, MECHANISMS, SLIDING, STATIC};
+use super::mechanisms::{DAMPING, MECHANISMS, ROLLING, SLIDING, STATIC};
 
 /// Contacts a [`WorkChunk`].
 pub(crate) const WORK_LANES: usize = 16;
@@ -33,29 +33,32 @@ pub(crate) struct WorkChunk {
     /// Levers R'_i and R'_j (0 for a wall), m.
     pub(crate) lever_i: [f32; WORK_LANES],
     pub(crate) lever_j: [f32; WORK_LANES],
+    /// The rolling torque on i (−on j), N m: its power is τ · (ω_i − ω_j).
+    pub(crate) rolling: [[f32; WORK_LANES]; 3],
     /// Body i (a particle) and body j (a particle; unread for a wall).
     pub(crate) i: [u32; WORK_LANES],
     pub(crate) j: [u32; WORK_LANES],
     /// The spring sticks (the ledger's static friction) or slides
-    /// (sliding): the laws that hand on chunks have no rolling state.
+    /// (sliding): the laws that hand on chunks have no rolling state (their
+    /// rolling torque is booked apart, as `rolling`).
     pub(crate) sticks: [bool; WORK_LANES],
 }
 
 /// What a part of a stage hands on for the ledger: its contacts'
 /// [`WorkChunk`]s, and the sums of their powers at the evaluation's
 /// velocities, F · (v_i − v_j) − (n̂ × F) · (R'_i ω_i + R'_j ω_j), of
-/// damping, of the sticking springs and of the sliding ones, lane by lane
-/// of the chunks, W.
+/// damping, of the sticking springs and of the sliding ones, and τ · (ω_i
+/// − ω_j) of the rolling torques, lane by lane of the chunks, W.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct ContactWorks {
     pub(crate) chunks: Vec<WorkChunk>,
-    pub(crate) power: [[f64; WORK_LANES]; 3],
+    pub(crate) power: [[f64; WORK_LANES]; 4],
 }
 
 impl ContactWorks {
     pub(crate) fn clear(&mut self) {
         self.chunks.clear();
-        self.power = [[0.0; WORK_LANES]; 3];
+        self.power = [[0.0; WORK_LANES]; 4];
     }
 }
 
@@ -69,7 +72,8 @@ impl ContactWorks {
 /// R'_j α_j) × n̂) (a wall neither accelerates nor turns): the per-body
 /// booking's F_k · v̄ τ, summed contact by contact, so
 /// the ledger's closure stays the integrator's error on the conservative
-/// forces alone.
+/// forces alone. A rolling torque τ (on i, −τ on j) has P = τ · (ω_i − ω_j)
+/// and A = τ · (α_i − α_j).
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct WorkRates {
     /// Σ P of each mechanism, W.
@@ -81,32 +85,43 @@ pub(crate) struct WorkRates {
 impl WorkRates {
     /// Sums the parts of `pairs` and of `walls` (in order), with
     /// `accel[i]` = (a_i, α_i), the bodies' accelerations under the
-    /// evaluated forces. Each part's rates are summed on their own (on
-    /// several threads with `parallel`), then the parts' sums in order:
-    /// the same bits on any number of threads.
+    /// evaluated forces; `rolling` = whether the pairs' and the walls'
+    /// chunks hold rolling torques. Each part's rates are summed on their
+    /// own (on several threads with `parallel`), then the parts' sums in
+    /// order: the same bits on any number of threads.
     pub(crate) fn of(
         pairs: [&ContactWorks; 2],
         walls: [&ContactWorks; 2],
         accel: &[[[f32; 3]; 2]],
+        rolling: [bool; 2],
         parallel: bool,
     ) -> Self {
-        let parts = [(pairs[0], false), (pairs[1], false), (walls[0], true), (walls[1], true)];
-        // Each lane's sums of damping, sticking and sliding springs (in
-        // double precision), added up lane by lane at the end.
-        let part = |&(works, wall): &(&ContactWorks, bool)| {
-            let mut acc = [[0.0f64; WORK_LANES]; 3];
-            chunks_rates(&works.chunks, accel, wall, &mut acc);
+        let parts = [
+            (pairs[0], false, rolling[0]),
+            (pairs[1], false, rolling[0]),
+            (walls[0], true, rolling[1]),
+            (walls[1], true, rolling[1]),
+        ];
+        // Each lane's sums of damping, sticking and sliding springs and
+        // rolling (in double precision), added up lane by lane at the end.
+        let part = |&(works, wall, rolls): &(&ContactWorks, bool, bool)| {
+            let mut acc = [[0.0f64; WORK_LANES]; 4];
+            if rolls {
+                chunks_rates_rolling(&works.chunks, accel, wall, &mut acc);
+            } else {
+                chunks_rates(&works.chunks, accel, wall, &mut acc);
+            }
             acc
         };
-        let mut accs = [[[0.0f64; WORK_LANES]; 3]; 4];
+        let mut accs = [[[0.0f64; WORK_LANES]; 4]; 4];
         if parallel {
             accs.par_iter_mut().zip(&parts).for_each(|(a, p)| *a = part(p));
         } else {
             accs.iter_mut().zip(&parts).for_each(|(a, p)| *a = part(p));
         }
-        let mut acc = [[0.0f64; WORK_LANES]; 3];
-        let mut power = [[0.0f64; WORK_LANES]; 3];
-        for ((works, _), a) in parts.iter().zip(&accs) {
+        let mut acc = [[0.0f64; WORK_LANES]; 4];
+        let mut power = [[0.0f64; WORK_LANES]; 4];
+        for ((works, _, _), a) in parts.iter().zip(&accs) {
             for (sum, part) in power.iter_mut().flatten().zip(works.power.iter().flatten()) {
                 *sum += part;
             }
@@ -115,7 +130,7 @@ impl WorkRates {
             }
         }
         let mut r = WorkRates::default();
-        for (q, k) in [DAMPING, STATIC, SLIDING].into_iter().enumerate() {
+        for (q, k) in [DAMPING, STATIC, SLIDING, ROLLING].into_iter().enumerate() {
             r.power[k] = power[q].iter().sum();
             r.rate[k] = acc[q].iter().sum();
         }
@@ -124,22 +139,30 @@ impl WorkRates {
 }
 
 /// The [`WorkChunk`]s' rates A into each lane's sums `acc` (damping,
-/// sticking springs, sliding springs): each chunk's bodies' accelerations
-/// gathered a lane at a time, the rest in loops over the lanes that compile
-/// to SIMD code (the same operations on each lane at any width, without
-/// fused multiply–adds: the same bits).
+/// sticking springs, sliding springs, and with `ROLL` rolling torques):
+/// each chunk's bodies' accelerations gathered a lane at a time, the rest
+/// in loops over the lanes that compile to SIMD code (the same operations
+/// on each lane at any width, without fused multiply–adds: the same bits).
 #[inline(always)]
-fn chunks_rates_lanes(chunks: &[WorkChunk], accel: &[[[f32; 3]; 2]], wall: bool, acc: &mut [[f64; WORK_LANES]; 3]) {
+fn rates<const ROLL: bool>(
+    chunks: &[WorkChunk],
+    accel: &[[[f32; 3]; 2]],
+    wall: bool,
+    acc: &mut [[f64; WORK_LANES]; 4],
+) {
     const W: usize = WORK_LANES;
     for c in chunks {
-        // a_i − a_j and R'_i α_i + R'_j α_j of each lane.
-        let (mut da, mut turn) = ([[0.0f32; W]; 3], [[0.0f32; W]; 3]);
+        // a_i − a_j, R'_i α_i + R'_j α_j and α_i − α_j of each lane.
+        let (mut da, mut turn, mut dw) = ([[0.0f32; W]; 3], [[0.0f32; W]; 3], [[0.0f32; W]; 3]);
         for l in 0..W {
             let [ai, wi] = accel[c.i[l] as usize];
             let [aj, wj] = if wall { [[0.0; 3]; 2] } else { accel[c.j[l] as usize] };
             for e in 0..3 {
                 da[e][l] = ai[e] - aj[e];
                 turn[e][l] = c.lever_i[l] * wi[e] + c.lever_j[l] * wj[e];
+                if ROLL {
+                    dw[e][l] = wi[e] - wj[e];
+                }
             }
         }
         for l in 0..W {
@@ -157,18 +180,47 @@ fn chunks_rates_lanes(chunks: &[WorkChunk], accel: &[[[f32; 3]; 2]], wall: bool,
             acc[0][l] += d as f64;
             acc[1][l] += (s * stick) as f64;
             acc[2][l] += (s * (1.0 - stick)) as f64;
+            if ROLL {
+                let r = c.rolling[0][l] * dw[0][l] + c.rolling[1][l] * dw[1][l] + c.rolling[2][l] * dw[2][l];
+                acc[3][l] += r as f64;
+            }
         }
     }
 }
 
+#[inline(always)]
+fn chunks_rates_lanes(chunks: &[WorkChunk], accel: &[[[f32; 3]; 2]], wall: bool, acc: &mut [[f64; WORK_LANES]; 4]) {
+    rates::<false>(chunks, accel, wall, acc)
+}
+
+#[inline(always)]
+fn chunks_rates_rolling_lanes(
+    chunks: &[WorkChunk],
+    accel: &[[[f32; 3]; 2]],
+    wall: bool,
+    acc: &mut [[f64; WORK_LANES]; 4],
+) {
+    rates::<true>(chunks, accel, wall, acc)
+}
+
 crate::simd::simd_versions! {
-    /// [`chunks_rates_lanes`] at the CPU's widest SIMD width.
+    /// [`rates`] without rolling torques at the CPU's widest SIMD width.
     fn chunks_rates, rates_versions(
         chunks: &[WorkChunk],
         accel: &[[[f32; 3]; 2]],
         wall: bool,
-        acc: &mut [[f64; WORK_LANES]; 3],
+        acc: &mut [[f64; WORK_LANES]; 4],
     ) = chunks_rates_lanes;
+}
+
+crate::simd::simd_versions! {
+    /// [`rates`] with rolling torques at the CPU's widest SIMD width.
+    fn chunks_rates_rolling, rolling_rates_versions(
+        chunks: &[WorkChunk],
+        accel: &[[[f32; 3]; 2]],
+        wall: bool,
+        acc: &mut [[f64; WORK_LANES]; 4],
+    ) = chunks_rates_rolling_lanes;
 }
 
 #[cfg(test)]
@@ -198,6 +250,9 @@ mod tests {
                         w.normal[e][l] = [0.6, 0.0, 0.8][e];
                     }
                     (w.lever_i[l], w.lever_j[l]) = (1e-3, 2e-3);
+                    for e in 0..3 {
+                        w.rolling[e][l] = 1e-4 * x(k + 23 + e);
+                    }
                     (w.i[l], w.j[l]) = ((k % n) as u32, ((k + 3) % n) as u32);
                     w.sticks[l] = k % 3 != 0;
                 }
@@ -207,14 +262,15 @@ mod tests {
         (chunks, accel)
     }
 
-    /// Each contact's rate F · (a_i − a_j − (R'_i α_i + R'_j α_j) × n̂) of
-    /// the chunks at every SIMD width the CPU has: the same bits, and the
-    /// sums of the direct formula in double precision to single precision's
-    /// round-off.
+    /// Each contact's rate F · (a_i − a_j − (R'_i α_i + R'_j α_j) × n̂),
+    /// and τ · (α_i − α_j) of its rolling torque, of the chunks at every
+    /// SIMD width the CPU has, with and without the rolling torques: the
+    /// same bits, and the sums of the direct formula in double precision
+    /// to single precision's round-off.
     #[test]
     fn work_rates_are_the_contacts_rates_at_every_width() {
         let (chunks, accel) = chunks(40);
-        let mut direct = [0.0f64; 3];
+        let mut direct = [0.0f64; 4];
         for c in &chunks {
             for l in 0..WORK_LANES {
                 let v = |a: [f32; 3]| Vec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
@@ -226,15 +282,24 @@ mod tests {
                 let f = |r: &[[f32; WORK_LANES]; 3]| Vec3::new(r[0][l] as f64, r[1][l] as f64, r[2][l] as f64);
                 direct[0] += f(&c.damping).dot(&x);
                 direct[if c.sticks[l] { 1 } else { 2 }] += f(&c.spring).dot(&x);
+                direct[3] += f(&c.rolling).dot(&(wi - wj));
             }
         }
-        let mut first = None;
-        for run in rates_versions::all() {
-            let mut acc = [[0.0; WORK_LANES]; 3];
+        let mut first = [None, None];
+        let versions = rates_versions::all().into_iter().map(|r| (r, false));
+        for (run, rolls) in versions.chain(rolling_rates_versions::all().into_iter().map(|r| (r, true))) {
+            let mut acc = [[0.0; WORK_LANES]; 4];
             run(&chunks, &accel, false, &mut acc);
             let bits = acc.map(|r| r.map(f64::to_bits));
-            assert_eq!(*first.get_or_insert(bits), bits, "every width the same bits");
-            for q in 0..3 {
+            assert_eq!(
+                *first[rolls as usize].get_or_insert(bits),
+                bits,
+                "every width the same bits"
+            );
+            if !rolls {
+                assert_eq!(acc[3], [0.0; WORK_LANES], "no rolling torque booked");
+            }
+            for q in 0..3 + rolls as usize {
                 let sum: f64 = acc[q].iter().sum();
                 assert!(
                     (sum - direct[q]).abs() <= 1e-5 * direct[q].abs().max(1.0),

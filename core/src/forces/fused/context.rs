@@ -339,6 +339,8 @@ pub(super) struct Touch {
     /// n̂ × F^t.
     pub(super) cross: Vec3,
     pub(super) energy: f64,
+    /// cdt rolling torque on i (−on j), N m (zero without rolling resistance).
+    pub(super) rolling: Vec3,
 }
 
 impl Touch {
@@ -346,6 +348,19 @@ impl Touch {
     #[inline(always)]
     pub(super) fn force(&self) -> Vec3 {
         (self.elastic + self.damping) * self.normal + self.tangential
+    }
+
+    /// Torques on i and j, N m: the tangential force's at the levers, and
+    /// with `rolling` the cdt torque (the same operations as a lane's,
+    /// `lanes::lane`).
+    #[inline(always)]
+    pub(super) fn torques(&self, rolling: bool) -> [Vec3; 2] {
+        let (ti, tj) = (-self.lever_i * self.cross, -self.lever_j * self.cross);
+        if rolling {
+            [ti + self.rolling, tj - self.rolling]
+        } else {
+            [ti, tj]
+        }
     }
 
     pub(super) fn record(&self) -> ContactResult {
@@ -361,6 +376,7 @@ impl Touch {
             state: self.state,
             tangential_damping: self.tangential_damping,
             history: self.history,
+            moment: self.rolling,
             ..Default::default()
         }
     }
@@ -401,6 +417,7 @@ impl Cx<'_> {
             lever_j,
             cross: v(o.cross),
             energy: o.energy,
+            rolling: v(o.rolling),
         }
     }
 
@@ -516,7 +533,7 @@ impl Cx<'_> {
         let a = |v: Vec3| [v.x, v.y, v.z];
         let n = a(normal);
         let w = at!(p.angular_velocity, i);
-        let o = lanes::core(
+        let mut o = lanes::core(
             n,
             h,
             r,
@@ -527,6 +544,10 @@ impl Cx<'_> {
             self.law_of(at!(p.material, i) as usize, wall.material as usize),
             &self.walls,
         );
+        if self.walls.mu_r > 0.0 {
+            // Lever R_i, as a wall lane's (`lanes::wall_lane`).
+            o.rolling = lanes::cdt(self.walls.mu_r, o.elastic, r, a(w), n);
+        }
         Some(Self::touch(n, h, li, 0.0, &o))
     }
 

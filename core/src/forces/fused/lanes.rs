@@ -39,6 +39,8 @@ pub(crate) struct Consts {
     pub mu: f64,
     /// Write the ledger's rows of each lane ([`Ledger`]).
     pub ledger: bool,
+    /// cdt rolling coefficient μr of these contacts ([`cdt`]; 0: off).
+    pub mu_r: f64,
 }
 
 /// What the energy ledger needs of each lane of a batch
@@ -54,8 +56,11 @@ pub(crate) struct Ledger<const N: usize> {
     pub normal: [[f32; N]; 3],
     pub lever_i: [f32; N],
     pub lever_j: [f32; N],
+    /// The cdt torque on i (−on j; zero without rolling resistance).
+    pub rolling: [[f32; N]; 3],
     pub power_damping: [f64; N],
     pub power_spring: [f64; N],
+    pub power_rolling: [f64; N],
 }
 
 impl<const N: usize> Default for Ledger<N> {
@@ -67,8 +72,10 @@ impl<const N: usize> Default for Ledger<N> {
             normal: rows,
             lever_i: row,
             lever_j: row,
+            rolling: [[0.0; N]; 3],
             power_damping: [0.0; N],
             power_spring: [0.0; N],
+            power_rolling: [0.0; N],
         }
     }
 }
@@ -100,6 +107,16 @@ impl<const N: usize> Ledger<N> {
         self.power_damping[l] = dot(damping, rel);
         self.power_spring[l] = dot(spring, rel);
     }
+
+    /// Lane `l`'s rolling row: the cdt torque τ on i (−τ on j) and its
+    /// power τ · (ω_i − ω_j), `spin` = ω_i − ω_j (ω_i on a wall).
+    #[inline(always)]
+    fn put_rolling(&mut self, l: usize, torque: [f64; 3], spin: [f64; 3]) {
+        for q in 0..3 {
+            self.rolling[q][l] = torque[q] as f32;
+        }
+        self.power_rolling[l] = dot(torque, spin);
+    }
 }
 
 /// One contact's result.
@@ -118,6 +135,8 @@ pub(crate) struct Out {
     pub cross: [f64; 3],
     /// Elastic energy (2/5) k_n h², J.
     pub energy: f64,
+    /// cdt rolling torque on i (−on j), N m: zero unless μr > 0 ([`cdt`]).
+    pub rolling: [f64; 3],
 }
 
 #[inline(always)]
@@ -132,6 +151,31 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
         a[2] * b[0] - a[0] * b[2],
         a[0] * b[1] - a[1] * b[0],
     ]
+}
+
+/// The cdt rolling torque on i ([`crate::contact::rolling_cdt_ai_2011`],
+/// LIGGGHTS `rolling_friction cdt`): τ = −μr F^el R* ω̂ with ω = `spin` =
+/// ω_i − ω_j (ω_i on a wall), F^el = k_n h the elastic normal force and
+/// R* = `lever` (R_i on a wall), its normal part removed; zero where ω = 0
+/// (a select, so that the lanes' loop compiles to SIMD code).
+#[inline(always)]
+pub(crate) fn cdt(mu_r: f64, elastic: f64, lever: f64, spin: [f64; 3], n: [f64; 3]) -> [f64; 3] {
+    let w = dot(spin, spin).sqrt();
+    let k = -mu_r * elastic * lever / w;
+    let t = [spin[0] * k, spin[1] * k, spin[2] * k];
+    let tn = dot(t, n);
+    let turns = w > 0.0;
+    [
+        if turns { t[0] - tn * n[0] } else { 0.0 },
+        if turns { t[1] - tn * n[1] } else { 0.0 },
+        if turns { t[2] - tn * n[2] } else { 0.0 },
+    ]
+}
+
+/// ω_i − ω_j.
+#[inline(always)]
+fn minus(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
 /// The tangential spring of [`core_trial`], before the Coulomb cap is
@@ -263,7 +307,8 @@ pub(crate) fn core_finish(mut o: Out, n: [f64; 3], sp: &Spring, ratio: f64, c: &
 
 /// A touching pair's geometry and [`core`]: `d` = x_i − x_j with
 /// |d|² = `dist2` < (R_i + R_j)². Returns the normal, the overlap, the
-/// levers R'_i = R_i − h/2 and R'_j, and the law's result.
+/// levers R'_i = R_i − h/2 and R'_j, and the law's result (with μr > 0,
+/// its cdt torque).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn pair(
@@ -280,9 +325,14 @@ pub(crate) fn pair(
     law: [f64; 4],
     c: &Consts,
 ) -> ([f64; 3], f64, f64, f64, Out) {
-    let g = Geometry::of(dist2, ri + rj, reduced(ri, rj), reduced(mi, mj));
+    let r_star = reduced(ri, rj);
+    let g = Geometry::of(dist2, ri + rj, r_star, reduced(mi, mj));
     let t = pair_trial(d, &g, ri, rj, vrel, wi, wj, hist, law, c);
-    (t.n, t.h, t.li, t.lj, t.finish(c))
+    let mut o = t.finish(c);
+    if c.mu_r > 0.0 {
+        o.rolling = cdt(c.mu_r, o.elastic, r_star, minus(wi, wj), t.n);
+    }
+    (t.n, t.h, t.li, t.lj, o)
 }
 
 /// The reduced value a b / (a + b) of two radii (R* = R_i R_j / (R_i +
@@ -543,26 +593,43 @@ impl<const N: usize> Lanes<N> {
 }
 
 /// Lane `l`'s results from its trial and slide ratio (with `LEDGER`, its
-/// ledger's rows too).
+/// ledger's rows too; with `ROLL`, the cdt torque in its torques).
 #[inline(always)]
-fn lane<const N: usize, const LEDGER: bool>(b: &mut Lanes<N>, l: usize, t: &Trial, ratio: f64, c: &Consts) {
+fn lane<const N: usize, const LEDGER: bool, const ROLL: bool>(
+    b: &mut Lanes<N>,
+    l: usize,
+    t: &Trial,
+    ratio: f64,
+    c: &Consts,
+) {
     let (n, li, lj) = (t.n, t.li, t.lj);
-    let o = core_finish(t.o, n, &t.spring, ratio, c);
+    let mut o = core_finish(t.o, n, &t.spring, ratio, c);
+    let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
+    let (wi, wj) = (g3(&b.wi), g3(&b.wj));
+    if ROLL {
+        o.rolling = cdt(c.mu_r, o.elastic, b.r_star[l], minus(wi, wj), n);
+    }
     if LEDGER {
-        let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
-        let (wi, wj) = (g3(&b.wi), g3(&b.wj));
         let spin = [
             li * wi[0] + lj * wj[0],
             li * wi[1] + lj * wj[1],
             li * wi[2] + lj * wj[2],
         ];
         b.ledger.put(l, t, &o, g3(&b.vrel), spin);
+        if ROLL {
+            b.ledger.put_rolling(l, o.rolling, minus(wi, wj));
+        }
     }
     let fnorm = o.elastic + o.damping;
     for q in 0..3 {
         b.force[q][l] = fnorm * n[q] + o.tangential[q];
-        b.torque_i[q][l] = -li * o.cross[q];
-        b.torque_j[q][l] = -lj * o.cross[q];
+        if ROLL {
+            b.torque_i[q][l] = -li * o.cross[q] + o.rolling[q];
+            b.torque_j[q][l] = -lj * o.cross[q] - o.rolling[q];
+        } else {
+            b.torque_i[q][l] = -li * o.cross[q];
+            b.torque_j[q][l] = -lj * o.cross[q];
+        }
         b.history[q][l] = o.history[q];
     }
     b.sticks[l] = o.sticks;
@@ -748,10 +815,11 @@ pub(crate) fn run_lanes<const N: usize>(b: &mut Lanes<N>, c: &Consts) {
             b.m_star[l] = reduced(b.mi[l], b.mj[l]);
         }
     }
-    if c.ledger {
-        by_switches!(c, |c| by_trials!(b, N, c, lane::<N, true>))
-    } else {
-        by_switches!(c, |c| by_trials!(b, N, c, lane::<N, false>))
+    match (c.ledger, c.mu_r > 0.0) {
+        (true, true) => by_switches!(c, |c| by_trials!(b, N, c, lane::<N, true, true>)),
+        (true, false) => by_switches!(c, |c| by_trials!(b, N, c, lane::<N, true, false>)),
+        (false, true) => by_switches!(c, |c| by_trials!(b, N, c, lane::<N, false, true>)),
+        (false, false) => by_switches!(c, |c| by_trials!(b, N, c, lane::<N, false, false>)),
     }
 }
 
@@ -863,20 +931,13 @@ impl<const N: usize> WallLanes<N> {
         let li = r - 0.5 * h;
         let law = [self.law[0][l], self.law[1][l], self.law[2][l], self.law[3][l]];
         let spin = [li * w[0], li * w[1], li * w[2]];
-        (
-            li,
-            core(
-                g3(&self.n),
-                h,
-                r,
-                self.m[l],
-                g3(&self.vrel),
-                spin,
-                g3(&self.hist),
-                law,
-                c,
-            ),
-        )
+        let n = g3(&self.n);
+        let mut o = core(n, h, r, self.m[l], g3(&self.vrel), spin, g3(&self.hist), law, c);
+        // As `fused::Cx::wall`.
+        if c.mu_r > 0.0 {
+            o.rolling = cdt(c.mu_r, o.elastic, r, w, n);
+        }
+        (li, o)
     }
 
     /// Every lane's [`roots`] into the scratch, in a loop of its own (as
@@ -922,20 +983,37 @@ impl<const N: usize> WallLanes<N> {
 }
 
 /// Lane `l`'s results from its trial and slide ratio (with `LEDGER`, its
-/// ledger's rows too, lever R'_j 0).
+/// ledger's rows too, lever R'_j 0; with `ROLL`, the cdt torque, lever R_i,
+/// in its torque).
 #[inline(always)]
-fn wall_lane<const N: usize, const LEDGER: bool>(b: &mut WallLanes<N>, l: usize, t: &Trial, ratio: f64, c: &Consts) {
-    let o = core_finish(t.o, t.n, &t.spring, ratio, c);
+fn wall_lane<const N: usize, const LEDGER: bool, const ROLL: bool>(
+    b: &mut WallLanes<N>,
+    l: usize,
+    t: &Trial,
+    ratio: f64,
+    c: &Consts,
+) {
+    let mut o = core_finish(t.o, t.n, &t.spring, ratio, c);
+    let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
+    let w = g3(&b.w);
+    if ROLL {
+        o.rolling = cdt(c.mu_r, o.elastic, b.r[l], w, t.n);
+    }
     if LEDGER {
-        let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
-        let w = g3(&b.w);
         let spin = [t.li * w[0], t.li * w[1], t.li * w[2]];
         b.ledger.put(l, t, &o, g3(&b.vrel), spin);
+        if ROLL {
+            b.ledger.put_rolling(l, o.rolling, w);
+        }
     }
     let fnorm = o.elastic + o.damping;
     for q in 0..3 {
         b.force[q][l] = fnorm * t.n[q] + o.tangential[q];
-        b.torque[q][l] = -t.li * o.cross[q];
+        b.torque[q][l] = if ROLL {
+            -t.li * o.cross[q] + o.rolling[q]
+        } else {
+            -t.li * o.cross[q]
+        };
         b.history[q][l] = o.history[q];
     }
     b.normal_load[l] = fnorm;
@@ -946,10 +1024,11 @@ fn wall_lane<const N: usize, const LEDGER: bool>(b: &mut WallLanes<N>, l: usize,
 /// All N lanes, compiled for the caller's SIMD width (`by_trials!`).
 #[inline(always)]
 pub(crate) fn run_wall_lanes<const N: usize>(b: &mut WallLanes<N>, c: &Consts) {
-    if c.ledger {
-        by_switches!(c, |c| by_trials!(b, N, c, wall_lane::<N, true>))
-    } else {
-        by_switches!(c, |c| by_trials!(b, N, c, wall_lane::<N, false>))
+    match (c.ledger, c.mu_r > 0.0) {
+        (true, true) => by_switches!(c, |c| by_trials!(b, N, c, wall_lane::<N, true, true>)),
+        (true, false) => by_switches!(c, |c| by_trials!(b, N, c, wall_lane::<N, true, false>)),
+        (false, true) => by_switches!(c, |c| by_trials!(b, N, c, wall_lane::<N, false, true>)),
+        (false, false) => by_switches!(c, |c| by_trials!(b, N, c, wall_lane::<N, false, false>)),
     }
 }
 
@@ -985,31 +1064,48 @@ mod tests {
 
     /// Every lane gives the bits of the scalar call, with every SIMD width
     /// this CPU has: in a batch where some lanes slide, and in one where
-    /// all stick (which skips the slide ratio).
+    /// all stick (which skips the slide ratio); without and with cdt
+    /// rolling resistance.
     #[test]
     fn lanes_equal_the_scalar_law() {
-        for run in pair_versions::all() {
-            check_width(run, true);
-            check_width(run, false);
-        }
-        for run in pair_versions_lp::all() {
-            check_width(run, true);
-            check_width(run, false);
+        for mu_r in [0.0, 0.05] {
+            for run in pair_versions::all() {
+                check_width(run, true, mu_r);
+                check_width(run, false, mu_r);
+            }
+            for run in pair_versions_lp::all() {
+                check_width(run, true, mu_r);
+                check_width(run, false, mu_r);
+            }
         }
     }
 
     /// The same for the particle–wall lanes.
     #[test]
     fn wall_lanes_equal_the_scalar_law() {
-        for run in wall_versions::all() {
-            check_wall_width(run);
-        }
-        for run in wall_versions_lp::all() {
-            check_wall_width(run);
+        for mu_r in [0.0, 0.05] {
+            for run in wall_versions::all() {
+                check_wall_width(run, mu_r);
+            }
+            for run in wall_versions_lp::all() {
+                check_wall_width(run, mu_r);
+            }
         }
     }
 
-    fn check_wall_width<const N: usize>(run: fn(&mut WallLanes<N>, &Consts)) {
+    /// The cdt torque of a lane, as the stage adds it: opposed to the roll
+    /// (τ · ω < 0) where ω ≠ 0, zero (not NaN) where ω = 0, none without
+    /// rolling resistance.
+    fn check_rolling(o: &Out, spin: [f64; 3], mu_r: f64, l: usize) {
+        let power = dot(o.rolling, spin);
+        if mu_r > 0.0 && dot(spin, spin) > 0.0 {
+            assert!(power < 0.0, "lane {l}: the cdt torque opposes the roll ({power})");
+        } else {
+            assert_eq!(o.rolling, [0.0; 3], "lane {l}");
+        }
+    }
+
+    fn check_wall_width<const N: usize>(run: fn(&mut WallLanes<N>, &Consts), mu_r: f64) {
         // With the ledger's rows, compared with the scalar calls too.
         let c = Consts {
             advance: 1e-5,
@@ -1017,6 +1113,7 @@ mod tests {
             limit: true,
             mu: 0.5,
             ledger: true,
+            mu_r,
         };
         {
             let mut b = WallLanes::<N>::default();
@@ -1032,7 +1129,8 @@ mod tests {
                 for q in 0..3 {
                     // Fast approach and separation: both branches of the limit.
                     b.vrel[q][l] = 0.05 * (x - 3.5) * (q as f64 + 1.0);
-                    b.w[q][l] = 2.0 * (x - q as f64);
+                    // Lane 1 does not turn.
+                    b.w[q][l] = if l == 1 { 0.0 } else { 2.0 * (x - q as f64) };
                     b.hist[q][l] = if l % 2 == 0 { 1e-4 } else { 1e-9 } * (q as f64 + 1.0);
                 }
                 b.law[0][l] = 6.0e6;
@@ -1048,7 +1146,12 @@ mod tests {
                 for q in 0..3 {
                     let f = fnorm * b.n[q][l] + o.tangential[q];
                     assert_eq!(b.force[q][l].to_bits(), f.to_bits(), "lane {l}");
-                    assert_eq!(b.torque[q][l].to_bits(), (-li * o.cross[q]).to_bits());
+                    let t = if mu_r > 0.0 {
+                        -li * o.cross[q] + o.rolling[q]
+                    } else {
+                        -li * o.cross[q]
+                    };
+                    assert_eq!(b.torque[q][l].to_bits(), t.to_bits());
                     assert_eq!(b.history[q][l].to_bits(), o.history[q].to_bits());
                 }
                 assert_eq!(b.normal_load[l].to_bits(), fnorm.to_bits());
@@ -1063,7 +1166,11 @@ mod tests {
                     ..Default::default()
                 };
                 one.put(l, &t, &o, g3(&b.vrel), [li * w[0], li * w[1], li * w[2]]);
+                if mu_r > 0.0 {
+                    one.put_rolling(l, o.rolling, w);
+                }
                 assert_same_ledger(&b.ledger, &one, l);
+                check_rolling(&o, w, mu_r, l);
                 sticks += o.sticks as usize;
             }
             assert!(sticks > 0 && sticks < N, "{sticks} of {N} stick: both branches tested");
@@ -1079,6 +1186,14 @@ mod tests {
         }
         assert_eq!(a.lever_i[l].to_bits(), b.lever_i[l].to_bits(), "ledger, lane {l}");
         assert_eq!(a.lever_j[l].to_bits(), b.lever_j[l].to_bits(), "ledger, lane {l}");
+        for q in 0..3 {
+            assert_eq!(a.rolling[q][l].to_bits(), b.rolling[q][l].to_bits(), "ledger, lane {l}");
+        }
+        assert_eq!(
+            a.power_rolling[l].to_bits(),
+            b.power_rolling[l].to_bits(),
+            "ledger, lane {l}"
+        );
         assert_eq!(
             a.power_damping[l].to_bits(),
             b.power_damping[l].to_bits(),
@@ -1092,7 +1207,7 @@ mod tests {
         assert!(a.power_damping[l] != 0.0, "lane {l}: damping does work");
     }
 
-    fn check_width<const N: usize>(run: fn(&mut Lanes<N>, &Consts), some_slide: bool) {
+    fn check_width<const N: usize>(run: fn(&mut Lanes<N>, &Consts), some_slide: bool, mu_r: f64) {
         let mut b = Lanes::<N>::default();
         let c = Consts {
             advance: 1e-5,
@@ -1100,6 +1215,7 @@ mod tests {
             limit: false,
             mu: 0.5,
             ledger: true,
+            mu_r,
         };
         for l in 0..N {
             // Over the same range for any N: every lane touches.
@@ -1113,7 +1229,8 @@ mod tests {
             b.mj[l] = 1.1e-5;
             for q in 0..3 {
                 b.vrel[q][l] = 0.01 * (x - q as f64);
-                b.wi[q][l] = 3.0 * (q as f64 - x);
+                // Lane 1's bodies turn together (no roll).
+                b.wi[q][l] = if l == 1 { 0.5 * x } else { 3.0 * (q as f64 - x) };
                 b.wj[q][l] = 0.5 * x;
                 // Large springs slide, small ones stick: both branches.
                 let large = some_slide && l % 2 == 0;
@@ -1132,7 +1249,13 @@ mod tests {
             for q in 0..3 {
                 let f = (o.elastic + o.damping) * n[q] + o.tangential[q];
                 assert_eq!(b.force[q][l].to_bits(), f.to_bits(), "lane {l}");
-                assert_eq!(b.torque_i[q][l].to_bits(), (-li * o.cross[q]).to_bits());
+                let (ti, tj) = if mu_r > 0.0 {
+                    (-li * o.cross[q] + o.rolling[q], -lj * o.cross[q] - o.rolling[q])
+                } else {
+                    (-li * o.cross[q], -lj * o.cross[q])
+                };
+                assert_eq!(b.torque_i[q][l].to_bits(), ti.to_bits());
+                assert_eq!(b.torque_j[q][l].to_bits(), tj.to_bits());
                 assert_eq!(b.history[q][l].to_bits(), o.history[q].to_bits());
             }
             assert_eq!(b.sticks[l], o.sticks);
@@ -1147,7 +1270,11 @@ mod tests {
                 ..Default::default()
             };
             one.put(l, &t, &o, g3(&b.vrel), spin);
+            if mu_r > 0.0 {
+                one.put_rolling(l, o.rolling, minus(wi, wj));
+            }
             assert_same_ledger(&b.ledger, &one, l);
+            check_rolling(&o, minus(wi, wj), mu_r, l);
             sticks += o.sticks as usize;
         }
         if some_slide {
