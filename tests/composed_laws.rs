@@ -19,11 +19,29 @@ use serde_json::{json, Value};
 /// The 600-sphere pour with `contact`, for `duration` s at `fraction`:
 /// its positions and angular velocities at the end, and the observation.
 fn pour(contact: Value, duration: f64, fraction: f64) -> (Vec<[f64; 6]>, granudem::observe::Observation) {
+    pour_on(contact, duration, fraction, true)
+}
+
+/// [`pour`], on the fast stages (`fast`, the default) or the reference
+/// stage alone.
+fn pour_on(
+    contact: Value,
+    duration: f64,
+    fraction: f64,
+    fast: bool,
+) -> (Vec<[f64; 6]>, granudem::observe::Observation) {
     let mut scene = common::example("pour_cylinder");
     scene["contact"] = contact;
     scene["time"]["dt_fraction"] = fraction.into();
     scene["time"]["duration"] = duration.into();
-    let (world, stepper) = common::run_to_end(&scene);
+    let built = common::build(&scene);
+    let mut world = built.world;
+    let mut stepper = granudem::step::Stepper::new();
+    stepper.forces.path.fast = fast;
+    stepper.prime(&mut world).unwrap();
+    for _ in 0..built.timing.steps {
+        stepper.step(&mut world).unwrap();
+    }
     let p = &world.particles;
     let state = (0..p.len())
         .map(|i| {
@@ -34,9 +52,11 @@ fn pour(contact: Value, duration: f64, fraction: f64) -> (Vec<[f64; 6]>, granude
     (state, observe(&world, &stepper, 0))
 }
 
+/// On the reference stage (the terms' own code) and on the fast stages
+/// (where the spelled law takes `hertz_history`'s fused stage: the two
+/// stages differ in the last bits, so equal runs took the same one).
 #[test]
 fn hertz_history_is_its_combination_of_terms() {
-    // Rolling resistance on, so that both runs take the reference stage.
     let named = json!({"law": "hertz_history", "restitution": 0.5, "mu": 0.4, "mu_r": 0.05, "limit_force": true});
     let spelled = json!({
         "law": "terms",
@@ -44,13 +64,20 @@ fn hertz_history_is_its_combination_of_terms() {
         "tangential": {"term": "cundall_strack_1979", "mu": 0.4, "damping_restitution": 0.5},
         "rolling": {"term": "cdt_ai_2011", "mu_r": 0.05},
     });
-    let (a, oa) = pour(named, 0.04, DEFAULT_FRACTION);
-    let (b, ob) = pour(spelled, 0.04, DEFAULT_FRACTION);
     let touching = |o: &granudem::observe::Observation| o.contacts.static_ + o.contacts.rolling + o.contacts.sliding;
-    assert!(touching(&oa) > 100, "the grains must have landed: {:?}", oa.contacts);
-    assert_eq!(oa.contacts, ob.contacts);
-    let differ = a.iter().zip(&b).filter(|(x, y)| x != y).count();
-    assert_eq!(differ, 0, "{differ} of {} grains differ", a.len());
+    let mut ends = Vec::new();
+    for fast in [false, true] {
+        let (a, oa) = pour_on(named.clone(), 0.04, DEFAULT_FRACTION, fast);
+        let (b, ob) = pour_on(spelled.clone(), 0.04, DEFAULT_FRACTION, fast);
+        assert!(touching(&oa) > 100, "the grains must have landed: {:?}", oa.contacts);
+        assert_eq!(oa.contacts, ob.contacts);
+        let differ = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+        assert_eq!(differ, 0, "fast {fast}: {differ} of {} grains differ", a.len());
+        ends.push(a);
+    }
+    // The two stages are two codes: the fused one's trajectory is not the
+    // reference's bits (else the fast runs may not have taken it).
+    assert_ne!(ends[0], ends[1], "the fast stages ran the reference stage");
 }
 
 #[test]

@@ -929,7 +929,7 @@ fn p3_rows(quick: bool, log: &impl Fn(&str)) -> Result<Vec<Row>> {
         (
             "p3/rolling_cdt",
             false,
-            "with rolling resistance mu_r = 0.1 (cdt torque; reference stage)",
+            "with rolling resistance mu_r = 0.1 (cdt torque in the fused stage's lanes)",
             Box::new(|s| s["contact"]["mu_r"] = json!(0.1)),
         ),
         (

@@ -94,6 +94,39 @@ pub trait LawVisitor {
 }
 
 impl TermsLaw {
+    /// The combination as `hertz_history`, where it is that law: LIGGGHTS'
+    /// Hertz force, the Cundall–Strack spring (or none) undamped or damped
+    /// with the normal force's β, and the cdt torque or none. The forces
+    /// then take the stages of `hertz_history` (the fused one among them).
+    pub fn as_hertz_history(&self) -> Option<HertzHistory> {
+        let NormalChoice::LiggghtsHertz(normal) = self.normal else {
+            return None;
+        };
+        let (mu, mu_wall, tangential_damping) = match self.tangential {
+            TangentialChoice::None => (0.0, 0.0, false),
+            TangentialChoice::CundallStrack1979(t) => match t.damping_beta {
+                None => (t.mu, t.mu_wall, false),
+                Some(b) if b.to_bits() == normal.beta.to_bits() => (t.mu, t.mu_wall, true),
+                Some(_) => return None,
+            },
+        };
+        let (mu_r, mu_r_wall) = match self.rolling {
+            RollingChoice::None => (0.0, 0.0),
+            RollingChoice::CdtAi2011(r) => (r.mu_r, r.mu_r_wall),
+            RollingChoice::SdsLuding2008(_) => return None,
+        };
+        Some(HertzHistory {
+            restitution: restitution_damping::restitution_from_beta(normal.beta),
+            beta: normal.beta,
+            mu,
+            mu_wall,
+            mu_r,
+            mu_r_wall,
+            tangential_damping,
+            limit_force: normal.limit_force,
+        })
+    }
+
     /// Runs `v` on this combination, as its own monomorphised routine.
     pub fn visit<V: LawVisitor>(&self, v: V) -> V::Output {
         match self.normal {
@@ -131,6 +164,72 @@ impl TermsLaw {
                 tangential,
                 rolling,
             }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `hertz_history`'s own terms are that law again; a combination with
+    /// another normal force, another rolling term or a tangential damping
+    /// of another β is not.
+    #[test]
+    fn only_hertz_history_s_terms_are_hertz_history() {
+        let law = HertzHistory {
+            restitution: 0.5,
+            ..HertzHistory::new(0.5, 0.4, 0.05)
+        };
+        let t = law.terms();
+        let spelled = TermsLaw {
+            normal: NormalChoice::LiggghtsHertz(t.normal),
+            tangential: TangentialChoice::CundallStrack1979(t.tangential),
+            rolling: RollingChoice::CdtAi2011(t.rolling),
+        };
+        let back = spelled.as_hertz_history().expect("hertz_history's terms");
+        assert!((back.restitution - 0.5).abs() < 1e-14);
+        assert_eq!(
+            HertzHistory {
+                restitution: 0.5,
+                ..back
+            },
+            law
+        );
+        let undamped = TermsLaw {
+            tangential: TangentialChoice::CundallStrack1979(CundallStrack {
+                damping_beta: None,
+                ..t.tangential
+            }),
+            rolling: RollingChoice::None,
+            ..spelled
+        };
+        let h = undamped.as_hertz_history().expect("an undamped spring, no rolling");
+        assert!(!h.tangential_damping && h.mu_r == 0.0 && h.mu_r_wall == 0.0);
+        let other_beta = TermsLaw {
+            tangential: TangentialChoice::CundallStrack1979(CundallStrack {
+                damping_beta: Some(0.5 * t.normal.beta),
+                ..t.tangential
+            }),
+            ..spelled
+        };
+        let sds = TermsLaw {
+            rolling: RollingChoice::SdsLuding2008(Sds {
+                k_roll: 1.0,
+                gamma_roll: 0.0,
+                mu_roll: 0.1,
+            }),
+            ..spelled
+        };
+        let paper = TermsLaw {
+            normal: NormalChoice::OquendoMunoz2008(OquendoMunozNormal {
+                gamma_n: 3e6,
+                clamp: true,
+            }),
+            ..spelled
+        };
+        for other in [other_beta, sds, paper] {
+            assert_eq!(other.as_hertz_history(), None, "{other:?}");
         }
     }
 }

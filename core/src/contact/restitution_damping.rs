@@ -19,6 +19,13 @@ pub fn beta_from_restitution(restitution: f64) -> f64 {
     l / (l * l + std::f64::consts::PI * std::f64::consts::PI).sqrt()
 }
 
+/// The restitution coefficient e = exp(π β / √(1 − β²)) of a β (the
+/// inverse of [`beta_from_restitution`], to round-off), β ∈ (−1, 0].
+#[inline]
+pub fn restitution_from_beta(beta: f64) -> f64 {
+    (std::f64::consts::PI * beta / (1.0 - beta * beta).sqrt()).exp()
+}
+
 /// LIGGGHTS damping coefficient −2√(5/6) β √(S m*) for a stiffness S, kg/s.
 #[inline(always)]
 pub fn liggghts_damping(beta: f64, stiffness: f64, reduced_mass: f64) -> f64 {
@@ -35,5 +42,14 @@ mod tests {
         // √5 |β(0.5)| = 0.48177 (reference/settle_cylinder/README.md).
         let b = beta_from_restitution(0.5);
         assert!((5f64.sqrt() * b.abs() - 0.48177).abs() < 1e-5, "{b}");
+    }
+
+    #[test]
+    fn restitution_from_beta_inverts_beta() {
+        assert_eq!(restitution_from_beta(0.0), 1.0);
+        for e in [0.05, 0.3, 0.5, 0.9, 0.999] {
+            let back = restitution_from_beta(beta_from_restitution(e));
+            assert!((back - e).abs() <= 1e-14, "{e}: {back}");
+        }
     }
 }

@@ -51,7 +51,9 @@
 //! both. No per-pair slots are written and nothing is gathered back: a
 //! slot a pair gathered back per body costs more than a second thread gains.
 //!
-//! Used when the law has no rolling resistance. `Forces::pair` /
+//! Rolling resistance (cdt, `lanes::cdt`) is a torque more in each lane
+//! (the AVX-512 passes have none: a law with it takes the portable ones).
+//! `Forces::pair` /
 //! `Forces::wall` (full per-contact records, for observers) are written
 //! only while `Forces::path.records` is set (default: always); the energy
 //! ledger's per-mechanism sums are then booked from them as the reference

@@ -12,7 +12,8 @@
 //! - the stages, which use only those files and never one another:
 //!   `reference.rs` (any law, every contact in two passes), `paper.rs`
 //!   (the paper's law over the touching contacts only), [`fused`]
-//!   (`hertz_history` in one pass of SIMD lanes).
+//!   (`hertz_history`, cdt rolling resistance included, in one pass of
+//!   SIMD lanes).
 //!
 //! The reference stage takes two passes, because the static and rolling
 //! states (eqs. 5–7) need the tangential load of each contact, i.e. every
@@ -33,10 +34,11 @@
 //! composed of terms (`contact::TermsLaw`) gets one for its combination. Two
 //! faster stages apply where they can: for the paper's law on one thread
 //! (or below 2048 particles), `forces/paper.rs` (the same passes over
-//! the touching contacts only; the same bits); for `hertz_history` without
-//! rolling resistance, [`crate::forces::fused`] (one pass, SIMD lanes; the same
-//! numbers to round-off; without records it books the ledger from its
-//! work rates, `work_rates.rs`). The
+//! the touching contacts only; the same bits); for `hertz_history`, and a
+//! composed law that is it (`TermsLaw::as_hertz_history`),
+//! [`crate::forces::fused`] (one pass, SIMD lanes; the same numbers to
+//! round-off; without records it books the ledger from its work rates,
+//! `work_rates.rs`). The
 //! peer-compatible law (`hertz_history`, SPEC §M9) is explicit: its second
 //! pass needs no loads, only each contact's spring history, which is kept
 //! in `World::pair_history` (ξ; the pairs' `pair_moment` stay zero, and the
@@ -66,7 +68,7 @@ mod sums;
 mod work_rates;
 
 use crate::contact::terms::{NormalTerm, RollingTerm, TangentialTerm, Terms};
-use crate::contact::{ContactLaw, LawVisitor};
+use crate::contact::{ContactLaw, HertzHistory, LawVisitor};
 use crate::error::Result;
 use crate::world::World;
 
@@ -111,22 +113,32 @@ impl Forces {
                 paper::evaluate(&mut self.evaluation, &mut self.paper, world, kick, &law)
             }
             ContactLaw::OquendoMunoz2008(law) => reference::evaluate(&mut self.evaluation, world, kick, law),
-            ContactLaw::HertzHistory(law) if fused::applies(&self.evaluation, &law) => {
-                fused::evaluate(&mut self.evaluation, &mut self.fused, world, &law)?;
-                // Without the records the stage booked the ledger's work
-                // rates contact by contact ([`Evaluation::work_rates`]).
-                if world.ledger_enabled && self.path.records {
-                    reference::book_history_ledger(&mut self.evaluation, world);
-                }
-                Ok(())
-            }
-            ContactLaw::HertzHistory(law) => reference::evaluate(&mut self.evaluation, world, kick, law.terms()),
-            ContactLaw::Terms(law) => law.visit(Reference {
-                ev: &mut self.evaluation,
-                world,
-                kick,
-            }),
+            ContactLaw::HertzHistory(law) => self.hertz_history(world, kick, &law),
+            // A composed law that is `hertz_history` takes its stages.
+            ContactLaw::Terms(law) => match law.as_hertz_history() {
+                Some(h) => self.hertz_history(world, kick, &h),
+                None => law.visit(Reference {
+                    ev: &mut self.evaluation,
+                    world,
+                    kick,
+                }),
+            },
         }
+    }
+
+    /// `hertz_history`: the fused stage where it applies, else the
+    /// reference stage of its terms.
+    fn hertz_history(&mut self, world: &mut World, kick: f64, law: &HertzHistory) -> Result<()> {
+        if !fused::applies(&self.evaluation, law) {
+            return reference::evaluate(&mut self.evaluation, world, kick, law.terms());
+        }
+        fused::evaluate(&mut self.evaluation, &mut self.fused, world, law)?;
+        // Without the records the stage booked the ledger's work rates
+        // contact by contact ([`Evaluation::work_rates`]).
+        if world.ledger_enabled && self.path.records {
+            reference::book_history_ledger(&mut self.evaluation, world);
+        }
+        Ok(())
     }
 }
 
