@@ -68,7 +68,7 @@
 //! ledger the same to round-off (tests/fused_force_stage.rs).
 
 use super::records::{ContactResult, Evaluation};
-use super::work_rates::{ContactWorks, WorkChunk, WorkRates, WORK_LANES};
+use super::work_rates::{Accel, ContactWorks, WorkRates, WORK_LANES};
 use rayon::prelude::*;
 
 use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory};
@@ -155,7 +155,7 @@ pub struct Scratch {
     /// each half, and each body's accelerations (a, α) under the evaluated
     /// forces, from which the evaluation's work rates are summed.
     work: [ContactWorks; 2],
-    accel: Vec<[[f32; 3]; 2]>,
+    accel: Vec<Accel>,
     /// Law constants of each ordered pair of materials, row-major.
     laws: Vec<PairLaw>,
     /// The law and material count `laws` was made for.
@@ -648,11 +648,10 @@ fn evaluate_with<const FULL: bool>(
         // (Rounded once to single precision, as the chunks.)
         let single = |v: &Vec3, m: f64| {
             let q = 1.0 / m;
-            [(v.x * q) as f32, (v.y * q) as f32, (v.z * q) as f32]
+            [(v.x * q) as f32, (v.y * q) as f32, (v.z * q) as f32, 0.0]
         };
-        s.accel.resize(n, [[0.0; 3]; 2]);
-        let each =
-            |(k, a): (usize, &mut [[f32; 3]; 2])| *a = [single(&force[k], p.mass[k]), single(&torque[k], p.inertia[k])];
+        s.accel.resize(n, [[0.0; 4]; 2]);
+        let each = |(k, a): (usize, &mut Accel)| *a = [single(&force[k], p.mass[k]), single(&torque[k], p.inertia[k])];
         if parallel {
             s.accel.par_iter_mut().enumerate().for_each(each);
         } else {
@@ -953,9 +952,8 @@ fn ledger_of_lanes(
         work.power[2][l] += if on && !stick { s } else { 0.0 };
         work.power[3][l] += if on { r } else { 0.0 };
     }
-    // Written in place (a chunk is a kilobyte).
-    work.chunks.push(WorkChunk::default());
-    let c = work.chunks.last_mut().expect("just pushed");
+    // Written in place (a chunk is a kilobyte), every field.
+    let c = work.next();
     (c.normal, c.lever_i, c.lever_j) = (b.normal, b.lever_i, b.lever_j);
     (c.i, c.j, c.sticks) = (*i, *j, *sticks);
     // Lanes past m zero (a select, not a shorter loop: the loop compiles to

@@ -49,18 +49,41 @@ pub(crate) struct WorkChunk {
 /// velocities, F · (v_i − v_j) − (n̂ × F) · (R'_i ω_i + R'_j ω_j), of
 /// damping, of the sticking springs and of the sliding ones, and τ · (ω_i
 /// − ω_j) of the rolling torques, lane by lane of the chunks, W.
+/// The chunks are kept from evaluation to evaluation and overwritten
+/// (the first `used` are this evaluation's): a new one would be zeroed
+/// first, a kilobyte `memset` each.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct ContactWorks {
-    pub(crate) chunks: Vec<WorkChunk>,
+    chunks: Vec<WorkChunk>,
+    used: usize,
     pub(crate) power: [[f64; WORK_LANES]; 4],
 }
 
 impl ContactWorks {
     pub(crate) fn clear(&mut self) {
-        self.chunks.clear();
+        self.used = 0;
         self.power = [[0.0; WORK_LANES]; 4];
     }
+
+    /// This evaluation's chunks.
+    pub(crate) fn chunks(&self) -> &[WorkChunk] {
+        &self.chunks[..self.used]
+    }
+
+    /// The next chunk, to be written in full (it holds an earlier
+    /// evaluation's contacts, or zeros).
+    pub(crate) fn next(&mut self) -> &mut WorkChunk {
+        if self.used == self.chunks.len() {
+            self.chunks.push(WorkChunk::default());
+        }
+        self.used += 1;
+        &mut self.chunks[self.used - 1]
+    }
 }
+
+/// A body's accelerations under the evaluated forces for [`WorkRates::of`]:
+/// a = F/m and α = T/I, each padded to four numbers (one 16-byte load).
+pub(crate) type Accel = [[f32; 4]; 2];
 
 /// The ledger's work of an evaluation's forces, by mechanism, booked
 /// contact by contact. Over a kick, each body moves at its mean velocity
@@ -92,7 +115,7 @@ impl WorkRates {
     pub(crate) fn of(
         pairs: [&ContactWorks; 2],
         walls: [&ContactWorks; 2],
-        accel: &[[[f32; 3]; 2]],
+        accel: &[Accel],
         rolling: [bool; 2],
         parallel: bool,
     ) -> Self {
@@ -106,10 +129,20 @@ impl WorkRates {
         // rolling (in double precision), added up lane by lane at the end.
         let part = |&(works, wall, rolls): &(&ContactWorks, bool, bool)| {
             let mut acc = [[0.0f64; WORK_LANES]; 4];
+            // Every body of the chunks has its accelerations (a wall's j
+            // is not read): `rates` gathers them unchecked.
+            let n = accel.len();
+            let fits = |c: &WorkChunk| {
+                c.i.iter().all(|&i| (i as usize) < n) && (wall || c.j.iter().all(|&j| (j as usize) < n))
+            };
+            assert!(
+                works.chunks().iter().all(fits),
+                "a chunk's body beyond the accelerations"
+            );
             if rolls {
-                chunks_rates_rolling(&works.chunks, accel, wall, &mut acc);
+                chunks_rates_rolling(works.chunks(), accel, wall, &mut acc);
             } else {
-                chunks_rates(&works.chunks, accel, wall, &mut acc);
+                chunks_rates(works.chunks(), accel, wall, &mut acc);
             }
             acc
         };
@@ -143,20 +176,23 @@ impl WorkRates {
 /// each chunk's bodies' accelerations gathered a lane at a time, the rest
 /// in loops over the lanes that compile to SIMD code (the same operations
 /// on each lane at any width, without fused multiply–adds: the same bits).
+/// Every body index of the chunks (i, and j but against a wall) is below
+/// `accel.len()`.
 #[inline(always)]
-fn rates<const ROLL: bool>(
-    chunks: &[WorkChunk],
-    accel: &[[[f32; 3]; 2]],
-    wall: bool,
-    acc: &mut [[f64; WORK_LANES]; 4],
-) {
+fn rates<const ROLL: bool>(chunks: &[WorkChunk], accel: &[Accel], wall: bool, acc: &mut [[f64; WORK_LANES]; 4]) {
     const W: usize = WORK_LANES;
     for c in chunks {
         // a_i − a_j, R'_i α_i + R'_j α_j and α_i − α_j of each lane.
         let (mut da, mut turn, mut dw) = ([[0.0f32; W]; 3], [[0.0f32; W]; 3], [[0.0f32; W]; 3]);
         for l in 0..W {
-            let [ai, wi] = accel[c.i[l] as usize];
-            let [aj, wj] = if wall { [[0.0; 3]; 2] } else { accel[c.j[l] as usize] };
+            // SAFETY: every index is below accel.len() (asserted by the caller).
+            let [ai, wi] = unsafe { *accel.get_unchecked(c.i[l] as usize) };
+            let [aj, wj] = if wall {
+                [[0.0; 4]; 2]
+            } else {
+                // SAFETY: as i's.
+                unsafe { *accel.get_unchecked(c.j[l] as usize) }
+            };
             for e in 0..3 {
                 da[e][l] = ai[e] - aj[e];
                 turn[e][l] = c.lever_i[l] * wi[e] + c.lever_j[l] * wj[e];
@@ -189,17 +225,12 @@ fn rates<const ROLL: bool>(
 }
 
 #[inline(always)]
-fn chunks_rates_lanes(chunks: &[WorkChunk], accel: &[[[f32; 3]; 2]], wall: bool, acc: &mut [[f64; WORK_LANES]; 4]) {
+fn chunks_rates_lanes(chunks: &[WorkChunk], accel: &[Accel], wall: bool, acc: &mut [[f64; WORK_LANES]; 4]) {
     rates::<false>(chunks, accel, wall, acc)
 }
 
 #[inline(always)]
-fn chunks_rates_rolling_lanes(
-    chunks: &[WorkChunk],
-    accel: &[[[f32; 3]; 2]],
-    wall: bool,
-    acc: &mut [[f64; WORK_LANES]; 4],
-) {
+fn chunks_rates_rolling_lanes(chunks: &[WorkChunk], accel: &[Accel], wall: bool, acc: &mut [[f64; WORK_LANES]; 4]) {
     rates::<true>(chunks, accel, wall, acc)
 }
 
@@ -207,7 +238,7 @@ crate::simd::simd_versions! {
     /// [`rates`] without rolling torques at the CPU's widest SIMD width.
     fn chunks_rates, rates_versions(
         chunks: &[WorkChunk],
-        accel: &[[[f32; 3]; 2]],
+        accel: &[Accel],
         wall: bool,
         acc: &mut [[f64; WORK_LANES]; 4],
     ) = chunks_rates_lanes;
@@ -217,7 +248,7 @@ crate::simd::simd_versions! {
     /// [`rates`] with rolling torques at the CPU's widest SIMD width.
     fn chunks_rates_rolling, rolling_rates_versions(
         chunks: &[WorkChunk],
-        accel: &[[[f32; 3]; 2]],
+        accel: &[Accel],
         wall: bool,
         acc: &mut [[f64; WORK_LANES]; 4],
     ) = chunks_rates_rolling_lanes;
@@ -229,13 +260,14 @@ mod tests {
     use crate::particles::Vec3;
 
     /// Chunks of made-up contacts among `n` bodies, with accelerations.
-    fn chunks(n: usize) -> (Vec<WorkChunk>, Vec<[[f32; 3]; 2]>) {
+    fn chunks(n: usize) -> (Vec<WorkChunk>, Vec<Accel>) {
         let x = |k: usize| ((k * 7919 % 1000) as f32 / 500.0) - 1.0;
         let accel = (0..n)
             .map(|i| {
+                // The padding is not read: NaN there would show.
                 [
-                    std::array::from_fn(|e| 9.0 * x(6 * i + e)),
-                    std::array::from_fn(|e| 50.0 * x(6 * i + 3 + e)),
+                    std::array::from_fn(|e| if e < 3 { 9.0 * x(6 * i + e) } else { f32::NAN }),
+                    std::array::from_fn(|e| if e < 3 { 50.0 * x(6 * i + 3 + e) } else { f32::NAN }),
                 ]
             })
             .collect();
@@ -273,7 +305,7 @@ mod tests {
         let mut direct = [0.0f64; 4];
         for c in &chunks {
             for l in 0..WORK_LANES {
-                let v = |a: [f32; 3]| Vec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
+                let v = |a: [f32; 4]| Vec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
                 let [ai, wi] = accel[c.i[l] as usize].map(v);
                 let [aj, wj] = accel[c.j[l] as usize].map(v);
                 let n = Vec3::new(c.normal[0][l] as f64, c.normal[1][l] as f64, c.normal[2][l] as f64);
