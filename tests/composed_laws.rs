@@ -4,7 +4,7 @@
 //! - a combination that no named law is (the paper's eq. 1 with a
 //!   Cundall–Strack spring and the spring–dashpot–slider rolling
 //!   resistance) keeps the energy ledger closed, with the integrator's dt²
-//!   convergence.
+//!   convergence, and its one-pass stage gives the two passes' bits.
 //!
 //! Its impacts against a direct integration and its rolling on an incline
 //! against closed forms are validation rows (`chung_ooi/*,eq1+cundall_strack`,
@@ -78,6 +78,31 @@ fn hertz_history_is_its_combination_of_terms() {
     // The two stages are two codes: the fused one's trajectory is not the
     // reference's bits (else the fast runs may not have taken it).
     assert_ne!(ends[0], ends[1], "the fast stages ran the reference stage");
+}
+
+/// A composed law that is no named one runs, on the fast path, in one
+/// serial pass (`reference::evaluate_one_pass`): the reference stage's two
+/// passes' bits, the ledger's too.
+#[test]
+fn one_pass_gives_the_two_passes_bits() {
+    let contact = json!({
+        "law": "terms",
+        "normal": {"term": "oquendo_munoz_2008", "gamma_n": 2e6},
+        "tangential": {"term": "cundall_strack_1979", "mu": 0.4},
+        "rolling": {"term": "sds_luding_2008", "k_roll": 500.0, "gamma_roll": 0.01, "mu_roll": 0.05},
+    });
+    let (a, oa) = pour_on(contact.clone(), 0.04, DEFAULT_FRACTION, true);
+    let (b, ob) = pour_on(contact, 0.04, DEFAULT_FRACTION, false);
+    assert!(
+        oa.contacts.sliding + oa.contacts.static_ > 30,
+        "the grains must have landed: {:?}",
+        oa.contacts
+    );
+    assert_eq!(oa.contacts, ob.contacts);
+    let differ = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+    assert_eq!(differ, 0, "{differ} of {} grains differ", a.len());
+    assert!(oa.ledger.rolling > 0.0 && oa.ledger.sliding > 0.0, "{:?}", oa.ledger);
+    assert_eq!(oa.ledger, ob.ledger);
 }
 
 #[test]

@@ -31,7 +31,10 @@
 //! The contact law is matched once per evaluation ([`Forces::evaluate`]);
 //! the reference passes are generic over it, so each law gets its own
 //! monomorphised routine and no pair pays for a dynamic dispatch; a law
-//! composed of terms (`contact::TermsLaw`) gets one for its combination. Two
+//! composed of terms (`contact::TermsLaw`) gets one for its combination,
+//! which takes the stage in one serial pass (`reference::evaluate_one_pass`,
+//! the same bits: its terms read no loads) where the passes would run
+//! serially. Two
 //! faster stages apply where they can: for the paper's law on one thread
 //! (or below 2048 particles), `forces/paper.rs` (the same passes over
 //! the touching contacts only; the same bits); for `hertz_history`, and a
@@ -73,6 +76,7 @@ use crate::error::Result;
 use crate::world::World;
 
 pub use mechanisms::{DAMPING, MECHANISMS, ROLLING, SLIDING, STATIC, TWIST};
+use records::PARALLEL_MIN;
 pub use records::{instability, BodyScratch, ContactResult, Evaluation, Path, StateCounts};
 
 /// The force pipeline's state between steps: what the last evaluation
@@ -152,6 +156,13 @@ struct Reference<'a> {
 impl LawVisitor for Reference<'_> {
     type Output = Result<()>;
     fn visit<N: NormalTerm, T: TangentialTerm, R: RollingTerm>(self, law: Terms<N, T, R>) -> Result<()> {
-        reference::evaluate(self.ev, self.world, self.kick, law)
+        // Its terms read no body loads: one serial pass gives the two
+        // passes' bits, where they would run serially.
+        let serial = self.world.particles.len() < PARALLEL_MIN || rayon::current_num_threads() == 1;
+        if self.ev.path.fast && serial {
+            reference::evaluate_one_pass(self.ev, self.world, self.kick, law)
+        } else {
+            reference::evaluate(self.ev, self.world, self.kick, law)
+        }
     }
 }

@@ -1,6 +1,8 @@
 //! The reference stage: every pair and every particle–wall contact in two
 //! passes, for any law ([`StageLaw`]), with the per-contact records always
-//! written. The other stages give its numbers faster where they apply.
+//! written ([`evaluate`]). The other stages give its numbers faster where
+//! they apply; for a law whose tangential terms read no body loads (the
+//! composed laws) [`evaluate_one_pass`] gives its bits in one serial pass.
 
 use crate::contact::geometry::Geometry;
 use crate::contact::hertz_mindlin_liggghts::HertzHistoryTerms;
@@ -238,6 +240,164 @@ pub(super) fn evaluate<L: StageLaw>(ev: &mut Evaluation, world: &mut World, kick
     ev.finish(world, energy, counts, worst)
 }
 
+/// [`evaluate`] in one serial pass, for a law whose tangential terms read no
+/// body loads (`!L::WARM_START`): each candidate pair in pair order, then
+/// each particle's walls, every contact's terms computed as it is found
+/// touching. Each body's sums get the contributions in the order the two
+/// passes add them (its load m g, its pairs' normal forces in pair order,
+/// its walls'; its tangential sums: its pairs, its walls; the incidence
+/// lists are in pair order), and the reductions run in the same order: the
+/// same forces, torques, states, histories, ledger and records, bit for
+/// bit (`tests/composed_laws.rs`), without the passes over the records.
+/// The records are written only with `ev.path.records` (then all of them,
+/// as [`evaluate`] does).
+pub(super) fn evaluate_one_pass<L: StageLaw>(ev: &mut Evaluation, world: &mut World, kick: f64, law: L) -> Result<()> {
+    assert!(
+        !L::WARM_START,
+        "a warm-started law needs every load before its tangential terms"
+    );
+    ev.has_torque = law.has_torque();
+    let tangential_pass = law.has_tangential_pass();
+    let n = world.particles.len();
+    let nw = world.walls.len();
+    world.refresh_neighbours();
+    world.keep_pair_moments();
+    let npairs = world.neighbours.pairs.len();
+    if world.wall_state.len() != n * nw {
+        world.wall_state = vec![ContactState::Open; n * nw];
+        world.wall_history = vec![[Vec3::zeros(); 2]; n * nw];
+    }
+    let records = ev.path.records;
+    ev.pair.resize(npairs, ContactResult::default());
+    ev.wall.resize(n * nw, ContactResult::default());
+    let ledger = world.ledger_enabled;
+    let mut mech = if ledger {
+        vec![([Vec3::zeros(); MECHANISMS], [Vec3::zeros(); MECHANISMS]); n]
+    } else {
+        Vec::new()
+    };
+    let advance = if ev.evaluations > 0 { ev.drifted } else { 0.0 };
+    // The composed laws' tangential terms read no body loads.
+    let cx = Tangential {
+        body: &[],
+        kick,
+        advance,
+    };
+    let mut ps = std::mem::take(&mut world.pair_state);
+    let mut ph = std::mem::take(&mut world.pair_history);
+    let mut pm = std::mem::take(&mut world.pair_moment);
+    let mut ws = std::mem::take(&mut world.wall_state);
+    let mut wh = std::mem::take(&mut world.wall_history);
+    let mut load: Vec<Vec3> = world.particles.mass.iter().map(|m| *m * world.gravity).collect();
+    let mut force = vec![Vec3::zeros(); n];
+    let mut torque = vec![Vec3::zeros(); n];
+    let mut counts = StateCounts::default();
+    let mut energy = 0.0;
+    let mut worst = (0.0f64, usize::MAX);
+    let w: &World = world;
+    let p = &w.particles;
+    // A touching contact's share of body a's sums.
+    let mut add =
+        |a: usize, r: &ContactResult, sign: f64, lever: f64, mech: &mut [([Vec3; MECHANISMS], [Vec3; MECHANISMS])]| {
+            load[a] += normal_load(r, sign);
+            let c = tangential_contribution(r, sign, lever, true);
+            force[a] += c.0;
+            torque[a] += c.1 + c.2;
+            if ledger {
+                let (mf, mt) = &mut mech[a];
+                mechanisms_of::<L>(mf, mt, r, sign, lever, r.state, c);
+            }
+        };
+    for (k, &[i, j]) in w.neighbours.pairs.iter().enumerate() {
+        let (i, j) = (i as usize, j as usize);
+        let mut r = law.pair_normal(w, i, j);
+        if r.touching() {
+            if tangential_pass {
+                let kept = Kept {
+                    state: ps[k],
+                    history: &[ph[k], pm[k]],
+                };
+                law.pair_tangential(w, i, j, &mut r, kept, &cx);
+            }
+            add(i, &r, 1.0, r.lever_i, &mut mech);
+            add(j, &r, -1.0, r.lever_j, &mut mech);
+            ps[k] = r.state;
+            [ph[k], pm[k]] = L::history(&r);
+            energy += r.energy;
+            counts.add(r.state);
+            let rmin = p.radius[i].min(p.radius[j]);
+            if r.overlap / rmin > worst.0 {
+                worst = (r.overlap / rmin, i);
+            }
+        } else if ps[k] != ContactState::Open {
+            ps[k] = ContactState::Open;
+            (ph[k], pm[k]) = (Vec3::zeros(), Vec3::zeros());
+        }
+        if records {
+            ev.pair[k] = r;
+        }
+    }
+    ev.wall_mech.clear();
+    ev.wall_mech.resize(nw, [Vec3::zeros(); MECHANISMS]);
+    ev.wall_total.clear();
+    ev.wall_total.resize(nw, Vec3::zeros());
+    let mut on_walls = vec![(Vec3::zeros(), 0.0); nw];
+    for i in 0..n {
+        for wi in 0..nw {
+            let c = i * nw + wi;
+            let mut r = law.wall_normal(w, i, wi);
+            if r.touching() {
+                if tangential_pass {
+                    let kept = Kept {
+                        state: ws[c],
+                        history: &wh[c],
+                    };
+                    law.wall_tangential(w, i, wi, &mut r, kept, &cx);
+                }
+                add(i, &r, 1.0, r.lever_i, &mut mech);
+                ws[c] = r.state;
+                wh[c] = L::history(&r);
+                energy += r.energy;
+                counts.add(r.state);
+                counts.wall += 1;
+                let f = r.force();
+                on_walls[wi].0 -= f;
+                on_walls[wi].1 += r.elastic + r.damping;
+                ev.wall_total[wi] += f;
+                wall_mechanisms::<L>(&mut ev.wall_mech[wi], &r, r.state);
+                let ov = r.overlap / p.radius[i];
+                if ov > worst.0 {
+                    worst = (ov, i);
+                }
+            } else if ws[c] != ContactState::Open {
+                ws[c] = ContactState::Open;
+                wh[c] = [Vec3::zeros(); 2];
+            }
+            if records {
+                ev.wall[c] = r;
+            }
+        }
+    }
+    for (f, l) in force.iter_mut().zip(&load) {
+        *f = l + *f;
+    }
+    if ledger {
+        (ev.mech_force, ev.mech_torque) = mech.into_iter().unzip();
+    }
+    world.particles.force = force;
+    world.particles.torque = torque;
+    for (wall, (f, normal_load)) in world.walls.iter_mut().zip(on_walls) {
+        wall.force = f;
+        wall.normal_load = normal_load;
+    }
+    world.pair_state = ps;
+    world.pair_history = ph;
+    world.pair_moment = pm;
+    world.wall_state = ws;
+    world.wall_history = wh;
+    ev.finish(world, energy, counts, worst)
+}
+
 /// Σ over particle i's contacts of the tangential forces and torques (lever
 /// torques, moments and, with `twist`, twisting torques) currently in the
 /// results; with `mech`, each mechanism's share (including damping) for the
@@ -254,23 +414,11 @@ fn tangential_sum<L: StageLaw>(
     let nw = w.walls.len();
     let (mut f, mut t) = (Vec3::zeros(), Vec3::zeros());
     let mut add = |r: &ContactResult, sign: f64, lever: f64, state: ContactState| {
-        let (ft, tq, tw) = tangential_contribution(r, sign, lever, twist);
-        f += ft;
-        t += tq + tw;
+        let c = tangential_contribution(r, sign, lever, twist);
+        f += c.0;
+        t += c.1 + c.2;
         if let Some((mf, mt)) = mech.as_deref_mut() {
-            if L::HISTORY {
-                mf[DAMPING] += sign * r.damping * r.normal;
-                mt[TWIST] += tw;
-                // Tangential damping apart; the moment is the cdt torque.
-                let fd = sign * r.tangential_damping;
-                mf[DAMPING] += fd;
-                mt[DAMPING] += -lever * r.normal.cross(&r.tangential_damping);
-                mf[bucket(state)] += ft - fd;
-                mt[bucket(state)] += -lever * r.normal.cross(&(r.tangential - r.tangential_damping));
-                mt[ROLLING] += sign * r.moment;
-            } else {
-                book(mf, mt, r, sign, state, (ft, tq, tw));
-            }
+            mechanisms_of::<L>(mf, mt, r, sign, lever, state, c);
         }
     };
     for (k, side) in w.neighbours.incident_or_empty(i) {
@@ -287,6 +435,36 @@ fn tangential_sum<L: StageLaw>(
         }
     }
     (f, t)
+}
+
+/// One touching contact's share of its body's sums by mechanism (`sign`,
+/// `lever` and `contribution` = [`tangential_contribution`] on that
+/// body): for a history law, normal and tangential damping apart, the
+/// spring in its state's mechanism and the moment (cdt or SDS torque) as
+/// rolling; for the paper's law, [`book`].
+#[inline(always)]
+fn mechanisms_of<L: StageLaw>(
+    mf: &mut [Vec3; MECHANISMS],
+    mt: &mut [Vec3; MECHANISMS],
+    r: &ContactResult,
+    sign: f64,
+    lever: f64,
+    state: ContactState,
+    (ft, tq, tw): (Vec3, Vec3, Vec3),
+) {
+    if L::HISTORY {
+        mf[DAMPING] += sign * r.damping * r.normal;
+        mt[TWIST] += tw;
+        // Tangential damping apart; the moment is the rolling torque.
+        let fd = sign * r.tangential_damping;
+        mf[DAMPING] += fd;
+        mt[DAMPING] += -lever * r.normal.cross(&r.tangential_damping);
+        mf[bucket(state)] += ft - fd;
+        mt[bucket(state)] += -lever * r.normal.cross(&(r.tangential - r.tangential_damping));
+        mt[ROLLING] += sign * r.moment;
+    } else {
+        book(mf, mt, r, sign, state, (ft, tq, tw));
+    }
 }
 
 /// Each particle's force and torque of each mechanism (the ledger's), from
