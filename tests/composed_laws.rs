@@ -80,17 +80,23 @@ fn hertz_history_is_its_combination_of_terms() {
     assert_ne!(ends[0], ends[1], "the fast stages ran the reference stage");
 }
 
+/// The paper's eq. 1, a Cundall–Strack spring and SDS rolling resistance:
+/// a combination no named law is.
+fn eq1_spring_sds() -> Value {
+    json!({
+        "law": "terms",
+        "normal": {"term": "oquendo_munoz_2008", "gamma_n": 2e6},
+        "tangential": {"term": "cundall_strack_1979", "mu": 0.4},
+        "rolling": {"term": "sds_luding_2008", "k_roll": 500.0, "gamma_roll": 0.01, "mu_roll": 0.05},
+    })
+}
+
 /// A composed law that is no named one runs, on the fast path, in one
 /// serial pass (`reference::evaluate_one_pass`): the reference stage's two
 /// passes' bits, the ledger's too.
 #[test]
 fn one_pass_gives_the_two_passes_bits() {
-    let contact = json!({
-        "law": "terms",
-        "normal": {"term": "oquendo_munoz_2008", "gamma_n": 2e6},
-        "tangential": {"term": "cundall_strack_1979", "mu": 0.4},
-        "rolling": {"term": "sds_luding_2008", "k_roll": 500.0, "gamma_roll": 0.01, "mu_roll": 0.05},
-    });
+    let contact = eq1_spring_sds();
     let (a, oa) = pour_on(contact.clone(), 0.04, DEFAULT_FRACTION, true);
     let (b, ob) = pour_on(contact, 0.04, DEFAULT_FRACTION, false);
     assert!(
@@ -107,12 +113,7 @@ fn one_pass_gives_the_two_passes_bits() {
 
 #[test]
 fn a_new_combination_keeps_the_ledger_closed() {
-    let contact = json!({
-        "law": "terms",
-        "normal": {"term": "oquendo_munoz_2008", "gamma_n": 2e6},
-        "tangential": {"term": "cundall_strack_1979", "mu": 0.4},
-        "rolling": {"term": "sds_luding_2008", "k_roll": 500.0, "gamma_roll": 0.01, "mu_roll": 0.05},
-    });
+    let contact = eq1_spring_sds();
     let (_, o1) = pour(contact.clone(), 0.04, DEFAULT_FRACTION);
     let (_, o2) = pour(contact, 0.04, DEFAULT_FRACTION / 2.0);
     let (c1, c2) = (o1.closure_rel, o2.closure_rel);

@@ -324,10 +324,7 @@ fn frictionless_bed_lanes_against_one_at_a_time_and_the_reference() {
             s["contact"]["mu_wall"] = serde_json::json!(0.0);
         };
         run_edited(steps, edit, |w, st| {
-            for (i, om) in w.particles.angular_velocity.iter_mut().enumerate() {
-                let a = i as f64;
-                *om = Vec3::new((0.7 * a).sin(), (1.3 * a).cos(), (0.3 * a).sin()) * 50.0;
-            }
+            spin(w);
             st.forces.path.records = full;
         })
     };
@@ -350,10 +347,7 @@ fn rolling_resistance_lanes_against_one_at_a_time_and_the_reference() {
     let steps = 1500;
     let run = |full: bool| {
         run_edited(steps, rolling, |w, st| {
-            for (i, om) in w.particles.angular_velocity.iter_mut().enumerate() {
-                let a = i as f64;
-                *om = Vec3::new((0.7 * a).sin(), (1.3 * a).cos(), (0.3 * a).sin()) * 50.0;
-            }
+            spin(w);
             st.forces.path.records = full;
         })
     };
@@ -382,6 +376,14 @@ fn rolling_resistance_lanes_against_one_at_a_time_and_the_reference() {
         "{rolling_pairs} pairs, {rolling_walls} walls roll"
     );
     compare_one_evaluation(&lanes.0, &lanes.1, 1e-12);
+}
+
+/// Every grain spinning, about 50 rad/s about axes that differ grain to grain.
+fn spin(w: &mut World) {
+    for (i, om) in w.particles.angular_velocity.iter_mut().enumerate() {
+        let a = i as f64;
+        *om = Vec3::new((0.7 * a).sin(), (1.3 * a).cos(), (0.3 * a).sin()) * 50.0;
+    }
 }
 
 /// The settle scene's contact law with cdt rolling resistance.

@@ -66,7 +66,7 @@ use super::paper_contact::{
     pair_inputs_of, pair_normal_terms, solve, wall_inputs, wall_normal, write, ContactInputs, PairBodies,
     PairNormalInput,
 };
-use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, StateCounts, PARALLEL_MIN};
+use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, Taken, PARALLEL_MIN};
 use super::sums::{book, normal_load, onto_plane, tangential_contribution};
 
 /// Scratch of the compact stage (reused every evaluation).
@@ -157,11 +157,9 @@ pub(super) fn evaluate(
     }));
     // States and histories are taken out of the world so that the passes
     // can read the rest of it.
-    let mut ps = std::mem::take(&mut world.pair_state);
-    let mut ph = std::mem::take(&mut world.pair_history);
-    let mut pm = std::mem::take(&mut world.pair_moment);
-    let mut ws = std::mem::take(&mut world.wall_state);
-    let mut wh = std::mem::take(&mut world.wall_history);
+    let mut taken = Taken::take(world);
+    let (ps, ph, pm) = (&mut taken.pair_state, &mut taken.pair_history, &mut taken.pair_moment);
+    let (ws, wh) = (&mut taken.wall_state, &mut taken.wall_history);
     let w: &World = world;
     let p = &w.particles;
 
@@ -265,12 +263,7 @@ pub(super) fn evaluate(
     forces.wall_mech.resize(nw, [Vec3::zeros(); MECHANISMS]);
     forces.wall_total.clear();
     forces.wall_total.resize(nw, Vec3::zeros());
-    // Σ −F and Σ |F^n| per wall, from zero as the reference's `Wall::force`
-    // and `normal_load`.
-    let mut on_walls = vec![(Vec3::zeros(), 0.0); nw];
-    let mut counts = StateCounts::default();
-    let mut energy = 0.0;
-    let mut worst = (0.0f64, usize::MAX);
+    let mut red = Reductions::new(nw);
     let batch = &mut s.batch;
     let lanes = &mut s.tangential;
     for chunk in &s.chunks[..s.chunks_used] {
@@ -299,12 +292,7 @@ pub(super) fn evaluate(
             let state = lanes.state[l];
             ps[k] = state;
             (ph[k], pm[k]) = (get(&lanes.tangential, l), get(&lanes.moment, l));
-            energy += chunk.energy[l];
-            counts.add(state);
-            let ratio = chunk.overlap_ratio[l];
-            if ratio > worst.0 {
-                worst = (ratio, i);
-            }
+            red.pair(chunk.energy[l], state, chunk.overlap_ratio[l], i);
         }
     }
     for chunk in s.walls.chunks(LANES) {
@@ -330,20 +318,10 @@ pub(super) fn evaluate(
                 let c = tangential_contribution(r, 1.0, r.lever_i, true);
                 book(&mut mech_f[i], &mut mech_t[i], r, 1.0, r.state, c);
             }
-            energy += r.energy;
-            counts.add(r.state);
-            counts.wall += 1;
-            let f = r.force();
-            on_walls[wi].0 -= f;
-            on_walls[wi].1 += r.elastic + r.damping;
-            forces.wall_total[wi] += f;
+            red.wall(r, i, p.radius[i], wi, &mut forces.wall_total[wi]);
             let m = &mut forces.wall_mech[wi];
             m[DAMPING] += r.damping * r.normal;
             m[bucket(r.state)] += r.tangential;
-            let ov = r.overlap / p.radius[i];
-            if ov > worst.0 {
-                worst = (ov, i);
-            }
         }
     }
     let mut force = std::mem::take(&mut world.particles.force);
@@ -354,17 +332,9 @@ pub(super) fn evaluate(
     torque.extend_from_slice(sum_t);
     world.particles.force = force;
     world.particles.torque = torque;
-    for (wall, (f, load)) in world.walls.iter_mut().zip(on_walls) {
-        wall.force = f;
-        wall.normal_load = load;
-    }
-    world.pair_state = ps;
-    world.pair_history = ph;
-    world.pair_moment = pm;
-    world.wall_state = ws;
-    world.wall_history = wh;
+    taken.restore(world, red.on_walls);
     scratch.records_at = records.then_some(forces.evaluations + 1);
-    forces.finish(world, energy, counts, worst)
+    forces.finish(world, red.energy, red.counts, red.worst)
 }
 
 /// Zeroes the per-body sums.

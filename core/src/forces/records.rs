@@ -15,6 +15,90 @@ use super::work_rates::WorkRates;
 /// Below this many particles the passes run serially (threads cost more).
 pub(crate) const PARALLEL_MIN: usize = 2048;
 
+/// Every contact's state and history, taken out of the world while a
+/// stage's passes read the rest of it ([`Self::take`]) and put back with
+/// the walls' sums after them ([`Self::restore`]).
+pub(crate) struct Taken {
+    pub(crate) pair_state: Vec<ContactState>,
+    pub(crate) pair_history: Vec<Vec3>,
+    pub(crate) pair_moment: Vec<Vec3>,
+    pub(crate) wall_state: Vec<ContactState>,
+    pub(crate) wall_history: Vec<[Vec3; 2]>,
+}
+
+impl Taken {
+    pub(crate) fn take(world: &mut World) -> Self {
+        Taken {
+            pair_state: std::mem::take(&mut world.pair_state),
+            pair_history: std::mem::take(&mut world.pair_history),
+            pair_moment: std::mem::take(&mut world.pair_moment),
+            wall_state: std::mem::take(&mut world.wall_state),
+            wall_history: std::mem::take(&mut world.wall_history),
+        }
+    }
+
+    /// Puts them back, and each wall's force on the particles' total
+    /// (−Σ F) and normal load (Σ |F^n|), `on_walls`, in the walls.
+    pub(crate) fn restore(self, world: &mut World, on_walls: Vec<(Vec3, f64)>) {
+        world.pair_state = self.pair_state;
+        world.pair_history = self.pair_history;
+        world.pair_moment = self.pair_moment;
+        world.wall_state = self.wall_state;
+        world.wall_history = self.wall_history;
+        for (wall, (f, load)) in world.walls.iter_mut().zip(on_walls) {
+            wall.force = f;
+            wall.normal_load = load;
+        }
+    }
+}
+
+/// The serial reductions of an evaluation, contact by contact in the
+/// reference's order (pairs in pair order, then each particle's walls):
+/// the elastic energy, the counts by state, the largest overlap over the
+/// smaller radius and its particle, and each wall's force on the
+/// particles (−Σ F, from zero as `Wall::force`) and normal load (Σ |F^n|).
+pub(crate) struct Reductions {
+    pub(crate) energy: f64,
+    pub(crate) counts: StateCounts,
+    pub(crate) worst: (f64, usize),
+    pub(crate) on_walls: Vec<(Vec3, f64)>,
+}
+
+impl Reductions {
+    pub(crate) fn new(walls: usize) -> Self {
+        Reductions {
+            energy: 0.0,
+            counts: StateCounts::default(),
+            worst: (0.0, usize::MAX),
+            on_walls: vec![(Vec3::zeros(), 0.0); walls],
+        }
+    }
+
+    /// A touching pair of particle i: its elastic energy, state and
+    /// overlap ratio.
+    #[inline(always)]
+    pub(crate) fn pair(&mut self, energy: f64, state: ContactState, ratio: f64, i: usize) {
+        self.energy += energy;
+        self.counts.add(state);
+        if ratio > self.worst.0 {
+            self.worst = (ratio, i);
+        }
+    }
+
+    /// Particle i's touching contact `r` with wall `wi`, i of radius
+    /// `radius`; its force is added to `total`, its wall's total on the
+    /// particles.
+    #[inline(always)]
+    pub(crate) fn wall(&mut self, r: &ContactResult, i: usize, radius: f64, wi: usize, total: &mut Vec3) {
+        self.counts.wall += 1;
+        let f = r.force();
+        self.on_walls[wi].0 -= f;
+        self.on_walls[wi].1 += r.elastic + r.damping;
+        *total += f;
+        self.pair(r.energy, r.state, r.overlap / radius, i);
+    }
+}
+
 /// Result of one contact at the last evaluation.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ContactResult {

@@ -16,7 +16,7 @@ use crate::world::World;
 use super::geometry;
 use super::mechanisms::{bucket, DAMPING, MECHANISMS, ROLLING, TWIST};
 use super::paper_contact::{pair_inputs, pair_normal, solve, wall_inputs, wall_normal, write};
-use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, StateCounts, PARALLEL_MIN};
+use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, StateCounts, Taken, PARALLEL_MIN};
 use super::sums::{book, each, each_chunk, normal_load, onto_plane, tangential_contribution};
 
 /// The reference stage: [`crate::forces::Forces::evaluate`] for one law,
@@ -283,17 +283,13 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(ev: &mut Evaluation, world: &mut Wo
         kick,
         advance,
     };
-    let mut ps = std::mem::take(&mut world.pair_state);
-    let mut ph = std::mem::take(&mut world.pair_history);
-    let mut pm = std::mem::take(&mut world.pair_moment);
-    let mut ws = std::mem::take(&mut world.wall_state);
-    let mut wh = std::mem::take(&mut world.wall_history);
+    let mut taken = Taken::take(world);
+    let (ps, ph, pm) = (&mut taken.pair_state, &mut taken.pair_history, &mut taken.pair_moment);
+    let (ws, wh) = (&mut taken.wall_state, &mut taken.wall_history);
     let mut load: Vec<Vec3> = world.particles.mass.iter().map(|m| *m * world.gravity).collect();
     let mut force = vec![Vec3::zeros(); n];
     let mut torque = vec![Vec3::zeros(); n];
-    let mut counts = StateCounts::default();
-    let mut energy = 0.0;
-    let mut worst = (0.0f64, usize::MAX);
+    let mut red = Reductions::new(nw);
     let w: &World = world;
     let p = &w.particles;
     // A touching contact's share of body a's sums.
@@ -323,12 +319,7 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(ev: &mut Evaluation, world: &mut Wo
             add(j, &r, -1.0, r.lever_j, &mut mech);
             ps[k] = r.state;
             [ph[k], pm[k]] = L::history(&r);
-            energy += r.energy;
-            counts.add(r.state);
-            let rmin = p.radius[i].min(p.radius[j]);
-            if r.overlap / rmin > worst.0 {
-                worst = (r.overlap / rmin, i);
-            }
+            red.pair(r.energy, r.state, r.overlap / p.radius[i].min(p.radius[j]), i);
         } else if ps[k] != ContactState::Open {
             ps[k] = ContactState::Open;
             (ph[k], pm[k]) = (Vec3::zeros(), Vec3::zeros());
@@ -341,7 +332,6 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(ev: &mut Evaluation, world: &mut Wo
     ev.wall_mech.resize(nw, [Vec3::zeros(); MECHANISMS]);
     ev.wall_total.clear();
     ev.wall_total.resize(nw, Vec3::zeros());
-    let mut on_walls = vec![(Vec3::zeros(), 0.0); nw];
     for i in 0..n {
         for wi in 0..nw {
             let c = i * nw + wi;
@@ -357,18 +347,8 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(ev: &mut Evaluation, world: &mut Wo
                 add(i, &r, 1.0, r.lever_i, &mut mech);
                 ws[c] = r.state;
                 wh[c] = L::history(&r);
-                energy += r.energy;
-                counts.add(r.state);
-                counts.wall += 1;
-                let f = r.force();
-                on_walls[wi].0 -= f;
-                on_walls[wi].1 += r.elastic + r.damping;
-                ev.wall_total[wi] += f;
+                red.wall(&r, i, p.radius[i], wi, &mut ev.wall_total[wi]);
                 wall_mechanisms::<L>(&mut ev.wall_mech[wi], &r, r.state);
-                let ov = r.overlap / p.radius[i];
-                if ov > worst.0 {
-                    worst = (ov, i);
-                }
             } else if ws[c] != ContactState::Open {
                 ws[c] = ContactState::Open;
                 wh[c] = [Vec3::zeros(); 2];
@@ -386,16 +366,8 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(ev: &mut Evaluation, world: &mut Wo
     }
     world.particles.force = force;
     world.particles.torque = torque;
-    for (wall, (f, normal_load)) in world.walls.iter_mut().zip(on_walls) {
-        wall.force = f;
-        wall.normal_load = normal_load;
-    }
-    world.pair_state = ps;
-    world.pair_history = ph;
-    world.pair_moment = pm;
-    world.wall_state = ws;
-    world.wall_history = wh;
-    ev.finish(world, energy, counts, worst)
+    taken.restore(world, red.on_walls);
+    ev.finish(world, red.energy, red.counts, red.worst)
 }
 
 /// Σ over particle i's contacts of the tangential forces and torques (lever
