@@ -323,10 +323,7 @@ fn frictionless_bed_lanes_against_one_at_a_time_and_the_reference() {
             s["contact"]["mu"] = serde_json::json!(0.0);
             s["contact"]["mu_wall"] = serde_json::json!(0.0);
         };
-        run_edited(steps, edit, |w, st| {
-            spin(w);
-            st.forces.path.records = full;
-        })
+        spinning(steps, edit, full)
     };
     let lanes = run(false);
     assert!(lanes.2 > 1000, "{} contacts", lanes.2);
@@ -345,12 +342,7 @@ fn frictionless_bed_lanes_against_one_at_a_time_and_the_reference() {
 #[test]
 fn rolling_resistance_lanes_against_one_at_a_time_and_the_reference() {
     let steps = 1500;
-    let run = |full: bool| {
-        run_edited(steps, rolling, |w, st| {
-            spin(w);
-            st.forces.path.records = full;
-        })
-    };
+    let run = |full: bool| spinning(steps, rolling, full);
     let lanes = run(false);
     assert!(lanes.2 > 1000, "{} contacts", lanes.2);
     assert!(lanes.1.forces.counts.wall > 0, "{:?}", lanes.1.forces.counts);
@@ -376,6 +368,15 @@ fn rolling_resistance_lanes_against_one_at_a_time_and_the_reference() {
         "{rolling_pairs} pairs, {rolling_walls} walls roll"
     );
     compare_one_evaluation(&lanes.0, &lanes.1, 1e-12);
+}
+
+/// [`run_edited`] with every grain spinning ([`spin`]), the per-contact
+/// records on or off.
+fn spinning(steps: u64, edit: impl FnOnce(&mut serde_json::Value), records: bool) -> (World, Stepper, usize) {
+    run_edited(steps, edit, |w, st| {
+        spin(w);
+        st.forces.path.records = records;
+    })
 }
 
 /// Every grain spinning, about 50 rad/s about axes that differ grain to grain.

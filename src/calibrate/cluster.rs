@@ -94,6 +94,7 @@ pub fn plan(exp: &Experiment, text: &str, out: &Path, opts: &PlanOptions, quiet:
         return Err(Error::input("--array-limit", 0, "at least one task at once"));
     }
     check_output_dir(out)?;
+    directive_path(out)?;
     let saved = out.join("experiment.json");
     if saved.exists() {
         if !super::same_experiment(&saved, text)? {
@@ -154,6 +155,30 @@ pub fn plan(exp: &Experiment, text: &str, out: &Path, opts: &PlanOptions, quiet:
     Ok(())
 }
 
+/// The folder's absolute path, as the script's `#SBATCH --output`
+/// directive takes it. sbatch reads a directive's value up to the first
+/// white space and treats quotes, backslashes and `#` in it as its own
+/// syntax, unlike the shell lines below it, which are quoted: a folder
+/// whose path holds any of those is refused before anything is written.
+fn directive_path(out: &Path) -> Result<String> {
+    let abs = std::path::absolute(out).map_err(|e| Error::io(out, e))?;
+    let text = abs.display().to_string();
+    match text
+        .chars()
+        .find(|c| c.is_whitespace() || matches!(c, '"' | '\'' | '\\' | '#'))
+    {
+        Some(c) => Err(Error::input(
+            "--out",
+            out.display(),
+            format!(
+                "its absolute path {text} holds {c:?}, which an #SBATCH directive cannot carry; \
+                 choose a folder whose path has no white space, quotes, backslash or '#'"
+            ),
+        )),
+        None => Ok(text),
+    }
+}
+
 /// Minutes as Slurm's `HH:MM:SS`, rounded up to the minute.
 fn hms(minutes: f64) -> String {
     let m = minutes.ceil() as u64;
@@ -193,7 +218,7 @@ fn sbatch_script(exp: &Experiment, out: &Path, n: usize, minutes: f64, opts: &Pl
          exec {exe} --quiet --threads \"${{SLURM_CPUS_PER_TASK:-1}}\" calibrate --point \"$SLURM_ARRAY_TASK_ID\" --out {dir}\n",
         script = quote(&abs.join("sweep.sbatch")),
         dir = quote(&abs),
-        dir_raw = abs.display(),
+        dir_raw = directive_path(out)?,
         last = n.saturating_sub(1),
         cpus = opts.cpus,
         time = hms(minutes),
@@ -453,6 +478,19 @@ fn ranges(ks: &[usize]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn folders_an_sbatch_directive_cannot_carry_are_refused() {
+        for bad in ["sweep one", "it's", "a\"b", "back\\slash", "no#1", "tab\there"] {
+            let e = directive_path(Path::new(bad)).unwrap_err().to_string();
+            assert!(e.contains("--out") && e.contains("#SBATCH"), "{bad}: {e}");
+        }
+        let ok = directive_path(Path::new("sweeps/gamma_n-1e6.v2")).unwrap();
+        assert!(
+            ok.ends_with("sweeps/gamma_n-1e6.v2") && Path::new(&ok).is_absolute(),
+            "{ok}"
+        );
+    }
 
     #[test]
     fn array_lists_are_ranges() {
