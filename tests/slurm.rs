@@ -6,8 +6,9 @@
 //! and compares with the local run bit for bit. Then a task cancelled
 //! mid-point (`scancel`) leaves no result, `--collect` names it, and its
 //! rerun line completes the sweep. Then the inverse calibration with
-//! `--slurm` (one job array a batch) takes the local search's path
-//! simulation for simulation. Every daemon started is stopped by pid,
+//! `--slurm` (one job array a batch), stopped by `--stop-after` inside a
+//! batch (the cut batch still a job array) and resumed, takes the local
+//! search's path simulation for simulation. Every daemon started is stopped by pid,
 //! also when the test fails. It needs root and the packages (`.ci/run`
 //! installs them); where Slurm cannot start it fails, saying why.
 
@@ -396,21 +397,35 @@ fn job_array_sweep_equals_the_local_run_and_survives_a_cancelled_task() {
     let (c, e) = granudem(&local_args.iter().map(String::as_str).collect::<Vec<_>>());
     assert_eq!(c, 0, "{e}");
     let inv_local_s = t0.elapsed().as_secs_f64();
+    let on_slurm = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_granudem"))
+            .env("SLURM_CONF", &slurm.conf)
+            .env(
+                "PATH",
+                format!(
+                    "{}:{}",
+                    tool("sbatch").parent().unwrap().display(),
+                    std::env::var("PATH").unwrap_or_default()
+                ),
+            )
+            .args(search(&inv_array))
+            .args(["--slurm", "--time-per-point", "10"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
     let t0 = Instant::now();
-    let out = Command::new(env!("CARGO_BIN_EXE_granudem"))
-        .env("SLURM_CONF", &slurm.conf)
-        .env(
-            "PATH",
-            format!(
-                "{}:{}",
-                tool("sbatch").parent().unwrap().display(),
-                std::env::var("PATH").unwrap_or_default()
-            ),
-        )
-        .args(search(&inv_array))
-        .args(["--slurm", "--time-per-point", "10"])
-        .output()
-        .unwrap();
+    // Stopped after 3 of the first batch's 5 simulations: those 3 run as a
+    // job array too; --resume runs the rest.
+    let out = on_slurm(&["--stop-after", "3"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let batch_dirs = || {
+        std::fs::read_dir(inv_array.join("batches"))
+            .map(|d| d.count())
+            .unwrap_or(0)
+    };
+    assert_eq!(batch_dirs(), 1, "--stop-after's cut batch ran as one job array");
+    let out = on_slurm(&["--resume"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let inv_array_s = t0.elapsed().as_secs_f64();
     assert_eq!(
@@ -418,7 +433,7 @@ fn job_array_sweep_equals_the_local_run_and_survives_a_cancelled_task() {
         common::without_last_column(&inv_local.join("inverse.csv")),
         "the --slurm search's simulations differ from the local search's"
     );
-    let batches = std::fs::read_dir(inv_array.join("batches")).unwrap().count();
+    let batches = batch_dirs();
     assert!(batches >= 2, "one job array per batch: {batches} batch folders");
     println!("inverse: local {inv_local_s:.1} s; {batches} job arrays {inv_array_s:.1} s");
     drop(slurm);

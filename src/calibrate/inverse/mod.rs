@@ -313,19 +313,23 @@ impl Runner<'_> {
                 None => todo.push(p.clone()),
             }
         }
-        if let Some(k) = self.stop_after {
-            if self.new_runs + todo.len() > k {
+        // `--stop-after`: the batch cut to the runs left, run where the
+        // others run (on Slurm with `--slurm`), then the search stops.
+        let stopping = match self.stop_after {
+            Some(k) if self.new_runs + todo.len() > k => {
                 todo.truncate(k.saturating_sub(self.new_runs));
-                let new = sweep::run_batch(self.exp, &todo, self.journal, true, || self.tick())?;
-                self.new_runs += new.len();
-                return Err(Stop::Stopped);
+                true
             }
-        }
+            _ => false,
+        };
         let new = match &self.slurm {
             Some(opts) if !todo.is_empty() => self.run_array(&todo, opts)?,
             _ => sweep::run_batch(self.exp, &todo, self.journal, true, || self.tick())?,
         };
         self.new_runs += new.len();
+        if stopping {
+            return Err(Stop::Stopped);
+        }
         self.done.extend(new);
         let _ = write_atomic(&self.elapsed_file, format!("{}", self.elapsed()).as_bytes());
         self.count += points.len();
