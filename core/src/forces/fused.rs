@@ -25,19 +25,20 @@
 //! index is written, and the cursor advances by the test's outcome), then
 //! the touching ones are computed eight at a time in SIMD lanes
 //! (`forces/fused/lanes.rs`): the distance test is unpredictable, and a
-//! mispredicted branch costs as much as a third of a contact. On CPUs with
-//! AVX-512 both steps take the pass of `fused/gather.rs` instead (eight
-//! candidates tested at once and compressed into the touching list, each
-//! lane's inputs gathered straight into a register): same operations, same
-//! bits, less data movement ([`Scratch::gather`] turns it off for
-//! comparisons).
+//! mispredicted branch costs as much as a third of a contact. With
+//! [`Scratch::gather`] on a CPU with AVX-512, both steps take the pass of
+//! `fused/gather.rs` instead (eight candidates tested at once and
+//! compressed into the touching list, each lane's inputs gathered straight
+//! into a register): same operations, same bits, less data movement but
+//! gather instructions, which are slow on some AVX-512 cores (off by
+//! default, see `Scratch::gather`).
 //!
 //! Walls: each wall keeps the particles that can touch it before the next
 //! neighbour build ([`near_walls`]); those are tested without a branch and
 //! the touching ones computed in lanes too ([`lanes::WallLanes`]),
-//! each added to its particle's total in wall order, as one at a time. On
-//! CPUs with AVX-512 the pass of `fused/gather_walls.rs` does it with
-//! gathers, as the pairs' (same bits).
+//! each added to its particle's total in wall order, as one at a time.
+//! With [`Scratch::gather`] on a CPU with AVX-512 the pass of
+//! `fused/gather_walls.rs` does it with gathers, as the pairs' (same bits).
 //!
 //! Threads: the rows are cut in two halves of about equal work
 //! (`split_rows`, `passes`). Each half's pairs
@@ -88,9 +89,10 @@ const PARALLEL_MIN: usize = 2048;
 #[derive(Debug, Clone)]
 pub struct Scratch {
     /// Take the AVX-512 pair and walls' passes (`fused/gather.rs`,
-    /// `fused/gather_walls.rs`) where the CPU has them (default); false
-    /// takes the portable batches everywhere (for comparisons: both give
-    /// the same bits).
+    /// `fused/gather_walls.rs`) where the CPU has them; false (default)
+    /// takes the portable batches everywhere. Both give the same bits. On
+    /// the AMD Zen 4 core measured (docs/performance.md) the portable
+    /// batches at AVX-512 width are the faster: its gathers are slow.
     pub gather: bool,
     /// Per body: sum of the pairs whose i is in the first half (m g first
     /// for a body of the first half), N.
@@ -174,7 +176,7 @@ impl Scratch {
 impl Default for Scratch {
     fn default() -> Self {
         Scratch {
-            gather: true,
+            gather: false,
             force: Vec::new(),
             torque: Vec::new(),
             row: Vec::new(),
