@@ -15,6 +15,7 @@
 
 use granudem::bench::throughput;
 use granudem::contact::ContactState;
+use granudem::forces::ContactResult;
 use granudem::particles::Vec3;
 use granudem::step::Stepper;
 use granudem::world::World;
@@ -349,20 +350,13 @@ fn rolling_resistance_lanes_against_one_at_a_time_and_the_reference() {
     // The records' moments are the rolling torques.
     let full = run(true);
     assert_same(&lanes, &full, "rolling resistance, records on");
-    let rolling_pairs = full
-        .1
-        .forces
-        .pair
-        .iter()
-        .filter(|r| r.touching() && r.moment != Vec3::zeros())
-        .count();
-    let rolling_walls = full
-        .1
-        .forces
-        .wall
-        .iter()
-        .filter(|r| r.touching() && r.moment != Vec3::zeros())
-        .count();
+    let rolling_count = |records: &[ContactResult]| {
+        records
+            .iter()
+            .filter(|r| r.touching() && r.moment != Vec3::zeros())
+            .count()
+    };
+    let (rolling_pairs, rolling_walls) = (rolling_count(&full.1.forces.pair), rolling_count(&full.1.forces.wall));
     assert!(
         rolling_pairs > 1000 && rolling_walls > 0,
         "{rolling_pairs} pairs, {rolling_walls} walls roll"

@@ -308,54 +308,77 @@ fn job_array_sweep_equals_the_local_run_and_survives_a_cancelled_task() {
     println!("local run {local_s:.1} s; job array (submit to last task) {array_s:.1} s");
 
     // Task 0 cancelled while it runs: no result of it, named by --collect.
-    plan(&cancelled);
-    let job = slurm
-        .run("sbatch", &["--parsable", &s(&cancelled.join("sweep.sbatch"))])
-        .trim()
-        .split(';')
-        .next()
-        .unwrap()
-        .to_string();
-    let task0 = format!("{job}_0");
-    let t0 = Instant::now();
-    loop {
-        let state = slurm.run(
-            "squeue",
-            &["-h", &format!("--jobs={task0}"), "--states=all", "-o", "%T"],
-        );
-        if state.trim() == "RUNNING" {
-            break;
+    // The cancel is sent once squeue shows the task running; where squeue
+    // saw it late and the point was already written before the cancel was
+    // sent, the cancel missed the point (a race of the test, not a result
+    // the cancel left): that try is repeated in a fresh folder, at most
+    // three times. A result written after the cancel fails the test.
+    let try_cancel = |dir: &Path| -> Option<(String, String)> {
+        plan(dir);
+        let job = slurm
+            .run("sbatch", &["--parsable", &s(&dir.join("sweep.sbatch"))])
+            .trim()
+            .split(';')
+            .next()
+            .unwrap()
+            .to_string();
+        let task0 = format!("{job}_0");
+        let t0 = Instant::now();
+        loop {
+            let state = slurm.run(
+                "squeue",
+                &["-h", &format!("--jobs={task0}"), "--states=all", "-o", "%T"],
+            );
+            if state.trim() == "RUNNING" {
+                break;
+            }
+            assert!(
+                !state.contains("COMPLETED") && t0.elapsed() < Duration::from_secs(60),
+                "task 0 finished (or never ran) before it could be cancelled: {state}"
+            );
+            std::thread::sleep(Duration::from_millis(20));
         }
+        let sent = std::time::SystemTime::now();
+        slurm.run("scancel", &[&task0]);
+        let t0 = Instant::now();
+        while !slurm.run("squeue", &["-h", &format!("--jobs={job}")]).trim().is_empty() {
+            assert!(t0.elapsed() < Duration::from_secs(300), "the array did not finish");
+            std::thread::sleep(Duration::from_millis(200));
+        }
+        let first = read(&dir.join("plan.csv"))
+            .lines()
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .nth(1)
+            .unwrap()
+            .to_string();
+        let result0 = dir.join("points").join(format!("{first}.json"));
+        let written = std::fs::metadata(&result0).and_then(|m| m.modified()).ok();
+        if written.is_some_and(|w| w < sent) {
+            println!(
+                "task 0 of {} wrote its point before the cancel was sent: again",
+                dir.display()
+            );
+            return None;
+        }
+        let log0 = glob_logs(&r)
+            .into_iter()
+            .find(|f| f.to_string_lossy().ends_with(&format!("{job}_0.out")));
+        let log0 = log0.map(|f| read(&f)).unwrap_or_default();
         assert!(
-            !state.contains("COMPLETED") && t0.elapsed() < Duration::from_secs(60),
-            "task 0 finished (or never ran) before it could be cancelled: {state}"
+            log0.contains("CANCELLED"),
+            "task 0 was not cancelled mid-point (it may have finished first): its log says\n{log0}"
         );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    slurm.run("scancel", &[&task0]);
-    let t0 = Instant::now();
-    while !slurm.run("squeue", &["-h", &format!("--jobs={job}")]).trim().is_empty() {
-        assert!(t0.elapsed() < Duration::from_secs(300), "the array did not finish");
-        std::thread::sleep(Duration::from_millis(200));
-    }
-    let first = read(&cancelled.join("plan.csv"))
-        .lines()
-        .nth(1)
-        .unwrap()
-        .split(',')
-        .nth(1)
-        .unwrap()
-        .to_string();
-    let result0 = cancelled.join("points").join(format!("{first}.json"));
-    let log0 = glob_logs(&r)
-        .into_iter()
-        .find(|f| f.to_string_lossy().ends_with(&format!("{job}_0.out")));
-    let log0 = log0.map(|f| read(&f)).unwrap_or_default();
-    assert!(
-        log0.contains("CANCELLED"),
-        "task 0 was not cancelled mid-point (it may have finished first): its log says\n{log0}"
-    );
-    assert!(!result0.exists(), "the cancelled task left a result");
+        assert!(!result0.exists(), "the cancelled task left a result");
+        Some((job, first))
+    };
+    let (cancelled, first) = (1..=3)
+        .find_map(|k| {
+            let dir = cancelled.with_file_name(format!("cancelled_{k}"));
+            try_cancel(&dir).map(|(_, first)| (dir, first))
+        })
+        .expect("three tries, each cancelled after task 0 had written its point");
     let (c, e) = granudem(&["--quiet", "calibrate", "--collect", "--out", &s(&cancelled)]);
     assert_eq!(c, 1, "--collect of an incomplete sweep exits 1: {e}");
     assert!(e.contains(&first), "--collect names the cancelled point: {e}");
