@@ -139,11 +139,7 @@ impl WorkRates {
                 works.chunks().iter().all(fits),
                 "a chunk's body beyond the accelerations"
             );
-            if rolls {
-                chunks_rates_rolling(works.chunks(), accel, wall, &mut acc);
-            } else {
-                chunks_rates(works.chunks(), accel, wall, &mut acc);
-            }
+            chunks_rates(works.chunks(), accel, wall, rolls, &mut acc);
             acc
         };
         let mut accs = [[[0.0f64; WORK_LANES]; 4]; 4];
@@ -224,34 +220,31 @@ fn rates<const ROLL: bool>(chunks: &[WorkChunk], accel: &[Accel], wall: bool, ac
     }
 }
 
+/// [`rates`] with rolling torques (`rolls`) or without, once per chunk list.
 #[inline(always)]
-fn chunks_rates_lanes(chunks: &[WorkChunk], accel: &[Accel], wall: bool, acc: &mut [[f64; WORK_LANES]; 4]) {
-    rates::<false>(chunks, accel, wall, acc)
-}
-
-#[inline(always)]
-fn chunks_rates_rolling_lanes(chunks: &[WorkChunk], accel: &[Accel], wall: bool, acc: &mut [[f64; WORK_LANES]; 4]) {
-    rates::<true>(chunks, accel, wall, acc)
+fn chunks_rates_lanes(
+    chunks: &[WorkChunk],
+    accel: &[Accel],
+    wall: bool,
+    rolls: bool,
+    acc: &mut [[f64; WORK_LANES]; 4],
+) {
+    if rolls {
+        rates::<true>(chunks, accel, wall, acc)
+    } else {
+        rates::<false>(chunks, accel, wall, acc)
+    }
 }
 
 crate::simd::simd_versions! {
-    /// [`rates`] without rolling torques at the CPU's widest SIMD width.
+    /// [`chunks_rates_lanes`] at the CPU's widest SIMD width.
     fn chunks_rates, rates_versions(
         chunks: &[WorkChunk],
         accel: &[Accel],
         wall: bool,
+        rolls: bool,
         acc: &mut [[f64; WORK_LANES]; 4],
     ) = chunks_rates_lanes;
-}
-
-crate::simd::simd_versions! {
-    /// [`rates`] with rolling torques at the CPU's widest SIMD width.
-    fn chunks_rates_rolling, rolling_rates_versions(
-        chunks: &[WorkChunk],
-        accel: &[Accel],
-        wall: bool,
-        acc: &mut [[f64; WORK_LANES]; 4],
-    ) = chunks_rates_rolling_lanes;
 }
 
 #[cfg(test)]
@@ -318,10 +311,10 @@ mod tests {
             }
         }
         let mut first = [None, None];
-        let versions = rates_versions::all().into_iter().map(|r| (r, false));
-        for (run, rolls) in versions.chain(rolling_rates_versions::all().into_iter().map(|r| (r, true))) {
+        let versions = rates_versions::all();
+        for (run, rolls) in versions.iter().flat_map(|r| [(r, false), (r, true)]) {
             let mut acc = [[0.0; WORK_LANES]; 4];
-            run(&chunks, &accel, false, &mut acc);
+            run(&chunks, &accel, false, rolls, &mut acc);
             let bits = acc.map(|r| r.map(f64::to_bits));
             assert_eq!(
                 *first[rolls as usize].get_or_insert(bits),
