@@ -25,7 +25,7 @@ fn files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// A file's module path from the crate root (`forces::fused::gather`; the
+/// A file's module path from the crate root (`forces::fused::lanes`; the
 /// root is empty).
 fn module_of(root: &Path, file: &Path) -> Vec<String> {
     let rel = file.strip_prefix(root).unwrap().with_extension("");

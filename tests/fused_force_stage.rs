@@ -21,16 +21,12 @@ use granudem::step::Stepper;
 use granudem::world::World;
 
 /// Runs `steps` steps; `fused` picks the stage, `full` the per-contact
-/// records, `gather` the AVX-512 pair and walls' passes where the CPU has
-/// them; `snap` is
-/// called every `every` steps with the state.
-#[allow(clippy::too_many_arguments)]
+/// records; `snap` is called every `every` steps with the state.
 fn run_with(
     layers: usize,
     steps: u64,
     fused: bool,
     full: bool,
-    gather: bool,
     threads: usize,
     every: u64,
     mut snap: impl FnMut(&World, &Stepper) + Send,
@@ -42,7 +38,6 @@ fn run_with(
         let mut st = Stepper::new();
         st.forces.path.fast = fused;
         st.forces.path.records = full;
-        st.forces.fused.gather = gather;
         st.prime(&mut w).unwrap();
         let mut most = 0;
         for s in 1..=steps {
@@ -57,7 +52,7 @@ fn run_with(
 }
 
 fn run(layers: usize, steps: u64, fused: bool, full: bool, threads: usize) -> (World, Stepper, usize) {
-    run_with(layers, steps, fused, full, true, threads, u64::MAX, |_, _| {})
+    run_with(layers, steps, fused, full, threads, u64::MAX, |_, _| {})
 }
 
 /// The fused stage on the settle scene (N = 4893) edited by `edit`, set up
@@ -224,7 +219,7 @@ fn fused_stage_agrees_with_the_reference_stage_to_round_off() {
     // 3000 steps: the bottom layers hit the floor and each other (thousands
     // of contacts, sticking and sliding, several neighbour rebuilds).
     let mut checked = Vec::new();
-    let reference = run_with(21, 3000, false, true, true, 1, 600, |w, st| {
+    let reference = run_with(21, 3000, false, true, 1, 600, |w, st| {
         checked.push(compare_one_evaluation(w, st, 1e-12));
         let c = st.forces.counts;
         checked.push(c.static_.min(c.sliding));
@@ -250,10 +245,6 @@ fn fused_stage_is_bit_identical_on_any_thread_count_with_or_without_records() {
     assert_same(&one, &two, "2 threads");
     let two_full = run(21, steps, true, true, 2);
     assert_same(&one, &two_full, "records on, 2 threads");
-    // The portable batch (taken where the CPU lacks AVX-512) against the
-    // AVX-512 pass (where it has it; else the same pass twice).
-    let portable = run_with(21, steps, true, false, false, 1, u64::MAX, |_, _| {});
-    assert_same(&one, &portable, "portable pair pass");
     // The per-contact records are those of the reference's layout.
     for (k, r) in full.1.forces.pair.iter().enumerate() {
         assert_eq!(r.touching(), full.0.pair_state[k] != ContactState::Open, "pair {k}");
@@ -262,13 +253,14 @@ fn fused_stage_is_bit_identical_on_any_thread_count_with_or_without_records() {
 
 /// Two grain materials (every other particle stiffer and lighter, the
 /// walls of a third): each lane takes its pair's own law constants. The
-/// AVX-512 pass against the portable one bit for bit, and the fused stage
+/// lanes against the pairs and walls one at a time with their records bit
+/// for bit, and the fused stage
 /// against the reference stage to round-off, after the bed has formed
 /// contacts of all three kinds of material pair.
 #[test]
 fn fused_stage_with_several_materials() {
     let steps = 1500;
-    let run = |gather: bool| {
+    let run = |records: bool| {
         let edit = |s: &mut serde_json::Value| {
             let grain = s["materials"]["grain"].clone();
             let mut hard = grain.clone();
@@ -288,14 +280,13 @@ fn fused_stage_with_several_materials() {
         };
         run_edited(steps, edit, |w, st| {
             assert_eq!(w.materials.len(), 3);
-            st.forces.path.records = false;
-            st.forces.fused.gather = gather;
+            st.forces.path.records = records;
         })
     };
-    let avx = run(true);
-    assert!(avx.2 > 1000, "{} contacts", avx.2);
+    let lanes = run(false);
+    assert!(lanes.2 > 1000, "{} contacts", lanes.2);
     // Pairs of every material pair touch.
-    let (w, m) = (&avx.0, &avx.0.particles.material);
+    let (w, m) = (&lanes.0, &lanes.0.particles.material);
     let mut kinds = std::collections::BTreeSet::new();
     for (k, p) in w.neighbours.pairs.iter().enumerate() {
         if w.pair_state[k] != ContactState::Open {
@@ -306,8 +297,8 @@ fn fused_stage_with_several_materials() {
         }
     }
     assert_eq!(kinds.len(), 3, "{kinds:?}");
-    assert_same(&avx, &run(false), "several materials, portable pair pass");
-    compare_one_evaluation(&avx.0, &avx.1, 1e-12);
+    assert_same(&lanes, &run(true), "several materials, records on");
+    compare_one_evaluation(&lanes.0, &lanes.1, 1e-12);
 }
 
 /// Without friction (μ = 0 between grains and on the walls) the batches

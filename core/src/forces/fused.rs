@@ -25,20 +25,12 @@
 //! index is written, and the cursor advances by the test's outcome), then
 //! the touching ones are computed eight at a time in SIMD lanes
 //! (`forces/fused/lanes.rs`): the distance test is unpredictable, and a
-//! mispredicted branch costs as much as a third of a contact. With
-//! [`Scratch::gather`] on a CPU with AVX-512, both steps take the pass of
-//! `fused/gather.rs` instead (eight candidates tested at once and
-//! compressed into the touching list, each lane's inputs gathered straight
-//! into a register): same operations, same bits, less data movement but
-//! gather instructions, which are slow on some AVX-512 cores (off by
-//! default, see `Scratch::gather`).
+//! mispredicted branch costs as much as a third of a contact.
 //!
 //! Walls: each wall keeps the particles that can touch it before the next
 //! neighbour build ([`near_walls`]); those are tested without a branch and
 //! the touching ones computed in lanes too ([`lanes::WallLanes`]),
 //! each added to its particle's total in wall order, as one at a time.
-//! With [`Scratch::gather`] on a CPU with AVX-512 the pass of
-//! `fused/gather_walls.rs` does it with gathers, as the pairs' (same bits).
 //!
 //! Threads: the rows are cut in two halves of about equal work
 //! (`split_rows`, `passes`). Each half's pairs
@@ -52,14 +44,13 @@
 //! both. No per-pair slots are written and nothing is gathered back: a
 //! slot a pair gathered back per body costs more than a second thread gains.
 //!
-//! Rolling resistance (cdt, `lanes::cdt`) is a torque more in each lane
-//! (the AVX-512 passes have none: a law with it takes the portable ones).
+//! Rolling resistance (cdt, `lanes::cdt`) is a torque more in each lane.
 //! `Forces::pair` /
 //! `Forces::wall` (full per-contact records, for observers) are written
 //! only while `Forces::path.records` is set (default: always); the energy
 //! ledger's per-mechanism sums are then booked from them as the reference
 //! stage books them (`reference::book_history_ledger`). Without the records,
-//! the portable passes' lanes hand on each touching contact's damping and
+//! the lanes hand on each touching contact's damping and
 //! spring forces for the ledger (`forces::WorkChunk`, sixteen contacts a
 //! chunk, as the lanes computed them) and their power at the evaluation's
 //! velocities; once the totals are known, one pass over the chunks sums
@@ -88,12 +79,6 @@ const PARALLEL_MIN: usize = 2048;
 /// Scratch of the fused stage (reused every evaluation).
 #[derive(Debug, Clone)]
 pub struct Scratch {
-    /// Take the AVX-512 pair and walls' passes (`fused/gather.rs`,
-    /// `fused/gather_walls.rs`) where the CPU has them; false (default)
-    /// takes the portable batches everywhere. Both give the same bits. On
-    /// the AMD Zen 4 core measured (docs/performance.md) the portable
-    /// batches at AVX-512 width are the faster: its gathers are slow.
-    pub gather: bool,
     /// Per body: sum of the pairs whose i is in the first half (m g first
     /// for a body of the first half), N.
     force: Vec<Sum4>,
@@ -114,18 +99,14 @@ pub struct Scratch {
     /// The touching candidates of the current row (first half, second half).
     touching: Vec<u32>,
     touching_b: Vec<u32>,
-    /// The AVX-512 pass's touching pairs of the current chunk (first half,
-    /// second half).
-    found: Found,
-    found_b: Found,
     /// Per body of the second half: the sums of its pairs whose i is in the
     /// second half (the first half's pairs go to `force`, `torque`).
     force_b: Vec<Sum4>,
     torque_b: Vec<Sum4>,
     /// Per particle–wall contact: what the serial wall reduction needs
-    /// (written by the AVX-512 walls' pass and with the records on).
+    /// (written with the records on).
     wall: Vec<WallSlot>,
-    /// The portable walls' pass's touching contacts (first half, second
+    /// The walls' pass's touching contacts (first half, second
     /// half), what the serial wall reduction needs.
     wall_touched: WallTouched,
     wall_touched_b: WallTouched,
@@ -137,17 +118,15 @@ pub struct Scratch {
     wall_near_any: Vec<u32>,
     /// Neighbour builds `wall_near` was made for.
     wall_near_builds: u64,
-    /// The portable pass's near candidates (first half, second half; the
-    /// AVX-512 pass keeps its own in `found`, `found_b`).
+    /// The pair pass's near candidates (first half, second half).
     near_a: NearList,
     near_b: NearList,
-    /// Positions when a pair pass last listed the near candidates
-    /// (`gather::pass`, [`rows_pass`]), the neighbour build and the margin
-    /// it listed them for, and whether the AVX-512 pass listed them.
+    /// Positions when the pair pass last listed the near candidates
+    /// ([`rows_pass`]), the neighbour build and the margin it listed them
+    /// for.
     near_ref: Vec<Vec3>,
     near_builds: u64,
     near_margin: f64,
-    near_by_gather: bool,
     /// The near lists' margin in units of [`NEAR_MARGIN`] (1, 2 or 4,
     /// [`near_scale`]), and the evaluations the current lists have served
     /// (counting the pass that made them).
@@ -176,7 +155,6 @@ impl Scratch {
 impl Default for Scratch {
     fn default() -> Self {
         Scratch {
-            gather: false,
             force: Vec::new(),
             torque: Vec::new(),
             row: Vec::new(),
@@ -186,8 +164,6 @@ impl Default for Scratch {
             checked_builds: u64::MAX,
             touching: Vec::new(),
             touching_b: Vec::new(),
-            found: Found::default(),
-            found_b: Found::default(),
             force_b: Vec::new(),
             torque_b: Vec::new(),
             wall: Vec::new(),
@@ -202,7 +178,6 @@ impl Default for Scratch {
             near_ref: Vec::new(),
             near_builds: u64::MAX,
             near_margin: 0.0,
-            near_by_gather: false,
             near_scale: 1,
             near_uses: 0,
             work: Default::default(),
@@ -229,36 +204,7 @@ macro_rules! at {
 }
 
 mod context;
-#[cfg(target_arch = "x86_64")]
-mod gather;
-#[cfg(target_arch = "x86_64")]
-mod gather_walls;
 mod lanes;
-#[cfg(target_arch = "x86_64")]
-use gather::Found;
-/// The AVX-512 pass's scratch; nothing elsewhere.
-#[cfg(not(target_arch = "x86_64"))]
-#[derive(Debug, Default, Clone)]
-struct Found;
-
-/// Whether the AVX-512 pair and walls' passes can run: the CPU has their
-/// instructions and their 32-bit indices reach n particles, `npairs` pairs
-/// and the particles' `nw` wall contacts.
-fn gather_available(n: usize, npairs: usize, nw: usize) -> (bool, bool) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        let cpu = gather::available();
-        (
-            cpu && gather::indices_fit(n, npairs),
-            cpu && gather_walls::indices_fit(n, nw),
-        )
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        let _ = (n, npairs, nw);
-        (false, false)
-    }
-}
 
 /// The fused stage: forces and torques of all particles, states and
 /// histories of all contacts, and the reductions of [`Forces`].
@@ -435,7 +381,7 @@ fn evaluate_with<const FULL: bool>(
     forces.has_torque = law.has_friction() || law.has_rolling();
     let n = world.particles.len();
     let nw = world.walls.len();
-    // The near lists (see `gather::pass`) can hold only from the same
+    // The near lists (see [`rows_pass`]) can hold only from the same
     // neighbour build and margin; whether a particle has moved past their
     // allowance since is tested in the neighbours' sweep over the positions.
     // A listed near candidate's gap was below the margin: while no particle
@@ -503,8 +449,7 @@ fn evaluate_with<const FULL: bool>(
     torque.resize(n, Vec3::zeros());
     let parallel = n >= PARALLEL_MIN && rayon::current_num_threads() > 1;
     let advance = if forces.evaluations > 0 { forces.drifted } else { 0.0 };
-    // The ledger contact by contact, from the portable passes' lanes (the
-    // AVX-512 passes hand on no ledger).
+    // The ledger contact by contact, from the lanes.
     let ledger = !FULL && world.ledger_enabled;
     let consts = |mu: f64, mu_r: f64| lanes::Consts {
         advance,
@@ -515,12 +460,9 @@ fn evaluate_with<const FULL: bool>(
         mu_r,
     };
     near_walls(s, world);
-    let (pairs_fit, walls_fit) = gather_available(n, npairs, nw);
-    // (The AVX-512 passes compute no rolling resistance either.)
-    let gather = s.gather && pairs_fit && !ledger && law.mu_r == 0.0;
     // (`near_moved` is true whenever the neighbours were rebuilt.) Each
     // pass reads only the lists it made.
-    let use_list = near_may_hold && !near_moved && s.near_by_gather == gather;
+    let use_list = near_may_hold && !near_moved;
     let margin = if use_list {
         s.near_uses += 1;
         margin
@@ -546,18 +488,16 @@ fn evaluate_with<const FULL: bool>(
         nm,
         pairs: consts(law.mu, law.mu_r),
         walls: consts(law.mu_wall, law.mu_r_wall),
-        gather,
-        gather_walls: s.gather && walls_fit && !ledger && law.mu_r_wall == 0.0,
         near: NearLists { use_list, margin },
         wall_near: &s.wall_near,
         wall_near_any: &s.wall_near_any,
         one_size: one_size(&w.particles.radius, &w.particles.mass),
     };
     let pairs = &w.neighbours.pairs[..];
-    // The slots are written only with the records on or by the AVX-512
-    // walls' pass (the portable one lists its contacts in `wall_touched`):
-    // 48 bytes a particle and wall that a run at N = 10^6 need not hold.
-    if FULL || cx.gather_walls {
+    // The slots are written only with the records on (the walls' pass
+    // lists its contacts in `wall_touched`): 48 bytes a particle and wall
+    // that a run at N = 10^6 need not hold.
+    if FULL {
         s.wall.resize(n * nw, WallSlot::default());
     } else {
         s.wall = Vec::new();
@@ -575,8 +515,8 @@ fn evaluate_with<const FULL: bool>(
             s.row[a + 1] += s.row[a];
         }
         let half = split_rows(&s.row, &ps[..npairs], &ws[..n * nw], nw);
-        // The portable pass lists one row at a time, the walls' pass the
-        // half's particles (the AVX-512 pass has its own `found`).
+        // The pair pass lists one row at a time, the walls' pass the half's
+        // particles.
         s.touching.clear();
         s.touching.resize(longest.max(half), 0);
         s.touching_b.clear();
@@ -602,8 +542,6 @@ fn evaluate_with<const FULL: bool>(
             reach_a: s.reach_a,
             touching: &mut s.touching,
             touching_b: &mut s.touching_b,
-            found: &mut s.found,
-            found_b: &mut s.found_b,
             near_a: &mut s.near_a,
             near_b: &mut s.near_b,
             ps: &mut ps,
@@ -630,7 +568,6 @@ fn evaluate_with<const FULL: bool>(
         s.near_ref.extend_from_slice(&w.particles.position);
         s.near_builds = w.neighbours.builds;
         s.near_margin = margin;
-        s.near_by_gather = gather;
     }
 
     forces.wall_mech.clear();
@@ -692,8 +629,6 @@ struct PassOut<'a> {
     reach_a: usize,
     touching: &'a mut [u32],
     touching_b: &'a mut [u32],
-    found: &'a mut Found,
-    found_b: &'a mut Found,
     near_a: &'a mut NearList,
     near_b: &'a mut NearList,
     ps: &'a mut [ContactState],
@@ -878,8 +813,7 @@ impl Batch {
 /// Hands on the first `m` lanes of a computed batch, in order: their
 /// states counted ([`Tally::count_lanes`]) and tallied, each pair's state
 /// and history written to `ps`, `ph` at its index `k[l]`, and its
-/// contribution added to `sums`. The portable batch uses it (the AVX-512
-/// pass has its own, `gather::emit`, with the same operations).
+/// contribution added to `sums`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn emit(
@@ -971,8 +905,8 @@ fn ledger_of_lanes(
 }
 
 /// Up to [`LP`] touching particle–wall contacts waiting to be
-/// computed together (the portable and the AVX-512 paths alike; with
-/// `FULL` the walls are computed one at a time by [`walls_of`]).
+/// computed together (with `FULL` the walls are computed one at a time by
+/// [`walls_of`]).
 struct WallBatch {
     lanes: lanes::WallLanes<LP>,
     /// Particle, and index of the contact in the part's wall arrays.
@@ -1183,8 +1117,7 @@ crate::simd::simd_versions! {
 /// Pass 1 over rows `i0..i1`: each touching pair's contribution, in pair
 /// order, to `sums`; its state and history into `ps`, `ph`
 /// (indexed from the rows' first pair `kb`, as `rec`). Returns the tally.
-/// With `FULL` one pair at a time with its record; otherwise the AVX-512
-/// pass where it runs, else [`rows_pass`].
+/// With `FULL` one pair at a time with its record, else [`rows_pass`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn pairs_pass<const FULL: bool>(
@@ -1197,7 +1130,6 @@ fn pairs_pass<const FULL: bool>(
     ph: &mut [Vec3],
     rec: &mut [ContactResult],
     touching: &mut [u32],
-    found: &mut Found,
     near: &mut NearList,
     sums: &mut Sums,
 ) -> Tally {
@@ -1205,18 +1137,6 @@ fn pairs_pass<const FULL: bool>(
     let radius = cx.p.radius;
     let mut tally = Tally::new();
     if !FULL {
-        #[cfg(target_arch = "x86_64")]
-        if cx.gather {
-            // SAFETY: `cx.gather` holds only where the CPU has the features and
-            // the indices fit (see `evaluate_with`); pair indices were checked
-            // (`check_pairs`), `ps`, `ph` have one entry a pair of the rows, and
-            // `found` was made for the pass.
-            unsafe {
-                gather::pass(cx, pairs, ps, ph, found, &mut tally, sums);
-            }
-            return tally;
-        }
-        let _ = &found;
         rows_pass(cx, i0, i1, row, kb, pairs, ps, ph, touching, near, &mut tally, sums);
         return tally;
     }
@@ -1247,7 +1167,7 @@ fn pairs_pass<const FULL: bool>(
 /// The candidates tested are those of each row in turn, or, with
 /// `cx.near.use_list`, only the part's near candidates that the last pass
 /// over the rows listed in `near` (gap below `cx.near.margin`, as
-/// `gather::pass` lists its own): a pair not listed cannot touch while no
+/// as the last such pass listed them): a pair not listed cannot touch while no
 /// particle has moved half the margin since (checked by the caller), and
 /// its state is open (that pass reset it), so both find the same touching
 /// pairs in the same order: the same bits. In the settled bed nearly every
@@ -1402,12 +1322,10 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
         (&mut [], &mut [])
     };
     let (touch_a, touch_b) = (&mut *o.touching, &mut *o.touching_b);
-    let (found_a, found_b) = (&mut *o.found, &mut *o.found_b);
     let (near_a, near_b) = (&mut *o.near_a, &mut *o.near_b);
     let (ws_a, ws_b) = o.ws[..n * nw].split_at_mut(half * nw);
     let (wh_a, wh_b) = o.wh[..n * nw].split_at_mut(half * nw);
-    let slots = FULL || cx.gather_walls;
-    let (wsl_a, wsl_b): (&mut [WallSlot], &mut [WallSlot]) = if slots {
+    let (wsl_a, wsl_b): (&mut [WallSlot], &mut [WallSlot]) = if FULL {
         o.wall[..n * nw].split_at_mut(half * nw)
     } else {
         (&mut [], &mut [])
@@ -1434,7 +1352,6 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
                   wsl: &mut [WallSlot],
                   wr: &mut [ContactResult],
                   list: &mut [u32],
-                  found: &mut Found,
                   touched: &mut WallTouched,
                   fb: &[Sum4],
                   tb: &[Sum4]| {
@@ -1477,21 +1394,12 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
         if FULL {
             return;
         }
-        #[cfg(target_arch = "x86_64")]
-        if cx.gather_walls {
-            // SAFETY: `cx.gather_walls` holds only where the CPU has the
-            // features and the indices fit; the part's wall arrays have nw
-            // entries a body, and the lists hold particles (`near_walls`).
-            unsafe { gather_walls::pass(cx, a0, fo, to, ws, wh, wsl, found) };
-            return;
-        }
-        let _ = &found;
         walls_pass(cx, a0, fo, to, ws, wh, touched, list);
     };
     // A part's wall contacts for the serial reduction: in its slots where
-    // the records are on or the AVX-512 pass ran, else in its list.
+    // the records are on, else in its list.
     let reduce = |a0: usize, ws: &[ContactState], wsl: &[WallSlot], touched: &WallTouched| {
-        if slots {
+        if FULL {
             wall_sums(cx, a0, ws, wsl)
         } else {
             wall_sums_listed(touched)
@@ -1519,7 +1427,6 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
                 ph_a,
                 rec_a,
                 touch_a,
-                found_a,
                 near_a,
                 &mut Sums {
                     force: fa,
@@ -1533,7 +1440,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
         wt_a.list.clear();
         wt_a.runs.clear();
         wt_a.work.clear();
-        totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, touch_a, found_a, wt_a, &[], &[]);
+        totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, touch_a, wt_a, &[], &[]);
         (tally, reduce(0, ws_a, wsl_a, wt_a))
     };
     let mut part_b = move || {
@@ -1549,7 +1456,6 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
             ph_b,
             rec_b,
             touch_b,
-            found_b,
             near_b,
             &mut Sums {
                 force: fb,
@@ -1567,7 +1473,7 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
         let (to_near, to_far) = to_b.split_at_mut(near);
         let (ws_near, ws_far) = ws_b.split_at_mut(near * nw);
         let (wh_near, wh_far) = wh_b.split_at_mut(near * nw);
-        let (wsl_near, wsl_far): (&mut [WallSlot], &mut [WallSlot]) = if slots {
+        let (wsl_near, wsl_far): (&mut [WallSlot], &mut [WallSlot]) = if FULL {
             wsl_b.split_at_mut(near * nw)
         } else {
             (&mut [], &mut [])
@@ -1581,13 +1487,13 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
         wt_b.runs.clear();
         wt_b.work.clear();
         totals(
-            reach_a, fo_far, to_far, ws_far, wh_far, wsl_far, wr_far, touch_b, found_b, wt_b, fb, tb,
+            reach_a, fo_far, to_far, ws_far, wh_far, wsl_far, wr_far, touch_b, wt_b, fb, tb,
         );
         while !a_done.load(std::sync::atomic::Ordering::Acquire) {
             std::hint::spin_loop();
         }
         totals(
-            half, fo_near, to_near, ws_near, wh_near, wsl_near, wr_near, touch_b, found_b, wt_b, fb, tb,
+            half, fo_near, to_near, ws_near, wh_near, wsl_near, wr_near, touch_b, wt_b, fb, tb,
         );
         (tally, reduce(half, ws_b, wsl_b, wt_b))
     };

@@ -2,9 +2,8 @@
 //! material pair, the bodies' fields, the per-evaluation context ([`Cx`])
 //! with the scalar contact of a pair or a wall, the force and torque sums a
 //! part adds to ([`Sums`]), the serial tally of energies, counts and
-//! overlaps ([`Tally`]), and the slots of touching walls. The portable
-//! passes (`fused.rs`) and the AVX-512 ones (`gather.rs`,
-//! `gather_walls.rs`) both read these.
+//! overlaps ([`Tally`]), and the slots of touching walls, which the passes
+//! of `fused.rs` read.
 
 use crate::contact::hertz_mindlin_liggghts::{HertzHistory, SQRT_FIVE_OVER_SIX};
 use crate::contact::ContactState;
@@ -56,9 +55,8 @@ pub(super) struct Slot {
 }
 
 /// A body's force or torque sum, padded to four numbers (the fourth stays
-/// zero), so that the AVX-512 pass and the portable batch on an AVX CPU
-/// ([`Sums::add_lanes_avx`]) add a contribution with one 256-bit load, add
-/// and store; the additions of x, y and z are those of `Vec3`.
+/// zero), so that the batch on an AVX CPU ([`Sums::add_lanes_avx`]) adds
+/// a contribution with one 256-bit load, add and store; the additions of x, y and z are those of `Vec3`.
 #[derive(Debug, Clone, Copy, Default)]
 #[repr(C, align(32))]
 pub(crate) struct Sum4(pub(crate) [f64; 4]);
@@ -256,10 +254,6 @@ pub(super) struct Cx<'a> {
     /// Constants of the particle–particle and particle–wall contacts.
     pub(super) pairs: lanes::Consts,
     pub(super) walls: lanes::Consts,
-    /// Take the AVX-512 pair pass ([`Scratch::gather`], and the CPU has it).
-    pub(super) gather: bool,
-    /// Take the AVX-512 walls' pass (the same, and its indices fit).
-    pub(super) gather_walls: bool,
     /// The pair passes' near lists.
     pub(super) near: NearLists,
     /// Per wall: the particles that can touch it ([`near_walls`]).
@@ -272,8 +266,7 @@ pub(super) struct Cx<'a> {
     pub(super) one_size: Option<(f64, f64)>,
 }
 
-/// Which candidates the pair passes test (see `gather::pass`,
-/// [`rows_pass`]).
+/// Which candidates the pair pass tests (see `fused::rows_pass`).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct NearLists {
     /// Only the near ones listed by the last pass over all of them (still
@@ -287,7 +280,7 @@ pub(super) struct NearLists {
 /// The near lists' margin, as a fraction of the neighbour skin. A smaller
 /// margin lists fewer candidates that do not touch, but its lists are
 /// outrun and made again sooner; 0.05 balances the two in a settled bed
-/// and in a fall, for the AVX-512 pass and the portable one alike.
+/// and in a fall.
 pub(super) const NEAR_MARGIN: f64 = 0.05;
 
 /// The near lists' next margin, in units of [`NEAR_MARGIN`], after lists
@@ -735,5 +728,5 @@ pub(super) fn may_exceed(worst: f64, r: f64) -> f64 {
     worst * r * MAY_EXCEED
 }
 
-/// [`may_exceed`]'s factor 1 − 10⁻¹² (also in `gather::emit`'s vector form).
+/// [`may_exceed`]'s factor 1 − 10⁻¹².
 pub(super) const MAY_EXCEED: f64 = 1.0 - 1e-12;

@@ -16,11 +16,7 @@
 //! cycles of latency; one contact at a time leaves the divider idle most of
 //! that time. Eight contacts share one chain.
 
-/// Contacts per batch of the AVX-512 passes (`fused::gather`,
-/// `fused::gather_walls`): one 512-bit register a row.
-pub(crate) const L: usize = 8;
-
-/// Contacts per batch of the portable passes (`fused::Batch`,
+/// Contacts per batch of the passes (`fused::Batch`,
 /// `fused::WallBatch`): two to eight registers a row at the CPU's width,
 /// so that the law's chains of square roots and divisions (see above) of
 /// more contacts overlap; wider batches gain nothing more.
@@ -424,20 +420,14 @@ fn pair_trial(
     }
 }
 
-/// A value 64-byte aligned: a lane array on the stack that 512-bit stores
-/// fill, each within one cache line (`gather::emit`'s transposed results).
-#[derive(Debug, Clone, Copy, Default)]
-#[repr(C, align(64))]
-pub(crate) struct Aligned<T>(pub T);
-
-/// A batch of up to N touching pairs ([`L`] in the AVX-512 passes, [`LP`]
-/// in the portable ones), structure of arrays; 64-byte
+/// A batch of up to N touching pairs ([`LP`] in the passes), structure of
+/// arrays; 64-byte
 /// aligned, and every row of eight numbers a multiple of 64 bytes from its
 /// start (`sticks` after them, then the trials' scratch), so that each
 /// 512-bit load or store of a row stays within one cache line.
 #[derive(Debug, Clone)]
 #[repr(C, align(64))]
-pub(crate) struct Lanes<const N: usize = L> {
+pub(crate) struct Lanes<const N: usize = LP> {
     pub d: [[f64; N]; 3],
     pub ri: [f64; N],
     pub rj: [f64; N],
@@ -823,11 +813,6 @@ pub(crate) fn run_lanes<const N: usize>(b: &mut Lanes<N>, c: &Consts) {
     }
 }
 
-/// [`run_lanes`] on the AVX-512 passes' batch, and on the portable one.
-#[cfg(test)]
-fn run_lanes_l(b: &mut Lanes<L>, c: &Consts) {
-    run_lanes(b, c)
-}
 #[cfg(test)]
 fn run_lanes_lp(b: &mut Lanes<LP>, c: &Consts) {
     run_lanes(b, c)
@@ -835,16 +820,9 @@ fn run_lanes_lp(b: &mut Lanes<LP>, c: &Consts) {
 
 #[cfg(test)]
 crate::simd::simd_versions! {
-    /// [`run_lanes`] at the CPU's widest SIMD width, for the tests of each
+    /// [`run_lanes`] at each SIMD width this CPU has, for the tests of each
     /// width (the stage inlines it into `fused::rows_pass`, compiled at the
-    /// CPU's width there, and into the AVX-512 pass).
-    #[allow(dead_code)]
-    fn run_pairs, pair_versions(b: &mut Lanes<L>, c: &Consts) = run_lanes_l;
-}
-
-#[cfg(test)]
-crate::simd::simd_versions! {
-    /// The same on the portable passes' batch.
+    /// CPU's width there).
     #[allow(dead_code)]
     fn run_pairs_lp, pair_versions_lp(b: &mut Lanes<LP>, c: &Consts) = run_lanes_lp;
 }
@@ -854,7 +832,7 @@ crate::simd::simd_versions! {
 /// particle, overlap `h`). Aligned as [`Lanes`].
 #[derive(Debug, Clone)]
 #[repr(C, align(64))]
-pub(crate) struct WallLanes<const N: usize = L> {
+pub(crate) struct WallLanes<const N: usize = LP> {
     pub n: [[f64; N]; 3],
     pub h: [f64; N],
     pub r: [f64; N],
@@ -1032,11 +1010,6 @@ pub(crate) fn run_wall_lanes<const N: usize>(b: &mut WallLanes<N>, c: &Consts) {
     }
 }
 
-/// [`run_wall_lanes`] on the AVX-512 passes' batch, and on the portable one.
-#[cfg(test)]
-fn run_wall_lanes_l(b: &mut WallLanes<L>, c: &Consts) {
-    run_wall_lanes(b, c)
-}
 #[cfg(test)]
 fn run_wall_lanes_lp(b: &mut WallLanes<LP>, c: &Consts) {
     run_wall_lanes(b, c)
@@ -1044,16 +1017,9 @@ fn run_wall_lanes_lp(b: &mut WallLanes<LP>, c: &Consts) {
 
 #[cfg(test)]
 crate::simd::simd_versions! {
-    /// [`run_wall_lanes`] at the CPU's widest SIMD width, for the tests of
+    /// [`run_wall_lanes`] at each SIMD width this CPU has, for the tests of
     /// each width (the stage inlines it into `fused::walls_pass`, compiled
     /// at the CPU's width there).
-    #[allow(dead_code)]
-    fn run_walls, wall_versions(b: &mut WallLanes<L>, c: &Consts) = run_wall_lanes_l;
-}
-
-#[cfg(test)]
-crate::simd::simd_versions! {
-    /// The same on the portable passes' batch.
     #[allow(dead_code)]
     fn run_walls_lp, wall_versions_lp(b: &mut WallLanes<LP>, c: &Consts) = run_wall_lanes_lp;
 }
@@ -1069,10 +1035,6 @@ mod tests {
     #[test]
     fn lanes_equal_the_scalar_law() {
         for mu_r in [0.0, 0.05] {
-            for run in pair_versions::all() {
-                check_width(run, true, mu_r);
-                check_width(run, false, mu_r);
-            }
             for run in pair_versions_lp::all() {
                 check_width(run, true, mu_r);
                 check_width(run, false, mu_r);
@@ -1084,9 +1046,6 @@ mod tests {
     #[test]
     fn wall_lanes_equal_the_scalar_law() {
         for mu_r in [0.0, 0.05] {
-            for run in wall_versions::all() {
-                check_wall_width(run, mu_r);
-            }
             for run in wall_versions_lp::all() {
                 check_wall_width(run, mu_r);
             }
@@ -1118,8 +1077,8 @@ mod tests {
         {
             let mut b = WallLanes::<N>::default();
             for l in 0..N {
-                // Over the same range for any N.
-                let x = l as f64 * (L as f64 / N as f64);
+                // Over the range of eight lanes for any N.
+                let x = l as f64 * (8.0 / N as f64);
                 let t = 0.3 * x;
                 b.n[0][l] = t.cos();
                 b.n[1][l] = t.sin();
@@ -1218,8 +1177,8 @@ mod tests {
             mu_r,
         };
         for l in 0..N {
-            // Over the same range for any N: every lane touches.
-            let x = l as f64 * (L as f64 / N as f64);
+            // Over the range of eight lanes for any N: every lane touches.
+            let x = l as f64 * (8.0 / N as f64);
             b.d[0][l] = 1.9e-3 + 1e-6 * x;
             b.d[1][l] = 1e-4 * (x - 3.0);
             b.d[2][l] = -2e-4;
