@@ -60,8 +60,8 @@
 //! ledger the same to round-off (tests/fused_force_stage.rs).
 
 use super::records::{ContactResult, Evaluation};
-use super::work_rates::{Accel, ContactWorks, WorkRates, WORK_LANES};
-use rayon::prelude::*;
+use super::mechanisms::{DAMPING, ROLLING, SLIDING, STATIC};
+use super::work_rates::{accelerations, Accel, ContactWorks, WorkRates, WORK_LANES};
 
 use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory};
 use crate::contact::ContactState;
@@ -584,23 +584,13 @@ fn evaluate_with<const FULL: bool>(
         // parts (no per-body sums), and each wall's total force on the
         // particles.
         let p = &world.particles;
-        // (Rounded once to single precision, as the chunks.)
-        let single = |v: &Vec3, m: f64| {
-            let q = 1.0 / m;
-            [(v.x * q) as f32, (v.y * q) as f32, (v.z * q) as f32, 0.0]
-        };
-        s.accel.resize(n, [[0.0; 4]; 2]);
-        let each = |(k, a): (usize, &mut Accel)| *a = [single(&force[k], p.mass[k]), single(&torque[k], p.inertia[k])];
-        if parallel {
-            s.accel.par_iter_mut().enumerate().for_each(each);
-        } else {
-            s.accel.iter_mut().enumerate().for_each(each);
-        }
+        accelerations(&mut s.accel, &force, &torque, &p.mass, &p.inertia, parallel);
         forces.work_rates = Some(WorkRates::of(
             [&s.work[0], &s.work[1]],
             [&s.wall_touched.work, &s.wall_touched_b.work],
             &s.accel,
             [law.mu_r > 0.0, law.mu_r_wall > 0.0],
+            [false; 2],
             parallel,
         ));
         forces.mech_force.clear();
@@ -883,15 +873,18 @@ fn ledger_of_lanes(
     for l in 0..LP {
         let (on, stick) = (l < m, sticks[l]);
         let (d, s, r) = (b.power_damping[l], b.power_spring[l], b.power_rolling[l]);
-        work.power[0][l] += if on { d } else { 0.0 };
-        work.power[1][l] += if on && stick { s } else { 0.0 };
-        work.power[2][l] += if on && !stick { s } else { 0.0 };
-        work.power[3][l] += if on { r } else { 0.0 };
+        work.power[DAMPING][l] += if on { d } else { 0.0 };
+        work.power[STATIC][l] += if on && stick { s } else { 0.0 };
+        work.power[SLIDING][l] += if on && !stick { s } else { 0.0 };
+        work.power[ROLLING][l] += if on { r } else { 0.0 };
     }
-    // Written in place (a chunk is a kilobyte), every field.
+    // Written in place (a chunk is a kilobyte), every field but the twist
+    // (this law has none: the rates do not read it).
     let c = work.next();
     (c.normal, c.lever_i, c.lever_j) = (b.normal, b.lever_i, b.lever_j);
-    (c.i, c.j, c.sticks) = (*i, *j, *sticks);
+    (c.i, c.j) = (*i, *j);
+    c.spring_mech = sticks.map(|s| if s { STATIC } else { SLIDING } as u8);
+    c.couple_mech = [ROLLING as u8; LP];
     // Lanes past m zero (a select, not a shorter loop: the loop compiles to
     // SIMD code); their normals and levers, lane 0's, are finite.
     for q in 0..3 {
@@ -899,7 +892,7 @@ fn ledger_of_lanes(
             let on = l < m;
             c.damping[q][l] = if on { b.damping[q][l] } else { 0.0 };
             c.spring[q][l] = if on { b.spring[q][l] } else { 0.0 };
-            c.rolling[q][l] = if on { b.rolling[q][l] } else { 0.0 };
+            c.couple[q][l] = if on { b.rolling[q][l] } else { 0.0 };
         }
     }
 }

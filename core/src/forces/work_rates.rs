@@ -4,7 +4,7 @@
 
 use rayon::prelude::*;
 
-use super::mechanisms::{DAMPING, MECHANISMS, ROLLING, SLIDING, STATIC};
+use super::mechanisms::{DAMPING, MECHANISMS, ROLLING, SLIDING, STATIC, TWIST};
 
 /// Contacts a [`WorkChunk`].
 pub(crate) const WORK_LANES: usize = 16;
@@ -15,8 +15,11 @@ pub(crate) const WORK_LANES: usize = 16;
 /// the stage's lanes compute them, and as [`WorkRates::of`] reads them, a
 /// lane a contact). The torque of a tangential force F on a body is −R' n̂
 /// × F (the same sign on both bodies, see [`tangential_contribution`]), so
-/// a contact keeps its normal and the two levers. Lanes past the contacts
-/// have zero forces. In single precision: the rate's share of a kick's work is
+/// a contact keeps its normal and the two levers; a couple (τ on i, −τ on
+/// j) keeps τ. Each lane names the mechanism of its spring and of its
+/// couple (the paper's law books both in the mechanism of the contact's
+/// state, `hertz_history` the spring as static or sliding and its cdt
+/// torque as rolling). Lanes past the contacts have zero forces. In single precision: the rate's share of a kick's work is
 /// of the order of the kick over the contact's duration, and its relative
 /// round-off 6e-8 (tests/fused_force_stage.rs bounds the whole ledger's
 /// difference from the per-body booking).
@@ -33,22 +36,26 @@ pub(crate) struct WorkChunk {
     /// Levers R'_i and R'_j (0 for a wall), m.
     pub(crate) lever_i: [f32; WORK_LANES],
     pub(crate) lever_j: [f32; WORK_LANES],
-    /// The rolling torque on i (−on j), N m: its power is τ · (ω_i − ω_j).
-    pub(crate) rolling: [[f32; WORK_LANES]; 3],
+    /// A couple on i (−on j): its power is τ · (ω_i − ω_j) (the cdt
+    /// torque, the paper's rolling-friction moment).
+    pub(crate) couple: [[f32; WORK_LANES]; 3],
+    /// The twisting torque on i (−on j), booked as twist; read only where
+    /// the list has it ([`WorkRates::of`]'s `twist`).
+    pub(crate) twist: [[f32; WORK_LANES]; 3],
     /// Body i (a particle) and body j (a particle; unread for a wall).
     pub(crate) i: [u32; WORK_LANES],
     pub(crate) j: [u32; WORK_LANES],
-    /// The spring sticks (the ledger's static friction) or slides
-    /// (sliding): the laws that hand on chunks have no rolling state (their
-    /// rolling torque is booked apart, as `rolling`).
-    pub(crate) sticks: [bool; WORK_LANES],
+    /// The mechanism of the spring (STATIC, ROLLING or SLIDING, see
+    /// `forces::mechanisms`) and of the couple.
+    pub(crate) spring_mech: [u8; WORK_LANES],
+    pub(crate) couple_mech: [u8; WORK_LANES],
 }
 
 /// What a part of a stage hands on for the ledger: its contacts'
 /// [`WorkChunk`]s, and the sums of their powers at the evaluation's
-/// velocities, F · (v_i − v_j) − (n̂ × F) · (R'_i ω_i + R'_j ω_j), of
-/// damping, of the sticking springs and of the sliding ones, and τ · (ω_i
-/// − ω_j) of the rolling torques, lane by lane of the chunks, W.
+/// velocities, F · (v_i − v_j) − (n̂ × F) · (R'_i ω_i + R'_j ω_j) of a
+/// force and τ · (ω_i − ω_j) of a couple, by mechanism (the rows of
+/// `forces::mechanisms`), lane by lane of the chunks, W.
 /// The chunks are kept from evaluation to evaluation and overwritten
 /// (the first `used` are this evaluation's): a new one would be zeroed
 /// first, a kilobyte `memset` each.
@@ -56,13 +63,13 @@ pub(crate) struct WorkChunk {
 pub(crate) struct ContactWorks {
     chunks: Vec<WorkChunk>,
     used: usize,
-    pub(crate) power: [[f64; WORK_LANES]; 4],
+    pub(crate) power: [[f64; WORK_LANES]; MECHANISMS],
 }
 
 impl ContactWorks {
     pub(crate) fn clear(&mut self) {
         self.used = 0;
-        self.power = [[0.0; WORK_LANES]; 4];
+        self.power = [[0.0; WORK_LANES]; MECHANISMS];
     }
 
     /// This evaluation's chunks.
@@ -85,6 +92,30 @@ impl ContactWorks {
 /// a = F/m and α = T/I, each padded to four numbers (one 16-byte load).
 pub(crate) type Accel = [[f32; 4]; 2];
 
+/// Every body's [`Accel`] under `force` and `torque` into `out` (on
+/// several threads with `parallel`; each body its own, the same bits),
+/// each number rounded once to single precision, as the chunks'.
+pub(crate) fn accelerations(
+    out: &mut Vec<Accel>,
+    force: &[crate::particles::Vec3],
+    torque: &[crate::particles::Vec3],
+    mass: &[f64],
+    inertia: &[f64],
+    parallel: bool,
+) {
+    let single = |v: &crate::particles::Vec3, m: f64| {
+        let q = 1.0 / m;
+        [(v.x * q) as f32, (v.y * q) as f32, (v.z * q) as f32, 0.0]
+    };
+    out.resize(force.len(), [[0.0; 4]; 2]);
+    let each = |(k, a): (usize, &mut Accel)| *a = [single(&force[k], mass[k]), single(&torque[k], inertia[k])];
+    if parallel {
+        out.par_iter_mut().enumerate().for_each(each);
+    } else {
+        out.iter_mut().enumerate().for_each(each);
+    }
+}
+
 /// The ledger's work of an evaluation's forces, by mechanism, booked
 /// contact by contact. Over a kick, each body moves at its mean velocity
 /// v̄ = v + a (s + ½τ) (v at the evaluation, a = F/m its acceleration
@@ -95,8 +126,8 @@ pub(crate) type Accel = [[f32; 4]; 2];
 /// R'_j α_j) × n̂) (a wall neither accelerates nor turns): the per-body
 /// booking's F_k · v̄ τ, summed contact by contact, so
 /// the ledger's closure stays the integrator's error on the conservative
-/// forces alone. A rolling torque τ (on i, −τ on j) has P = τ · (ω_i − ω_j)
-/// and A = τ · (α_i − α_j).
+/// forces alone. A couple τ (on i, −τ on j) has P = τ · (ω_i − ω_j) and
+/// A = τ · (α_i − α_j).
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct WorkRates {
     /// Σ P of each mechanism, W.
@@ -108,27 +139,28 @@ pub(crate) struct WorkRates {
 impl WorkRates {
     /// Sums the parts of `pairs` and of `walls` (in order), with
     /// `accel[i]` = (a_i, α_i), the bodies' accelerations under the
-    /// evaluated forces; `rolling` = whether the pairs' and the walls'
-    /// chunks hold rolling torques. Each part's rates are summed on their
-    /// own (on several threads with `parallel`), then the parts' sums in
-    /// order: the same bits on any number of threads.
+    /// evaluated forces; `couples` and `twist` = whether the pairs' and the
+    /// walls' chunks hold couples and twisting torques. Each part's rates
+    /// are summed on their own (on several threads with `parallel`), then
+    /// the parts' sums in order: the same bits on any number of threads.
     pub(crate) fn of(
         pairs: [&ContactWorks; 2],
         walls: [&ContactWorks; 2],
         accel: &[Accel],
-        rolling: [bool; 2],
+        couples: [bool; 2],
+        twist: [bool; 2],
         parallel: bool,
     ) -> Self {
         let parts = [
-            (pairs[0], false, rolling[0]),
-            (pairs[1], false, rolling[0]),
-            (walls[0], true, rolling[1]),
-            (walls[1], true, rolling[1]),
+            (pairs[0], false, [couples[0], twist[0]]),
+            (pairs[1], false, [couples[0], twist[0]]),
+            (walls[0], true, [couples[1], twist[1]]),
+            (walls[1], true, [couples[1], twist[1]]),
         ];
-        // Each lane's sums of damping, sticking and sliding springs and
-        // rolling (in double precision), added up lane by lane at the end.
-        let part = |&(works, wall, rolls): &(&ContactWorks, bool, bool)| {
-            let mut acc = [[0.0f64; WORK_LANES]; 4];
+        // Each lane's sums by mechanism (in double precision), added up
+        // lane by lane at the end.
+        let part = |&(works, wall, with): &(&ContactWorks, bool, [bool; 2])| {
+            let mut acc = [[0.0f64; WORK_LANES]; MECHANISMS];
             // Every body of the chunks has its accelerations (a wall's j
             // is not read): `rates` gathers them unchecked.
             let n = accel.len();
@@ -139,18 +171,18 @@ impl WorkRates {
                 works.chunks().iter().all(fits),
                 "a chunk's body beyond the accelerations"
             );
-            chunks_rates(works.chunks(), accel, wall, rolls, &mut acc);
+            chunks_rates(works.chunks(), accel, wall, with, &mut acc);
             acc
         };
-        let mut accs = [[[0.0f64; WORK_LANES]; 4]; 4];
+        let mut accs = [[[0.0f64; WORK_LANES]; MECHANISMS]; 4];
         if parallel {
             accs.par_iter_mut().zip(&parts).for_each(|(a, p)| *a = part(p));
         } else {
             accs.iter_mut().zip(&parts).for_each(|(a, p)| *a = part(p));
         }
-        let mut acc = [[0.0f64; WORK_LANES]; 4];
-        let mut power = [[0.0f64; WORK_LANES]; 4];
-        for ((works, _, _), a) in parts.iter().zip(&accs) {
+        let mut acc = [[0.0f64; WORK_LANES]; MECHANISMS];
+        let mut power = [[0.0f64; WORK_LANES]; MECHANISMS];
+        for ((works, ..), a) in parts.iter().zip(&accs) {
             for (sum, part) in power.iter_mut().flatten().zip(works.power.iter().flatten()) {
                 *sum += part;
             }
@@ -159,23 +191,31 @@ impl WorkRates {
             }
         }
         let mut r = WorkRates::default();
-        for (q, k) in [DAMPING, STATIC, SLIDING, ROLLING].into_iter().enumerate() {
-            r.power[k] = power[q].iter().sum();
-            r.rate[k] = acc[q].iter().sum();
+        for k in 0..MECHANISMS {
+            r.power[k] = power[k].iter().sum();
+            r.rate[k] = acc[k].iter().sum();
         }
         r
     }
 }
 
-/// The [`WorkChunk`]s' rates A into each lane's sums `acc` (damping,
-/// sticking springs, sliding springs, and with `ROLL` rolling torques):
-/// each chunk's bodies' accelerations gathered a lane at a time, the rest
-/// in loops over the lanes that compile to SIMD code (the same operations
-/// on each lane at any width, without fused multiply–adds: the same bits).
-/// Every body index of the chunks (i, and j but against a wall) is below
-/// `accel.len()`.
+/// The [`WorkChunk`]s' rates A into each lane's sums `acc` by mechanism
+/// (damping; each spring and, with `WITH_COUPLE`, each couple in its
+/// lane's mechanism; with `WITH_TWIST` the twisting torques): each chunk's bodies'
+/// accelerations gathered a lane at a time, the rest in loops over the
+/// lanes that compile to SIMD code (the same operations on each lane at
+/// any width, without fused multiply–adds: the same bits). A lane's
+/// spring and couple reach their mechanisms' rows through factors 1 and 0
+/// (a row that a lane does not book gets ±0, which leaves a sum that
+/// starts at +0 as it is). Every body index of the chunks (i, and j but
+/// against a wall) is below `accel.len()`.
 #[inline(always)]
-fn rates<const ROLL: bool>(chunks: &[WorkChunk], accel: &[Accel], wall: bool, acc: &mut [[f64; WORK_LANES]; 4]) {
+fn rates<const WITH_COUPLE: bool, const WITH_TWIST: bool>(
+    chunks: &[WorkChunk],
+    accel: &[Accel],
+    wall: bool,
+    acc: &mut [[f64; WORK_LANES]; MECHANISMS],
+) {
     const W: usize = WORK_LANES;
     for c in chunks {
         // a_i − a_j, R'_i α_i + R'_j α_j and α_i − α_j of each lane.
@@ -192,7 +232,7 @@ fn rates<const ROLL: bool>(chunks: &[WorkChunk], accel: &[Accel], wall: bool, ac
             for e in 0..3 {
                 da[e][l] = ai[e] - aj[e];
                 turn[e][l] = c.lever_i[l] * wi[e] + c.lever_j[l] * wj[e];
-                if ROLL {
+                if WITH_COUPLE || WITH_TWIST {
                     dw[e][l] = wi[e] - wj[e];
                 }
             }
@@ -206,33 +246,38 @@ fn rates<const ROLL: bool>(chunks: &[WorkChunk], accel: &[Accel], wall: bool, ac
                 da[1][l] - (t[2] * n[0] - t[0] * n[2]),
                 da[2][l] - (t[0] * n[1] - t[1] * n[0]),
             ];
-            let d = c.damping[0][l] * x[0] + c.damping[1][l] * x[1] + c.damping[2][l] * x[2];
-            let s = c.spring[0][l] * x[0] + c.spring[1][l] * x[1] + c.spring[2][l] * x[2];
-            let stick = if c.sticks[l] { 1.0 } else { 0.0 };
-            acc[0][l] += d as f64;
-            acc[1][l] += (s * stick) as f64;
-            acc[2][l] += (s * (1.0 - stick)) as f64;
-            if ROLL {
-                let r = c.rolling[0][l] * dw[0][l] + c.rolling[1][l] * dw[1][l] + c.rolling[2][l] * dw[2][l];
-                acc[3][l] += r as f64;
+            let w = [dw[0][l], dw[1][l], dw[2][l]];
+            let row = |r: &[[f32; W]; 3], v: [f32; 3]| r[0][l] * v[0] + r[1][l] * v[1] + r[2][l] * v[2];
+            let s = row(&c.spring, x);
+            acc[DAMPING][l] += row(&c.damping, x) as f64;
+            let r = if WITH_COUPLE { row(&c.couple, w) } else { 0.0 };
+            for k in [STATIC, ROLLING, SLIDING] {
+                let of = |m: u8| if m as usize == k { 1.0f32 } else { 0.0 };
+                let a = s * of(c.spring_mech[l]);
+                acc[k][l] += if WITH_COUPLE { a + r * of(c.couple_mech[l]) } else { a } as f64;
+            }
+            if WITH_TWIST {
+                acc[TWIST][l] += row(&c.twist, w) as f64;
             }
         }
     }
 }
 
-/// [`rates`] with rolling torques (`rolls`) or without, once per chunk list.
+/// [`rates`] with couples and twisting torques (`with` = [couples,
+/// twist]) or without, chosen once per chunk list.
 #[inline(always)]
 fn chunks_rates_lanes(
     chunks: &[WorkChunk],
     accel: &[Accel],
     wall: bool,
-    rolls: bool,
-    acc: &mut [[f64; WORK_LANES]; 4],
+    with: [bool; 2],
+    acc: &mut [[f64; WORK_LANES]; MECHANISMS],
 ) {
-    if rolls {
-        rates::<true>(chunks, accel, wall, acc)
-    } else {
-        rates::<false>(chunks, accel, wall, acc)
+    match with {
+        [true, true] => rates::<true, true>(chunks, accel, wall, acc),
+        [true, false] => rates::<true, false>(chunks, accel, wall, acc),
+        [false, true] => rates::<false, true>(chunks, accel, wall, acc),
+        [false, false] => rates::<false, false>(chunks, accel, wall, acc),
     }
 }
 
@@ -242,8 +287,8 @@ crate::simd::simd_versions! {
         chunks: &[WorkChunk],
         accel: &[Accel],
         wall: bool,
-        rolls: bool,
-        acc: &mut [[f64; WORK_LANES]; 4],
+        with: [bool; 2],
+        acc: &mut [[f64; WORK_LANES]; MECHANISMS],
     ) = chunks_rates_lanes;
 }
 
@@ -273,13 +318,14 @@ mod tests {
                         w.damping[e][l] = x(k + e);
                         w.spring[e][l] = 0.3 * x(k + 11 + e);
                         w.normal[e][l] = [0.6, 0.0, 0.8][e];
+                        w.couple[e][l] = 1e-4 * x(k + 23 + e);
+                        w.twist[e][l] = 1e-4 * x(k + 31 + e);
                     }
                     (w.lever_i[l], w.lever_j[l]) = (1e-3, 2e-3);
-                    for e in 0..3 {
-                        w.rolling[e][l] = 1e-4 * x(k + 23 + e);
-                    }
                     (w.i[l], w.j[l]) = ((k % n) as u32, ((k + 3) % n) as u32);
-                    w.sticks[l] = k % 3 != 0;
+                    let mech = [STATIC, ROLLING, SLIDING];
+                    w.spring_mech[l] = mech[k % 3] as u8;
+                    w.couple_mech[l] = mech[(k / 3) % 3] as u8;
                 }
                 w
             })
@@ -287,52 +333,62 @@ mod tests {
         (chunks, accel)
     }
 
-    /// Each contact's rate F · (a_i − a_j − (R'_i α_i + R'_j α_j) × n̂),
-    /// and τ · (α_i − α_j) of its rolling torque, of the chunks at every
-    /// SIMD width the CPU has, with and without the rolling torques: the
-    /// same bits, and the sums of the direct formula in double precision
-    /// to single precision's round-off.
+    /// Each contact's rate F · (a_i − a_j − (R'_i α_i + R'_j α_j) × n̂) of
+    /// its damping and spring, and τ · (α_i − α_j) of its couple and twist,
+    /// each in its lane's mechanism, of the chunks at every SIMD width the
+    /// CPU has, with and without the couples and the twist: the same bits,
+    /// and the sums of the direct formula in double precision to single
+    /// precision's round-off.
     #[test]
     fn work_rates_are_the_contacts_rates_at_every_width() {
         let (chunks, accel) = chunks(40);
-        let mut direct = [0.0f64; 4];
-        for c in &chunks {
-            for l in 0..WORK_LANES {
-                let v = |a: [f32; 4]| Vec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
-                let [ai, wi] = accel[c.i[l] as usize].map(v);
-                let [aj, wj] = accel[c.j[l] as usize].map(v);
-                let n = Vec3::new(c.normal[0][l] as f64, c.normal[1][l] as f64, c.normal[2][l] as f64);
-                let turn = c.lever_i[l] as f64 * wi + c.lever_j[l] as f64 * wj;
-                let x = ai - aj - turn.cross(&n);
-                let f = |r: &[[f32; WORK_LANES]; 3]| Vec3::new(r[0][l] as f64, r[1][l] as f64, r[2][l] as f64);
-                direct[0] += f(&c.damping).dot(&x);
-                direct[if c.sticks[l] { 1 } else { 2 }] += f(&c.spring).dot(&x);
-                direct[3] += f(&c.rolling).dot(&(wi - wj));
+        let mut direct = [[0.0f64; MECHANISMS]; 4];
+        for (q, [couple, twist]) in [[false, false], [true, false], [false, true], [true, true]].into_iter().enumerate() {
+            let d = &mut direct[q];
+            for c in &chunks {
+                for l in 0..WORK_LANES {
+                    let v = |a: [f32; 4]| Vec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
+                    let [ai, wi] = accel[c.i[l] as usize].map(v);
+                    let [aj, wj] = accel[c.j[l] as usize].map(v);
+                    let n = Vec3::new(c.normal[0][l] as f64, c.normal[1][l] as f64, c.normal[2][l] as f64);
+                    let turn = c.lever_i[l] as f64 * wi + c.lever_j[l] as f64 * wj;
+                    let x = ai - aj - turn.cross(&n);
+                    let f = |r: &[[f32; WORK_LANES]; 3]| Vec3::new(r[0][l] as f64, r[1][l] as f64, r[2][l] as f64);
+                    d[DAMPING] += f(&c.damping).dot(&x);
+                    d[c.spring_mech[l] as usize] += f(&c.spring).dot(&x);
+                    if couple {
+                        d[c.couple_mech[l] as usize] += f(&c.couple).dot(&(wi - wj));
+                    }
+                    if twist {
+                        d[TWIST] += f(&c.twist).dot(&(wi - wj));
+                    }
+                }
             }
         }
-        let mut first = [None, None];
+        let mut first = [None; 4];
         let versions = rates_versions::all();
-        for (run, rolls) in versions.iter().flat_map(|r| [(r, false), (r, true)]) {
-            let mut acc = [[0.0; WORK_LANES]; 4];
-            run(&chunks, &accel, false, rolls, &mut acc);
-            let bits = acc.map(|r| r.map(f64::to_bits));
-            assert_eq!(
-                *first[rolls as usize].get_or_insert(bits),
-                bits,
-                "every width the same bits"
-            );
-            if !rolls {
-                assert_eq!(acc[3], [0.0; WORK_LANES], "no rolling torque booked");
-            }
-            for q in 0..3 + rolls as usize {
-                let sum: f64 = acc[q].iter().sum();
-                assert!(
-                    (sum - direct[q]).abs() <= 1e-5 * direct[q].abs().max(1.0),
-                    "{q}: {sum} against {}",
-                    direct[q]
-                );
+        for run in versions.iter() {
+            for (q, with) in [[false, false], [true, false], [false, true], [true, true]].into_iter().enumerate() {
+                let mut acc = [[0.0; WORK_LANES]; MECHANISMS];
+                run(&chunks, &accel, false, with, &mut acc);
+                let bits = acc.map(|r| r.map(f64::to_bits));
+                assert_eq!(*first[q].get_or_insert(bits), bits, "every width the same bits");
+                if !with[1] {
+                    assert_eq!(acc[TWIST], [0.0; WORK_LANES], "no twist booked");
+                }
+                for k in 0..MECHANISMS {
+                    let sum: f64 = acc[k].iter().sum();
+                    let want = direct[q][k];
+                    assert!(
+                        (sum - want).abs() <= 1e-5 * want.abs().max(1.0),
+                        "{with:?}, mechanism {k}: {sum} against {want}"
+                    );
+                }
             }
         }
-        assert!(direct.iter().all(|d| d.abs() > 1e-3), "{direct:?}");
+        // Every mechanism booked something, and the couples and twist
+        // changed what was booked.
+        assert!(direct[3].iter().all(|d| d.abs() > 1e-3), "{direct:?}");
+        assert!(direct[0][TWIST] == 0.0 && direct[1][ROLLING] != direct[0][ROLLING]);
     }
 }
