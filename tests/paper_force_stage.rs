@@ -105,7 +105,40 @@ fn bits(v: &[nalgebra::Vector3<f64>]) -> Vec<[u64; 3]> {
         .collect()
 }
 
+/// The same trajectories, forces, states, records and reductions, bit for
+/// bit, and the same ledger (bit for bit with `exact_ledger`).
 fn assert_same(a: &(World, Stepper, [usize; 4]), b: &(World, Stepper, [usize; 4]), what: &str) {
+    assert_same_but_ledger(a, b, what);
+    assert_eq!(a.0.ledger, b.0.ledger, "{what}: ledger");
+}
+
+/// The same ledger to round-off: each mechanism's work, and the moving
+/// piston's, within 1e-9 of the largest of them (the work rates' single
+/// precision, summed in another order than each body's booking). The
+/// piston stops between an evaluation and its closing kick: its contacts'
+/// dissipation is booked at its velocity over each kick either way.
+fn assert_same_ledger_to_round_off(a: &World, b: &World, what: &str) {
+    let (a, b) = (&a.ledger, &b.ledger);
+    let parts = [
+        ("normal damping", a.normal_damping, b.normal_damping),
+        ("static friction", a.static_friction, b.static_friction),
+        ("rolling", a.rolling, b.rolling),
+        ("sliding", a.sliding, b.sliding),
+        ("twist", a.twist, b.twist),
+        ("wall work", a.wall_work, b.wall_work),
+    ];
+    let scale = parts.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
+    for (name, x, y) in parts {
+        eprintln!("{what}: {name} {x:.12e} J against {y:.12e} J");
+        assert!(x != 0.0, "{what}: {name} booked nothing");
+        assert!(
+            (x - y).abs() <= 1e-9 * scale,
+            "{what}: {name} {x:.12e} J against {y:.12e} J (scale {scale:.3e} J)"
+        );
+    }
+}
+
+fn assert_same_but_ledger(a: &(World, Stepper, [usize; 4]), b: &(World, Stepper, [usize; 4]), what: &str) {
     let (wa, sa, _) = a;
     let (wb, sb, _) = b;
     let p = |w: &World| {
@@ -145,7 +178,6 @@ fn assert_same(a: &(World, Stepper, [usize; 4]), b: &(World, Stepper, [usize; 4]
         assert_eq!(bits(&[x.force]), bits(&[y.force]), "{what}: wall force");
         assert_eq!(x.normal_load.to_bits(), y.normal_load.to_bits(), "{what}: wall load");
     }
-    assert_eq!(wa.ledger, wb.ledger, "{what}: ledger");
     // Per-contact records (observers read them).
     for (k, (a, b)) in fa
         .pair
@@ -202,16 +234,24 @@ fn compact_stage_is_bit_identical_to_the_reference_stage() {
     );
 }
 
-/// With the ledger on, the compact stage books every mechanism's work as
-/// the reference does, to the bit (`assert_same` compares the ledgers).
+/// With the ledger on and the records at every step, the compact stage
+/// books every mechanism's work as the reference does, each body its
+/// contacts, to the bit (`assert_same` compares the ledgers). At the steps
+/// without records it hands its contacts on for the work rates
+/// (`forces::WorkRates`) instead: the same trajectory to the bit, and the
+/// same work of every mechanism and of the moving piston to round-off.
 #[test]
 fn compact_stage_keeps_the_reference_ledger() {
     let reference = run(false, true, 1);
     let compact = run(true, true, 1);
     assert!(reference.0.ledger.sliding > 0.0 && reference.0.ledger.rolling > 0.0);
     assert_same(&reference, &compact, "compact stage, ledger on");
-    let sparse = run(true, true, 7);
-    assert_same(&reference, &sparse, "compact stage, ledger on, records every 7th step");
+    for every in [7, STEPS] {
+        let sparse = run(true, true, every);
+        let what = format!("compact stage, ledger on, records every {every}th step");
+        assert_same_but_ledger(&reference, &sparse, &what);
+        assert_same_ledger_to_round_off(&reference.0, &sparse.0, &what);
+    }
 }
 
 #[test]

@@ -62,6 +62,7 @@ use crate::simd::simd_versions;
 use crate::world::World;
 
 use super::mechanisms::{bucket, DAMPING, MECHANISMS};
+use super::work_rates::{accelerations, Accel, ContactWork, ContactWorks, WorkRates};
 use super::paper_contact::{
     pair_inputs_of, pair_normal_terms, solve, wall_inputs, wall_normal, write, ContactInputs, PairBodies,
     PairNormalInput,
@@ -92,6 +93,11 @@ pub struct Scratch {
     normal: Box<NormalLanes>,
     warm: Box<WarmLanes>,
     tangential: Box<TangentialLanes>,
+    /// With the energy ledger on and no records: the pairs' and the walls'
+    /// contacts handed on (`forces::ContactWorks`), and each body's
+    /// accelerations under the evaluated forces.
+    work: [ContactWorks; 2],
+    accel: Vec<Accel>,
 }
 
 /// Whether the compact stage computes this world's forces.
@@ -133,12 +139,20 @@ pub(super) fn evaluate(
     }
     forces.pair.resize(npairs, ContactResult::default());
     forces.wall.resize(n * nw, ContactResult::default());
+    // With the records each body books its contacts by mechanism, as the
+    // reference stage; without, the contacts are handed on for the work
+    // rates (`forces::WorkRates`).
     let ledger = world.ledger_enabled;
-    if ledger {
-        for m in [&mut forces.mech_force, &mut forces.mech_torque] {
-            m.clear();
+    let by_body = ledger && records;
+    let hand_on = ledger && !records;
+    for m in [&mut forces.mech_force, &mut forces.mech_torque] {
+        m.clear();
+        if by_body {
             m.resize(n, [Vec3::zeros(); MECHANISMS]);
         }
+    }
+    for w in &mut scratch.work {
+        w.clear();
     }
     let (mech_f, mech_t) = (&mut forces.mech_force[..], &mut forces.mech_torque[..]);
     let (pair, wall) = (&mut forces.pair[..], &mut forces.wall[..]);
@@ -266,6 +280,7 @@ pub(super) fn evaluate(
     let mut red = Reductions::new(nw);
     let batch = &mut s.batch;
     let lanes = &mut s.tangential;
+    let [work_pairs, work_walls] = &mut s.work;
     for chunk in &s.chunks[..s.chunks_used] {
         for l in 0..chunk.len {
             let [i, j] = chunk.bodies(l);
@@ -276,17 +291,17 @@ pub(super) fn evaluate(
             let k = chunk.pair[l] as usize;
             let [i, j] = chunk.bodies(l);
             add_lane(&lanes.body_force, &lanes.body_torque, l, sum_f, sum_t, [i, j]);
-            if ledger || records {
+            if records {
                 let r = lanes.record(l, chunk);
-                if ledger {
+                if by_body {
                     for (a, sign, lever) in [(i, 1.0, r.lever_i), (j, -1.0, r.lever_j)] {
                         let c = tangential_contribution(&r, sign, lever, true);
                         book(&mut mech_f[a], &mut mech_t[a], &r, sign, r.state, c);
                     }
                 }
-                if records {
-                    pair[k] = r;
-                }
+                pair[k] = r;
+            } else if hand_on {
+                work_pairs.push(&lanes.work(l, chunk));
             }
             // The record's state, force, moment and energy.
             let state = lanes.state[l];
@@ -314,9 +329,14 @@ pub(super) fn evaluate(
             ws[c] = r.state;
             wh[c] = [r.tangential, r.moment];
             add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
-            if ledger {
+            if by_body {
                 let c = tangential_contribution(r, 1.0, r.lever_i, true);
                 book(&mut mech_f[i], &mut mech_t[i], r, 1.0, r.state, c);
+            } else if hand_on {
+                // Against the wall at rest: the kicks book the walls' motion
+                // (`Evaluation::wall_mech`) at their velocity over the kick.
+                let (v, w) = (p.velocity[i], p.angular_velocity[i]);
+                work_walls.push(&contact_work(r, [i as u32, 0], v, [w, Vec3::zeros()]));
             }
             red.wall(r, i, p.radius[i], wi, &mut forces.wall_total[wi]);
             let m = &mut forces.wall_mech[wi];
@@ -330,11 +350,47 @@ pub(super) fn evaluate(
     force.extend(body.iter().zip(sum_f.iter()).map(|(b, f)| b.load_force + f));
     torque.clear();
     torque.extend_from_slice(sum_t);
+    if hand_on {
+        scratch.work.iter_mut().for_each(ContactWorks::seal);
+        let p = &world.particles;
+        accelerations(&mut scratch.accel, &force, &torque, &p.mass, &p.inertia, false);
+        let none = ContactWorks::default();
+        let (couples, twist) = (friction, law.has_twist());
+        forces.work_rates = Some(WorkRates::of(
+            [&scratch.work[0], &none],
+            [&scratch.work[1], &none],
+            &scratch.accel,
+            [couples; 2],
+            [twist; 2],
+            false,
+        ));
+    }
     world.particles.force = force;
     world.particles.torque = torque;
     taken.restore(world, red.on_walls);
     scratch.records_at = records.then_some(forces.evaluations + 1);
     forces.finish(world, red.energy, red.counts, red.worst)
+}
+
+/// A touching particle–wall contact's record for the ledger's work rates
+/// (body i's, the wall's j unread), its velocity and spins: the
+/// normal damping; the tangential force and the rolling-friction moment in
+/// the mechanism of its state ([`bucket`]), as the per-body booking
+/// ([`book`]); the twist.
+fn contact_work(r: &ContactResult, bodies: [u32; 2], vrel: Vec3, omega: [Vec3; 2]) -> ContactWork {
+    ContactWork {
+        normal: r.normal,
+        damping: r.damping * r.normal,
+        spring: r.tangential,
+        spring_mech: bucket(r.state),
+        couple: r.moment,
+        couple_mech: bucket(r.state),
+        twist: r.twist,
+        lever: [r.lever_i, 0.0],
+        bodies,
+        vrel,
+        omega,
+    }
 }
 
 /// Zeroes the per-body sums.
@@ -757,6 +813,25 @@ impl TangentialLanes {
             mass: [self.mass[0][l], self.mass[1][l]],
             radius: [self.radius[0][l], self.radius[1][l]],
             terms: [terms(0), terms(1)],
+        }
+    }
+
+    /// Lane `l` for the ledger's work rates.
+    #[inline(always)]
+    fn work(&self, l: usize, c: &PairChunk) -> ContactWork {
+        let normal = get(&c.normal, l);
+        ContactWork {
+            normal,
+            damping: c.damping[l] * normal,
+            spring: get(&self.tangential, l),
+            spring_mech: bucket(self.state[l]),
+            couple: get(&self.moment, l),
+            couple_mech: bucket(self.state[l]),
+            twist: get(&self.twist, l),
+            lever: [c.lever[0][l], c.lever[1][l]],
+            bodies: c.body.map(|b| b[l]),
+            vrel: get(&self.dv, l),
+            omega: [get(&self.omega[0], l), get(&self.omega[1], l)],
         }
     }
 
