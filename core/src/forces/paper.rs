@@ -62,7 +62,7 @@ use crate::simd::simd_versions;
 use crate::world::World;
 
 use super::mechanisms::{bucket, DAMPING, MECHANISMS};
-use super::work_rates::{accelerations, Accel, ContactWork, ContactWorks, WorkRates};
+use super::work_rates::{accelerations, Accel, ContactWork, ContactWorks, Rows, WorkRates};
 use super::paper_contact::{
     pair_inputs_of, pair_normal_terms, solve, wall_inputs, wall_normal, write, ContactInputs, PairBodies,
     PairNormalInput,
@@ -287,6 +287,9 @@ pub(super) fn evaluate(
             lanes.set(l, &PairBodies::of(w, i, j, body), ps[chunk.pair[l] as usize]);
         }
         run_tangential(lanes, chunk, law, kick);
+        if hand_on {
+            work_pairs.push_rows(&lanes.works(chunk));
+        }
         for l in 0..chunk.len {
             let k = chunk.pair[l] as usize;
             let [i, j] = chunk.bodies(l);
@@ -300,8 +303,6 @@ pub(super) fn evaluate(
                     }
                 }
                 pair[k] = r;
-            } else if hand_on {
-                work_pairs.push(&lanes.work(l, chunk));
             }
             // The record's state, force, moment and energy.
             let state = lanes.state[l];
@@ -816,22 +817,24 @@ impl TangentialLanes {
         }
     }
 
-    /// Lane `l` for the ledger's work rates.
+    /// The chunk's contacts for the ledger's work rates: the normal
+    /// damping, the tangential force and rolling-friction moment in the
+    /// mechanism of each contact's state ([`bucket`]), as the per-body
+    /// booking ([`book`]), and the twist.
     #[inline(always)]
-    fn work(&self, l: usize, c: &PairChunk) -> ContactWork {
-        let normal = get(&c.normal, l);
-        ContactWork {
-            normal,
-            damping: c.damping[l] * normal,
-            spring: get(&self.tangential, l),
-            spring_mech: bucket(self.state[l]),
-            couple: get(&self.moment, l),
-            couple_mech: bucket(self.state[l]),
-            twist: get(&self.twist, l),
-            lever: [c.lever[0][l], c.lever[1][l]],
-            bodies: c.body.map(|b| b[l]),
-            vrel: get(&self.dv, l),
-            omega: [get(&self.omega[0], l), get(&self.omega[1], l)],
+    fn works<'a>(&'a self, c: &'a PairChunk) -> Rows<'a> {
+        Rows {
+            m: c.len,
+            normal: &c.normal,
+            damping: &c.damping,
+            spring: &self.tangential,
+            couple: &self.moment,
+            twist: &self.twist,
+            mech: self.state.map(|s| bucket(s) as u8),
+            lever: [&c.lever[0], &c.lever[1]],
+            bodies: [&c.body[0], &c.body[1]],
+            vrel: &self.dv,
+            omega: [&self.omega[0], &self.omega[1]],
         }
     }
 

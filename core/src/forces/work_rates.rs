@@ -114,12 +114,94 @@ pub(crate) struct ContactWork {
     pub(crate) omega: [Vec3; 2],
 }
 
+/// Up to [`WORK_LANES`] touching contacts as a stage's lanes hold them, a
+/// row per quantity (the first `m` lanes are contacts), for
+/// [`ContactWorks::push_rows`]: the normal n̂ from j to i, the normal
+/// damping's magnitude, the tangential force and the couple on i (−on j),
+/// both booked in the lane's mechanism, the twisting torque, the levers,
+/// the bodies, v_i − v_j and the two spins.
+pub(crate) struct Rows<'a> {
+    pub(crate) m: usize,
+    pub(crate) normal: &'a [[f64; WORK_LANES]; 3],
+    pub(crate) damping: &'a [f64; WORK_LANES],
+    pub(crate) spring: &'a [[f64; WORK_LANES]; 3],
+    pub(crate) couple: &'a [[f64; WORK_LANES]; 3],
+    pub(crate) twist: &'a [[f64; WORK_LANES]; 3],
+    pub(crate) mech: [u8; WORK_LANES],
+    pub(crate) lever: [&'a [f64; WORK_LANES]; 2],
+    pub(crate) bodies: [&'a [u32; WORK_LANES]; 2],
+    pub(crate) vrel: &'a [[f64; WORK_LANES]; 3],
+    pub(crate) omega: [&'a [[f64; WORK_LANES]; 3]; 2],
+}
+
 impl ContactWorks {
+    /// Hands on the contacts of `r` as one chunk (its lanes past `r.m`
+    /// zero, body 0), and their powers to the lanes' sums, as
+    /// [`Self::push`] one at a time: in loops over the lanes that compile
+    /// to SIMD code.
+    #[inline(always)]
+    pub(crate) fn push_rows(&mut self, r: &Rows) {
+        const W: usize = WORK_LANES;
+        let mut dot = [[0.0f64; W]; 4];
+        for l in 0..W {
+            let g = |v: &[[f64; W]; 3]| [v[0][l], v[1][l], v[2][l]];
+            let (n, wi, wj) = (g(r.normal), g(r.omega[0]), g(r.omega[1]));
+            let (li, lj) = (r.lever[0][l], r.lever[1][l]);
+            let spin = [li * wi[0] + lj * wj[0], li * wi[1] + lj * wj[1], li * wi[2] + lj * wj[2]];
+            let v = g(r.vrel);
+            let rel = [
+                v[0] - (spin[1] * n[2] - spin[2] * n[1]),
+                v[1] - (spin[2] * n[0] - spin[0] * n[2]),
+                v[2] - (spin[0] * n[1] - spin[1] * n[0]),
+            ];
+            let dw = [wi[0] - wj[0], wi[1] - wj[1], wi[2] - wj[2]];
+            let d = r.damping[l];
+            let damping = [d * n[0], d * n[1], d * n[2]];
+            let on = l < r.m;
+            let at = |f: [f64; 3], x: [f64; 3]| if on { f[0] * x[0] + f[1] * x[1] + f[2] * x[2] } else { 0.0 };
+            dot[0][l] = at(damping, rel);
+            dot[1][l] = at(g(r.spring), rel);
+            dot[2][l] = at(g(r.couple), dw);
+            dot[3][l] = at(g(r.twist), dw);
+        }
+        for l in 0..W {
+            self.power[DAMPING][l] += dot[0][l];
+            for k in [STATIC, ROLLING, SLIDING] {
+                let here = r.mech[l] as usize == k;
+                self.power[k][l] += if here { dot[1][l] } else { 0.0 };
+                self.power[k][l] += if here { dot[2][l] } else { 0.0 };
+            }
+            self.power[TWIST][l] += dot[3][l];
+        }
+        let c = self.next();
+        for q in 0..3 {
+            for l in 0..W {
+                let on = l < r.m;
+                let f = |v: f64| if on { v as f32 } else { 0.0 };
+                c.damping[q][l] = f(r.damping[l] * r.normal[q][l]);
+                c.spring[q][l] = f(r.spring[q][l]);
+                c.normal[q][l] = f(r.normal[q][l]);
+                c.couple[q][l] = f(r.couple[q][l]);
+                c.twist[q][l] = f(r.twist[q][l]);
+            }
+        }
+        for l in 0..W {
+            let on = l < r.m;
+            c.lever_i[l] = if on { r.lever[0][l] as f32 } else { 0.0 };
+            c.lever_j[l] = if on { r.lever[1][l] as f32 } else { 0.0 };
+            c.i[l] = if on { r.bodies[0][l] } else { 0 };
+            c.j[l] = if on { r.bodies[1][l] } else { 0 };
+        }
+        (c.spring_mech, c.couple_mech) = (r.mech, r.mech);
+        self.fill = W;
+    }
+
     /// Hands on one contact: its lane of the last chunk (a new chunk when
     /// that one is full), and its powers at the evaluation's velocities to
     /// its lane's sums: F · (v_i − v_j − (R'_i ω_i + R'_j ω_j) × n̂) of
     /// each force, τ · (ω_i − ω_j) of each couple. [`Self::seal`] closes
     /// the last chunk.
+    #[inline(always)]
     pub(crate) fn push(&mut self, c: &ContactWork) {
         if self.used == 0 || self.fill == WORK_LANES {
             self.next();
