@@ -13,6 +13,8 @@
 //!   same bits is a unit test of `core/src/forces/fused/lanes.rs`;
 //! - with cdt rolling resistance too, and the ledger of its torques.
 
+mod common;
+
 use granudem::bench::throughput;
 use granudem::contact::ContactState;
 use granudem::forces::ContactResult;
@@ -380,8 +382,14 @@ fn rolling(s: &mut serde_json::Value) {
 
 /// The settle scene edited by `edit`, with the energy ledger kept, `steps`
 /// steps through `Stepper::steps` (records on or off throughout) on
-/// `threads` threads.
-fn run_ledger(steps: u64, records: bool, threads: usize, edit: fn(&mut serde_json::Value)) -> (World, Stepper) {
+/// `threads` threads; the piston stopped after `stop` steps where given.
+fn run_ledger(
+    steps: u64,
+    records: bool,
+    threads: usize,
+    edit: fn(&mut serde_json::Value),
+    stop: Option<u64>,
+) -> (World, Stepper) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let p = throughput::positions(1, 21);
@@ -393,7 +401,13 @@ fn run_ledger(steps: u64, records: bool, threads: usize, edit: fn(&mut serde_jso
         let mut st = Stepper::new();
         st.forces.path.records = records;
         st.prime(&mut w).unwrap();
-        st.steps(&mut w, steps).unwrap();
+        let first = stop.unwrap_or(steps).min(steps);
+        st.steps(&mut w, first).unwrap();
+        if stop.is_some() {
+            let piston = w.walls.iter().position(|x| x.name == "piston").unwrap();
+            w.walls[piston].velocity = Vec3::zeros();
+        }
+        st.steps(&mut w, steps - first).unwrap();
         (w, st)
     })
 }
@@ -403,10 +417,11 @@ fn run_ledger(steps: u64, records: bool, threads: usize, edit: fn(&mut serde_jso
 /// instead of each body's sums by mechanism from the records: the same
 /// trajectory to the bit, and the same work of every mechanism to
 /// round-off (summed in another order); on two threads the same bits as
-/// on one. `edit` sets the scene; returns the ledger.
-fn assert_ledgers_agree(steps: u64, edit: fn(&mut serde_json::Value)) -> granudem::world::Ledger {
-    let (wr, sr) = run_ledger(steps, true, 1, edit);
-    let (wf, _) = run_ledger(steps, false, 1, edit);
+/// on one. `edit` sets the scene and `stop` stops its piston (see
+/// [`run_ledger`]); returns the ledger.
+fn assert_ledgers_agree(steps: u64, edit: fn(&mut serde_json::Value), stop: Option<u64>) -> granudem::world::Ledger {
+    let (wr, sr) = run_ledger(steps, true, 1, edit, stop);
+    let (wf, _) = run_ledger(steps, false, 1, edit, stop);
     assert_eq!(bits(&wr.particles.position), bits(&wf.particles.position), "positions");
     assert_eq!(bits(&wr.particles.velocity), bits(&wf.particles.velocity), "velocities");
     assert!(
@@ -414,25 +429,10 @@ fn assert_ledgers_agree(steps: u64, edit: fn(&mut serde_json::Value)) -> granude
         "{:?}",
         sr.forces.counts
     );
-    let (a, b) = (&wr.ledger, &wf.ledger);
-    let parts = [
-        ("normal damping", a.normal_damping, b.normal_damping),
-        ("static friction", a.static_friction, b.static_friction),
-        ("sliding", a.sliding, b.sliding),
-        ("rolling", a.rolling, b.rolling),
-        ("twist", a.twist, b.twist),
-        ("wall work", a.wall_work, b.wall_work),
-    ];
-    let scale = a.dissipated().abs().max(a.wall_work.abs());
+    let a = &wr.ledger;
     assert!(a.normal_damping > 0.0 && a.sliding > 0.0, "{a:?}");
-    for (what, x, y) in parts {
-        eprintln!("{what}: records {x:.12e} J, work rates {y:.12e} J");
-        assert!(
-            (x - y).abs() <= 1e-9 * scale,
-            "{what}: {x:.12e} J from the records, {y:.12e} J from the work rates (scale {scale:.3e} J)"
-        );
-    }
-    let (w2, _) = run_ledger(steps, false, 2, edit);
+    common::assert_ledgers_close(a, &wf.ledger, "records against work rates");
+    let (w2, _) = run_ledger(steps, false, 2, edit, stop);
     assert_eq!(
         bits(&w2.particles.position),
         bits(&wf.particles.position),
@@ -445,19 +445,24 @@ fn assert_ledgers_agree(steps: u64, edit: fn(&mut serde_json::Value)) -> granude
 #[test]
 fn ledger_from_work_rates_books_what_the_records_book() {
     // The bottom layers land, pile, stick and slide.
-    assert_ledgers_agree(3000, |_| {});
+    assert_ledgers_agree(3000, |_| {}, None);
 }
 
 /// The same with cdt rolling resistance: each contact's rolling torque is
 /// booked as `rolling`, from its own row of the work rates.
 #[test]
 fn ledger_from_work_rates_with_rolling_resistance() {
-    let ledger = assert_ledgers_agree(3000, rolling);
+    let ledger = assert_ledgers_agree(3000, rolling, None);
     assert!(ledger.rolling > 0.0, "the cdt torques dissipate: {ledger:?}");
 }
 
 /// The same with a piston coming down onto the falling column: the work of
 /// a moving wall, and the dissipation at its contacts, which move with it.
+/// The piston stops after 900 steps, while it strikes the top grains
+/// (they touch it from about step 850 to 950), between an evaluation and
+/// its kicks: its contacts' dissipation is booked at its velocity over each
+/// kick either way (booked at the evaluation's velocity, the damping's
+/// work differs by 1.2e-8 J of 4.2e-4 J, and this test fails).
 #[test]
 fn ledger_from_work_rates_with_a_moving_piston() {
     let top = throughput::positions(1, 21)
@@ -468,9 +473,13 @@ fn ledger_from_work_rates_with_a_moving_piston() {
         (top - 0.044).abs() < 1e-4,
         "the column's top {top} m moved: set the piston again"
     );
-    let ledger = assert_ledgers_agree(3000, |s| {
-        s["container"]["piston"] = serde_json::json!({"z": 0.0445, "velocity": -0.1});
-    });
+    let ledger = assert_ledgers_agree(
+        3000,
+        |s| {
+            s["container"]["piston"] = serde_json::json!({"z": 0.0445, "velocity": -0.1});
+        },
+        Some(900),
+    );
     assert!(ledger.wall_work > 0.0, "the piston pushes on the grains: {ledger:?}");
 }
 

@@ -10,6 +10,8 @@
 //! cannot pass unnoticed: a change of the model (docs/model.md) records it
 //! anew, and says why in its commit.
 
+mod common;
+
 use granudem::scene::Scene;
 use granudem::step::Stepper;
 use granudem::world::World;
@@ -110,32 +112,6 @@ fn bits(v: &[nalgebra::Vector3<f64>]) -> Vec<[u64; 3]> {
 fn assert_same(a: &(World, Stepper, [usize; 4]), b: &(World, Stepper, [usize; 4]), what: &str) {
     assert_same_but_ledger(a, b, what);
     assert_eq!(a.0.ledger, b.0.ledger, "{what}: ledger");
-}
-
-/// The same ledger to round-off: each mechanism's work, and the moving
-/// piston's, within 1e-9 of the largest of them (the work rates' single
-/// precision, summed in another order than each body's booking). The
-/// piston stops between an evaluation and its closing kick: its contacts'
-/// dissipation is booked at its velocity over each kick either way.
-fn assert_same_ledger_to_round_off(a: &World, b: &World, what: &str) {
-    let (a, b) = (&a.ledger, &b.ledger);
-    let parts = [
-        ("normal damping", a.normal_damping, b.normal_damping),
-        ("static friction", a.static_friction, b.static_friction),
-        ("rolling", a.rolling, b.rolling),
-        ("sliding", a.sliding, b.sliding),
-        ("twist", a.twist, b.twist),
-        ("wall work", a.wall_work, b.wall_work),
-    ];
-    let scale = parts.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
-    for (name, x, y) in parts {
-        eprintln!("{what}: {name} {x:.12e} J against {y:.12e} J");
-        assert!(x != 0.0, "{what}: {name} booked nothing");
-        assert!(
-            (x - y).abs() <= 1e-9 * scale,
-            "{what}: {name} {x:.12e} J against {y:.12e} J (scale {scale:.3e} J)"
-        );
-    }
 }
 
 fn assert_same_but_ledger(a: &(World, Stepper, [usize; 4]), b: &(World, Stepper, [usize; 4]), what: &str) {
@@ -244,13 +220,18 @@ fn compact_stage_is_bit_identical_to_the_reference_stage() {
 fn compact_stage_keeps_the_reference_ledger() {
     let reference = run(false, true, 1);
     let compact = run(true, true, 1);
-    assert!(reference.0.ledger.sliding > 0.0 && reference.0.ledger.rolling > 0.0);
+    let l = &reference.0.ledger;
+    let booked = [l.normal_damping, l.static_friction, l.rolling, l.sliding, l.twist, l.wall_work];
+    assert!(booked.iter().all(|&x| x > 0.0), "every mechanism and the piston: {l:?}");
     assert_same(&reference, &compact, "compact stage, ledger on");
     for every in [7, STEPS] {
         let sparse = run(true, true, every);
         let what = format!("compact stage, ledger on, records every {every}th step");
         assert_same_but_ledger(&reference, &sparse, &what);
-        assert_same_ledger_to_round_off(&reference.0, &sparse.0, &what);
+        // The piston stops between an evaluation and its closing kick: its
+        // contacts' dissipation is booked at its velocity over each kick
+        // either way.
+        common::assert_ledgers_close(&reference.0.ledger, &sparse.0.ledger, &what);
     }
 }
 

@@ -82,3 +82,26 @@ pub fn without_last_column(p: &std::path::Path) -> Vec<String> {
         .map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string())
         .collect()
 }
+
+/// Two energy ledgers that book the same work in another order (the work
+/// rates against each body's booking): each mechanism's work and the moving
+/// walls' within 1e-9 of the largest of them (each is printed). `what`
+/// names the comparison.
+pub fn assert_ledgers_close(a: &granudem::world::Ledger, b: &granudem::world::Ledger, what: &str) {
+    let parts = [
+        ("normal damping", a.normal_damping, b.normal_damping),
+        ("static friction", a.static_friction, b.static_friction),
+        ("rolling", a.rolling, b.rolling),
+        ("sliding", a.sliding, b.sliding),
+        ("twist", a.twist, b.twist),
+        ("wall work", a.wall_work, b.wall_work),
+    ];
+    let scale = parts.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
+    for (name, x, y) in parts {
+        eprintln!("{what}: {name} {x:.12e} J against {y:.12e} J");
+        assert!(
+            (x - y).abs() <= 1e-9 * scale,
+            "{what}: {name} {x:.12e} J against {y:.12e} J (scale {scale:.3e} J)"
+        );
+    }
+}

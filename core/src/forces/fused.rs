@@ -60,7 +60,7 @@
 //! ledger the same to round-off (tests/fused_force_stage.rs).
 
 use super::records::{ContactResult, Evaluation};
-use super::mechanisms::{DAMPING, ROLLING, SLIDING, STATIC};
+use super::mechanisms::{DAMPING, MECHANISMS, ROLLING, SLIDING, STATIC};
 use super::work_rates::{accelerations, Accel, ContactWorks, WorkRates, WORK_LANES};
 
 use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory};
@@ -596,6 +596,14 @@ fn evaluate_with<const FULL: bool>(
         forces.mech_force.clear();
         forces.mech_torque.clear();
         forces.wall_total.extend(world.walls.iter().map(|w| -w.force));
+        // Each wall's force by mechanism, for a change of its velocity
+        // before the kicks (`Evaluation::wall_velocity`).
+        forces.wall_mech.resize(nw, [Vec3::zeros(); MECHANISMS]);
+        for part in [&s.wall_touched.work, &s.wall_touched_b.work] {
+            part.add_wall_forces(&mut forces.wall_mech);
+        }
+        forces.wall_velocity.clear();
+        forces.wall_velocity.extend(world.walls.iter().map(|w| w.velocity));
     }
     world.pair_state = ps;
     world.pair_history = ph;

@@ -334,9 +334,8 @@ pub(super) fn evaluate(
                 let c = tangential_contribution(r, 1.0, r.lever_i, true);
                 book(&mut mech_f[i], &mut mech_t[i], r, 1.0, r.state, c);
             } else if hand_on {
-                // Against the wall at rest: the kicks book the walls' motion
-                // (`Evaluation::wall_mech`) at their velocity over the kick.
-                let (v, w) = (p.velocity[i], p.angular_velocity[i]);
+                // Against the wall's velocity now (`Evaluation::wall_velocity`).
+                let (v, w) = (p.velocity[i] - w.walls[wi].velocity, p.angular_velocity[i]);
                 work_walls.push(&contact_work(r, [i as u32, 0], v, [w, Vec3::zeros()]));
             }
             red.wall(r, i, p.radius[i], wi, &mut forces.wall_total[wi]);
@@ -365,6 +364,8 @@ pub(super) fn evaluate(
             [twist; 2],
             false,
         ));
+        forces.wall_velocity.clear();
+        forces.wall_velocity.extend(world.walls.iter().map(|w| w.velocity));
     }
     world.particles.force = force;
     world.particles.torque = torque;
@@ -374,7 +375,7 @@ pub(super) fn evaluate(
 }
 
 /// A touching particle–wall contact's record for the ledger's work rates
-/// (body i's, the wall's j unread), its velocity and spins: the
+/// (body i's, the wall's j unread), its relative velocity and spins: the
 /// normal damping; the tangential force and the rolling-friction moment in
 /// the mechanism of its state ([`bucket`]), as the per-body booking
 /// ([`book`]); the twist.

@@ -260,6 +260,10 @@ pub struct Evaluation {
     /// fused stage without records): the kicks book their work from them
     /// ([`crate::integrate::kick`]).
     pub(crate) work_rates: Option<WorkRates>,
+    /// With [`Self::work_rates`]: each wall's velocity at the evaluation,
+    /// against which its contacts' powers were taken (the kicks book a
+    /// change of it since from [`Self::wall_mech`]).
+    pub(crate) wall_velocity: Vec<Vec3>,
     /// Time kicked with the current forces since their evaluation, s.
     pub(crate) kicked: f64,
 }

@@ -233,6 +233,22 @@ impl ContactWorks {
         (w.spring_mech[l], w.couple_mech[l]) = (c.spring_mech as u8, c.couple_mech as u8);
     }
 
+    /// Adds the chunks' forces on their particles to each wall's sums by
+    /// mechanism (a list of wall contacts: j is the wall): the damping and
+    /// each spring in its lane's mechanism, chunk by chunk, lane by lane.
+    /// (From the single-precision rows: the kicks read them only where a
+    /// wall's velocity changed after the evaluation.)
+    pub(crate) fn add_wall_forces(&self, out: &mut [[Vec3; MECHANISMS]]) {
+        for c in self.chunks() {
+            for l in 0..WORK_LANES {
+                let v = |r: &[[f32; WORK_LANES]; 3]| Vec3::new(r[0][l] as f64, r[1][l] as f64, r[2][l] as f64);
+                let m = &mut out[c.j[l] as usize];
+                m[DAMPING] += v(&c.damping);
+                m[c.spring_mech[l] as usize] += v(&c.spring);
+            }
+        }
+    }
+
     /// Closes the last chunk [`Self::push`] filled: its lanes past the
     /// contacts get zero forces, normals and levers and body 0 (every body
     /// index of a chunk is read).

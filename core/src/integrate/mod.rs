@@ -116,12 +116,12 @@ fn kicks_with_ledger<const K: usize>(world: &mut World, forces: &Forces, taus: [
 /// evaluation, mechanism k does τ P_k + τ (½τ + s) A_k, its work at the
 /// bodies' mean velocities over the kick (v̄ = v + a (s + ½τ), v the
 /// velocity at the evaluation). Nothing to do a body: the kicks
-/// themselves are those without the ledger. A stage that fills
-/// `Forces::wall_mech` hands on its wall contacts' powers against walls
-/// at rest; each moving wall's share, −F_k · v_wall τ, is booked here at
-/// its velocity over the kick, as [`kicks_with_ledger`] books it (the
-/// fused stage fills none: its powers are against each wall's velocity at
-/// the evaluation).
+/// themselves are those without the ledger. The wall contacts' powers
+/// are against each wall's velocity at the evaluation; a wall whose
+/// velocity a driver has changed since (a piston stopped) has its
+/// contacts' share booked at the new one, −F_k · (v_wall − v_eval) τ more
+/// (F_k its mechanism's force on the particles, `Forces::wall_mech`), as
+/// [`kicks_with_ledger`] books it.
 fn book_rates<const K: usize>(world: &mut World, forces: &mut Forces, taus: [f64; K]) {
     let Some(r) = forces.work_rates else {
         return;
@@ -130,10 +130,11 @@ fn book_rates<const K: usize>(world: &mut World, forces: &mut Forces, taus: [f64
         let s = forces.kicked;
         let mut work: [f64; MECHANISMS] =
             std::array::from_fn(|k| tau * r.power[k] + tau * (0.5 * tau + s) * r.rate[k]);
-        for (wall, mech) in world.walls.iter().zip(&forces.wall_mech) {
-            if wall.velocity != Vec3::zeros() {
+        for ((wall, mech), was) in world.walls.iter().zip(&forces.wall_mech).zip(&forces.wall_velocity) {
+            let change = wall.velocity - was;
+            if change != Vec3::zeros() {
                 for k in 0..MECHANISMS {
-                    work[k] -= mech[k].dot(&wall.velocity) * tau;
+                    work[k] -= mech[k].dot(&change) * tau;
                 }
             }
         }
