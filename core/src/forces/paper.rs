@@ -45,9 +45,12 @@
 //! the pair touches or the pairs are rebuilt; observers read touching
 //! records only.
 //!
-//! With the energy ledger on, each body's per-mechanism sums are booked as
-//! its final sums are added, in the same order
-//! ([`crate::forces::book`], as the reference's). Used where the reference
+//! With the energy ledger on and the records on, each body's per-mechanism
+//! sums are booked as its final sums are added, in the same order
+//! ([`crate::forces::book`], as the reference's); with the records off,
+//! each chunk of pairs and each wall contact is handed on for the work
+//! rates instead (`forces::ContactWorks`, as the fused stage's lanes hand
+//! theirs on), and the kicks book the work from them. Used where the reference
 //! stage would run serially (fewer than [`crate::forces::PARALLEL_MIN`]
 //! particles, or one thread).
 

@@ -257,7 +257,7 @@ pub struct Evaluation {
     pub(crate) body: Vec<BodyScratch>,
     /// The ledger's work rates of the evaluation, where the stage books them
     /// contact by contact instead of per body in [`Self::mech_force`] (the
-    /// fused stage without records): the kicks book their work from them
+    /// fused and paper stages without records): the kicks book their work from them
     /// ([`crate::integrate::kick`]).
     pub(crate) work_rates: Option<WorkRates>,
     /// With [`Self::work_rates`]: each wall's velocity at the evaluation,
