@@ -221,7 +221,14 @@ fn compact_stage_keeps_the_reference_ledger() {
     let reference = run(false, true, 1);
     let compact = run(true, true, 1);
     let l = &reference.0.ledger;
-    let booked = [l.normal_damping, l.static_friction, l.rolling, l.sliding, l.twist, l.wall_work];
+    let booked = [
+        l.normal_damping,
+        l.static_friction,
+        l.rolling,
+        l.sliding,
+        l.twist,
+        l.wall_work,
+    ];
     assert!(booked.iter().all(|&x| x > 0.0), "every mechanism and the piston: {l:?}");
     assert_same(&reference, &compact, "compact stage, ledger on");
     for every in [7, STEPS] {

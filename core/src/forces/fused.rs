@@ -59,8 +59,8 @@
 //! (`forces::WorkRates`): the trajectory is the same to the bit, the
 //! ledger the same to round-off (tests/fused_force_stage.rs).
 
-use super::records::{ContactResult, Evaluation};
 use super::mechanisms::{DAMPING, MECHANISMS, ROLLING, SLIDING, STATIC};
+use super::records::{ContactResult, Evaluation};
 use super::work_rates::{accelerations, Accel, ContactWorks, WorkRates, WORK_LANES};
 
 use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistory};

@@ -65,13 +65,13 @@ use crate::simd::simd_versions;
 use crate::world::World;
 
 use super::mechanisms::{bucket, DAMPING, MECHANISMS};
-use super::work_rates::{accelerations, Accel, ContactWork, ContactWorks, Rows, WorkRates};
 use super::paper_contact::{
     pair_inputs_of, pair_normal_terms, solve, wall_inputs, wall_normal, write, ContactInputs, PairBodies,
     PairNormalInput,
 };
 use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, Taken, PARALLEL_MIN};
 use super::sums::{book, normal_load, onto_plane, tangential_contribution};
+use super::work_rates::{accelerations, Accel, ContactWork, ContactWorks, Rows, WorkRates};
 
 /// Scratch of the compact stage (reused every evaluation).
 #[derive(Debug, Clone, Default)]

@@ -147,7 +147,11 @@ impl ContactWorks {
             let g = |v: &[[f64; W]; 3]| [v[0][l], v[1][l], v[2][l]];
             let (n, wi, wj) = (g(r.normal), g(r.omega[0]), g(r.omega[1]));
             let (li, lj) = (r.lever[0][l], r.lever[1][l]);
-            let spin = [li * wi[0] + lj * wj[0], li * wi[1] + lj * wj[1], li * wi[2] + lj * wj[2]];
+            let spin = [
+                li * wi[0] + lj * wj[0],
+                li * wi[1] + lj * wj[1],
+                li * wi[2] + lj * wj[2],
+            ];
             let v = g(r.vrel);
             let rel = [
                 v[0] - (spin[1] * n[2] - spin[2] * n[1]),
@@ -158,7 +162,13 @@ impl ContactWorks {
             let d = r.damping[l];
             let damping = [d * n[0], d * n[1], d * n[2]];
             let on = l < r.m;
-            let at = |f: [f64; 3], x: [f64; 3]| if on { f[0] * x[0] + f[1] * x[1] + f[2] * x[2] } else { 0.0 };
+            let at = |f: [f64; 3], x: [f64; 3]| {
+                if on {
+                    f[0] * x[0] + f[1] * x[1] + f[2] * x[2]
+                } else {
+                    0.0
+                }
+            };
             dot[0][l] = at(damping, rel);
             dot[1][l] = at(g(r.spring), rel);
             dot[2][l] = at(g(r.couple), dw);
@@ -258,7 +268,13 @@ impl ContactWorks {
         }
         let w = &mut self.chunks[self.used - 1];
         for l in self.fill..WORK_LANES {
-            for row in [&mut w.damping, &mut w.spring, &mut w.normal, &mut w.couple, &mut w.twist] {
+            for row in [
+                &mut w.damping,
+                &mut w.spring,
+                &mut w.normal,
+                &mut w.couple,
+                &mut w.twist,
+            ] {
                 for r in row.iter_mut() {
                     r[l] = 0.0;
                 }
@@ -524,7 +540,10 @@ mod tests {
     fn work_rates_are_the_contacts_rates_at_every_width() {
         let (chunks, accel) = chunks(40);
         let mut direct = [[0.0f64; MECHANISMS]; 4];
-        for (q, [couple, twist]) in [[false, false], [true, false], [false, true], [true, true]].into_iter().enumerate() {
+        for (q, [couple, twist]) in [[false, false], [true, false], [false, true], [true, true]]
+            .into_iter()
+            .enumerate()
+        {
             let d = &mut direct[q];
             for c in &chunks {
                 for l in 0..WORK_LANES {
@@ -549,7 +568,10 @@ mod tests {
         let mut first = [None; 4];
         let versions = rates_versions::all();
         for run in versions.iter() {
-            for (q, with) in [[false, false], [true, false], [false, true], [true, true]].into_iter().enumerate() {
+            for (q, with) in [[false, false], [true, false], [false, true], [true, true]]
+                .into_iter()
+                .enumerate()
+            {
                 let mut acc = [[0.0; WORK_LANES]; MECHANISMS];
                 run(&chunks, &accel, false, with, &mut acc);
                 let bits = acc.map(|r| r.map(f64::to_bits));

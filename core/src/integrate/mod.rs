@@ -128,8 +128,7 @@ fn book_rates<const K: usize>(world: &mut World, forces: &mut Forces, taus: [f64
     };
     for tau in taus {
         let s = forces.kicked;
-        let mut work: [f64; MECHANISMS] =
-            std::array::from_fn(|k| tau * r.power[k] + tau * (0.5 * tau + s) * r.rate[k]);
+        let mut work: [f64; MECHANISMS] = std::array::from_fn(|k| tau * r.power[k] + tau * (0.5 * tau + s) * r.rate[k]);
         for ((wall, mech), was) in world.walls.iter().zip(&forces.wall_mech).zip(&forces.wall_velocity) {
             let change = wall.velocity - was;
             if change != Vec3::zeros() {
