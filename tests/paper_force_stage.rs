@@ -220,16 +220,9 @@ fn compact_stage_is_bit_identical_to_the_reference_stage() {
 fn compact_stage_keeps_the_reference_ledger() {
     let reference = run(false, true, 1);
     let compact = run(true, true, 1);
-    let l = &reference.0.ledger;
-    let booked = [
-        l.normal_damping,
-        l.static_friction,
-        l.rolling,
-        l.sliding,
-        l.twist,
-        l.wall_work,
-    ];
-    assert!(booked.iter().all(|&x| x > 0.0), "every mechanism and the piston: {l:?}");
+    for (name, x) in common::ledger_parts(&reference.0.ledger) {
+        assert!(x > 0.0, "{name} booked nothing: {x:e} J");
+    }
     assert_same(&reference, &compact, "compact stage, ledger on");
     for every in [7, STEPS] {
         let sparse = run(true, true, every);

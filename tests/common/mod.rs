@@ -83,21 +83,26 @@ pub fn without_last_column(p: &std::path::Path) -> Vec<String> {
         .collect()
 }
 
+/// Each dissipation mechanism's energy and the walls' work, J, by name.
+pub fn ledger_parts(l: &granudem::world::Ledger) -> [(&'static str, f64); 6] {
+    [
+        ("normal damping", l.normal_damping),
+        ("static friction", l.static_friction),
+        ("rolling", l.rolling),
+        ("sliding", l.sliding),
+        ("twist", l.twist),
+        ("wall work", l.wall_work),
+    ]
+}
+
 /// Two energy ledgers that book the same work in another order (the work
 /// rates against each body's booking): each mechanism's work and the moving
 /// walls' within 1e-9 of the largest of them (each is printed). `what`
 /// names the comparison.
 pub fn assert_ledgers_close(a: &granudem::world::Ledger, b: &granudem::world::Ledger, what: &str) {
-    let parts = [
-        ("normal damping", a.normal_damping, b.normal_damping),
-        ("static friction", a.static_friction, b.static_friction),
-        ("rolling", a.rolling, b.rolling),
-        ("sliding", a.sliding, b.sliding),
-        ("twist", a.twist, b.twist),
-        ("wall work", a.wall_work, b.wall_work),
-    ];
-    let scale = parts.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
-    for (name, x, y) in parts {
+    let (pa, pb) = (ledger_parts(a), ledger_parts(b));
+    let scale = pa.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
+    for ((name, x), (_, y)) in pa.into_iter().zip(pb) {
         eprintln!("{what}: {name} {x:.12e} J against {y:.12e} J");
         assert!(
             (x - y).abs() <= 1e-9 * scale,

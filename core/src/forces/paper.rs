@@ -48,7 +48,7 @@
 //! With the energy ledger on and the records on, each body's per-mechanism
 //! sums are booked as its final sums are added, in the same order
 //! ([`crate::forces::book`], as the reference's); with the records off,
-//! each chunk of pairs and each wall contact is handed on for the work
+//! each chunk of pairs and of wall contacts is handed on for the work
 //! rates instead (`forces::ContactWorks`, as the fused stage's lanes hand
 //! theirs on), and the kicks book the work from them. Used where the reference
 //! stage would run serially (fewer than [`crate::forces::PARALLEL_MIN`]
@@ -71,7 +71,7 @@ use super::paper_contact::{
 };
 use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, Taken, PARALLEL_MIN};
 use super::sums::{book, normal_load, onto_plane, tangential_contribution};
-use super::work_rates::{accelerations, Accel, ContactWork, ContactWorks, Rows, WorkRates};
+use super::work_rates::{accelerations, Accel, ContactWorks, Rows, WorkRates};
 
 /// Scratch of the compact stage (reused every evaluation).
 #[derive(Debug, Clone, Default)]
@@ -100,6 +100,7 @@ pub struct Scratch {
     /// contacts handed on (`forces::ContactWorks`), and each body's
     /// accelerations under the evaluated forces.
     work: [ContactWorks; 2],
+    wall_rows: Box<WallRows>,
     accel: Vec<Accel>,
 }
 
@@ -284,6 +285,7 @@ pub(super) fn evaluate(
     let batch = &mut s.batch;
     let lanes = &mut s.tangential;
     let [work_pairs, work_walls] = &mut s.work;
+    let wall_rows = &mut s.wall_rows;
     for chunk in &s.chunks[..s.chunks_used] {
         for l in 0..chunk.len {
             let [i, j] = chunk.bodies(l);
@@ -338,13 +340,16 @@ pub(super) fn evaluate(
                 book(&mut mech_f[i], &mut mech_t[i], r, 1.0, r.state, c);
             } else if hand_on {
                 // Against the wall's velocity now (`Evaluation::wall_velocity`).
-                let (v, w) = (p.velocity[i] - w.walls[wi].velocity, p.angular_velocity[i]);
-                work_walls.push(&contact_work(r, [i as u32, 0], v, [w, Vec3::zeros()]));
+                let v = p.velocity[i] - w.walls[wi].velocity;
+                wall_rows.set(l, r, i, v, p.angular_velocity[i]);
             }
             red.wall(r, i, p.radius[i], wi, &mut forces.wall_total[wi]);
             let m = &mut forces.wall_mech[wi];
             m[DAMPING] += r.damping * r.normal;
             m[bucket(r.state)] += r.tangential;
+        }
+        if hand_on {
+            work_walls.push_rows(&wall_rows.rows(chunk.len()));
         }
     }
     let mut force = std::mem::take(&mut world.particles.force);
@@ -354,7 +359,6 @@ pub(super) fn evaluate(
     torque.clear();
     torque.extend_from_slice(sum_t);
     if hand_on {
-        scratch.work.iter_mut().for_each(ContactWorks::seal);
         let p = &world.particles;
         accelerations(&mut scratch.accel, &force, &torque, &p.mass, &p.inertia, false);
         let none = ContactWorks::default();
@@ -377,24 +381,59 @@ pub(super) fn evaluate(
     forces.finish(world, red.energy, red.counts, red.worst)
 }
 
-/// A touching particle–wall contact's record for the ledger's work rates
-/// (body i's, the wall's j unread), its relative velocity and spins: the
-/// normal damping; the tangential force and the rolling-friction moment in
-/// the mechanism of its state ([`bucket`]), as the per-body booking
-/// ([`book`]); the twist.
-fn contact_work(r: &ContactResult, bodies: [u32; 2], vrel: Vec3, omega: [Vec3; 2]) -> ContactWork {
-    ContactWork {
-        normal: r.normal,
-        damping: r.damping * r.normal,
-        spring: r.tangential,
-        spring_mech: bucket(r.state),
-        couple: r.moment,
-        couple_mech: bucket(r.state),
-        twist: r.twist,
-        lever: [r.lever_i, 0.0],
-        bodies,
-        vrel,
-        omega,
+/// Up to [`LANES`] touching particle–wall contacts for the ledger's work
+/// rates, a row per quantity ([`Rows`]), from their records: the normal
+/// damping; the tangential force and the rolling-friction moment in the
+/// mechanism of the state ([`bucket`]), as the per-body booking
+/// ([`book`]); the twist; the particle's relative velocity and spin (the
+/// wall has no lever and no spin).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct WallRows {
+    normal: Rows3,
+    damping: Row,
+    spring: Rows3,
+    couple: Rows3,
+    twist: Rows3,
+    mech: [u8; LANES],
+    lever: Row,
+    body: [u32; LANES],
+    vrel: Rows3,
+    omega: Rows3,
+}
+
+impl WallRows {
+    #[inline(always)]
+    fn set(&mut self, l: usize, r: &ContactResult, i: usize, vrel: Vec3, omega: Vec3) {
+        put(&mut self.normal, l, &r.normal);
+        self.damping[l] = r.damping;
+        put(&mut self.spring, l, &r.tangential);
+        put(&mut self.couple, l, &r.moment);
+        put(&mut self.twist, l, &r.twist);
+        self.mech[l] = bucket(r.state) as u8;
+        self.lever[l] = r.lever_i;
+        self.body[l] = i as u32;
+        put(&mut self.vrel, l, &vrel);
+        put(&mut self.omega, l, &omega);
+    }
+
+    /// The first `m` lanes as [`Rows`] (j a wall: no lever, no spin).
+    fn rows(&self, m: usize) -> Rows<'_> {
+        const NONE: Row = [0.0; LANES];
+        const STILL: Rows3 = [[0.0; LANES]; 3];
+        const WALL: [u32; LANES] = [0; LANES];
+        Rows {
+            m,
+            normal: &self.normal,
+            damping: &self.damping,
+            spring: &self.spring,
+            couple: &self.couple,
+            twist: &self.twist,
+            mech: self.mech,
+            lever: [&self.lever, &NONE],
+            bodies: [&self.body, &WALL],
+            vrel: &self.vrel,
+            omega: [&self.omega, &STILL],
+        }
     }
 }
 

@@ -65,15 +65,12 @@ pub(crate) struct WorkChunk {
 pub(crate) struct ContactWorks {
     chunks: Vec<WorkChunk>,
     used: usize,
-    /// Lanes of the last chunk [`Self::push`] has filled.
-    fill: usize,
     pub(crate) power: [[f64; WORK_LANES]; MECHANISMS],
 }
 
 impl ContactWorks {
     pub(crate) fn clear(&mut self) {
         self.used = 0;
-        self.fill = 0;
         self.power = [[0.0; WORK_LANES]; MECHANISMS];
     }
 
@@ -91,27 +88,6 @@ impl ContactWorks {
         self.used += 1;
         &mut self.chunks[self.used - 1]
     }
-}
-
-/// One touching contact for the ledger, as a stage that computes its
-/// contacts one at a time hands it on ([`ContactWorks::push`]): the forces
-/// and couples on body i (−on j), their mechanisms, the normal n̂ from j
-/// (or the wall) to i, the levers R'_i and R'_j (0 for a wall), the bodies
-/// (j unread for a wall), and the velocities: v_i − v_j (v_j a wall's) and
-/// the two spins (ω_j zero for a wall).
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct ContactWork {
-    pub(crate) normal: Vec3,
-    pub(crate) damping: Vec3,
-    pub(crate) spring: Vec3,
-    pub(crate) spring_mech: usize,
-    pub(crate) couple: Vec3,
-    pub(crate) couple_mech: usize,
-    pub(crate) twist: Vec3,
-    pub(crate) lever: [f64; 2],
-    pub(crate) bodies: [u32; 2],
-    pub(crate) vrel: Vec3,
-    pub(crate) omega: [Vec3; 2],
 }
 
 /// Up to [`WORK_LANES`] touching contacts as a stage's lanes hold them, a
@@ -136,9 +112,9 @@ pub(crate) struct Rows<'a> {
 
 impl ContactWorks {
     /// Hands on the contacts of `r` as one chunk (its lanes past `r.m`
-    /// zero, body 0), and their powers to the lanes' sums, as
-    /// [`Self::push`] one at a time: in loops over the lanes that compile
-    /// to SIMD code.
+    /// zero, body 0), and their powers to the lanes' sums, F · (v_i − v_j −
+    /// (R'_i ω_i + R'_j ω_j) × n̂) of each force and τ · (ω_i − ω_j) of each
+    /// couple: in loops over the lanes that compile to SIMD code.
     #[inline(always)]
     pub(crate) fn push_rows(&mut self, r: &Rows) {
         const W: usize = WORK_LANES;
@@ -203,44 +179,6 @@ impl ContactWorks {
             c.j[l] = if on { r.bodies[1][l] } else { 0 };
         }
         (c.spring_mech, c.couple_mech) = (r.mech, r.mech);
-        self.fill = W;
-    }
-
-    /// Hands on one contact: its lane of the last chunk (a new chunk when
-    /// that one is full), and its powers at the evaluation's velocities to
-    /// its lane's sums: F · (v_i − v_j − (R'_i ω_i + R'_j ω_j) × n̂) of
-    /// each force, τ · (ω_i − ω_j) of each couple. [`Self::seal`] closes
-    /// the last chunk.
-    #[inline(always)]
-    pub(crate) fn push(&mut self, c: &ContactWork) {
-        if self.used == 0 || self.fill == WORK_LANES {
-            self.next();
-            self.fill = 0;
-        }
-        let l = self.fill;
-        self.fill += 1;
-        let spin = c.lever[0] * c.omega[0] + c.lever[1] * c.omega[1];
-        let rel = c.vrel - spin.cross(&c.normal);
-        let dw = c.omega[0] - c.omega[1];
-        self.power[DAMPING][l] += c.damping.dot(&rel);
-        self.power[c.spring_mech][l] += c.spring.dot(&rel);
-        self.power[c.couple_mech][l] += c.couple.dot(&dw);
-        self.power[TWIST][l] += c.twist.dot(&dw);
-        let w = &mut self.chunks[self.used - 1];
-        for (row, v) in [
-            (&mut w.damping, c.damping),
-            (&mut w.spring, c.spring),
-            (&mut w.normal, c.normal),
-            (&mut w.couple, c.couple),
-            (&mut w.twist, c.twist),
-        ] {
-            for q in 0..3 {
-                row[q][l] = v[q] as f32;
-            }
-        }
-        (w.lever_i[l], w.lever_j[l]) = (c.lever[0] as f32, c.lever[1] as f32);
-        (w.i[l], w.j[l]) = (c.bodies[0], c.bodies[1]);
-        (w.spring_mech[l], w.couple_mech[l]) = (c.spring_mech as u8, c.couple_mech as u8);
     }
 
     /// Adds the chunks' forces on their particles to each wall's sums by
@@ -257,31 +195,6 @@ impl ContactWorks {
                 m[c.spring_mech[l] as usize] += v(&c.spring);
             }
         }
-    }
-
-    /// Closes the last chunk [`Self::push`] filled: its lanes past the
-    /// contacts get zero forces, normals and levers and body 0 (every body
-    /// index of a chunk is read).
-    pub(crate) fn seal(&mut self) {
-        if self.used == 0 {
-            return;
-        }
-        let w = &mut self.chunks[self.used - 1];
-        for l in self.fill..WORK_LANES {
-            for row in [
-                &mut w.damping,
-                &mut w.spring,
-                &mut w.normal,
-                &mut w.couple,
-                &mut w.twist,
-            ] {
-                for r in row.iter_mut() {
-                    r[l] = 0.0;
-                }
-            }
-            (w.lever_i[l], w.lever_j[l], w.i[l], w.j[l]) = (0.0, 0.0, 0, 0);
-        }
-        self.fill = WORK_LANES;
     }
 }
 
