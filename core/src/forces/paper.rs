@@ -14,14 +14,16 @@
 //! the warm start on the same chunk, both in the normal pass, with their
 //! normal loads and warm sums scattered into the bodies; then, once every
 //! body is loaded, the tangential terms (eqs. 2–7,
-//! [`crate::forces::pair_inputs_of`] and [`crate::forces::solve`]), with
+//! `paper_contact::inputs_of` and [`crate::forces::solve`]), with
 //! the states, histories, records, final sums and reductions. Only the
 //! bodies' data are gathered into a batch; what eq. 1 gave a pair stays in
 //! its chunk for the later passes. The tangential terms of any contact need
 //! every body's warm-started loads (eq. 7), so the two passes cannot be
 //! one; each body's final sums need only its own contacts' results, so they
-//! are added as each contact is solved. Particle–wall contacts go through
-//! one batch ([`Batch`]) for eqs. 2–7, the rest scalar.
+//! are added as each contact is solved. Particle–wall contacts take their
+//! normal pass one at a time, and eqs. 2–7 in the pairs' tangential lanes,
+//! [`LANES`] a chunk, the wall as body j (`ContactBodies::wall`: a body of
+//! infinite mass and radius that neither turns nor accelerates).
 //!
 //! Same numbers, not just the same physics: the contact terms are the same
 //! functions ([`crate::forces::pair_normal`], [`crate::forces::pair_inputs`],
@@ -54,10 +56,7 @@
 //! stage would run serially (fewer than [`crate::forces::PARALLEL_MIN`]
 //! particles, or one thread).
 
-use crate::contact::normal_torque::Twist;
 use crate::contact::oquendo_munoz_2008::OquendoMunoz2008;
-use crate::contact::oquendo_munoz_2008::{TangentialInput, TangentialPart};
-use crate::contact::static_friction::TangentialCompliance;
 use crate::contact::ContactState;
 use crate::error::Result;
 use crate::particles::Vec3;
@@ -65,10 +64,7 @@ use crate::simd::simd_versions;
 use crate::world::World;
 
 use super::mechanisms::{bucket, DAMPING, MECHANISMS};
-use super::paper_contact::{
-    pair_inputs_of, pair_normal_terms, solve, wall_inputs, wall_normal, write, ContactInputs, PairBodies,
-    PairNormalInput,
-};
+use super::paper_contact::{inputs_of, pair_normal_terms, solve, wall_normal, write, ContactBodies, PairNormalInput};
 use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, Taken, PARALLEL_MIN};
 use super::sums::{book, normal_load, onto_plane, tangential_contribution};
 use super::work_rates::{accelerations, Accel, ContactWorks, Rows, WorkRates};
@@ -90,8 +86,9 @@ pub struct Scratch {
     /// each open record is still the one it wrote, unless the pairs were
     /// rebuilt since).
     records_at: Option<u64>,
-    /// The tangential pass's batch of particle–wall contacts.
-    batch: Box<Batch>,
+    /// The tangential pass's chunk of particle–wall contacts (body j the
+    /// wall).
+    wall_chunk: Box<PairChunk>,
     /// The batches of pairs: eq. 1, the warm start, eqs. 2–7.
     normal: Box<NormalLanes>,
     warm: Box<WarmLanes>,
@@ -100,7 +97,6 @@ pub struct Scratch {
     /// contacts handed on (`forces::ContactWorks`), and each body's
     /// accelerations under the evaluated forces.
     work: [ContactWorks; 2],
-    wall_rows: Box<WallRows>,
     accel: Vec<Accel>,
 }
 
@@ -282,14 +278,12 @@ pub(super) fn evaluate(
     forces.wall_total.clear();
     forces.wall_total.resize(nw, Vec3::zeros());
     let mut red = Reductions::new(nw);
-    let batch = &mut s.batch;
     let lanes = &mut s.tangential;
     let [work_pairs, work_walls] = &mut s.work;
-    let wall_rows = &mut s.wall_rows;
     for chunk in &s.chunks[..s.chunks_used] {
         for l in 0..chunk.len {
             let [i, j] = chunk.bodies(l);
-            lanes.set(l, &PairBodies::of(w, i, j, body), ps[chunk.pair[l] as usize]);
+            lanes.set(l, &ContactBodies::pair(w, i, j, body), ps[chunk.pair[l] as usize]);
         }
         run_tangential(lanes, chunk, law, kick);
         if hand_on {
@@ -316,40 +310,37 @@ pub(super) fn evaluate(
             red.pair(chunk.energy[l], state, chunk.overlap_ratio[l], i);
         }
     }
-    for chunk in s.walls.chunks(LANES) {
-        if tangential_pass {
-            for (l, &c) in chunk.iter().enumerate() {
-                let c = c as usize;
-                batch.set(l, &wall_inputs(w, c / nw, c % nw, &wall[c], ws[c], body));
-            }
-            run(batch, law, kick);
-        }
-        for (l, &c) in chunk.iter().enumerate() {
+    // Walls through the pairs' lanes, body j the wall.
+    let chunk = &mut *s.wall_chunk;
+    for cs in s.walls.chunks(LANES) {
+        chunk.len = cs.len();
+        for (l, &c) in cs.iter().enumerate() {
             let c = c as usize;
-            let r = &mut wall[c];
+            let i = c / nw;
+            chunk.set(l, &wall[c], c as u32, [i as u32, 0]);
+            lanes.set(l, &ContactBodies::wall(w, i, c % nw, body), ws[c]);
+        }
+        run_tangential(lanes, chunk, law, kick);
+        if hand_on {
+            work_walls.push_rows(&lanes.works(chunk));
+        }
+        for (l, &c) in cs.iter().enumerate() {
+            let c = c as usize;
             let (i, wi) = (c / nw, c % nw);
-            if tangential_pass {
-                let (twist, t) = batch.result(l);
-                write(law, r, &twist, &t);
-            }
+            let r = lanes.record(l, chunk);
             ws[c] = r.state;
             wh[c] = [r.tangential, r.moment];
-            add(sum_f, sum_t, i, r, 1.0, r.lever_i, true);
+            sum_f[i] += get(&lanes.body_force[0], l);
+            sum_t[i] += get(&lanes.body_torque[0], l);
             if by_body {
-                let c = tangential_contribution(r, 1.0, r.lever_i, true);
-                book(&mut mech_f[i], &mut mech_t[i], r, 1.0, r.state, c);
-            } else if hand_on {
-                // Against the wall's velocity now (`Evaluation::wall_velocity`).
-                let v = p.velocity[i] - w.walls[wi].velocity;
-                wall_rows.set(l, r, i, v, p.angular_velocity[i]);
+                let c = tangential_contribution(&r, 1.0, r.lever_i, true);
+                book(&mut mech_f[i], &mut mech_t[i], &r, 1.0, r.state, c);
             }
-            red.wall(r, i, p.radius[i], wi, &mut forces.wall_total[wi]);
+            red.wall(&r, i, p.radius[i], wi, &mut forces.wall_total[wi]);
             let m = &mut forces.wall_mech[wi];
             m[DAMPING] += r.damping * r.normal;
             m[bucket(r.state)] += r.tangential;
-        }
-        if hand_on {
-            work_walls.push_rows(&wall_rows.rows(chunk.len()));
+            wall[c] = r;
         }
     }
     let mut force = std::mem::take(&mut world.particles.force);
@@ -381,62 +372,6 @@ pub(super) fn evaluate(
     forces.finish(world, red.energy, red.counts, red.worst)
 }
 
-/// Up to [`LANES`] touching particle–wall contacts for the ledger's work
-/// rates, a row per quantity ([`Rows`]), from their records: the normal
-/// damping; the tangential force and the rolling-friction moment in the
-/// mechanism of the state ([`bucket`]), as the per-body booking
-/// ([`book`]); the twist; the particle's relative velocity and spin (the
-/// wall has no lever and no spin).
-#[derive(Debug, Clone, Default)]
-pub(crate) struct WallRows {
-    normal: Rows3,
-    damping: Row,
-    spring: Rows3,
-    couple: Rows3,
-    twist: Rows3,
-    mech: [u8; LANES],
-    lever: Row,
-    body: [u32; LANES],
-    vrel: Rows3,
-    omega: Rows3,
-}
-
-impl WallRows {
-    #[inline(always)]
-    fn set(&mut self, l: usize, r: &ContactResult, i: usize, vrel: Vec3, omega: Vec3) {
-        put(&mut self.normal, l, &r.normal);
-        self.damping[l] = r.damping;
-        put(&mut self.spring, l, &r.tangential);
-        put(&mut self.couple, l, &r.moment);
-        put(&mut self.twist, l, &r.twist);
-        self.mech[l] = bucket(r.state) as u8;
-        self.lever[l] = r.lever_i;
-        self.body[l] = i as u32;
-        put(&mut self.vrel, l, &vrel);
-        put(&mut self.omega, l, &omega);
-    }
-
-    /// The first `m` lanes as [`Rows`] (j a wall: no lever, no spin).
-    fn rows(&self, m: usize) -> Rows<'_> {
-        const NONE: Row = [0.0; LANES];
-        const STILL: Rows3 = [[0.0; LANES]; 3];
-        const WALL: [u32; LANES] = [0; LANES];
-        Rows {
-            m,
-            normal: &self.normal,
-            damping: &self.damping,
-            spring: &self.spring,
-            couple: &self.couple,
-            twist: &self.twist,
-            mech: self.mech,
-            lever: [&self.lever, &NONE],
-            bodies: [&self.body, &WALL],
-            vrel: &self.vrel,
-            omega: [&self.omega, &STILL],
-        }
-    }
-}
-
 /// Zeroes the per-body sums.
 fn clear(force: &mut Vec<Vec3>, torque: &mut Vec<Vec3>, n: usize) {
     force.clear();
@@ -459,39 +394,6 @@ fn add(force: &mut [Vec3], torque: &mut [Vec3], a: usize, r: &ContactResult, sig
 /// overlap.
 const LANES: usize = 16;
 
-/// Eqs. 2–7 of up to [`LANES`] particle–wall contacts, one row per quantity
-/// ([`ContactInputs`] in, [`solve`]'s result out), so that [`run`]'s loop
-/// over them compiles to SIMD code: each lane performs the same IEEE
-/// operations in the same order as [`solve`] on one contact (no fused
-/// multiply–add), hence the same bits at every width.
-#[derive(Debug, Clone, Default)]
-pub(crate) struct Batch {
-    reduced_mass: [[f64; LANES]; 2],
-    overlap: [f64; LANES],
-    reduced_radius: [[f64; LANES]; 2],
-    spin: [[f64; LANES]; 3],
-    split_inverse_inertia: [f64; LANES],
-    slip_rate: [[f64; LANES]; 3],
-    roll: [[f64; LANES]; 3],
-    roll_rate: [[f64; LANES]; 3],
-    normal: [[f64; LANES]; 3],
-    normal_force: [f64; LANES],
-    slip: [[f64; LANES]; 3],
-    warm_force: [[f64; LANES]; 3],
-    warm_moment: [[f64; LANES]; 3],
-    roll_lever: [[f64; LANES]; 2],
-    k_force: [f64; LANES],
-    k_moment: [f64; LANES],
-    coupling: [f64; LANES],
-    previous: [ContactState; LANES],
-    // Results.
-    twist: [[f64; LANES]; 3],
-    twist_capped: [bool; LANES],
-    force: [[f64; LANES]; 3],
-    moment: [[f64; LANES]; 3],
-    state: [ContactState; LANES],
-}
-
 #[inline(always)]
 fn put(row: &mut [[f64; LANES]; 3], l: usize, v: &Vec3) {
     (row[0][l], row[1][l], row[2][l]) = (v.x, v.y, v.z);
@@ -500,99 +402,6 @@ fn put(row: &mut [[f64; LANES]; 3], l: usize, v: &Vec3) {
 #[inline(always)]
 fn get(row: &[[f64; LANES]; 3], l: usize) -> Vec3 {
     Vec3::new(row[0][l], row[1][l], row[2][l])
-}
-
-impl Batch {
-    /// Puts one contact's inputs in lane `l`.
-    #[inline(always)]
-    fn set(&mut self, l: usize, c: &ContactInputs) {
-        (self.reduced_mass[0][l], self.reduced_mass[1][l]) = (c.reduced_mass[0], c.reduced_mass[1]);
-        self.overlap[l] = c.overlap;
-        (self.reduced_radius[0][l], self.reduced_radius[1][l]) = (c.reduced_radius[0], c.reduced_radius[1]);
-        (self.roll_lever[0][l], self.roll_lever[1][l]) = (c.roll_lever[0], c.roll_lever[1]);
-        put(&mut self.spin, l, &c.spin);
-        self.split_inverse_inertia[l] = c.split_inverse_inertia;
-        put(&mut self.slip_rate, l, &c.slip_rate);
-        put(&mut self.roll, l, &c.roll);
-        put(&mut self.roll_rate, l, &c.roll_rate);
-        let t = &c.t;
-        put(&mut self.normal, l, &t.normal);
-        self.normal_force[l] = t.normal_force;
-        put(&mut self.slip, l, &t.slip);
-        put(&mut self.warm_force, l, &t.warm_force);
-        put(&mut self.warm_moment, l, &t.warm_moment);
-        self.k_force[l] = t.compliance.k_force;
-        self.k_moment[l] = t.compliance.k_moment;
-        self.coupling[l] = t.compliance.coupling;
-        self.previous[l] = t.previous;
-    }
-
-    /// The inputs in lane `l`.
-    #[inline(always)]
-    fn inputs(&self, l: usize) -> ContactInputs {
-        ContactInputs {
-            reduced_mass: [self.reduced_mass[0][l], self.reduced_mass[1][l]],
-            overlap: self.overlap[l],
-            reduced_radius: [self.reduced_radius[0][l], self.reduced_radius[1][l]],
-            roll_lever: [self.roll_lever[0][l], self.roll_lever[1][l]],
-            spin: get(&self.spin, l),
-            split_inverse_inertia: self.split_inverse_inertia[l],
-            slip_rate: get(&self.slip_rate, l),
-            roll: get(&self.roll, l),
-            roll_rate: get(&self.roll_rate, l),
-            t: TangentialInput {
-                normal: get(&self.normal, l),
-                normal_force: self.normal_force[l],
-                slip: get(&self.slip, l),
-                b_slip: Vec3::zeros(),
-                b_roll: Vec3::zeros(),
-                warm_force: get(&self.warm_force, l),
-                warm_moment: get(&self.warm_moment, l),
-                roll_lever: 0.0,
-                compliance: TangentialCompliance {
-                    k_force: self.k_force[l],
-                    k_moment: self.k_moment[l],
-                    coupling: self.coupling[l],
-                },
-                previous: self.previous[l],
-            },
-        }
-    }
-
-    /// [`solve`]'s result in lane `l`.
-    #[inline(always)]
-    fn result(&self, l: usize) -> (Twist, TangentialPart) {
-        (
-            Twist {
-                torque: get(&self.twist, l),
-                capped: self.twist_capped[l],
-            },
-            TangentialPart {
-                force: get(&self.force, l),
-                moment: get(&self.moment, l),
-                state: self.state[l],
-            },
-        )
-    }
-}
-
-/// [`solve`] on every lane of the batch (lanes past the contacts set in
-/// it compute on stale inputs, and their results are not read).
-#[inline(always)]
-fn run_plain(b: &mut Batch, law: &OquendoMunoz2008, kick: f64) {
-    for l in 0..LANES {
-        let (twist, t) = solve(law, &b.inputs(l), kick);
-        put(&mut b.twist, l, &twist.torque);
-        b.twist_capped[l] = twist.capped;
-        put(&mut b.force, l, &t.force);
-        put(&mut b.moment, l, &t.moment);
-        b.state[l] = t.state;
-    }
-}
-
-simd_versions! {
-    /// [`run_plain`] compiled for the CPU's widest SIMD.
-    fn run, run_versions(b: &mut Batch, law: &OquendoMunoz2008, kick: f64) = run_plain;
 }
 
 /// Eq. 1 of the first `m` pairs set in `s.normal` into the next chunk, and
@@ -653,13 +462,15 @@ fn add_lane(
     }
 }
 
-/// Up to [`LANES`] touching pairs of one evaluation, in pair order: what eq.
-/// 1 gave them and their warm start, one row per quantity, read by the
-/// later passes in place.
+/// Up to [`LANES`] touching pairs of one evaluation, in pair order (or
+/// particle–wall contacts, body j the wall: index 0, lever 0): what eq. 1
+/// gave them and their warm start, one row per quantity, read by the later
+/// passes in place.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct PairChunk {
     len: usize,
-    /// Pair index, and its bodies i, j.
+    /// Pair index (or particle–wall contact `particle * walls + wall`),
+    /// and its bodies i, j.
     pair: [u32; LANES],
     body: [[u32; LANES]; 2],
     normal: Rows3,
@@ -676,6 +487,20 @@ pub(crate) struct PairChunk {
 }
 
 impl PairChunk {
+    /// Puts a touching contact's record of the normal pass (its warm start
+    /// included) in lane `l`, its index and bodies beside it.
+    #[inline(always)]
+    fn set(&mut self, l: usize, r: &ContactResult, contact: u32, bodies: [u32; 2]) {
+        put(&mut self.normal, l, &r.normal);
+        (self.overlap[l], self.elastic[l], self.damping[l], self.energy[l]) =
+            (r.overlap, r.elastic, r.damping, r.energy);
+        (self.lever[0][l], self.lever[1][l]) = (r.lever_i, r.lever_j);
+        put(&mut self.warm_force, l, &r.tangential);
+        put(&mut self.warm_moment, l, &r.moment);
+        self.pair[l] = contact;
+        (self.body[0][l], self.body[1][l]) = (bodies[0], bodies[1]);
+    }
+
     #[inline(always)]
     fn bodies(&self, l: usize) -> [usize; 2] {
         [self.body[0][l] as usize, self.body[1][l] as usize]
@@ -803,9 +628,11 @@ simd_versions! {
     fn run_warm, warm_versions(b: &mut WarmLanes, c: &mut PairChunk) = run_warm_plain;
 }
 
-/// Eqs. 2–7 of up to [`LANES`] touching pairs: their bodies
-/// ([`PairBodies`]) and previous states in (the rest from their chunk), the
-/// tangential terms and the contributions to the two bodies' final sums out.
+/// Eqs. 2–7 of up to [`LANES`] touching contacts, all pairs or all
+/// particle–wall contacts: their bodies ([`ContactBodies`]; for a wall, j
+/// is the wall) and previous states in (the rest from their chunk), the
+/// tangential terms and the contributions to the two bodies' final sums
+/// out.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct TangentialLanes {
     omega: [Rows3; 2],
@@ -816,6 +643,7 @@ pub(crate) struct TangentialLanes {
     split_inv_inertia: [Row; 2],
     accel: [Rows3; 2],
     alpha: [Rows3; 2],
+    wall: [bool; LANES],
     previous: [ContactState; LANES],
     // Results.
     twist: Rows3,
@@ -829,7 +657,7 @@ pub(crate) struct TangentialLanes {
 
 impl TangentialLanes {
     #[inline(always)]
-    fn set(&mut self, l: usize, b: &PairBodies, previous: ContactState) {
+    fn set(&mut self, l: usize, b: &ContactBodies, previous: ContactState) {
         for s in 0..2 {
             put(&mut self.omega[s], l, &b.omega[s]);
             (self.mass[s][l], self.radius[s][l]) = (b.mass[s], b.radius[s]);
@@ -839,24 +667,26 @@ impl TangentialLanes {
             put(&mut self.alpha[s], l, &t.alpha);
         }
         put(&mut self.dv, l, &b.dv);
+        self.wall[l] = b.wall;
         self.previous[l] = previous;
     }
 
     /// The bodies of lane `l`.
     #[inline(always)]
-    fn bodies(&self, l: usize) -> PairBodies {
+    fn bodies(&self, l: usize) -> ContactBodies {
         let terms = |s: usize| BodyTerms {
             split_inv_mass: self.split_inv_mass[s][l],
             split_inv_inertia: self.split_inv_inertia[s][l],
             accel: get(&self.accel[s], l),
             alpha: get(&self.alpha[s], l),
         };
-        PairBodies {
+        ContactBodies {
             omega: [get(&self.omega[0], l), get(&self.omega[1], l)],
             dv: get(&self.dv, l),
             mass: [self.mass[0][l], self.mass[1][l]],
             radius: [self.radius[0][l], self.radius[1][l]],
             terms: [terms(0), terms(1)],
+            wall: self.wall[l],
         }
     }
 
@@ -895,13 +725,13 @@ impl TangentialLanes {
     }
 }
 
-/// [`pair_inputs_of`], [`solve`], [`write`] and each body's
+/// [`inputs_of`], [`solve`], [`write`] and each body's
 /// [`tangential_contribution`] on every lane.
 #[inline(always)]
 fn run_tangential_plain(b: &mut TangentialLanes, c: &PairChunk, law: &OquendoMunoz2008, kick: f64) {
     for l in 0..LANES {
         let mut r = c.record(l);
-        let (twist, t) = solve(law, &pair_inputs_of(&b.bodies(l), &r, b.previous[l]), kick);
+        let (twist, t) = solve(law, &inputs_of(&b.bodies(l), &r, b.previous[l]), kick);
         write(law, &mut r, &twist, &t);
         put(&mut b.twist, l, &r.twist);
         b.twist_capped[l] = r.twist_capped;
@@ -926,10 +756,11 @@ mod tests {
     use super::*;
     use crate::rng::SplitMix64;
 
-    /// Every SIMD width of the batch gives, lane by lane, the bits of
-    /// [`solve`] on that contact alone: static, rolling and sliding
-    /// contacts, a contact with no load, one with no slip, twist capped
-    /// and not.
+    /// Every SIMD width of the tangential lanes gives, lane by lane, the
+    /// bits of [`solve`] on that contact alone, particle–wall contacts
+    /// (body j the wall) and pairs alike: static, rolling and sliding
+    /// contacts, a contact with no load, one with no slip, twist capped and
+    /// not.
     #[test]
     fn each_width_gives_the_bits_of_one_contact_at_a_time() {
         let law = OquendoMunoz2008 {
@@ -944,73 +775,84 @@ mod tests {
         let kick = 5e-6;
         let mut rng = SplitMix64::new(7);
         let mut u = |scale: f64| scale * (2.0 * rng.uniform() - 1.0);
-        let mut inputs = Vec::new();
+        let mut chunk = PairChunk {
+            len: LANES,
+            ..Default::default()
+        };
+        let mut lanes = Box::<TangentialLanes>::default();
+        let mut expected = Vec::new();
         for l in 0..LANES {
+            let wall = l % 2 == 0;
             let n = Vec3::new(u(1.0), u(1.0), u(1.0)).normalize();
             let tangential = |v: Vec3| v - v.dot(&n) * n;
-            let scale = [1e-12, 1e-6, 1e-3, 1.0][l % 4];
-            let c = ContactInputs {
-                reduced_mass: [1e-5 * 2e-5, 3e-5],
-                overlap: 1e-6 * (1.0 + u(0.5)),
-                reduced_radius: [1e-6, 2e-3],
-                roll_lever: [0.9e-6, 1.9e-3],
-                spin: Vec3::new(u(50.0), u(50.0), u(50.0)) * scale,
-                split_inverse_inertia: [7.5e11, 1e14, 1e10][l % 3],
-                slip_rate: tangential(Vec3::new(u(1.0), u(1.0), u(1.0))),
-                roll: tangential(Vec3::new(u(10.0), u(10.0), u(10.0))) * scale,
-                roll_rate: tangential(Vec3::new(u(1e3), u(1e3), u(1e3))),
-                t: TangentialInput {
-                    normal: n,
-                    normal_force: if l == 5 { 0.0 } else { 0.01 * (1.0 + u(0.9)) },
-                    slip: if l == 6 {
-                        Vec3::zeros()
-                    } else {
-                        tangential(Vec3::new(u(1e-3), u(1e-3), u(1e-3))) * scale
-                    },
-                    b_slip: Vec3::zeros(),
-                    b_roll: Vec3::zeros(),
-                    warm_force: tangential(Vec3::new(u(3e-3), u(3e-3), u(3e-3))),
-                    warm_moment: tangential(Vec3::new(u(1e-7), u(1e-7), u(1e-7))),
-                    roll_lever: 0.0,
-                    compliance: TangentialCompliance::new(
-                        2.0 / 1e-5,
-                        2.0 / 4e-12,
-                        0.9e-3,
-                        1.0 / 2e-5,
-                        1.0 / 8e-12,
-                        1.0e-3,
-                    ),
-                    previous: [
-                        ContactState::Open,
-                        ContactState::Static,
-                        ContactState::Rolling,
-                        ContactState::Sliding,
-                    ][l % 4],
-                },
+            let scale = [1e-12, 1e-6, 1e-3, 1.0][(l / 2) % 4];
+            let (elastic, damping) = if l == 5 {
+                (0.0, 0.0)
+            } else {
+                (0.01 * (1.0 + u(0.9)), 1e-3 * u(1.0))
             };
-            inputs.push(c);
+            let record = ContactResult {
+                normal: n,
+                overlap: 1e-6 * (1.0 + u(0.5)),
+                elastic,
+                damping,
+                tangential: tangential(Vec3::new(u(3e-3), u(3e-3), u(3e-3))),
+                moment: tangential(Vec3::new(u(1e-7), u(1e-7), u(1e-7))),
+                lever_i: 0.9e-3,
+                lever_j: if wall { 0.0 } else { 1.0e-3 },
+                ..Default::default()
+            };
+            let mut terms = |u: &mut dyn FnMut(f64) -> f64| BodyTerms {
+                split_inv_mass: [2.0 / 1e-5, 1.0 / 2e-5][l % 2] * (1.0 + u(0.5)),
+                split_inv_inertia: [7.5e11, 1e14, 1e10][l % 3] * (1.0 + u(0.5)),
+                accel: Vec3::new(u(50.0), u(50.0), u(50.0)) * scale,
+                alpha: Vec3::new(u(1e5), u(1e5), u(1e5)) * scale,
+            };
+            let still = l == 6;
+            let omega = |u: &mut dyn FnMut(f64) -> f64| {
+                if still {
+                    Vec3::zeros()
+                } else {
+                    Vec3::new(u(3e3), u(3e3), u(3e3)) * scale
+                }
+            };
+            let bodies = ContactBodies {
+                omega: [omega(&mut u), if wall { Vec3::zeros() } else { omega(&mut u) }],
+                dv: if still {
+                    Vec3::zeros()
+                } else {
+                    Vec3::new(u(0.3), u(0.3), u(0.3)) * scale
+                },
+                mass: [1e-5, if wall { 0.0 } else { 2e-5 }],
+                radius: [1e-3, if wall { 0.0 } else { 1.1e-3 }],
+                terms: [terms(&mut u), if wall { BodyTerms::default() } else { terms(&mut u) }],
+                wall,
+            };
+            let previous = [
+                ContactState::Open,
+                ContactState::Static,
+                ContactState::Rolling,
+                ContactState::Sliding,
+            ][l % 4];
+            chunk.set(l, &record, l as u32, [l as u32, if wall { 0 } else { l as u32 + 1 }]);
+            lanes.set(l, &bodies, previous);
+            let mut r = chunk.record(l);
+            let (twist, t) = solve(&law, &inputs_of(&bodies, &r, previous), kick);
+            write(&law, &mut r, &twist, &t);
+            expected.push(r);
         }
-        let expected: Vec<_> = inputs.iter().map(|c| solve(&law, c, kick)).collect();
-        let states: std::collections::BTreeSet<u8> = expected.iter().map(|(_, t)| t.state as u8).collect();
+        let states: std::collections::BTreeSet<u8> = expected.iter().map(|r| r.state as u8).collect();
         assert!(
             states.len() >= 3,
             "the case must reach static, rolling and sliding: {states:?}"
         );
-        assert!(expected.iter().any(|(tw, _)| tw.capped) && expected.iter().any(|(tw, _)| !tw.capped));
-        let bits = |v: &Vec3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
-        for version in run_versions::all() {
-            let mut b = Box::<Batch>::default();
-            for (l, c) in inputs.iter().enumerate() {
-                b.set(l, c);
-            }
-            version(&mut b, &law, kick);
-            for (l, (tw, t)) in expected.iter().enumerate() {
-                let (tw_b, t_b) = b.result(l);
-                assert_eq!(bits(&tw.torque), bits(&tw_b.torque), "lane {l}");
-                assert_eq!(tw.capped, tw_b.capped, "lane {l}");
-                assert_eq!(bits(&t.force), bits(&t_b.force), "lane {l}");
-                assert_eq!(bits(&t.moment), bits(&t_b.moment), "lane {l}");
-                assert_eq!(t.state, t_b.state, "lane {l}");
+        assert!(expected.iter().any(|r| r.twist_capped) && expected.iter().any(|r| !r.twist_capped));
+        for version in tangential_versions::all() {
+            let mut b = lanes.clone();
+            version(&mut b, &chunk, &law, kick);
+            for (l, r) in expected.iter().enumerate() {
+                // `{:?}` round-trips every f64 and tells −0 from 0.
+                assert_eq!(format!("{:?}", b.record(l, &chunk)), format!("{r:?}"), "lane {l}");
             }
         }
     }
@@ -1059,7 +901,7 @@ mod tests {
                 accel: Vec3::new(u(50.0), u(50.0), u(50.0)) * scale,
                 alpha: Vec3::new(u(1e5), u(1e5), u(1e5)) * scale,
             };
-            let bodies = PairBodies {
+            let bodies = ContactBodies {
                 omega: [
                     Vec3::new(u(3e3), u(3e3), u(3e3)) * scale,
                     Vec3::new(u(3e3), u(3e3), u(3e3)) * scale,
@@ -1068,6 +910,7 @@ mod tests {
                 mass: c.mass,
                 radius,
                 terms: [terms(&mut u), terms(&mut u)],
+                wall: false,
             };
             let previous = [
                 ContactState::Open,

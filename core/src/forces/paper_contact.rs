@@ -210,12 +210,30 @@ pub(crate) fn pair_inputs(
     previous: ContactState,
     body: &[BodyScratch],
 ) -> ContactInputs {
-    pair_inputs_of(&PairBodies::of(w, i, j, body), out, previous)
+    inputs_of(&ContactBodies::pair(w, i, j, body), out, previous)
 }
 
-/// What eqs. 2–7 read of a pair's two bodies.
+/// The inputs of eqs. 2–7 for particle i against wall `wi`: the same
+/// formula as a pair's, the wall a body j of infinite mass and radius that
+/// neither turns nor accelerates; `body` as in [`pair_inputs`].
+#[inline(always)]
+pub(crate) fn wall_inputs(
+    w: &World,
+    i: usize,
+    wi: usize,
+    out: &ContactResult,
+    previous: ContactState,
+    body: &[BodyScratch],
+) -> ContactInputs {
+    inputs_of(&ContactBodies::wall(w, i, wi, body), out, previous)
+}
+
+/// What eqs. 2–7 read of a contact's two bodies; for a wall, j is the
+/// wall: no spin, no acceleration, no split inverse mass or inertia, and
+/// `wall` set, which makes m_ij = m_i, R* = R_i and R'* = R'_i (the limits
+/// of infinite m_j, R_j) and keeps the wall's order of rounding.
 #[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct PairBodies {
+pub(crate) struct ContactBodies {
     /// ω_i, ω_j, rad/s.
     pub omega: [Vec3; 2],
     /// v_i − v_j, m/s.
@@ -223,25 +241,41 @@ pub(crate) struct PairBodies {
     pub mass: [f64; 2],
     pub radius: [f64; 2],
     pub terms: [BodyTerms; 2],
+    pub wall: bool,
 }
 
-impl PairBodies {
+impl ContactBodies {
     #[inline(always)]
-    pub(crate) fn of(w: &World, i: usize, j: usize, body: &[BodyScratch]) -> Self {
+    pub(crate) fn pair(w: &World, i: usize, j: usize, body: &[BodyScratch]) -> Self {
         let p = &w.particles;
-        PairBodies {
+        ContactBodies {
             omega: [p.angular_velocity[i], p.angular_velocity[j]],
             dv: p.velocity[i] - p.velocity[j],
             mass: [p.mass[i], p.mass[j]],
             radius: [p.radius[i], p.radius[j]],
             terms: [body[i].derived, body[j].derived],
+            wall: false,
+        }
+    }
+
+    #[inline(always)]
+    pub(crate) fn wall(w: &World, i: usize, wi: usize, body: &[BodyScratch]) -> Self {
+        let p = &w.particles;
+        ContactBodies {
+            omega: [p.angular_velocity[i], Vec3::zeros()],
+            dv: p.velocity[i] - w.walls[wi].velocity,
+            mass: [p.mass[i], 0.0],
+            radius: [p.radius[i], 0.0],
+            terms: [body[i].derived, BodyTerms::default()],
+            wall: true,
         }
     }
 }
 
-/// [`pair_inputs`] from the gathered bodies: branch-free.
+/// [`pair_inputs`] and [`wall_inputs`] from the gathered bodies:
+/// branch-free (the wall's limits are selects).
 #[inline(always)]
-pub(crate) fn pair_inputs_of(b: &PairBodies, out: &ContactResult, previous: ContactState) -> ContactInputs {
+pub(crate) fn inputs_of(b: &ContactBodies, out: &ContactResult, previous: ContactState) -> ContactInputs {
     let n = out.normal;
     let (li, lj) = (out.lever_i, out.lever_j);
     let [bi, bj] = &b.terms;
@@ -252,20 +286,32 @@ pub(crate) fn pair_inputs_of(b: &PairBodies, out: &ContactResult, previous: Cont
     let (alpha_i, alpha_j) = (bi.alpha, bj.alpha);
     let [mi, mj] = b.mass;
     let [ri, rj] = b.radius;
+    // x y / (x + y), as a numerator and a denominator; x / 1 for a wall.
+    let reduced = |x: f64, y: f64| if b.wall { [x, 1.0] } else { [x * y, x + y] };
+    // (l_i x_i + l_j x_j) × n̂ of the two bodies' spins or angular
+    // accelerations; l_i (x_i × n̂) for a wall, in that order, as a wall
+    // contact has always been rounded.
+    let levered = |xi: Vec3, xj: Vec3| {
+        if b.wall {
+            li * xi.cross(&n)
+        } else {
+            (li * xi + lj * xj).cross(&n)
+        }
+    };
     ContactInputs {
-        reduced_mass: [mi * mj, mi + mj],
+        reduced_mass: reduced(mi, mj),
         overlap: out.overlap,
-        reduced_radius: [ri * rj, ri + rj],
-        roll_lever: [li * lj, li + lj],
+        reduced_radius: reduced(ri, rj),
+        roll_lever: reduced(li, lj),
         spin,
         split_inverse_inertia: bi.split_inv_inertia + bj.split_inv_inertia,
-        slip_rate: tangent(ai - aj - (li * alpha_i + lj * alpha_j).cross(&n), &n),
+        slip_rate: tangent(ai - aj - levered(alpha_i, alpha_j), &n),
         roll: tangent(spin, &n),
         roll_rate: tangent(alpha_i - alpha_j, &n),
         t: TangentialInput {
             normal: n,
             normal_force: out.elastic + out.damping,
-            slip: tangent(vrel - (li * omega_i + lj * omega_j).cross(&n), &n),
+            slip: tangent(vrel - levered(omega_i, omega_j), &n),
             b_slip: Vec3::zeros(),
             b_roll: Vec3::zeros(),
             warm_force: out.tangential,
@@ -279,48 +325,6 @@ pub(crate) fn pair_inputs_of(b: &PairBodies, out: &ContactResult, previous: Cont
                 bj.split_inv_inertia,
                 lj,
             ),
-            previous,
-        },
-    }
-}
-
-/// The inputs of eqs. 2–7 for particle i against wall `wi` (a body of
-/// infinite mass); `body` as in [`pair_inputs`].
-#[inline(always)]
-pub(crate) fn wall_inputs(
-    w: &World,
-    i: usize,
-    wi: usize,
-    out: &ContactResult,
-    previous: ContactState,
-    body: &[BodyScratch],
-) -> ContactInputs {
-    let p = &w.particles;
-    let n = out.normal;
-    let li = out.lever_i;
-    let bi = &body[i].derived;
-    let vrel = p.velocity[i] - w.walls[wi].velocity;
-    let (ai, alpha_i) = (bi.accel, bi.alpha);
-    ContactInputs {
-        reduced_mass: [p.mass[i], 1.0],
-        overlap: out.overlap,
-        reduced_radius: [p.radius[i], 1.0],
-        roll_lever: [li, 1.0],
-        spin: p.angular_velocity[i],
-        split_inverse_inertia: bi.split_inv_inertia,
-        slip_rate: tangent(ai - li * alpha_i.cross(&n), &n),
-        roll: tangent(p.angular_velocity[i], &n),
-        roll_rate: tangent(alpha_i, &n),
-        t: TangentialInput {
-            normal: n,
-            normal_force: out.elastic + out.damping,
-            slip: tangent(vrel - li * p.angular_velocity[i].cross(&n), &n),
-            b_slip: Vec3::zeros(),
-            b_roll: Vec3::zeros(),
-            warm_force: out.tangential,
-            warm_moment: out.moment,
-            roll_lever: 0.0,
-            compliance: TangentialCompliance::new(bi.split_inv_mass, bi.split_inv_inertia, li, 0.0, 0.0, 0.0),
             previous,
         },
     }
