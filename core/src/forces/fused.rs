@@ -28,7 +28,7 @@
 //! mispredicted branch costs as much as a third of a contact.
 //!
 //! Walls: each wall keeps the particles that can touch it before the next
-//! neighbour build ([`near_walls`]); those are tested without a branch and
+//! neighbour build (`forces::near_walls`); those are tested without a branch and
 //! the touching ones computed in lanes too ([`lanes::WallLanes`]),
 //! each added to its particle's total in wall order, as one at a time.
 //!
@@ -60,6 +60,7 @@
 //! ledger the same to round-off (tests/fused_force_stage.rs).
 
 use super::mechanisms::{DAMPING, MECHANISMS, ROLLING, SLIDING, STATIC};
+use super::near_walls::NearWalls;
 use super::records::{ContactResult, Evaluation};
 use super::work_rates::{accelerations, Accel, ContactWorks, WorkRates, WORK_LANES};
 
@@ -67,7 +68,6 @@ use crate::contact::hertz_mindlin_liggghts::{liggghts_shear_modulus, HertzHistor
 use crate::contact::ContactState;
 use crate::error::Result;
 use crate::particles::Vec3;
-use crate::walls::WallShape;
 use crate::world::World;
 use context::{lane_state, near_scale, Bodies, Cx, NearList, NearLists, PairLaw, Slot, Sum4, Sums, Tally, Touch};
 use context::{open, WallSlot, WallTouch, WallTouched, NEAR_MARGIN};
@@ -111,13 +111,8 @@ pub struct Scratch {
     wall_touched: WallTouched,
     wall_touched_b: WallTouched,
     /// Per wall: the particles that can touch it before the next neighbour
-    /// build (sorted; see [`near_walls`]), and the wall's shape when listed.
-    wall_near: Vec<Vec<u32>>,
-    wall_near_shape: Vec<WallShape>,
-    /// The particles near any wall (sorted).
-    wall_near_any: Vec<u32>,
-    /// Neighbour builds `wall_near` was made for.
-    wall_near_builds: u64,
+    /// build.
+    near_walls: NearWalls,
     /// The pair pass's near candidates (first half, second half).
     near_a: NearList,
     near_b: NearList,
@@ -169,10 +164,7 @@ impl Default for Scratch {
             wall: Vec::new(),
             wall_touched: WallTouched::default(),
             wall_touched_b: WallTouched::default(),
-            wall_near: Vec::new(),
-            wall_near_shape: Vec::new(),
-            wall_near_any: Vec::new(),
-            wall_near_builds: u64::MAX,
+            near_walls: NearWalls::default(),
             near_a: NearList::default(),
             near_b: NearList::default(),
             near_ref: Vec::new(),
@@ -223,73 +215,6 @@ pub(super) fn evaluate(
     } else {
         evaluate_with::<false>(forces, scratch, world, law)
     }
-}
-
-/// Lists, per wall, the particles that can touch it before the next
-/// neighbour build: those within 1.5 skins of contact. Between builds no
-/// particle moves more than half a skin from where the pairs were listed
-/// (else the neighbours are rebuilt, see
-/// [`crate::neighbours::VerletList::needs_rebuild`]), so a particle listed
-/// here, at a build or between two, moves at most one skin before the
-/// next; the lists are made again at each build and whenever a wall has
-/// moved half a skin since its list was made, which covers the rest. A
-/// contact that is not listed is open (it was farther than 1.5 skins from
-/// the wall, which has not come half a skin closer, and the particle not a
-/// skin). With fewer than two particles there are no neighbour builds:
-/// every particle is listed.
-fn near_walls(s: &mut Scratch, world: &World) {
-    let skin = world.neighbours.skin;
-    let n = world.particles.len();
-    let moved = |a: &WallShape, b: &WallShape| match (a, b) {
-        (WallShape::Plane { point: p, normal: u }, WallShape::Plane { point: q, normal: v }) => {
-            (u == v).then(|| (p - q).norm())
-        }
-        (
-            WallShape::Cylinder {
-                axis_x: x,
-                axis_y: y,
-                radius: r,
-            },
-            WallShape::Cylinder {
-                axis_x: x2,
-                axis_y: y2,
-                radius: r2,
-            },
-        ) => (r == r2).then(|| (x - x2).hypot(y - y2)),
-        _ => None,
-    };
-    let fresh = n >= 2
-        && s.wall_near_builds == world.neighbours.builds
-        && s.wall_near.len() == world.walls.len()
-        && world
-            .walls
-            .iter()
-            .zip(&s.wall_near_shape)
-            .all(|(w, old)| moved(&w.shape, old).is_some_and(|d| d < 0.5 * skin));
-    if fresh {
-        return;
-    }
-    let p = &world.particles;
-    s.wall_near.resize_with(world.walls.len(), Vec::new);
-    for (near, wall) in s.wall_near.iter_mut().zip(&world.walls) {
-        near.clear();
-        if n < 2 {
-            near.extend(0..n as u32);
-        } else {
-            near.extend((0..n as u32).filter(|&i| {
-                wall.touch(&p.position[i as usize], p.radius[i as usize], 1.5 * skin)
-                    .is_some()
-            }));
-        }
-    }
-    s.wall_near_any.clear();
-    for near in &s.wall_near {
-        s.wall_near_any.extend_from_slice(near);
-    }
-    s.wall_near_any.sort_unstable();
-    s.wall_near_any.dedup();
-    s.wall_near_shape = world.walls.iter().map(|w| w.shape.clone()).collect();
-    s.wall_near_builds = world.neighbours.builds;
 }
 
 /// Where [`passes`] cuts the rows in two: the first row of the second
@@ -459,7 +384,7 @@ fn evaluate_with<const FULL: bool>(
         ledger,
         mu_r,
     };
-    near_walls(s, world);
+    s.near_walls.refresh(world);
     // (`near_moved` is true whenever the neighbours were rebuilt.) Each
     // pass reads only the lists it made.
     let use_list = near_may_hold && !near_moved;
@@ -489,8 +414,8 @@ fn evaluate_with<const FULL: bool>(
         pairs: consts(law.mu, law.mu_r),
         walls: consts(law.mu_wall, law.mu_r_wall),
         near: NearLists { use_list, margin },
-        wall_near: &s.wall_near,
-        wall_near_any: &s.wall_near_any,
+        wall_near: &s.near_walls.lists,
+        wall_near_any: &s.near_walls.any,
         one_size: one_size(&w.particles.radius, &w.particles.mass),
     };
     let pairs = &w.neighbours.pairs[..];

@@ -64,6 +64,7 @@ use crate::simd::simd_versions;
 use crate::world::World;
 
 use super::mechanisms::{bucket, DAMPING, MECHANISMS};
+use super::near_walls::NearWalls;
 use super::paper_contact::{inputs_of, pair_normal_terms, solve, wall_normal, write, ContactBodies, PairNormalInput};
 use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, Taken, PARALLEL_MIN};
 use super::sums::{book, normal_load, onto_plane, tangential_contribution};
@@ -78,6 +79,9 @@ pub struct Scratch {
     chunks_used: usize,
     /// Touching particle–wall contacts (`particle * walls + wall`), in order.
     walls: Vec<u32>,
+    /// Per wall: the particles that can touch it before the next neighbour
+    /// build.
+    near_walls: NearWalls,
     /// Per body: Σ tangential forces of its contacts, N.
     force: Vec<Vec3>,
     /// Per body: Σ torques of its contacts, N m.
@@ -220,9 +224,14 @@ pub(super) fn evaluate(
         }
     }
     normal_loads(s, law, m, body, friction);
+    // Walls: only the particles that can touch one (`forces::near_walls`;
+    // every other contact is open, and its state already is), but every
+    // particle where each open record must be written.
+    s.near_walls.refresh(w);
     let (sum_f, sum_t) = (&mut s.force, &mut s.torque);
     s.walls.clear();
-    for (i, b) in body.iter_mut().enumerate() {
+    let touched = &mut s.walls;
+    let mut walls_of = |i: usize, b: &mut BodyScratch| {
         for wi in 0..nw {
             let c = i * nw + wi;
             let r = if w.walls[wi].surely_apart(&p.position[i], p.radius[i]) {
@@ -243,7 +252,7 @@ pub(super) fn evaluate(
                     r.moment = onto_plane(&wh[c][1], &r.normal);
                     add(sum_f, sum_t, i, r, 1.0, r.lever_i, false);
                 }
-                s.walls.push(c as u32);
+                touched.push(c as u32);
             } else {
                 if records && (all_records || ws[c] != ContactState::Open) {
                     wall[c] = r;
@@ -254,6 +263,17 @@ pub(super) fn evaluate(
                 }
             }
         }
+    };
+    if records && all_records {
+        for (i, b) in body.iter_mut().enumerate() {
+            walls_of(i, b);
+        }
+    } else {
+        for &i in &s.near_walls.any {
+            walls_of(i as usize, &mut body[i as usize]);
+        }
+    }
+    for (i, b) in body.iter_mut().enumerate() {
         // Every contact of body i has loaded it by now: pairs before walls.
         if friction {
             b.warm_force = b.load_force + sum_f[i];

@@ -256,7 +256,7 @@ pub(super) struct Cx<'a> {
     pub(super) walls: lanes::Consts,
     /// The pair passes' near lists.
     pub(super) near: NearLists,
-    /// Per wall: the particles that can touch it ([`near_walls`]).
+    /// Per wall: the particles that can touch it (`forces::near_walls`).
     pub(super) wall_near: &'a [Vec<u32>],
     /// The particles that can touch some wall, in order.
     pub(super) wall_near_any: &'a [u32],
@@ -468,7 +468,7 @@ impl Cx<'_> {
     /// The particles of `a0..a0 + len` (`len` = the part's wall states `ws`
     /// over `nw`) touching wall `wi`, without a branch on the test (the
     /// decisions of [`Self::wall_geometry`]), among those that can
-    /// ([`near_walls`]): their offsets from `a0` into the front of `list`,
+    /// (`forces::near_walls`): their offsets from `a0` into the front of `list`,
     /// those whose contact opened since the last evaluation into its back.
     /// Returns both counts.
     #[inline(always)]
