@@ -36,11 +36,14 @@
 //! to the reference stage (`tests/paper_force_stage.rs`).
 //!
 //! The per-contact records `Forces::pair` / `Forces::wall` (observers read
-//! them) are the reference's, written only while `Forces::path.records` is
-//! set (but those of touching walls, which the tangential pass reads): a
-//! touching contact's is rewritten every such evaluation, an open one's
-//! only when it opens, after a neighbour rebuild or after an evaluation
-//! without records (otherwise it is still the open record written before). One
+//! them) are the reference's. A pair's is written only while
+//! `Forces::path.records` is set: a touching pair's every such evaluation,
+//! an open one's only when it opens, after a neighbour rebuild or after an
+//! evaluation without records (otherwise it is still the open record
+//! written before). A particle–wall contact's is written at every
+//! evaluation where it touches or opens, with the records or without, so
+//! all of them are written again only where the last evaluation was not
+//! this stage's. One
 //! exception, open either way: where a pair's overlap rounds to exactly 0
 //! (not touching, but not the early-out open record either), its record
 //! can hold overlap 0 or −1 where the reference's holds the other, until
@@ -90,6 +93,9 @@ pub struct Scratch {
     /// each open record is still the one it wrote, unless the pairs were
     /// rebuilt since).
     records_at: Option<u64>,
+    /// `Forces::evaluations` when this stage last evaluated (then every
+    /// particle–wall record is current).
+    walls_at: Option<u64>,
     /// The tangential pass's chunk of particle–wall contacts (body j the
     /// wall).
     wall_chunk: Box<PairChunk>,
@@ -128,19 +134,23 @@ pub(super) fn evaluate(
     world.refresh_neighbours();
     world.keep_pair_moments();
     let npairs = world.neighbours.pairs.len();
-    // Without `path.records` no record is written but those of the touching
-    // walls (their tangential terms read them); the next evaluation with
-    // records then writes every one.
+    // Without `path.records` no pair record is written; the next evaluation
+    // with records then writes every one. The particle–wall records are
+    // kept by every evaluation of this stage: a touching contact's is
+    // written, and an open one's where it opened; so only after another
+    // stage's evaluation (or none) are they all written again.
     let records = forces.path.records;
-    let mut all_records = world.neighbours.builds != builds
-        || scratch.records_at != Some(forces.evaluations)
-        || forces.pair.len() != npairs
-        || forces.wall.len() != n * nw;
+    let mut resized = forces.wall.len() != n * nw;
     if world.wall_state.len() != n * nw {
         world.wall_state = vec![ContactState::Open; n * nw];
         world.wall_history = vec![[Vec3::zeros(); 2]; n * nw];
-        all_records = true;
+        resized = true;
     }
+    let all_records = resized
+        || world.neighbours.builds != builds
+        || scratch.records_at != Some(forces.evaluations)
+        || forces.pair.len() != npairs;
+    let all_walls = records && (resized || scratch.walls_at != Some(forces.evaluations));
     forces.pair.resize(npairs, ContactResult::default());
     forces.wall.resize(n * nw, ContactResult::default());
     // With the records each body books its contacts by mechanism, as the
@@ -225,8 +235,8 @@ pub(super) fn evaluate(
     }
     normal_loads(s, law, m, body, friction);
     // Walls: only the particles that can touch one (`forces::near_walls`;
-    // every other contact is open, and its state already is), but every
-    // particle where each open record must be written.
+    // every other contact is open, and its state and record already are),
+    // but every particle where each open record must be written.
     s.near_walls.refresh(w);
     let (sum_f, sum_t) = (&mut s.force, &mut s.torque);
     s.walls.clear();
@@ -253,18 +263,16 @@ pub(super) fn evaluate(
                     add(sum_f, sum_t, i, r, 1.0, r.lever_i, false);
                 }
                 touched.push(c as u32);
-            } else {
-                if records && (all_records || ws[c] != ContactState::Open) {
-                    wall[c] = r;
-                }
-                if ws[c] != ContactState::Open {
-                    ws[c] = ContactState::Open;
-                    wh[c] = [Vec3::zeros(); 2];
-                }
+            } else if ws[c] != ContactState::Open {
+                ws[c] = ContactState::Open;
+                wh[c] = [Vec3::zeros(); 2];
+                wall[c] = r;
+            } else if all_walls {
+                wall[c] = r;
             }
         }
     };
-    if records && all_records {
+    if all_walls {
         for (i, b) in body.iter_mut().enumerate() {
             walls_of(i, b);
         }
@@ -389,6 +397,7 @@ pub(super) fn evaluate(
     world.particles.torque = torque;
     taken.restore(world, red.on_walls);
     scratch.records_at = records.then_some(forces.evaluations + 1);
+    scratch.walls_at = Some(forces.evaluations + 1);
     forces.finish(world, red.energy, red.counts, red.worst)
 }
 
