@@ -785,6 +785,16 @@ mod tests {
     use super::*;
     use crate::rng::SplitMix64;
 
+    /// Lane `l`'s previous state: open, static, rolling, sliding in turn.
+    fn cycled_state(l: usize) -> ContactState {
+        [
+            ContactState::Open,
+            ContactState::Static,
+            ContactState::Rolling,
+            ContactState::Sliding,
+        ][l % 4]
+    }
+
     /// Every SIMD width of the tangential lanes gives, lane by lane, the
     /// bits of [`solve`] on that contact alone, particle–wall contacts
     /// (body j the wall) and pairs alike: static, rolling and sliding
@@ -857,12 +867,7 @@ mod tests {
                 terms: [terms(&mut u), if wall { BodyTerms::default() } else { terms(&mut u) }],
                 wall,
             };
-            let previous = [
-                ContactState::Open,
-                ContactState::Static,
-                ContactState::Rolling,
-                ContactState::Sliding,
-            ][l % 4];
+            let previous = cycled_state(l);
             chunk.set(l, &record, l as u32, [l as u32, if wall { 0 } else { l as u32 + 1 }]);
             lanes.set(l, &bodies, previous);
             let mut r = chunk.record(l);
@@ -941,12 +946,7 @@ mod tests {
                 terms: [terms(&mut u), terms(&mut u)],
                 wall: false,
             };
-            let previous = [
-                ContactState::Open,
-                ContactState::Static,
-                ContactState::Rolling,
-                ContactState::Sliding,
-            ][l % 4];
+            let previous = cycled_state(l);
             tangential.set(l, &bodies, previous);
         }
         let run_all = |n: fn(&mut NormalLanes, &mut PairChunk, &OquendoMunoz2008),
