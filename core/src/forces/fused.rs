@@ -60,6 +60,7 @@
 //! ledger the same to round-off (tests/fused_force_stage.rs).
 
 use super::mechanisms::{DAMPING, MECHANISMS, ROLLING, SLIDING, STATIC};
+use super::near_pairs::NearPlan;
 use super::near_walls::NearWalls;
 use super::records::{ContactResult, Evaluation};
 use super::work_rates::{accelerations, Accel, ContactWorks, WorkRates, WORK_LANES};
@@ -69,8 +70,8 @@ use crate::contact::ContactState;
 use crate::error::Result;
 use crate::particles::Vec3;
 use crate::world::World;
-use context::{lane_state, near_scale, Bodies, Cx, NearList, NearLists, PairLaw, Slot, Sum4, Sums, Tally, Touch};
-use context::{open, WallSlot, WallTouch, WallTouched, NEAR_MARGIN};
+use context::{lane_state, Bodies, Cx, NearList, NearLists, PairLaw, Slot, Sum4, Sums, Tally, Touch};
+use context::{open, WallSlot, WallTouch, WallTouched};
 use lanes::LP;
 
 /// Below this many particles the stage runs on one thread.
@@ -116,17 +117,8 @@ pub struct Scratch {
     /// The pair pass's near candidates (first half, second half).
     near_a: NearList,
     near_b: NearList,
-    /// Positions when the pair pass last listed the near candidates
-    /// ([`rows_pass`]), the neighbour build and the margin it listed them
-    /// for.
-    near_ref: Vec<Vec3>,
-    near_builds: u64,
-    near_margin: f64,
-    /// The near lists' margin in units of [`NEAR_MARGIN`] (1, 2 or 4,
-    /// [`near_scale`]), and the evaluations the current lists have served
-    /// (counting the pass that made them).
-    near_scale: u32,
-    near_uses: u32,
+    /// When the near lists hold (`forces::near_pairs`).
+    near: NearPlan,
     /// With the energy ledger on: the pairs' `forces::ContactWorks` of
     /// each half, and each body's accelerations (a, α) under the evaluated
     /// forces, from which the evaluation's work rates are summed.
@@ -143,7 +135,7 @@ impl Scratch {
     /// it widens while lists are outrun within a few evaluations and
     /// narrows while they last.
     pub fn near_scale(&self) -> u32 {
-        self.near_scale
+        self.near.scale()
     }
 }
 
@@ -167,11 +159,7 @@ impl Default for Scratch {
             near_walls: NearWalls::default(),
             near_a: NearList::default(),
             near_b: NearList::default(),
-            near_ref: Vec::new(),
-            near_builds: u64::MAX,
-            near_margin: 0.0,
-            near_scale: 1,
-            near_uses: 0,
+            near: NearPlan::default(),
             work: Default::default(),
             accel: Vec::new(),
             laws: Vec::new(),
@@ -306,29 +294,9 @@ fn evaluate_with<const FULL: bool>(
     forces.has_torque = law.has_friction() || law.has_rolling();
     let n = world.particles.len();
     let nw = world.walls.len();
-    // The near lists (see [`rows_pass`]) can hold only from the same
-    // neighbour build and margin; whether a particle has moved past their
-    // allowance since is tested in the neighbours' sweep over the positions.
-    // A listed near candidate's gap was below the margin: while no particle
-    // has moved more than 0.49 of it (0.5 less a round-off's allowance),
-    // one not listed has a gap above zero.
-    let base = NEAR_MARGIN * world.neighbours.skin;
-    let near = &*scratch;
-    let margin = base * near.near_scale as f64;
-    let near_may_hold = !FULL
-        && near.near_builds == world.neighbours.builds
-        && near.near_margin.to_bits() == margin.to_bits()
-        && near.near_ref.len() == n;
-    let builds = world.neighbours.builds;
-    let near_moved = if near_may_hold {
-        world.refresh_neighbours_or_moved(&near.near_ref, (0.49 * margin).powi(2))
-    } else {
-        world.refresh_neighbours();
-        true
-    };
-    // Lists outrun by the motion alone tell how long lists of this margin
-    // last; the new ones are made at the margin that follows.
-    let outrun = near_may_hold && near_moved && world.neighbours.builds == builds;
+    // The near lists (see [`rows_pass`]): only without the records, whose
+    // open pairs are all written.
+    let (use_list, margin) = scratch.near.refresh(world, !FULL);
     let npairs = world.neighbours.pairs.len();
     if scratch.checked_builds != world.neighbours.builds {
         check_pairs(world);
@@ -385,19 +353,6 @@ fn evaluate_with<const FULL: bool>(
         mu_r,
     };
     s.near_walls.refresh(world);
-    // (`near_moved` is true whenever the neighbours were rebuilt.) Each
-    // pass reads only the lists it made.
-    let use_list = near_may_hold && !near_moved;
-    let margin = if use_list {
-        s.near_uses += 1;
-        margin
-    } else {
-        if outrun {
-            s.near_scale = near_scale(s.near_scale, s.near_uses);
-        }
-        s.near_uses = 1;
-        base * s.near_scale as f64
-    };
     let w: &World = world;
     let cx = Cx {
         world: w,
@@ -486,13 +441,10 @@ fn evaluate_with<const FULL: bool>(
     );
     if FULL {
         // The lists' record of which candidates touched is now stale.
-        s.near_builds = u64::MAX;
+        s.near.forget();
     } else if !use_list {
         // The passes listed the near candidates afresh.
-        s.near_ref.clear();
-        s.near_ref.extend_from_slice(&w.particles.position);
-        s.near_builds = w.neighbours.builds;
-        s.near_margin = margin;
+        s.near.listed(w, margin);
     }
 
     forces.wall_mech.clear();
@@ -1577,16 +1529,6 @@ unsafe impl Sync for SharedSums {}
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn near_scale_widens_for_short_lists_and_narrows_for_long_ones() {
-        assert_eq!(near_scale(1, 1), 2);
-        assert_eq!(near_scale(2, 2), 4);
-        assert_eq!(near_scale(4, 1), 4);
-        assert_eq!(near_scale(2, 5), 2);
-        assert_eq!(near_scale(4, 8), 2);
-        assert_eq!(near_scale(1, 30), 1);
-    }
 
     /// One size only where every radius and every mass are the same bits;
     /// a body that differs anywhere, in either, past a block of 64 too,

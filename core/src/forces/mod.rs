@@ -63,6 +63,7 @@
 pub mod fused;
 mod geometry;
 mod mechanisms;
+mod near_pairs;
 mod near_walls;
 mod paper;
 mod paper_contact;

@@ -67,6 +67,7 @@ use crate::simd::simd_versions;
 use crate::world::World;
 
 use super::mechanisms::{bucket, DAMPING, MECHANISMS};
+use super::near_pairs::NearPlan;
 use super::near_walls::NearWalls;
 use super::paper_contact::{inputs_of, pair_normal_terms, solve, wall_normal, write, ContactBodies, PairNormalInput};
 use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, Taken, PARALLEL_MIN};
@@ -82,6 +83,10 @@ pub struct Scratch {
     chunks_used: usize,
     /// Touching particle–wall contacts (`particle * walls + wall`), in order.
     walls: Vec<u32>,
+    /// The near candidate pairs (`forces::near_pairs`), in pair order, and
+    /// when they hold.
+    near_pairs: Vec<u32>,
+    near: NearPlan,
     /// Per wall: the particles that can touch it before the next neighbour
     /// build.
     near_walls: NearWalls,
@@ -130,10 +135,6 @@ pub(super) fn evaluate(
     forces.has_torque = tangential_pass;
     let n = world.particles.len();
     let nw = world.walls.len();
-    let builds = world.neighbours.builds;
-    world.refresh_neighbours();
-    world.keep_pair_moments();
-    let npairs = world.neighbours.pairs.len();
     // Without `path.records` no pair record is written; the next evaluation
     // with records then writes every one. The particle–wall records are
     // kept by every evaluation of this stage: a touching contact's is
@@ -146,10 +147,16 @@ pub(super) fn evaluate(
         world.wall_history = vec![[Vec3::zeros(); 2]; n * nw];
         resized = true;
     }
-    let all_records = resized
-        || world.neighbours.builds != builds
-        || scratch.records_at != Some(forces.evaluations)
-        || forces.pair.len() != npairs;
+    let stale =
+        resized || scratch.records_at != Some(forces.evaluations) || forces.pair.len() != world.neighbours.pairs.len();
+    // Only the near candidates (`forces::near_pairs`), but all of them where
+    // every open pair's record is to be written (a neighbour build ends the
+    // lists too).
+    let builds = world.neighbours.builds;
+    let (use_list, margin) = scratch.near.refresh(world, !(records && stale));
+    world.keep_pair_moments();
+    let npairs = world.neighbours.pairs.len();
+    let all_records = stale || world.neighbours.builds != builds;
     let all_walls = records && (resized || scratch.walls_at != Some(forces.evaluations));
     forces.pair.resize(npairs, ContactResult::default());
     forces.wall.resize(n * nw, ContactResult::default());
@@ -199,7 +206,9 @@ pub(super) fn evaluate(
     clear(&mut s.force, &mut s.torque, n);
     s.chunks_used = 0;
     let mut m = 0;
-    for (k, &[i, j]) in w.neighbours.pairs.iter().enumerate() {
+    let pairs = &w.neighbours.pairs[..];
+    let mut candidate = |k: usize, s: &mut Scratch| {
+        let [i, j] = pairs[k];
         let (iu, ju) = (i as usize, j as usize);
         // The touch test of `pair_normal`; eq. 1 of the touching pairs in
         // batches.
@@ -232,7 +241,25 @@ pub(super) fn evaluate(
                 pm[k] = Vec3::zeros();
             }
         }
+        dist2
+    };
+    let mut near = std::mem::take(&mut s.near_pairs);
+    if use_list {
+        for &k in &near {
+            candidate(k as usize, s);
+        }
+    } else {
+        near.clear();
+        for (k, &[i, j]) in pairs.iter().enumerate() {
+            let dist2 = candidate(k, s);
+            let wide = p.radius[i as usize] + p.radius[j as usize] + margin;
+            if dist2 < wide * wide {
+                near.push(k as u32);
+            }
+        }
+        s.near.listed(w, margin);
     }
+    s.near_pairs = near;
     normal_loads(s, law, m, body, friction);
     // Walls: only the particles that can touch one (`forces::near_walls`;
     // every other contact is open, and its state and record already are),
@@ -841,7 +868,7 @@ mod tests {
                 lever_j: if wall { 0.0 } else { 1.0e-3 },
                 ..Default::default()
             };
-            let mut terms = |u: &mut dyn FnMut(f64) -> f64| BodyTerms {
+            let terms = |u: &mut dyn FnMut(f64) -> f64| BodyTerms {
                 split_inv_mass: [2.0 / 1e-5, 1.0 / 2e-5][l % 2] * (1.0 + u(0.5)),
                 split_inv_inertia: [7.5e11, 1e14, 1e10][l % 3] * (1.0 + u(0.5)),
                 accel: Vec3::new(u(50.0), u(50.0), u(50.0)) * scale,

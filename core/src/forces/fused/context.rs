@@ -277,32 +277,6 @@ pub(super) struct NearLists {
     pub(super) margin: f64,
 }
 
-/// The near lists' margin, as a fraction of the neighbour skin. A smaller
-/// margin lists fewer candidates that do not touch, but its lists are
-/// outrun and made again sooner; 0.05 balances the two in a settled bed
-/// and in a fall.
-pub(super) const NEAR_MARGIN: f64 = 0.05;
-
-/// The near lists' next margin, in units of [`NEAR_MARGIN`], after lists
-/// made at `scale` were outrun by the particles' motion (not ended by a
-/// neighbour build) when they had served `uses` evaluations: doubled (up
-/// to 4) when they lasted at most two, halved when they lasted eight or
-/// more. A list costs a full pass over the candidates to make, and a
-/// wider margin lists more candidates that do not touch, so the wider
-/// margin pays only while the narrower one's lists last about two
-/// evaluations or less, as they do while the bed is falling fast. The
-/// margin changes nothing but which candidates are tested (every touching
-/// one is listed at any margin): the same bits.
-pub(super) fn near_scale(scale: u32, uses: u32) -> u32 {
-    if uses <= 2 {
-        (2 * scale).min(4)
-    } else if uses >= 8 {
-        (scale / 2).max(1)
-    } else {
-        scale
-    }
-}
-
 /// The portable pair pass's near candidates of one part (see
 /// [`rows_pass`]): `len` of them in pair order, each its pair (i, j), its
 /// index in the part's pairs, and 1 where it touched at the last
