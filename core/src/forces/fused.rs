@@ -1414,7 +1414,7 @@ impl WallSums {
 
 /// The wall contacts of the part's bodies a0.. (`ws`, `wsl`: their
 /// entries, nw a body), on the part's thread: only particles near a wall
-/// can touch one (`near_walls`).
+/// can touch one (`forces::near_walls`).
 fn wall_sums(cx: &Cx, a0: usize, ws: &[ContactState], wsl: &[WallSlot]) -> WallSums {
     let nw = cx.world.walls.len();
     let mut sums = WallSums {

@@ -8,7 +8,9 @@
 //!   thread-independent loops), `work_rates.rs` (the ledger booked contact
 //!   by contact), `paper_contact.rs` (one contact of the paper's law from
 //!   the terms of [`crate::contact`]), `geometry.rs` (the geometry of a
-//!   pair or a particle–wall contact, which the composed laws' terms read);
+//!   pair or a particle–wall contact, which the composed laws' terms read),
+//!   `near_pairs.rs` and `near_walls.rs` (which candidate pairs and which
+//!   particle–wall pairs the fast stages test);
 //! - the stages, which use only those files and never one another:
 //!   `reference.rs` (any law, every contact in two passes), `paper.rs`
 //!   (the paper's law over the touching contacts only), [`fused`]

@@ -6,8 +6,10 @@
 //! every candidate pair and particle–wall pair, and gathers each body's sums
 //! through its incidence list, testing every candidate for contact again at
 //! each gather. Only the touching ones contribute: here the normal pass
-//! tests every candidate once (a particle–wall candidate surely apart is
-//! dismissed without a square root, [`crate::walls::Wall::surely_apart`]),
+//! tests each candidate once, and only those that can touch: the near
+//! candidate pairs (`forces::near_pairs`) and the particles near a wall
+//! (`forces::near_walls`; one surely apart is dismissed without a square
+//! root, [`crate::walls::Wall::surely_apart`]),
 //! and the touching pairs go, [`LANES`] at a time in pair order, through
 //! three batches, each a plain loop over lanes that compiles to SIMD code:
 //! eq. 1 ([`crate::forces::pair_normal_terms`]) into a [`PairChunk`] and
