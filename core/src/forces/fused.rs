@@ -29,7 +29,7 @@
 //!
 //! Walls: each wall keeps the particles that can touch it before the next
 //! neighbour build (`forces::near_walls`); those are tested without a branch and
-//! the touching ones computed in lanes too ([`lanes::WallLanes`]),
+//! the touching ones computed in lanes too ([`lanes::Lanes::for_walls`]),
 //! each added to its particle's total in wall order, as one at a time.
 //!
 //! Threads: the rows are cut in two halves of about equal work
@@ -605,17 +605,29 @@ struct Batch {
     one_law: bool,
 }
 
+/// Lanes for a pass's batches (of particle–wall contacts with `wall`):
+/// with one material its law constants, and with one size the radii and
+/// masses, set once (they stay). Returns them and whether the law is set.
+fn batch_lanes(cx: &Cx, wall: bool) -> (lanes::Lanes<LP>, bool) {
+    let mut lanes = if wall {
+        lanes::Lanes::for_walls()
+    } else {
+        Default::default()
+    };
+    let single = cx.single_law();
+    let one_law = single.is_some();
+    if let Some(law) = single {
+        lanes.law = law;
+    }
+    if let Some((r, m)) = cx.one_size {
+        lanes.set_one_size(r, m);
+    }
+    (lanes, one_law)
+}
+
 impl Batch {
     fn new(cx: &Cx) -> Self {
-        let mut lanes = lanes::Lanes::<LP>::default();
-        let single = cx.single_law();
-        let one_law = single.is_some();
-        if let Some(law) = single {
-            lanes.law = law;
-        }
-        if let Some((r, m)) = cx.one_size {
-            lanes.set_one_size(r, m);
-        }
+        let (lanes, one_law) = batch_lanes(cx, false);
         Batch {
             lanes,
             k: [0; LP],
@@ -786,36 +798,25 @@ fn ledger_of_lanes(
 /// computed together (with `FULL` the walls are computed one at a time by
 /// [`walls_of`]).
 struct WallBatch {
-    lanes: lanes::WallLanes<LP>,
+    /// [`lanes::Lanes::for_walls`].
+    lanes: lanes::Lanes<LP>,
     /// Particle, and index of the contact in the part's wall arrays.
     i: [u32; LP],
     c: [u32; LP],
     m: usize,
     /// One material: the lanes' law constants, set once, stay.
     one_law: bool,
-    /// One size ([`Cx::one_size`]): the lanes' radii and masses, set once,
-    /// stay.
-    one_size: bool,
 }
 
 impl WallBatch {
     fn new(cx: &Cx) -> Self {
-        let mut lanes = lanes::WallLanes::<LP>::default();
-        let single = cx.single_law();
-        let one_law = single.is_some();
-        if let Some(law) = single {
-            lanes.law = law;
-        }
-        if let Some((r, m)) = cx.one_size {
-            (lanes.r, lanes.m) = ([r; LP], [m; LP]);
-        }
+        let (lanes, one_law) = batch_lanes(cx, true);
         WallBatch {
             lanes,
             i: [0; LP],
             c: [0; LP],
             m: 0,
             one_law,
-            one_size: cx.one_size.is_some(),
         }
     }
 
@@ -831,19 +832,19 @@ impl WallBatch {
             a[1][l] = v.y;
             a[2][l] = v.z;
         };
-        put(&mut b.n, n);
+        put(&mut b.d, n);
         put(&mut b.vrel, at!(p.velocity, i) - wall.velocity);
         // As the pairs' (`Batch::push`).
         if cx.walls.friction || cx.walls.mu_r > 0.0 {
-            put(&mut b.w, at!(p.angular_velocity, i));
+            put(&mut b.wi, at!(p.angular_velocity, i));
         }
         if cx.walls.friction {
             put(&mut b.hist, *hist);
         }
-        b.h[l] = h;
-        if !self.one_size {
-            b.r[l] = at!(p.radius, i);
-            b.m[l] = at!(p.mass, i);
+        b.overlap[l] = h;
+        if !b.one_size {
+            b.ri[l] = at!(p.radius, i);
+            b.mi[l] = at!(p.mass, i);
         }
         if !self.one_law {
             let law = cx.law_of(at!(p.material, i) as usize, wall.material as usize);
@@ -880,13 +881,13 @@ impl WallBatch {
         let b = &mut self.lanes;
         b.pad(m);
         // Inlined: [`walls_pass`] compiles it at the CPU's width.
-        lanes::run_wall_lanes(b, &cx.walls);
+        lanes::run_lanes(b, &cx.walls);
         let g = |a: &[[f64; LP]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
         for l in 0..m {
             let (q, c) = (self.i[l] as usize - a0, self.c[l] as usize);
             let force = g(&b.force, l);
             fo[q] += force;
-            to[q] += g(&b.torque, l);
+            to[q] += g(&b.torque_i, l);
             touched.list.push(WallTouch {
                 i: self.i[l],
                 wall: wi as u32,
@@ -895,7 +896,7 @@ impl WallBatch {
                     force,
                     normal_load: b.normal_load[l],
                     energy: b.energy[l],
-                    overlap_ratio: b.h[l] / b.r[l],
+                    overlap_ratio: b.overlap[l] / b.ri[l],
                 },
             });
             ws[c] = if b.sticks[l] {

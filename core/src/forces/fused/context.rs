@@ -395,20 +395,19 @@ impl Cx<'_> {
         let p = &self.p;
         let a = |v: Vec3| [v.x, v.y, v.z];
         let d = a(d);
-        let (n, h, li, lj, o) = lanes::pair(
+        let inputs = lanes::PairInputs {
             d,
-            d[0] * d[0] + d[1] * d[1] + d[2] * d[2],
-            at!(p.radius, i),
-            at!(p.radius, j),
-            at!(p.mass, i),
-            at!(p.mass, j),
-            a(at!(p.velocity, i) - at!(p.velocity, j)),
-            a(at!(p.angular_velocity, i)),
-            a(at!(p.angular_velocity, j)),
-            a(*hist),
-            self.law_of(at!(p.material, i) as usize, at!(p.material, j) as usize),
-            &self.pairs,
-        );
+            ri: at!(p.radius, i),
+            rj: at!(p.radius, j),
+            mi: at!(p.mass, i),
+            mj: at!(p.mass, j),
+            vrel: a(at!(p.velocity, i) - at!(p.velocity, j)),
+            wi: a(at!(p.angular_velocity, i)),
+            wj: a(at!(p.angular_velocity, j)),
+            hist: a(*hist),
+            law: self.law_of(at!(p.material, i) as usize, at!(p.material, j) as usize),
+        };
+        let (n, h, li, lj, o) = lanes::pair(&inputs, d[0] * d[0] + d[1] * d[1] + d[2] * d[2], &self.pairs);
         Self::touch(n, h, li, lj, &o)
     }
 
@@ -500,19 +499,15 @@ impl Cx<'_> {
         let a = |v: Vec3| [v.x, v.y, v.z];
         let n = a(normal);
         let w = at!(p.angular_velocity, i);
-        let mut o = lanes::core(
-            n,
-            h,
-            r,
-            at!(p.mass, i),
-            a(at!(p.velocity, i) - wall.velocity),
-            [li * w.x, li * w.y, li * w.z],
-            a(*hist),
-            self.law_of(at!(p.material, i) as usize, wall.material as usize),
-            &self.walls,
-        );
+        let mo = lanes::Motion {
+            vrel: a(at!(p.velocity, i) - wall.velocity),
+            spin: [li * w.x, li * w.y, li * w.z],
+            hist: a(*hist),
+        };
+        let law = self.law_of(at!(p.material, i) as usize, wall.material as usize);
+        let mut o = lanes::core(n, h, r, at!(p.mass, i), &mo, law, &self.walls);
         if self.walls.mu_r > 0.0 {
-            // Lever R_i, as a wall lane's (`lanes::wall_lane`).
+            // Lever R* = R_i, as a wall lane's (`lanes::Lanes::for_walls`).
             o.rolling = lanes::cdt(self.walls.mu_r, o.elastic, r, a(w), n);
         }
         Some(Self::touch(n, h, li, 0.0, &o))

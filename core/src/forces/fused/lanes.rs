@@ -187,10 +187,19 @@ pub(crate) struct Spring {
     pub slides: bool,
 }
 
+/// A contact's relative motion and its spring: `vrel` = v_i − v_j, `spin`
+/// = R'_i ω_i + R'_j ω_j, `hist` the spring ξ of the last evaluation.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Motion {
+    pub vrel: [f64; 3],
+    pub spin: [f64; 3],
+    pub hist: [f64; 3],
+}
+
 /// One contact of overlap `h` > 0 along the unit normal `n` (from j or the
-/// wall to i): `vrel` = v_i − v_j, `spin` = R'_i ω_i + R'_j ω_j, `hist` the
-/// spring ξ of the last evaluation; `law` = (k_n/a, c_n, k_t/a, c_t) of
-/// the material pair (see `fused::PairLaw`).
+/// wall to i), of reduced radius and mass `r_star`, `m_star`, moving as
+/// `mo`; `law` = (k_n/a, c_n, k_t/a, c_t) of the material pair (see
+/// `fused::PairLaw`).
 ///
 /// F^n = k_n h − γ_n v_n, k_n = (4/3)E* a, a = √(R* h), γ_n = c_n √(m* a);
 /// ξ ← ξ + v_t Δt projected on the tangent plane, F^t = −k_t ξ with
@@ -198,21 +207,10 @@ pub(crate) struct Spring {
 /// F^t − γ_t v_t with γ_t = c_t √(m* a).
 ///
 /// [`core_trial`], then [`core_finish`] with [`slide_ratio`].
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn core(
-    n: [f64; 3],
-    h: f64,
-    r_star: f64,
-    m_star: f64,
-    vrel: [f64; 3],
-    spin: [f64; 3],
-    hist: [f64; 3],
-    law: [f64; 4],
-    c: &Consts,
-) -> Out {
+pub(crate) fn core(n: [f64; 3], h: f64, r_star: f64, m_star: f64, mo: &Motion, law: [f64; 4], c: &Consts) -> Out {
     let (a, s) = roots(h, r_star, m_star);
-    let (o, sp) = core_trial(n, h, a, s, vrel, spin, hist, law, c);
+    let (o, sp) = core_trial(n, h, a, s, mo, law, c);
     core_finish(o, n, &sp, slide_ratio(&sp), c)
 }
 
@@ -227,20 +225,10 @@ fn roots(h: f64, r_star: f64, m_star: f64) -> (f64, f64) {
 /// [`core`] up to the Coulomb test, given its [`roots`] `a` and `s`: the
 /// normal force and the energy in the result (its tangential parts still
 /// zero), and the trial spring.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn core_trial(
-    n: [f64; 3],
-    h: f64,
-    a: f64,
-    s: f64,
-    vrel: [f64; 3],
-    spin: [f64; 3],
-    hist: [f64; 3],
-    law: [f64; 4],
-    c: &Consts,
-) -> (Out, Spring) {
+pub(crate) fn core_trial(n: [f64; 3], h: f64, a: f64, s: f64, mo: &Motion, law: [f64; 4], c: &Consts) -> (Out, Spring) {
     let [kn, cn, kt, ct] = law;
+    let Motion { vrel, spin, hist } = *mo;
     let vn = dot(vrel, n);
     let elastic = kn * a * h;
     let d0 = -(cn * s) * vn;
@@ -301,32 +289,34 @@ pub(crate) fn core_finish(mut o: Out, n: [f64; 3], sp: &Spring, ratio: f64, c: &
     o
 }
 
-/// A touching pair's geometry and [`core`]: `d` = x_i − x_j with
-/// |d|² = `dist2` < (R_i + R_j)². Returns the normal, the overlap, the
-/// levers R'_i = R_i − h/2 and R'_j, and the law's result (with μr > 0,
-/// its cdt torque).
-#[allow(clippy::too_many_arguments)]
+/// A pair's inputs to the law (a lane of [`Lanes`]): `d` = x_i − x_j, the
+/// radii, masses, v_i − v_j, the spins, the spring ξ of the last
+/// evaluation and the law's constants.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PairInputs {
+    pub d: [f64; 3],
+    pub ri: f64,
+    pub rj: f64,
+    pub mi: f64,
+    pub mj: f64,
+    pub vrel: [f64; 3],
+    pub wi: [f64; 3],
+    pub wj: [f64; 3],
+    pub hist: [f64; 3],
+    pub law: [f64; 4],
+}
+
+/// A touching pair's geometry and [`core`]: |d|² = `dist2` < (R_i +
+/// R_j)². Returns the normal, the overlap, the levers R'_i = R_i − h/2 and
+/// R'_j, and the law's result (with μr > 0, its cdt torque).
 #[inline(always)]
-pub(crate) fn pair(
-    d: [f64; 3],
-    dist2: f64,
-    ri: f64,
-    rj: f64,
-    mi: f64,
-    mj: f64,
-    vrel: [f64; 3],
-    wi: [f64; 3],
-    wj: [f64; 3],
-    hist: [f64; 3],
-    law: [f64; 4],
-    c: &Consts,
-) -> ([f64; 3], f64, f64, f64, Out) {
-    let r_star = reduced(ri, rj);
-    let g = Geometry::of(dist2, ri + rj, r_star, reduced(mi, mj));
-    let t = pair_trial(d, &g, ri, rj, vrel, wi, wj, hist, law, c);
+pub(crate) fn pair(p: &PairInputs, dist2: f64, c: &Consts) -> ([f64; 3], f64, f64, f64, Out) {
+    let r_star = reduced(p.ri, p.rj);
+    let g = Geometry::of(dist2, p.ri + p.rj, r_star, reduced(p.mi, p.mj));
+    let t = pair_trial(p, &g, c);
     let mut o = t.finish(c);
     if c.mu_r > 0.0 {
-        o.rolling = cdt(c.mu_r, o.elastic, r_star, minus(wi, wj), t.n);
+        o.rolling = cdt(c.mu_r, o.elastic, r_star, minus(p.wi, p.wj), t.n);
     }
     (t.n, t.h, t.li, t.lj, o)
 }
@@ -387,29 +377,22 @@ impl Geometry {
 }
 
 /// [`pair`] before [`core_finish`], given its [`Geometry`].
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn pair_trial(
-    d: [f64; 3],
-    g: &Geometry,
-    ri: f64,
-    rj: f64,
-    vrel: [f64; 3],
-    wi: [f64; 3],
-    wj: [f64; 3],
-    hist: [f64; 3],
-    law: [f64; 4],
-    c: &Consts,
-) -> Trial {
-    let (inv, h) = (g.inv, g.h);
+fn pair_trial(p: &PairInputs, g: &Geometry, c: &Consts) -> Trial {
+    let (inv, h, d, wi, wj) = (g.inv, g.h, p.d, p.wi, p.wj);
     let n = [d[0] * inv, d[1] * inv, d[2] * inv];
-    let (li, lj) = (ri - 0.5 * h, rj - 0.5 * h);
+    let (li, lj) = (p.ri - 0.5 * h, p.rj - 0.5 * h);
     let spin = [
         li * wi[0] + lj * wj[0],
         li * wi[1] + lj * wj[1],
         li * wi[2] + lj * wj[2],
     ];
-    let (o, spring) = core_trial(n, h, g.a, g.s, vrel, spin, hist, law, c);
+    let mo = Motion {
+        vrel: p.vrel,
+        spin,
+        hist: p.hist,
+    };
+    let (o, spring) = core_trial(n, h, g.a, g.s, &mo, p.law, c);
     Trial {
         n,
         h,
@@ -420,14 +403,20 @@ fn pair_trial(
     }
 }
 
-/// A batch of up to N touching pairs ([`LP`] in the passes), structure of
-/// arrays; 64-byte
+/// A batch of up to N touching contacts ([`LP`] in the passes), structure
+/// of arrays: pairs, or particle–wall contacts ([`Self::for_walls`], the
+/// wall a body j of no size, mass or spin). 64-byte
 /// aligned, and every row of eight numbers a multiple of 64 bytes from its
 /// start (`sticks` after them, then the trials' scratch), so that each
 /// 512-bit load or store of a row stays within one cache line.
 #[derive(Debug, Clone)]
 #[repr(C, align(64))]
 pub(crate) struct Lanes<const N: usize = LP> {
+    /// Particle–wall contacts: `d` holds the unit normal n̂ from the wall to
+    /// the particle and `overlap` the overlap h (the wall's geometry is
+    /// done); R* = R_i and m* = m_i; R_j, m_j and ω_j stay zero.
+    pub wall: bool,
+    /// Pairs: d = x_i − x_j; walls: n̂.
     pub d: [[f64; N]; 3],
     pub ri: [f64; N],
     pub rj: [f64; N],
@@ -454,8 +443,11 @@ pub(crate) struct Lanes<const N: usize = LP> {
     pub history: [[f64; N]; 3],
     pub energy: [f64; N],
     /// Overlap h, m (its ratio to the smaller radius is taken only where
-    /// it can be the largest so far: see `fused::Tally::overlap`).
+    /// it can be the largest so far: see `fused::Tally::overlap`); an input
+    /// too for walls.
     pub overlap: [f64; N],
+    /// Normal force (elastic + damping), N.
+    pub normal_load: [f64; N],
     pub sticks: [bool; N],
     /// The ledger's rows (with [`Consts::ledger`]).
     pub ledger: Ledger<N>,
@@ -468,6 +460,7 @@ impl<const N: usize> Default for Lanes<N> {
     fn default() -> Self {
         let (row, rows) = ([0.0; N], [[0.0; N]; 3]);
         Lanes {
+            wall: false,
             d: rows,
             ri: row,
             rj: row,
@@ -487,6 +480,7 @@ impl<const N: usize> Default for Lanes<N> {
             history: rows,
             energy: row,
             overlap: row,
+            normal_load: row,
             sticks: [false; N],
             ledger: Ledger::default(),
             trials: Trials::default(),
@@ -508,11 +502,25 @@ fn copy_first<const N: usize>(rows: &mut [&mut [[f64; N]]], m: usize) {
 }
 
 impl<const N: usize> Lanes<N> {
-    /// Every body's radius `r` and mass `m` the same (`fused::one_size`):
-    /// all lanes' radii and masses, and their R* and m*, set once.
+    /// A batch of particle–wall contacts (see [`Self::wall`]).
+    pub(crate) fn for_walls() -> Self {
+        Lanes {
+            wall: true,
+            ..Default::default()
+        }
+    }
+
+    /// Every particle's radius `r` and mass `m` the same
+    /// (`fused::one_size`): all lanes' radii and masses, and their R* and
+    /// m*, set once.
     pub(crate) fn set_one_size(&mut self, r: f64, m: f64) {
-        (self.ri, self.rj, self.mi, self.mj) = ([r; N], [r; N], [m; N], [m; N]);
-        (self.r_star, self.m_star) = ([reduced(r, r); N], [reduced(m, m); N]);
+        let (rj, mj) = if self.wall { (0.0, 0.0) } else { (r, m) };
+        (self.ri, self.rj, self.mi, self.mj) = ([r; N], [rj; N], [m; N], [mj; N]);
+        (self.r_star, self.m_star) = if self.wall {
+            ([r; N], [m; N])
+        } else {
+            ([reduced(r, r); N], [reduced(m, m); N])
+        };
         self.one_size = true;
     }
 
@@ -533,28 +541,74 @@ impl<const N: usize> Lanes<N> {
                 one(&mut self.rj),
                 one(&mut self.mi),
                 one(&mut self.mj),
+                one(&mut self.overlap),
             ],
             m,
         );
     }
 
+    /// Lane `l`'s inputs.
+    #[inline(always)]
+    fn inputs(&self, l: usize) -> PairInputs {
+        let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
+        PairInputs {
+            d: g3(&self.d),
+            ri: self.ri[l],
+            rj: self.rj[l],
+            mi: self.mi[l],
+            mj: self.mj[l],
+            vrel: g3(&self.vrel),
+            wi: g3(&self.wi),
+            wj: g3(&self.wj),
+            hist: g3(&self.hist),
+            law: [self.law[0][l], self.law[1][l], self.law[2][l], self.law[3][l]],
+        }
+    }
+
     /// [`pair`] on lane `l`'s inputs.
     #[cfg(test)]
     fn pair_of(&self, l: usize, c: &Consts) -> ([f64; 3], f64, f64, f64, Out) {
+        let p = self.inputs(l);
+        pair(&p, dot(p.d, p.d), c)
+    }
+
+    /// [`core`] on wall lane `l`'s inputs, as the scalar wall contact calls
+    /// it (`fused::Cx::wall`: lever R' = R − h/2, spin R' ω): the lever and
+    /// the result.
+    #[cfg(test)]
+    fn wall_of(&self, l: usize, c: &Consts) -> (f64, Out) {
         let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
-        let d = g3(&self.d);
+        let (h, r, w, n) = (self.overlap[l], self.ri[l], g3(&self.wi), g3(&self.d));
+        let li = r - 0.5 * h;
         let law = [self.law[0][l], self.law[1][l], self.law[2][l], self.law[3][l]];
-        let (ri, rj, mi, mj) = (self.ri[l], self.rj[l], self.mi[l], self.mj[l]);
-        let (vrel, wi, wj, hist) = (g3(&self.vrel), g3(&self.wi), g3(&self.wj), g3(&self.hist));
-        pair(d, dot(d, d), ri, rj, mi, mj, vrel, wi, wj, hist, law, c)
+        let mo = Motion {
+            vrel: g3(&self.vrel),
+            spin: [li * w[0], li * w[1], li * w[2]],
+            hist: g3(&self.hist),
+        };
+        let mut o = core(n, h, r, self.mi[l], &mo, law, c);
+        if c.mu_r > 0.0 {
+            o.rolling = cdt(c.mu_r, o.elastic, r, w, n);
+        }
+        (li, o)
     }
 
     /// Every lane's [`Geometry`] into the scratch, in a loop of its own:
     /// its square roots and division are most of a lane's latency, and in
     /// one short loop the lanes' chains of them overlap (inside the whole
     /// trial's long body they did not).
+    /// A wall's contact has its normal and overlap: 1/|d| = 1, which
+    /// leaves n̂ = d (1/|d|) exact.
     #[inline(always)]
     fn geometry(&mut self) {
+        if self.wall {
+            for l in 0..N {
+                let h = self.overlap[l];
+                let (a, s) = roots(h, self.r_star[l], self.m_star[l]);
+                self.trials.put_geometry(l, &Geometry { inv: 1.0, h, a, s });
+            }
+            return;
+        }
         for l in 0..N {
             let d = [self.d[0][l], self.d[1][l], self.d[2][l]];
             let g = Geometry::of(dot(d, d), self.ri[l] + self.rj[l], self.r_star[l], self.m_star[l]);
@@ -566,19 +620,7 @@ impl<const N: usize> Lanes<N> {
     /// [`Self::geometry`].
     #[inline(always)]
     fn trial_of(&self, l: usize, c: &Consts) -> Trial {
-        let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
-        pair_trial(
-            g3(&self.d),
-            &self.trials.geometry(l),
-            self.ri[l],
-            self.rj[l],
-            g3(&self.vrel),
-            g3(&self.wi),
-            g3(&self.wj),
-            g3(&self.hist),
-            [self.law[0][l], self.law[1][l], self.law[2][l], self.law[3][l]],
-            c,
-        )
+        pair_trial(&self.inputs(l), &self.trials.geometry(l), c)
     }
 }
 
@@ -622,6 +664,7 @@ fn lane<const N: usize, const LEDGER: bool, const ROLL: bool>(
         }
         b.history[q][l] = o.history[q];
     }
+    b.normal_load[l] = fnorm;
     b.sticks[l] = o.sticks;
     b.energy[l] = o.energy;
     b.overlap[l] = t.h;
@@ -796,10 +839,13 @@ macro_rules! by_trials {
 
 /// All N lanes, compiled for the caller's SIMD width (`by_trials!`); R*
 /// and m* first, unless they are set ([`Lanes::one_size`]: then the
-/// batch takes no division for them).
+/// batch takes no division for them). A wall's lever R'_j in the ledger
+/// is 0 (R_j − h/2 is not a lever).
 #[inline(always)]
 pub(crate) fn run_lanes<const N: usize>(b: &mut Lanes<N>, c: &Consts) {
-    if !b.one_size {
+    if !b.one_size && b.wall {
+        (b.r_star, b.m_star) = (b.ri, b.mi);
+    } else if !b.one_size {
         for l in 0..N {
             b.r_star[l] = reduced(b.ri[l], b.rj[l]);
             b.m_star[l] = reduced(b.mi[l], b.mj[l]);
@@ -810,6 +856,9 @@ pub(crate) fn run_lanes<const N: usize>(b: &mut Lanes<N>, c: &Consts) {
         (true, false) => by_switches!(c, |c| by_trials!(b, N, c, lane::<N, true, false>)),
         (false, true) => by_switches!(c, |c| by_trials!(b, N, c, lane::<N, false, true>)),
         (false, false) => by_switches!(c, |c| by_trials!(b, N, c, lane::<N, false, false>)),
+    }
+    if b.wall && c.ledger {
+        b.ledger.lever_j = [0.0; N];
     }
 }
 
@@ -825,203 +874,6 @@ crate::simd::simd_versions! {
     /// CPU's width there).
     #[allow(dead_code)]
     fn run_pairs_lp, pair_versions_lp(b: &mut Lanes<LP>, c: &Consts) = run_lanes_lp;
-}
-
-/// A batch of up to N touching particle–wall contacts, structure of
-/// arrays: the wall's geometry is done (normal `n` from the wall to the
-/// particle, overlap `h`). Aligned as [`Lanes`].
-#[derive(Debug, Clone)]
-#[repr(C, align(64))]
-pub(crate) struct WallLanes<const N: usize = LP> {
-    pub n: [[f64; N]; 3],
-    pub h: [f64; N],
-    pub r: [f64; N],
-    pub m: [f64; N],
-    /// v_i − v_wall, m/s.
-    pub vrel: [[f64; N]; 3],
-    pub w: [[f64; N]; 3],
-    pub hist: [[f64; N]; 3],
-    pub law: [[f64; N]; 4],
-    // Results.
-    /// Total force on the particle, N.
-    pub force: [[f64; N]; 3],
-    pub torque: [[f64; N]; 3],
-    pub history: [[f64; N]; 3],
-    /// Normal force (elastic + damping), N.
-    pub normal_load: [f64; N],
-    pub energy: [f64; N],
-    pub sticks: [bool; N],
-    /// As [`Lanes`]'s.
-    pub ledger: Ledger<N>,
-    trials: Trials<N>,
-}
-
-impl<const N: usize> Default for WallLanes<N> {
-    fn default() -> Self {
-        let (row, rows) = ([0.0; N], [[0.0; N]; 3]);
-        WallLanes {
-            n: rows,
-            h: row,
-            r: row,
-            m: row,
-            vrel: rows,
-            w: rows,
-            hist: rows,
-            law: [row; 4],
-            force: rows,
-            torque: rows,
-            history: rows,
-            normal_load: row,
-            energy: row,
-            sticks: [false; N],
-            ledger: Ledger::default(),
-            trials: Trials::default(),
-        }
-    }
-}
-
-impl<const N: usize> WallLanes<N> {
-    /// As [`Lanes::pad`]: lanes past the first `m` repeat lane 0's contact.
-    #[inline(always)]
-    pub(crate) fn pad(&mut self, m: usize) {
-        use std::slice::from_mut as one;
-        copy_first(
-            &mut [
-                &mut self.n,
-                &mut self.vrel,
-                &mut self.w,
-                &mut self.hist,
-                &mut self.law,
-                one(&mut self.h),
-                one(&mut self.r),
-                one(&mut self.m),
-            ],
-            m,
-        );
-    }
-
-    /// [`core`] on lane `l`'s inputs, as the scalar wall contact calls it
-    /// (lever R' = R − h/2, spin R' ω): the lever and the result.
-    #[cfg(test)]
-    fn contact_of(&self, l: usize, c: &Consts) -> (f64, Out) {
-        let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
-        let (h, r, w) = (self.h[l], self.r[l], g3(&self.w));
-        let li = r - 0.5 * h;
-        let law = [self.law[0][l], self.law[1][l], self.law[2][l], self.law[3][l]];
-        let spin = [li * w[0], li * w[1], li * w[2]];
-        let n = g3(&self.n);
-        let mut o = core(n, h, r, self.m[l], g3(&self.vrel), spin, g3(&self.hist), law, c);
-        // As `fused::Cx::wall`.
-        if c.mu_r > 0.0 {
-            o.rolling = cdt(c.mu_r, o.elastic, r, w, n);
-        }
-        (li, o)
-    }
-
-    /// Every lane's [`roots`] into the scratch, in a loop of its own (as
-    /// [`Lanes::geometry`]).
-    #[inline(always)]
-    fn geometry(&mut self) {
-        for l in 0..N {
-            let (a, s) = roots(self.h[l], self.r[l], self.m[l]);
-            self.trials.a[l] = a;
-            self.trials.s[l] = s;
-        }
-    }
-
-    /// [`core_trial`] on lane `l`'s inputs, as a [`Trial`] (its lever
-    /// R'_j unused), its [`roots`] taken by [`Self::geometry`].
-    #[inline(always)]
-    fn trial_of(&self, l: usize, c: &Consts) -> Trial {
-        let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
-        let (h, r) = (self.h[l], self.r[l]);
-        let li = r - 0.5 * h;
-        let w = g3(&self.w);
-        let n = g3(&self.n);
-        let (o, spring) = core_trial(
-            n,
-            h,
-            self.trials.a[l],
-            self.trials.s[l],
-            g3(&self.vrel),
-            [li * w[0], li * w[1], li * w[2]],
-            g3(&self.hist),
-            [self.law[0][l], self.law[1][l], self.law[2][l], self.law[3][l]],
-            c,
-        );
-        Trial {
-            n,
-            h,
-            li,
-            lj: 0.0,
-            o,
-            spring,
-        }
-    }
-}
-
-/// Lane `l`'s results from its trial and slide ratio (with `LEDGER`, its
-/// ledger's rows too, lever R'_j 0; with `ROLL`, the cdt torque, lever R_i,
-/// in its torque).
-#[inline(always)]
-fn wall_lane<const N: usize, const LEDGER: bool, const ROLL: bool>(
-    b: &mut WallLanes<N>,
-    l: usize,
-    t: &Trial,
-    ratio: f64,
-    c: &Consts,
-) {
-    let mut o = core_finish(t.o, t.n, &t.spring, ratio, c);
-    let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
-    let w = g3(&b.w);
-    if ROLL {
-        o.rolling = cdt(c.mu_r, o.elastic, b.r[l], w, t.n);
-    }
-    if LEDGER {
-        let spin = [t.li * w[0], t.li * w[1], t.li * w[2]];
-        b.ledger.put(l, t, &o, g3(&b.vrel), spin);
-        if ROLL {
-            b.ledger.put_rolling(l, o.rolling, w);
-        }
-    }
-    let fnorm = o.elastic + o.damping;
-    for q in 0..3 {
-        b.force[q][l] = fnorm * t.n[q] + o.tangential[q];
-        b.torque[q][l] = if ROLL {
-            -t.li * o.cross[q] + o.rolling[q]
-        } else {
-            -t.li * o.cross[q]
-        };
-        b.history[q][l] = o.history[q];
-    }
-    b.normal_load[l] = fnorm;
-    b.sticks[l] = o.sticks;
-    b.energy[l] = o.energy;
-}
-
-/// All N lanes, compiled for the caller's SIMD width (`by_trials!`).
-#[inline(always)]
-pub(crate) fn run_wall_lanes<const N: usize>(b: &mut WallLanes<N>, c: &Consts) {
-    match (c.ledger, c.mu_r > 0.0) {
-        (true, true) => by_switches!(c, |c| by_trials!(b, N, c, wall_lane::<N, true, true>)),
-        (true, false) => by_switches!(c, |c| by_trials!(b, N, c, wall_lane::<N, true, false>)),
-        (false, true) => by_switches!(c, |c| by_trials!(b, N, c, wall_lane::<N, false, true>)),
-        (false, false) => by_switches!(c, |c| by_trials!(b, N, c, wall_lane::<N, false, false>)),
-    }
-}
-
-#[cfg(test)]
-fn run_wall_lanes_lp(b: &mut WallLanes<LP>, c: &Consts) {
-    run_wall_lanes(b, c)
-}
-
-#[cfg(test)]
-crate::simd::simd_versions! {
-    /// [`run_wall_lanes`] at each SIMD width this CPU has, for the tests of
-    /// each width (the stage inlines it into `fused::walls_pass`, compiled
-    /// at the CPU's width there).
-    #[allow(dead_code)]
-    fn run_walls_lp, wall_versions_lp(b: &mut WallLanes<LP>, c: &Consts) = run_wall_lanes_lp;
 }
 
 #[cfg(test)]
@@ -1042,12 +894,14 @@ mod tests {
         }
     }
 
-    /// The same for the particle–wall lanes.
+    /// The same for particle–wall lanes ([`Lanes::for_walls`]), with
+    /// radii and masses per lane and set once.
     #[test]
     fn wall_lanes_equal_the_scalar_law() {
         for mu_r in [0.0, 0.05] {
-            for run in wall_versions_lp::all() {
-                check_wall_width(run, mu_r);
+            for run in pair_versions_lp::all() {
+                check_wall_width(run, mu_r, false);
+                check_wall_width(run, mu_r, true);
             }
         }
     }
@@ -1064,7 +918,7 @@ mod tests {
         }
     }
 
-    fn check_wall_width<const N: usize>(run: fn(&mut WallLanes<N>, &Consts), mu_r: f64) {
+    fn check_wall_width<const N: usize>(run: fn(&mut Lanes<N>, &Consts), mu_r: f64, one_size: bool) {
         // With the ledger's rows, compared with the scalar calls too.
         let c = Consts {
             advance: 1e-5,
@@ -1075,21 +929,26 @@ mod tests {
             mu_r,
         };
         {
-            let mut b = WallLanes::<N>::default();
+            let mut b = Lanes::<N>::for_walls();
+            if one_size {
+                b.set_one_size(1e-3, 1.2e-5);
+            }
             for l in 0..N {
                 // Over the range of eight lanes for any N.
                 let x = l as f64 * (8.0 / N as f64);
                 let t = 0.3 * x;
-                b.n[0][l] = t.cos();
-                b.n[1][l] = t.sin();
-                b.h[l] = 1e-5 * (1.0 + x);
-                b.r[l] = 1e-3;
-                b.m[l] = 1e-5 * (1.0 + 0.1 * x);
+                b.d[0][l] = t.cos();
+                b.d[1][l] = t.sin();
+                b.overlap[l] = 1e-5 * (1.0 + x);
+                if !one_size {
+                    b.ri[l] = 1e-3 * (1.0 + 0.01 * x);
+                    b.mi[l] = 1e-5 * (1.0 + 0.1 * x);
+                }
                 for q in 0..3 {
                     // Fast approach and separation: both branches of the limit.
                     b.vrel[q][l] = 0.05 * (x - 3.5) * (q as f64 + 1.0);
                     // Lane 1 does not turn.
-                    b.w[q][l] = if l == 1 { 0.0 } else { 2.0 * (x - q as f64) };
+                    b.wi[q][l] = if l == 1 { 0.0 } else { 2.0 * (x - q as f64) };
                     b.hist[q][l] = if l % 2 == 0 { 1e-4 } else { 1e-9 } * (q as f64 + 1.0);
                 }
                 b.law[0][l] = 6.0e6;
@@ -1100,27 +959,27 @@ mod tests {
             run(&mut b, &c);
             let mut sticks = 0;
             for l in 0..N {
-                let (li, o) = std::hint::black_box(&b).contact_of(l, &c);
+                let (li, o) = std::hint::black_box(&b).wall_of(l, &c);
                 let fnorm = o.elastic + o.damping;
                 for q in 0..3 {
-                    let f = fnorm * b.n[q][l] + o.tangential[q];
+                    let f = fnorm * b.d[q][l] + o.tangential[q];
                     assert_eq!(b.force[q][l].to_bits(), f.to_bits(), "lane {l}");
                     let t = if mu_r > 0.0 {
                         -li * o.cross[q] + o.rolling[q]
                     } else {
                         -li * o.cross[q]
                     };
-                    assert_eq!(b.torque[q][l].to_bits(), t.to_bits());
+                    assert_eq!(b.torque_i[q][l].to_bits(), t.to_bits());
                     assert_eq!(b.history[q][l].to_bits(), o.history[q].to_bits());
                 }
                 assert_eq!(b.normal_load[l].to_bits(), fnorm.to_bits());
                 assert_eq!(b.energy[l].to_bits(), o.energy.to_bits());
                 assert_eq!(b.sticks[l], o.sticks);
                 let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
-                let w = g3(&b.w);
+                let w = g3(&b.wi);
                 let mut one = Ledger::<N>::default();
                 let t = Trial {
-                    n: g3(&b.n),
+                    n: g3(&b.d),
                     li,
                     ..Default::default()
                 };
