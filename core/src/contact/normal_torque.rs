@@ -62,25 +62,33 @@ pub fn torsional_friction_bound(mu: f64, reduced_radius: f64, overlap: f64, norm
     3.0 * std::f64::consts::PI / 16.0 * mu * (reduced_radius * overlap.max(0.0)).sqrt() * normal_force.max(0.0)
 }
 
-/// Eq. 2 with the no-reversal cap of the module doc: `split_inverse_inertia`
-/// is k_tw = n_i/I_i + n_j/I_j, `kick` the duration of the coming kick;
-/// `bound` a further bound on the torque's magnitude (∞: none; see
+/// One contact's inputs to the capped eq. 2.
+#[derive(Debug, Clone, Copy)]
+pub struct TwistInput {
+    /// m_ij, kg.
+    pub reduced_mass: f64,
+    /// h, m.
+    pub overlap: f64,
+    /// R*, m.
+    pub reduced_radius: f64,
+    /// ω_i − ω_j, rad/s.
+    pub relative_spin: Vec3,
+    /// n̂.
+    pub normal: Vec3,
+    /// k_tw = n_i/I_i + n_j/I_j, 1/(kg m²).
+    pub split_inverse_inertia: f64,
+    /// The duration of the coming kick, s.
+    pub kick: f64,
+}
+
+/// Eq. 2 with the no-reversal cap of the module doc; `bound` a further
+/// bound on the torque's magnitude (∞: none; see
 /// [`torsional_friction_bound`]). `capped` says the no-reversal cap acted.
-#[allow(clippy::too_many_arguments)]
 #[inline]
-pub fn capped_twisting_torque(
-    gamma_n: f64,
-    reduced_mass: f64,
-    overlap: f64,
-    reduced_radius: f64,
-    relative_spin: &Vec3,
-    normal: &Vec3,
-    split_inverse_inertia: f64,
-    kick: f64,
-    bound: f64,
-) -> Twist {
-    let t = twisting_torque(gamma_n, reduced_mass, overlap, reduced_radius, relative_spin, normal);
-    let cap = relative_spin.dot(normal).abs() / (kick.abs() * split_inverse_inertia);
+pub fn capped_twisting_torque(gamma_n: f64, c: &TwistInput, bound: f64) -> Twist {
+    let (spin, normal) = (&c.relative_spin, &c.normal);
+    let t = twisting_torque(gamma_n, c.reduced_mass, c.overlap, c.reduced_radius, spin, normal);
+    let cap = spin.dot(normal).abs() / (c.kick.abs() * c.split_inverse_inertia);
     let m = t.norm();
     // Written as selects, without branches, so that a loop of contacts
     // compiles to SIMD code (`forces/paper.rs`): the torque is the least
@@ -103,17 +111,26 @@ mod tests {
         let n = Vec3::z();
         let spin = Vec3::new(0.3, 0.0, 5.0);
         let (inertia, kick) = (1e-9, 1e-5);
-        let t = capped_twisting_torque(1e9, 1e-5, 1e-5, 1e-3, &spin, &n, 1.0 / inertia, kick, f64::INFINITY);
+        let c = TwistInput {
+            reduced_mass: 1e-5,
+            overlap: 1e-5,
+            reduced_radius: 1e-3,
+            relative_spin: spin,
+            normal: n,
+            split_inverse_inertia: 1.0 / inertia,
+            kick,
+        };
+        let t = capped_twisting_torque(1e9, &c, f64::INFINITY);
         assert!(t.capped);
         let after = spin.z + t.torque.z / inertia * kick;
         assert!(after.abs() < 1e-9 && after >= -1e-12, "spin after one kick {after}");
         // Resolved case: the printed law unchanged.
-        let small = capped_twisting_torque(1.0, 1e-5, 1e-5, 1e-3, &spin, &n, 1.0 / inertia, kick, f64::INFINITY);
+        let small = capped_twisting_torque(1.0, &c, f64::INFINITY);
         assert!(!small.capped);
         assert_eq!(small.torque, twisting_torque(1.0, 1e-5, 1e-5, 1e-3, &spin, &n));
         // Torsional friction below both: the torque is the bound, opposing the spin.
         let bound = 0.5 * small.torque.norm();
-        let held = capped_twisting_torque(1.0, 1e-5, 1e-5, 1e-3, &spin, &n, 1.0 / inertia, kick, bound);
+        let held = capped_twisting_torque(1.0, &c, bound);
         assert!(!held.capped && (held.torque.norm() - bound).abs() < 1e-15 * bound);
         assert!(held.torque.dot(&small.torque) > 0.0);
     }

@@ -23,7 +23,7 @@
 //! kinetic hysteresis without any extra parameter.
 
 use super::normal_force::{hertz_energy, oquendo_munoz_normal, NormalForce};
-use super::normal_torque::{capped_twisting_torque, torsional_friction_bound, Twist};
+use super::normal_torque::{capped_twisting_torque, torsional_friction_bound, Twist, TwistInput};
 use super::rolling_friction::rolling_moment_cap;
 use super::sliding_friction::kinetic_friction;
 use super::state::ContactState;
@@ -123,38 +123,19 @@ impl OquendoMunoz2008 {
     }
 
     /// Eq. 2 on i, capped so that it never reverses the relative spin
-    /// (see [`super::normal_torque`]).
-    #[allow(clippy::too_many_arguments)]
+    /// (see [`super::normal_torque`]); |F^n| = `normal_force` bounds it
+    /// with torsional friction.
     #[inline]
-    pub fn twist(
-        &self,
-        reduced_mass: f64,
-        overlap: f64,
-        reduced_radius: f64,
-        spin: &Vec3,
-        normal: &Vec3,
-        split_inverse_inertia: f64,
-        kick: f64,
-        normal_force: f64,
-    ) -> Twist {
+    pub fn twist(&self, c: &TwistInput, normal_force: f64) -> Twist {
         if !self.has_twist() {
             return Twist::default();
         }
-        capped_twisting_torque(
-            self.gamma_n,
-            reduced_mass,
-            overlap,
-            reduced_radius,
-            spin,
-            normal,
-            split_inverse_inertia,
-            kick,
-            if self.torsional_friction {
-                torsional_friction_bound(self.mu_k, reduced_radius, overlap, normal_force)
-            } else {
-                f64::INFINITY
-            },
-        )
+        let bound = if self.torsional_friction {
+            torsional_friction_bound(self.mu_k, c.reduced_radius, c.overlap, normal_force)
+        } else {
+            f64::INFINITY
+        };
+        capped_twisting_torque(self.gamma_n, c, bound)
     }
 
     /// Whether the law has any tangential term at all.

@@ -71,7 +71,7 @@ use crate::error::Result;
 use crate::particles::Vec3;
 use crate::world::World;
 use context::{lane_state, Bodies, Cx, NearList, NearLists, PairLaw, Slot, Sum4, Sums, Tally, Touch};
-use context::{open, WallSlot, WallTouch, WallTouched};
+use context::{open, PairArrays, Totals, WallArrays, WallSlot, WallTouch, WallTouched};
 use lanes::LP;
 
 /// Below this many particles the stage runs on one thread.
@@ -522,28 +522,25 @@ struct PassOut<'a> {
     work: &'a mut [ContactWorks; 2],
 }
 
-/// A particle's wall contacts: adds them to its sums, writes their slots,
-/// states, histories (and records with `FULL`).
-#[allow(clippy::too_many_arguments)]
+/// Particle i's wall contacts (its row `w` of the wall arrays): adds them
+/// to its totals `(f, t)`, returned, and writes their slots, states,
+/// histories (and records with `FULL`).
 #[inline(always)]
-fn walls_of<const FULL: bool>(
-    cx: &Cx,
-    i: usize,
-    ws: &mut [ContactState],
-    wh: &mut [[Vec3; 2]],
-    wslot: &mut [WallSlot],
-    rec: &mut [ContactResult],
-    f: &mut Vec3,
-    t: &mut Vec3,
-) {
+fn walls_of<const FULL: bool>(cx: &Cx, i: usize, w: WallArrays, (mut f, mut t): (Vec3, Vec3)) -> (Vec3, Vec3) {
+    let WallArrays {
+        state: ws,
+        history: wh,
+        slot: wslot,
+        record: rec,
+    } = w;
     let nw = ws.len();
     let r = at!(cx.p.radius, i);
     for wi in 0..nw {
         match cx.wall(i, wi, &wh[wi][0]) {
             Some(c) => {
                 let fi = c.force();
-                *f += fi;
-                *t += c.torques(cx.walls.mu_r > 0.0)[0];
+                f += fi;
+                t += c.torques(cx.walls.mu_r > 0.0)[0];
                 wslot[wi] = WallSlot {
                     force: fi,
                     normal_load: c.elastic + c.damping,
@@ -567,6 +564,7 @@ fn walls_of<const FULL: bool>(
             }
         }
     }
+    (f, t)
 }
 
 /// One touching pair's slot and its tally.
@@ -671,10 +669,10 @@ impl Batch {
     }
 
     /// Computes the batch (lanes past `m` copy lane 0); each pair, in order,
-    /// is tallied, its state and history written to `ps`, `ph`, and its
+    /// is tallied, its state and history written to `arrays`, and its
     /// contribution added to `sums`.
     #[inline(always)]
-    fn flush(&mut self, cx: &Cx, tally: &mut Tally, ps: &mut [ContactState], ph: &mut [Vec3], sums: &mut Sums) {
+    fn flush(&mut self, cx: &Cx, tally: &mut Tally, arrays: &mut PairArrays, sums: &mut Sums) {
         let m = self.m;
         if m == 0 {
             return;
@@ -692,65 +690,55 @@ impl Batch {
         self.lanes.pad(m);
         // Inlined: [`rows_pass`] compiles it at the CPU's width.
         lanes::run_lanes(&mut self.lanes, &cx.pairs);
-        emit(cx, &self.lanes, m, &self.k, &self.i, &self.j, tally, ps, ph, sums);
+        self.emit(cx, tally, arrays, sums);
         self.m = 0;
     }
-}
 
-/// Hands on the first `m` lanes of a computed batch, in order: their
-/// states counted ([`Tally::count_lanes`]) and tallied, each pair's state
-/// and history written to `ps`, `ph` at its index `k[l]`, and its
-/// contribution added to `sums`.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn emit(
-    cx: &Cx,
-    b: &lanes::Lanes<LP>,
-    m: usize,
-    k: &[u32; LP],
-    i: &[u32; LP],
-    j: &[u32; LP],
-    tally: &mut Tally,
-    ps: &mut [ContactState],
-    ph: &mut [Vec3],
-    sums: &mut Sums,
-) {
-    let friction = cx.pairs.friction;
-    tally.count_lanes(friction, &b.sticks[..m]);
-    // The lanes past m repeat lane 0, a valid contact.
-    let may_exceed = tally.any_may_exceed(&b.overlap, &b.ri, &b.rj);
-    let g = |a: &[[f64; LP]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
-    #[cfg(target_arch = "x86_64")]
-    let avx = crate::simd::width() >= 1;
-    #[cfg(not(target_arch = "x86_64"))]
-    let avx = false;
-    if avx {
-        // SAFETY: the CPU has AVX2, hence AVX; the pairs are the part's.
+    /// Hands on the first `m` lanes of the computed batch, in order: their
+    /// states counted ([`Tally::count_lanes`]) and tallied, each pair's
+    /// state and history written to `arrays` at its index `k[l]`, and its
+    /// contribution added to `sums`.
+    #[inline(always)]
+    fn emit(&self, cx: &Cx, tally: &mut Tally, arrays: &mut PairArrays, sums: &mut Sums) {
+        let (b, m, k, i, j) = (&self.lanes, self.m, &self.k, &self.i, &self.j);
+        let (ps, ph) = (&mut *arrays.state, &mut *arrays.history);
+        let friction = cx.pairs.friction;
+        tally.count_lanes(friction, &b.sticks[..m]);
+        // The lanes past m repeat lane 0, a valid contact.
+        let may_exceed = tally.any_may_exceed(&b.overlap, &b.ri, &b.rj);
+        let g = |a: &[[f64; LP]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
         #[cfg(target_arch = "x86_64")]
-        unsafe {
-            sums.add_lanes_avx(b, m, i, j, friction || cx.pairs.mu_r > 0.0);
+        let avx = crate::simd::width() >= 1;
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx = false;
+        if avx {
+            // SAFETY: the CPU has AVX2, hence AVX; the pairs are the part's.
+            #[cfg(target_arch = "x86_64")]
+            unsafe {
+                sums.add_lanes_avx(b, m, i, j, friction || cx.pairs.mu_r > 0.0);
+            }
         }
-    }
-    for l in 0..m {
-        let state = lane_state(friction, b.sticks[l]);
-        let (kl, il) = (k[l] as usize, i[l] as usize);
-        if may_exceed {
-            tally.overlap(b.overlap[l], b.ri[l], b.rj[l], il);
+        for l in 0..m {
+            let state = lane_state(friction, b.sticks[l]);
+            let (kl, il) = (k[l] as usize, i[l] as usize);
+            if may_exceed {
+                tally.overlap(b.overlap[l], b.ri[l], b.rj[l], il);
+            }
+            tally.energy += b.energy[l];
+            if !avx {
+                let slot = Slot {
+                    force: g(&b.force, l),
+                    torque_i: g(&b.torque_i, l),
+                    torque_j: g(&b.torque_j, l),
+                };
+                sums.add(il, j[l] as usize, &slot);
+            }
+            ps[kl] = state;
+            ph[kl] = g(&b.history, l);
         }
-        tally.energy += b.energy[l];
-        if !avx {
-            let slot = Slot {
-                force: g(&b.force, l),
-                torque_i: g(&b.torque_i, l),
-                torque_j: g(&b.torque_j, l),
-            };
-            sums.add(il, j[l] as usize, &slot);
+        if let Some(work) = sums.work.as_deref_mut() {
+            ledger_of_lanes(work, &b.ledger, m, i, j, &b.sticks);
         }
-        ps[kl] = state;
-        ph[kl] = g(&b.history, l);
-    }
-    if let Some(work) = sums.work.as_deref_mut() {
-        ledger_of_lanes(work, &b.ledger, m, i, j, &b.sticks);
     }
 }
 
@@ -822,9 +810,8 @@ impl WallBatch {
 
     /// Particle i's contact with wall `wi` (normal `n`, overlap `h`) into
     /// the next lane; `c` indexes the contact in the part's wall arrays.
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn push(&mut self, cx: &Cx, i: usize, wi: usize, c: usize, n: Vec3, h: f64, hist: &Vec3) {
+    fn push(&mut self, cx: &Cx, i: usize, (wi, c): (usize, usize), (n, h): (Vec3, f64), hist: &Vec3) {
         let (l, b, p) = (self.m, &mut self.lanes, &cx.p);
         let wall = &cx.world.walls[wi];
         let put = |a: &mut [[f64; LP]; 3], v: Vec3| {
@@ -859,21 +846,18 @@ impl WallBatch {
 
     /// Computes the batch (lanes past `m` copy lane 0: contacts with wall
     /// `wi`) and, in order, adds each contact to its particle's totals
-    /// `fo`, `to` (indexed from particle `a0`), writes its state and
-    /// history, and appends it to `touched`.
-    #[allow(clippy::too_many_arguments)]
+    /// (indexed from particle `a0`), writes its state and history, and
+    /// appends it to `touched`.
     #[inline(always)]
     fn flush(
         &mut self,
         cx: &Cx,
-        a0: usize,
-        wi: usize,
-        fo: &mut [Vec3],
-        to: &mut [Vec3],
-        ws: &mut [ContactState],
-        wh: &mut [[Vec3; 2]],
+        (a0, wi): (usize, usize),
+        totals: &mut Totals,
+        w: &mut WallArrays,
         touched: &mut WallTouched,
     ) {
+        let (fo, to, ws, wh) = (&mut *totals.force, &mut *totals.torque, &mut *w.state, &mut *w.history);
         let m = self.m;
         if m == 0 {
             return;
@@ -921,21 +905,18 @@ impl WallBatch {
 /// eight ahead is far enough for the load to overlap the batches before it.
 const WALL_AHEAD: usize = 8;
 
-/// The walls of a part's bodies `a0..` (`ws` has `nw` states a body), one
-/// after the other, each touching contact computed in lanes and added to
-/// its particle's totals `fo`, `to` at the batch's flush: the same
-/// additions, in the same order, as [`walls_of`] one contact at a time.
-/// The touching contacts are appended to `touched`, a run a wall.
-/// `list` is the part's scratch (room for its bodies).
-#[allow(clippy::too_many_arguments)]
+/// The walls of a part's bodies `a0..` (their wall arrays `w`), one after
+/// the other, each touching contact computed in lanes and added to its
+/// particle's `totals` at the batch's flush: the same additions, in the
+/// same order, as [`walls_of`] one contact at a time. The touching
+/// contacts are appended to `touched`, a run a wall. `list` is the part's
+/// scratch (room for its bodies).
 #[inline(always)]
 fn walls_lanes(
     cx: &Cx,
     a0: usize,
-    fo: &mut [Vec3],
-    to: &mut [Vec3],
-    ws: &mut [ContactState],
-    wh: &mut [[Vec3; 2]],
+    totals: &mut Totals,
+    w: &mut WallArrays,
     touched: &mut WallTouched,
     list: &mut [u32],
 ) {
@@ -944,12 +925,12 @@ fn walls_lanes(
     // set up: a part with none, or a lone particle in flight, pays nothing).
     let mut batch = None;
     for wi in 0..nw {
-        let (m, opened) = cx.wall_scan(wi, a0, ws, nw, list);
+        let (m, opened) = cx.wall_scan(wi, a0, w.state, nw, list);
         let end = list.len() - 1;
         for r in 0..opened {
             let c = list[end - r] as usize * nw + wi;
-            ws[c] = ContactState::Open;
-            wh[c] = [Vec3::zeros(); 2];
+            w.state[c] = ContactState::Open;
+            w.history[c] = [Vec3::zeros(); 2];
         }
         if m == 0 {
             continue;
@@ -960,18 +941,18 @@ fn walls_lanes(
             // The contacts' history, WALL_AHEAD contacts on: the (particle,
             // wall) array is read here at scattered entries.
             if let Some(&qa) = list[..m].get(t + WALL_AHEAD) {
-                crate::simd::prefetch(wh, qa as usize * nw + wi);
+                crate::simd::prefetch(w.history, qa as usize * nw + wi);
             }
             let q = q as usize;
             let c = q * nw + wi;
-            if let Some((normal, h)) = cx.wall_geometry(a0 + q, wi) {
-                batch.push(cx, a0 + q, wi, c, normal, h, &wh[c][0]);
+            if let Some(geometry) = cx.wall_geometry(a0 + q, wi) {
+                batch.push(cx, a0 + q, (wi, c), geometry, &w.history[c][0]);
                 if batch.m == LP {
-                    batch.flush(cx, a0, wi, fo, to, ws, wh, touched);
+                    batch.flush(cx, (a0, wi), totals, w, touched);
                 }
             }
         }
-        batch.flush(cx, a0, wi, fo, to, ws, wh, touched);
+        batch.flush(cx, (a0, wi), totals, w, touched);
         touched.runs.push((start, touched.list.len()));
     }
 }
@@ -984,64 +965,77 @@ crate::simd::simd_versions! {
     fn walls_pass, walls_pass_versions(
         cx: &Cx,
         a0: usize,
-        fo: &mut [Vec3],
-        to: &mut [Vec3],
-        ws: &mut [ContactState],
-        wh: &mut [[Vec3; 2]],
+        totals: &mut Totals,
+        w: &mut WallArrays,
         touched: &mut WallTouched,
         list: &mut [u32],
     ) = walls_lanes;
 }
 
-/// Pass 1 over rows `i0..i1`: each touching pair's contribution, in pair
-/// order, to `sums`; its state and history into `ps`, `ph`
-/// (indexed from the rows' first pair `kb`, as `rec`). Returns the tally.
-/// With `FULL` one pair at a time with its record, else [`rows_pass`].
-#[allow(clippy::too_many_arguments)]
+/// A part's rows `i0..i1` of the candidate pairs (`row[i]..row[i + 1]`
+/// are particle i's), the first of them pair `kb`.
+#[derive(Clone, Copy)]
+struct Rows<'a> {
+    i0: usize,
+    i1: usize,
+    row: &'a [u32],
+    kb: usize,
+}
+
+impl Rows<'_> {
+    /// The rows' candidate pairs, from pair `kb` on.
+    fn pairs<'w>(&self, cx: &Cx<'w>) -> &'w [[u32; 2]] {
+        &cx.world.neighbours.pairs[self.kb..self.row[self.i1] as usize]
+    }
+
+    /// Particle i's row, indexed from pair `kb`.
+    #[inline(always)]
+    fn of(&self, i: usize) -> (usize, usize) {
+        (self.row[i] as usize - self.kb, self.row[i + 1] as usize - self.kb)
+    }
+}
+
+/// Pass 1 over `rows`: each touching pair's contribution, in pair order, to
+/// `sums`; its state and history (and record with `FULL`) into `arrays`.
+/// Returns the tally. With `FULL` one pair at a time with its record,
+/// else [`rows_pass`].
 #[inline(always)]
 fn pairs_pass<const FULL: bool>(
     cx: &Cx,
-    i0: usize,
-    i1: usize,
-    row: &[u32],
-    kb: usize,
-    ps: &mut [ContactState],
-    ph: &mut [Vec3],
-    rec: &mut [ContactResult],
+    rows: Rows,
+    arrays: &mut PairArrays,
     touching: &mut [u32],
     near: &mut NearList,
     sums: &mut Sums,
 ) -> Tally {
-    let pairs = &cx.world.neighbours.pairs[kb..row[i1] as usize];
+    let pairs = rows.pairs(cx);
     let radius = cx.p.radius;
     let mut tally = Tally::new();
     if !FULL {
-        rows_pass(cx, i0, i1, row, kb, pairs, ps, ph, touching, near, &mut tally, sums);
+        rows_pass(cx, &rows, arrays, touching, near, &mut tally, sums);
         return tally;
     }
-    for i in i0..i1 {
-        let (k0, k1) = (row[i] as usize - kb, row[i + 1] as usize - kb);
-        let m = cx.touching_of_row::<FULL, false>(i, k0, k1, pairs, ps, ph, rec, touching, near);
+    for i in rows.i0..rows.i1 {
+        let m = cx.touching_of_row::<FULL, false>(i, rows.of(i), pairs, arrays, touching, near);
         let xi = at!(cx.p.position, i);
         for q in 0..m {
             let k = at!(touching, q) as usize;
             let j = at!(pairs, k)[1] as usize;
             // One at a time, with the full record (same bits as a lane).
-            let c = cx.pair(i, j, xi - at!(cx.p.position, j), &ph[k]);
+            let c = cx.pair(i, j, xi - at!(cx.p.position, j), &arrays.history[k]);
             let sl = pair_slot(&c, i, at!(radius, i), at!(radius, j), cx.pairs.mu_r > 0.0, &mut tally);
             sums.add(i, j, &sl);
-            ps[k] = c.state;
-            ph[k] = c.history;
-            rec[k] = c.record();
+            arrays.state[k] = c.state;
+            arrays.history[k] = c.history;
+            arrays.record[k] = c.record();
         }
     }
     tally
 }
 
-/// The portable pair pass over rows `i0..i1` (their candidates `pairs`,
-/// indexed from the rows' first pair `kb`): the touching pairs gathered
-/// into batches of [`LP`] lanes ([`Batch`]), computed and
-/// handed on in pair order.
+/// The portable pair pass over `rows`: the touching pairs gathered into
+/// batches of [`LP`] lanes ([`Batch`]), computed and handed on in pair
+/// order.
 ///
 /// The candidates tested are those of each row in turn, or, with
 /// `cx.near.use_list`, only the part's near candidates that the last pass
@@ -1051,23 +1045,17 @@ fn pairs_pass<const FULL: bool>(
 /// its state is open (that pass reset it), so both find the same touching
 /// pairs in the same order: the same bits. In the settled bed nearly every
 /// listed candidate touches, so the list's test is a branch that predicts.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn rows_lanes(
     cx: &Cx,
-    i0: usize,
-    i1: usize,
-    row: &[u32],
-    kb: usize,
-    pairs: &[[u32; 2]],
-    ps: &mut [ContactState],
-    ph: &mut [Vec3],
+    rows: &Rows,
+    arrays: &mut PairArrays,
     touching: &mut [u32],
     near: &mut NearList,
     tally: &mut Tally,
     sums: &mut Sums,
 ) {
-    let p = &cx.p;
+    let (p, pairs) = (&cx.p, rows.pairs(cx));
     // No candidate: no batch to set up (some kilobytes; a lone particle
     // pays nothing).
     if cx.near.use_list && near.len == 0 {
@@ -1092,15 +1080,15 @@ fn rows_lanes(
             let reach = at!(p.radius, i) + at!(p.radius, j);
             let touches = d.norm_squared() < reach * reach;
             if touches {
-                batch.push(cx, k, i, j, xi, &ph[k]);
+                batch.push(cx, k, i, j, xi, &arrays.history[k]);
                 if batch.m == LP {
-                    batch.flush(cx, tally, ps, ph, sums);
+                    batch.flush(cx, tally, arrays, sums);
                 }
             } else if *was != 0 {
                 // Opened since the last evaluation: an open pair's history
                 // is zero.
-                ps[k] = ContactState::Open;
-                ph[k] = Vec3::zeros();
+                arrays.state[k] = ContactState::Open;
+                arrays.history[k] = Vec3::zeros();
             }
             *was = touches as u8;
         }
@@ -1112,21 +1100,20 @@ fn rows_lanes(
             near.was.resize(pairs.len(), 0);
         }
         near.len = 0;
-        for i in i0..i1 {
-            let (k0, k1) = (row[i] as usize - kb, row[i + 1] as usize - kb);
-            let m = cx.touching_of_row::<false, true>(i, k0, k1, pairs, ps, ph, &mut [], touching, near);
+        for i in rows.i0..rows.i1 {
+            let m = cx.touching_of_row::<false, true>(i, rows.of(i), pairs, arrays, touching, near);
             let xi = at!(p.position, i);
             for q in 0..m {
                 let k = at!(touching, q) as usize;
                 let j = at!(pairs, k)[1] as usize;
-                batch.push(cx, k, i, j, xi, &ph[k]);
+                batch.push(cx, k, i, j, xi, &arrays.history[k]);
                 if batch.m == LP {
-                    batch.flush(cx, tally, ps, ph, sums);
+                    batch.flush(cx, tally, arrays, sums);
                 }
             }
         }
     }
-    batch.flush(cx, tally, ps, ph, sums);
+    batch.flush(cx, tally, arrays, sums);
 }
 
 crate::simd::simd_versions! {
@@ -1134,18 +1121,23 @@ crate::simd::simd_versions! {
     /// law inlined into it (as the walls' [`walls_pass`]).
     fn rows_pass, rows_versions(
         cx: &Cx,
-        i0: usize,
-        i1: usize,
-        row: &[u32],
-        kb: usize,
-        pairs: &[[u32; 2]],
-        ps: &mut [ContactState],
-        ph: &mut [Vec3],
+        rows: &Rows,
+        arrays: &mut PairArrays,
         touching: &mut [u32],
         near: &mut NearList,
         tally: &mut Tally,
         sums: &mut Sums,
     ) = rows_lanes;
+}
+
+/// The first `len` of an array kept only with the records (`FULL`), else
+/// none.
+fn kept<const FULL: bool, T>(v: &mut [T], len: usize) -> &mut [T] {
+    if FULL {
+        &mut v[..len]
+    } else {
+        &mut []
+    }
 }
 
 /// The passes, on one thread or two with the same bits. The rows are cut
@@ -1193,48 +1185,41 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
     let reach_a = o.reach_a;
     assert!(half <= reach_a && reach_a <= n);
     let kh = row[half] as usize;
-    let (ps_a, ps_b) = o.ps[..npairs].split_at_mut(kh);
-    let (ph_a, ph_b) = o.ph[..npairs].split_at_mut(kh);
-    let (rec_a, rec_b): (&mut [ContactResult], &mut [ContactResult]) = if FULL {
-        o.pair_records[..npairs].split_at_mut(kh)
-    } else {
-        (&mut [], &mut [])
-    };
+    let (pairs_a, pairs_b) = PairArrays {
+        state: &mut o.ps[..npairs],
+        history: &mut o.ph[..npairs],
+        record: kept::<FULL, _>(o.pair_records, npairs),
+    }
+    .split_at(kh);
     let (touch_a, touch_b) = (&mut *o.touching, &mut *o.touching_b);
     let (near_a, near_b) = (&mut *o.near_a, &mut *o.near_b);
-    let (ws_a, ws_b) = o.ws[..n * nw].split_at_mut(half * nw);
-    let (wh_a, wh_b) = o.wh[..n * nw].split_at_mut(half * nw);
-    let (wsl_a, wsl_b): (&mut [WallSlot], &mut [WallSlot]) = if FULL {
-        o.wall[..n * nw].split_at_mut(half * nw)
-    } else {
-        (&mut [], &mut [])
+    let mut walls = WallArrays {
+        state: &mut o.ws[..n * nw],
+        history: &mut o.wh[..n * nw],
+        slot: kept::<FULL, _>(o.wall, n * nw),
+        record: kept::<FULL, _>(o.wall_records, n * nw),
     };
-    let (wr_a, wr_b): (&mut [ContactResult], &mut [ContactResult]) = if FULL {
-        o.wall_records[..n * nw].split_at_mut(half * nw)
-    } else {
-        (&mut [], &mut [])
-    };
+    let (walls_a, walls_b) = walls.split_at(half * nw);
     let (wt_a, wt_b) = (&mut *o.wall_touched, &mut *o.wall_touched_b);
     let [work_a, work_b] = &mut *o.work;
     work_a.clear();
     work_b.clear();
     let ledger = cx.pairs.ledger;
-    let (fo_a, fo_b) = o.force_out[..n].split_at_mut(half);
-    let (to_a, to_b) = o.torque_out[..n].split_at_mut(half);
+    let mut out = Totals {
+        force: &mut o.force_out[..n],
+        torque: &mut o.torque_out[..n],
+    };
+    let (out_a, out_b) = out.split_at(half);
     // Pass 2 of a part: totals and walls of its bodies a0.. (`fb`, `tb`:
     // B's sums, empty for A).
     let totals = |a0: usize,
-                  fo: &mut [Vec3],
-                  to: &mut [Vec3],
-                  ws: &mut [ContactState],
-                  wh: &mut [[Vec3; 2]],
-                  wsl: &mut [WallSlot],
-                  wr: &mut [ContactResult],
+                  out: &mut Totals,
+                  walls: &mut WallArrays,
                   list: &mut [u32],
                   touched: &mut WallTouched,
                   fb: &[Sum4],
                   tb: &[Sum4]| {
-        for q in 0..fo.len() {
+        for q in 0..out.force.len() {
             let i = a0 + q;
             // A's pairs reach no body from `reach_a` on: its sums there are
             // zero (and were not written).
@@ -1255,37 +1240,28 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
                 )
             };
             if FULL && nw > 0 {
-                let c = q * nw;
-                walls_of::<FULL>(
-                    cx,
-                    i,
-                    &mut ws[c..c + nw],
-                    &mut wh[c..c + nw],
-                    &mut wsl[c..c + nw],
-                    &mut wr[c..c + nw],
-                    &mut f,
-                    &mut t,
-                );
+                (f, t) = walls_of::<FULL>(cx, i, walls.row(q * nw, nw), (f, t));
             }
-            fo[q] = f;
-            to[q] = t;
+            out.force[q] = f;
+            out.torque[q] = t;
         }
         if FULL {
             return;
         }
-        walls_pass(cx, a0, fo, to, ws, wh, touched, list);
+        walls_pass(cx, a0, out, walls, touched, list);
     };
     // A part's wall contacts for the serial reduction: in its slots where
     // the records are on, else in its list.
-    let reduce = |a0: usize, ws: &[ContactState], wsl: &[WallSlot], touched: &WallTouched| {
+    let reduce = |a0: usize, walls: &WallArrays, touched: &WallTouched| {
         if FULL {
-            wall_sums(cx, a0, ws, wsl)
+            wall_sums(cx, a0, walls.state, walls.slot)
         } else {
             wall_sums_listed(touched)
         }
     };
     let (totals, a_done) = (&totals, &a_done);
-    let mut part_a = move || {
+    let part_a = move || {
+        let (mut pairs_a, mut walls_a, mut out_a) = (pairs_a, walls_a, out_a);
         let tally = {
             // SAFETY: the pointers span A's n ≥ reach_a sums; nothing else
             // reads them before `a_done`, and these slices end before it is
@@ -1296,15 +1272,16 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
             }
             fa[half..].fill(Sum4::default());
             ta.fill(Sum4::default());
+            let rows = Rows {
+                i0: 0,
+                i1: half,
+                row,
+                kb: 0,
+            };
             pairs_pass::<FULL>(
                 cx,
-                0,
-                half,
-                row,
-                0,
-                ps_a,
-                ph_a,
-                rec_a,
+                rows,
+                &mut pairs_a,
                 touch_a,
                 near_a,
                 &mut Sums {
@@ -1319,21 +1296,23 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
         wt_a.list.clear();
         wt_a.runs.clear();
         wt_a.work.clear();
-        totals(0, fo_a, to_a, ws_a, wh_a, wsl_a, wr_a, touch_a, wt_a, &[], &[]);
-        (tally, reduce(0, ws_a, wsl_a, wt_a))
+        totals(0, &mut out_a, &mut walls_a, touch_a, wt_a, &[], &[]);
+        (tally, reduce(0, &walls_a, wt_a))
     };
-    let mut part_b = move || {
+    let part_b = move || {
+        let (mut pairs_b, mut walls_b, mut out_b) = (pairs_b, walls_b, out_b);
         fb.fill(Sum4::default());
         tb.fill(Sum4::default());
+        let rows = Rows {
+            i0: half,
+            i1: n,
+            row,
+            kb: kh,
+        };
         let tally = pairs_pass::<FULL>(
             cx,
-            half,
-            n,
-            row,
-            kh,
-            ps_b,
-            ph_b,
-            rec_b,
+            rows,
+            &mut pairs_b,
             touch_b,
             near_b,
             &mut Sums {
@@ -1348,33 +1327,17 @@ fn passes<const FULL: bool>(cx: &Cx, o: &mut PassOut, parallel: bool) -> (Tally,
         // be at its pairs. Each body's total is its own, so the order of
         // bodies does not change a bit.
         let near = reach_a - half;
-        let (fo_near, fo_far) = fo_b.split_at_mut(near);
-        let (to_near, to_far) = to_b.split_at_mut(near);
-        let (ws_near, ws_far) = ws_b.split_at_mut(near * nw);
-        let (wh_near, wh_far) = wh_b.split_at_mut(near * nw);
-        let (wsl_near, wsl_far): (&mut [WallSlot], &mut [WallSlot]) = if FULL {
-            wsl_b.split_at_mut(near * nw)
-        } else {
-            (&mut [], &mut [])
-        };
-        let (wr_near, wr_far): (&mut [ContactResult], &mut [ContactResult]) = if FULL {
-            wr_b.split_at_mut(near * nw)
-        } else {
-            (&mut [], &mut [])
-        };
+        let (mut out_near, mut out_far) = out_b.split_at(near);
+        let (mut walls_near, mut walls_far) = walls_b.split_at(near * nw);
         wt_b.list.clear();
         wt_b.runs.clear();
         wt_b.work.clear();
-        totals(
-            reach_a, fo_far, to_far, ws_far, wh_far, wsl_far, wr_far, touch_b, wt_b, fb, tb,
-        );
+        totals(reach_a, &mut out_far, &mut walls_far, touch_b, wt_b, fb, tb);
         while !a_done.load(std::sync::atomic::Ordering::Acquire) {
             std::hint::spin_loop();
         }
-        totals(
-            half, fo_near, to_near, ws_near, wh_near, wsl_near, wr_near, touch_b, wt_b, fb, tb,
-        );
-        (tally, reduce(half, ws_b, wsl_b, wt_b))
+        totals(half, &mut out_near, &mut walls_near, touch_b, wt_b, fb, tb);
+        (tally, reduce(half, &walls_b, wt_b))
     };
     let ((tally_a, walls_a), (tally_b, walls_b)) = if parallel {
         rayon::join(part_a, part_b)

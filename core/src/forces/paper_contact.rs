@@ -4,7 +4,7 @@
 //! contact. The reference stage and the paper's stage both assemble their
 //! contacts with these.
 
-use crate::contact::normal_torque::Twist;
+use crate::contact::normal_torque::{Twist, TwistInput};
 use crate::contact::oquendo_munoz_2008::{OquendoMunoz2008, TangentialInput, TangentialPart};
 use crate::contact::static_friction::TangentialCompliance;
 use crate::contact::ContactState;
@@ -166,16 +166,16 @@ pub(crate) struct ContactInputs {
 /// selects), so that a loop of contacts compiles to SIMD code.
 #[inline(always)]
 pub(crate) fn solve(law: &OquendoMunoz2008, c: &ContactInputs, kick: f64) -> (Twist, TangentialPart) {
-    let twist = law.twist(
-        c.reduced_mass[0] / c.reduced_mass[1],
-        c.overlap,
-        c.reduced_radius[0] / c.reduced_radius[1],
-        &c.spin,
-        &c.t.normal,
-        c.split_inverse_inertia,
+    let input = TwistInput {
+        reduced_mass: c.reduced_mass[0] / c.reduced_mass[1],
+        overlap: c.overlap,
+        reduced_radius: c.reduced_radius[0] / c.reduced_radius[1],
+        relative_spin: c.spin,
+        normal: c.t.normal,
+        split_inverse_inertia: c.split_inverse_inertia,
         kick,
-        c.t.normal_force,
-    );
+    };
+    let twist = law.twist(&input, c.t.normal_force);
     let t = law.tangential(&TangentialInput {
         b_slip: -c.slip_rate - c.t.slip / kick,
         b_roll: -c.roll_rate - c.roll / kick,

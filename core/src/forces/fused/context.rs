@@ -234,6 +234,87 @@ pub(super) struct WallTouched {
     pub(super) work: ContactWorks,
 }
 
+/// `v` cut at `k`, or two empty slices where `v` is empty (an array kept
+/// only with the records).
+fn split<T>(v: &mut [T], k: usize) -> (&mut [T], &mut [T]) {
+    if v.is_empty() {
+        (&mut [], &mut [])
+    } else {
+        v.split_at_mut(k)
+    }
+}
+
+/// A part's pair arrays, indexed from its rows' first pair: states,
+/// histories and, with the records, records (else empty).
+pub(super) struct PairArrays<'a> {
+    pub(super) state: &'a mut [ContactState],
+    pub(super) history: &'a mut [Vec3],
+    pub(super) record: &'a mut [ContactResult],
+}
+
+impl<'a> PairArrays<'a> {
+    /// The first `k` pairs' and the rest's.
+    pub(super) fn split_at(self, k: usize) -> (Self, Self) {
+        let (s0, s1) = self.state.split_at_mut(k);
+        let (h0, h1) = self.history.split_at_mut(k);
+        let (r0, r1) = split(self.record, k);
+        let part = |state, history, record| PairArrays { state, history, record };
+        (part(s0, h0, r0), part(s1, h1, r1))
+    }
+}
+
+/// A part's (particle, wall) arrays from its first particle on, a row of
+/// one entry a wall for each particle: states, histories and, with the
+/// records, slots and records (else empty).
+pub(super) struct WallArrays<'a> {
+    pub(super) state: &'a mut [ContactState],
+    pub(super) history: &'a mut [[Vec3; 2]],
+    pub(super) slot: &'a mut [WallSlot],
+    pub(super) record: &'a mut [ContactResult],
+}
+
+impl WallArrays<'_> {
+    /// The first `k` entries and the rest.
+    pub(super) fn split_at(&mut self, k: usize) -> (WallArrays<'_>, WallArrays<'_>) {
+        let (s0, s1) = self.state.split_at_mut(k);
+        let (h0, h1) = self.history.split_at_mut(k);
+        let (l0, l1) = split(self.slot, k);
+        let (r0, r1) = split(self.record, k);
+        let part = |state, history, slot, record| WallArrays {
+            state,
+            history,
+            slot,
+            record,
+        };
+        (part(s0, h0, l0, r0), part(s1, h1, l1, r1))
+    }
+
+    /// Entries `c..c + nw` (a particle's row), with the records.
+    pub(super) fn row(&mut self, c: usize, nw: usize) -> WallArrays<'_> {
+        WallArrays {
+            state: &mut self.state[c..c + nw],
+            history: &mut self.history[c..c + nw],
+            slot: &mut self.slot[c..c + nw],
+            record: &mut self.record[c..c + nw],
+        }
+    }
+}
+
+/// A part's bodies' total forces and torques, from its first body on.
+pub(super) struct Totals<'a> {
+    pub(super) force: &'a mut [Vec3],
+    pub(super) torque: &'a mut [Vec3],
+}
+
+impl Totals<'_> {
+    /// The first `k` bodies' and the rest's.
+    pub(super) fn split_at(&mut self, k: usize) -> (Totals<'_>, Totals<'_>) {
+        let (f0, f1) = self.force.split_at_mut(k);
+        let (t0, t1) = self.torque.split_at_mut(k);
+        (Totals { force: f0, torque: t0 }, Totals { force: f1, torque: t1 })
+    }
+}
+
 /// The particle fields the contacts read, as plain slices (their base
 /// pointers stay in registers across the loop).
 pub(super) struct Bodies<'a> {
@@ -519,20 +600,21 @@ impl Cx<'_> {
     /// the row's near candidates (gap below `self.near.margin`: |d|² <
     /// (R_i + R_j + margin)², so every touching one is near) are appended
     /// to `near`, with whether each touched. Returns the count.
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub(super) fn touching_of_row<const FULL: bool, const LIST: bool>(
         &self,
         i: usize,
-        k0: usize,
-        k1: usize,
+        (k0, k1): (usize, usize),
         pairs: &[[u32; 2]],
-        ps: &mut [ContactState],
-        ph: &mut [Vec3],
-        rec: &mut [ContactResult],
+        arrays: &mut PairArrays,
         out: &mut [u32],
         near: &mut NearList,
     ) -> usize {
+        let PairArrays {
+            state: ps,
+            history: ph,
+            record: rec,
+        } = arrays;
         let p = &self.p;
         let (xi, ri) = (at!(p.position, i), at!(p.radius, i));
         let margin = self.near.margin;
