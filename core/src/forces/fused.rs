@@ -606,6 +606,7 @@ struct Batch {
 /// Lanes for a pass's batches (of particle–wall contacts with `wall`):
 /// with one material its law constants, and with one size the radii and
 /// masses, set once (they stay). Returns them and whether the law is set.
+#[inline(always)]
 fn batch_lanes(cx: &Cx, wall: bool) -> (lanes::Lanes<LP>, bool) {
     let mut lanes = if wall {
         lanes::Lanes::for_walls()
@@ -669,10 +670,10 @@ impl Batch {
     }
 
     /// Computes the batch (lanes past `m` copy lane 0); each pair, in order,
-    /// is tallied, its state and history written to `arrays`, and its
+    /// is tallied, its state and history written to `ps`, `ph`, and its
     /// contribution added to `sums`.
     #[inline(always)]
-    fn flush(&mut self, cx: &Cx, tally: &mut Tally, arrays: &mut PairArrays, sums: &mut Sums) {
+    fn flush(&mut self, cx: &Cx, tally: &mut Tally, ps: &mut [ContactState], ph: &mut [Vec3], sums: &mut Sums) {
         let m = self.m;
         if m == 0 {
             return;
@@ -690,55 +691,63 @@ impl Batch {
         self.lanes.pad(m);
         // Inlined: [`rows_pass`] compiles it at the CPU's width.
         lanes::run_lanes(&mut self.lanes, &cx.pairs);
-        self.emit(cx, tally, arrays, sums);
+        emit(cx, &self.lanes, (m, &self.k, &self.i, &self.j), tally, ps, ph, sums);
         self.m = 0;
     }
+}
 
-    /// Hands on the first `m` lanes of the computed batch, in order: their
-    /// states counted ([`Tally::count_lanes`]) and tallied, each pair's
-    /// state and history written to `arrays` at its index `k[l]`, and its
-    /// contribution added to `sums`.
-    #[inline(always)]
-    fn emit(&self, cx: &Cx, tally: &mut Tally, arrays: &mut PairArrays, sums: &mut Sums) {
-        let (b, m, k, i, j) = (&self.lanes, self.m, &self.k, &self.i, &self.j);
-        let (ps, ph) = (&mut *arrays.state, &mut *arrays.history);
-        let friction = cx.pairs.friction;
-        tally.count_lanes(friction, &b.sticks[..m]);
-        // The lanes past m repeat lane 0, a valid contact.
-        let may_exceed = tally.any_may_exceed(&b.overlap, &b.ri, &b.rj);
-        let g = |a: &[[f64; LP]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
+/// Hands on the first `m` lanes of a computed batch `b` (pairs `k`, bodies
+/// `i`, `j`), in order: their states counted ([`Tally::count_lanes`]) and
+/// tallied, each pair's state and history written to `ps`, `ph` at its
+/// index `k[l]`, and its contribution added to `sums`. (A free function:
+/// as a method of the batch, reading `m` and the indices from it, the
+/// ledger's loops did not compile to SIMD code.)
+#[inline(always)]
+fn emit(
+    cx: &Cx,
+    b: &lanes::Lanes<LP>,
+    (m, k, i, j): (usize, &[u32; LP], &[u32; LP], &[u32; LP]),
+    tally: &mut Tally,
+    ps: &mut [ContactState],
+    ph: &mut [Vec3],
+    sums: &mut Sums,
+) {
+    let friction = cx.pairs.friction;
+    tally.count_lanes(friction, &b.sticks[..m]);
+    // The lanes past m repeat lane 0, a valid contact.
+    let may_exceed = tally.any_may_exceed(&b.overlap, &b.ri, &b.rj);
+    let g = |a: &[[f64; LP]; 3], l: usize| Vec3::new(a[0][l], a[1][l], a[2][l]);
+    #[cfg(target_arch = "x86_64")]
+    let avx = crate::simd::width() >= 1;
+    #[cfg(not(target_arch = "x86_64"))]
+    let avx = false;
+    if avx {
+        // SAFETY: the CPU has AVX2, hence AVX; the pairs are the part's.
         #[cfg(target_arch = "x86_64")]
-        let avx = crate::simd::width() >= 1;
-        #[cfg(not(target_arch = "x86_64"))]
-        let avx = false;
-        if avx {
-            // SAFETY: the CPU has AVX2, hence AVX; the pairs are the part's.
-            #[cfg(target_arch = "x86_64")]
-            unsafe {
-                sums.add_lanes_avx(b, m, i, j, friction || cx.pairs.mu_r > 0.0);
-            }
+        unsafe {
+            sums.add_lanes_avx(b, m, i, j, friction || cx.pairs.mu_r > 0.0);
         }
-        for l in 0..m {
-            let state = lane_state(friction, b.sticks[l]);
-            let (kl, il) = (k[l] as usize, i[l] as usize);
-            if may_exceed {
-                tally.overlap(b.overlap[l], b.ri[l], b.rj[l], il);
-            }
-            tally.energy += b.energy[l];
-            if !avx {
-                let slot = Slot {
-                    force: g(&b.force, l),
-                    torque_i: g(&b.torque_i, l),
-                    torque_j: g(&b.torque_j, l),
-                };
-                sums.add(il, j[l] as usize, &slot);
-            }
-            ps[kl] = state;
-            ph[kl] = g(&b.history, l);
+    }
+    for l in 0..m {
+        let state = lane_state(friction, b.sticks[l]);
+        let (kl, il) = (k[l] as usize, i[l] as usize);
+        if may_exceed {
+            tally.overlap(b.overlap[l], b.ri[l], b.rj[l], il);
         }
-        if let Some(work) = sums.work.as_deref_mut() {
-            ledger_of_lanes(work, &b.ledger, m, i, j, &b.sticks);
+        tally.energy += b.energy[l];
+        if !avx {
+            let slot = Slot {
+                force: g(&b.force, l),
+                torque_i: g(&b.torque_i, l),
+                torque_j: g(&b.torque_j, l),
+            };
+            sums.add(il, j[l] as usize, &slot);
         }
+        ps[kl] = state;
+        ph[kl] = g(&b.history, l);
+    }
+    if let Some(work) = sums.work.as_deref_mut() {
+        ledger_of_lanes(work, &b.ledger, m, i, j, &b.sticks);
     }
 }
 
@@ -1012,7 +1021,15 @@ fn pairs_pass<const FULL: bool>(
     let radius = cx.p.radius;
     let mut tally = Tally::new();
     if !FULL {
-        rows_pass(cx, &rows, arrays, touching, near, &mut tally, sums);
+        rows_pass(
+            cx,
+            &rows,
+            (arrays.state, arrays.history),
+            touching,
+            near,
+            &mut tally,
+            sums,
+        );
         return tally;
     }
     for i in rows.i0..rows.i1 {
@@ -1035,12 +1052,14 @@ fn pairs_pass<const FULL: bool>(
 
 /// The portable pair pass over `rows`: the touching pairs gathered into
 /// batches of [`LP`] lanes ([`Batch`]), computed and handed on in pair
-/// order.
+/// order, their states and histories written to `(ps, ph)` (the part's
+/// [`PairArrays`] as plain slices, not read through a struct in the
+/// loops: more instructions a pair).
 ///
 /// The candidates tested are those of each row in turn, or, with
 /// `cx.near.use_list`, only the part's near candidates that the last pass
-/// over the rows listed in `near` (gap below `cx.near.margin`, as
-/// as the last such pass listed them): a pair not listed cannot touch while no
+/// over the rows listed in `near` (gap below `cx.near.margin`, as the last
+/// such pass listed them): a pair not listed cannot touch while no
 /// particle has moved half the margin since (checked by the caller), and
 /// its state is open (that pass reset it), so both find the same touching
 /// pairs in the same order: the same bits. In the settled bed nearly every
@@ -1049,7 +1068,7 @@ fn pairs_pass<const FULL: bool>(
 fn rows_lanes(
     cx: &Cx,
     rows: &Rows,
-    arrays: &mut PairArrays,
+    (ps, ph): (&mut [ContactState], &mut [Vec3]),
     touching: &mut [u32],
     near: &mut NearList,
     tally: &mut Tally,
@@ -1080,15 +1099,15 @@ fn rows_lanes(
             let reach = at!(p.radius, i) + at!(p.radius, j);
             let touches = d.norm_squared() < reach * reach;
             if touches {
-                batch.push(cx, k, i, j, xi, &arrays.history[k]);
+                batch.push(cx, k, i, j, xi, &ph[k]);
                 if batch.m == LP {
-                    batch.flush(cx, tally, arrays, sums);
+                    batch.flush(cx, tally, ps, ph, sums);
                 }
             } else if *was != 0 {
                 // Opened since the last evaluation: an open pair's history
                 // is zero.
-                arrays.state[k] = ContactState::Open;
-                arrays.history[k] = Vec3::zeros();
+                ps[k] = ContactState::Open;
+                ph[k] = Vec3::zeros();
             }
             *was = touches as u8;
         }
@@ -1101,19 +1120,24 @@ fn rows_lanes(
         }
         near.len = 0;
         for i in rows.i0..rows.i1 {
+            let arrays = &mut PairArrays {
+                state: ps,
+                history: ph,
+                record: &mut [],
+            };
             let m = cx.touching_of_row::<false, true>(i, rows.of(i), pairs, arrays, touching, near);
             let xi = at!(p.position, i);
             for q in 0..m {
                 let k = at!(touching, q) as usize;
                 let j = at!(pairs, k)[1] as usize;
-                batch.push(cx, k, i, j, xi, &arrays.history[k]);
+                batch.push(cx, k, i, j, xi, &ph[k]);
                 if batch.m == LP {
-                    batch.flush(cx, tally, arrays, sums);
+                    batch.flush(cx, tally, ps, ph, sums);
                 }
             }
         }
     }
-    batch.flush(cx, tally, arrays, sums);
+    batch.flush(cx, tally, ps, ph, sums);
 }
 
 crate::simd::simd_versions! {
@@ -1122,7 +1146,7 @@ crate::simd::simd_versions! {
     fn rows_pass, rows_versions(
         cx: &Cx,
         rows: &Rows,
-        arrays: &mut PairArrays,
+        arrays: (&mut [ContactState], &mut [Vec3]),
         touching: &mut [u32],
         near: &mut NearList,
         tally: &mut Tally,

@@ -610,11 +610,8 @@ impl Cx<'_> {
         out: &mut [u32],
         near: &mut NearList,
     ) -> usize {
-        let PairArrays {
-            state: ps,
-            history: ph,
-            record: rec,
-        } = arrays;
+        // Plain slices (not through `arrays`): their bases stay in registers.
+        let (ps, ph, rec) = (&mut *arrays.state, &mut *arrays.history, &mut *arrays.record);
         let p = &self.p;
         let (xi, ri) = (at!(p.position, i), at!(p.radius, i));
         let margin = self.near.margin;

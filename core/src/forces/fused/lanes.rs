@@ -405,17 +405,14 @@ fn pair_trial(p: &PairInputs, g: &Geometry, c: &Consts) -> Trial {
 
 /// A batch of up to N touching contacts ([`LP`] in the passes), structure
 /// of arrays: pairs, or particle–wall contacts ([`Self::for_walls`], the
-/// wall a body j of no size, mass or spin). 64-byte
-/// aligned, and every row of eight numbers a multiple of 64 bytes from its
-/// start (`sticks` after them, then the trials' scratch), so that each
-/// 512-bit load or store of a row stays within one cache line.
+/// wall a body j of no size, mass or spin). 64-byte aligned, and every
+/// row of eight numbers a multiple of 64 bytes from its start (the flags
+/// after them, then the ledger's rows and the trials' scratch), so that
+/// each 512-bit load or store of a row stays within one cache line
+/// (`row_offsets` checks it).
 #[derive(Debug, Clone)]
 #[repr(C, align(64))]
 pub(crate) struct Lanes<const N: usize = LP> {
-    /// Particle–wall contacts: `d` holds the unit normal n̂ from the wall to
-    /// the particle and `overlap` the overlap h (the wall's geometry is
-    /// done); R* = R_i and m* = m_i; R_j, m_j and ω_j stay zero.
-    pub wall: bool,
     /// Pairs: d = x_i − x_j; walls: n̂.
     pub d: [[f64; N]; 3],
     pub ri: [f64; N],
@@ -426,9 +423,6 @@ pub(crate) struct Lanes<const N: usize = LP> {
     /// the radii and masses, unless `one_size` holds.
     pub r_star: [f64; N],
     pub m_star: [f64; N],
-    /// Every lane's radii, masses, R* and m* set once and kept
-    /// ([`Self::set_one_size`]): the batch writes none of them.
-    pub one_size: bool,
     pub vrel: [[f64; N]; 3],
     pub wi: [[f64; N]; 3],
     pub wj: [[f64; N]; 3],
@@ -449,6 +443,13 @@ pub(crate) struct Lanes<const N: usize = LP> {
     /// Normal force (elastic + damping), N.
     pub normal_load: [f64; N],
     pub sticks: [bool; N],
+    /// Particle–wall contacts: `d` holds the unit normal n̂ from the wall to
+    /// the particle and `overlap` the overlap h (the wall's geometry is
+    /// done); R* = R_i and m* = m_i; R_j, m_j and ω_j stay zero.
+    pub wall: bool,
+    /// Every lane's radii, masses, R* and m* set once and kept
+    /// ([`Self::set_one_size`]): the batch writes none of them.
+    pub one_size: bool,
     /// The ledger's rows (with [`Consts::ledger`]).
     pub ledger: Ledger<N>,
     /// [`by_trials!`]'s scratch, kept from batch to batch (a fresh one is
@@ -903,6 +904,40 @@ mod tests {
                 check_wall_width(run, mu_r, false);
                 check_wall_width(run, mu_r, true);
             }
+        }
+    }
+
+    /// Every row of [`Lanes`] starts a multiple of 64 bytes from the
+    /// batch's start, at the width the passes use.
+    #[test]
+    fn row_offsets() {
+        use std::mem::offset_of;
+        type L = Lanes<LP>;
+        let rows = [
+            ("d", offset_of!(L, d)),
+            ("ri", offset_of!(L, ri)),
+            ("rj", offset_of!(L, rj)),
+            ("mi", offset_of!(L, mi)),
+            ("mj", offset_of!(L, mj)),
+            ("r_star", offset_of!(L, r_star)),
+            ("m_star", offset_of!(L, m_star)),
+            ("vrel", offset_of!(L, vrel)),
+            ("wi", offset_of!(L, wi)),
+            ("wj", offset_of!(L, wj)),
+            ("hist", offset_of!(L, hist)),
+            ("law", offset_of!(L, law)),
+            ("force", offset_of!(L, force)),
+            ("torque_i", offset_of!(L, torque_i)),
+            ("torque_j", offset_of!(L, torque_j)),
+            ("history", offset_of!(L, history)),
+            ("energy", offset_of!(L, energy)),
+            ("overlap", offset_of!(L, overlap)),
+            ("normal_load", offset_of!(L, normal_load)),
+            ("ledger", offset_of!(L, ledger)),
+            ("trials", offset_of!(L, trials)),
+        ];
+        for (name, at) in rows {
+            assert_eq!(at % 64, 0, "row {name} at byte {at}");
         }
     }
 
