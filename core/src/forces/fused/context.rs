@@ -2,8 +2,9 @@
 //! material pair, the bodies' fields, the per-evaluation context ([`Cx`])
 //! with the scalar contact of a pair or a wall, the force and torque sums a
 //! part adds to ([`Sums`]), the serial tally of energies, counts and
-//! overlaps ([`Tally`]), and the slots of touching walls, which the passes
-//! of `fused.rs` read.
+//! overlaps ([`Tally`]), the slots of touching walls, and a part's arrays
+//! ([`PairArrays`], [`WallArrays`], [`Totals`]), which the passes of
+//! `fused.rs` read and write.
 
 use crate::contact::hertz_mindlin_liggghts::{HertzHistory, SQRT_FIVE_OVER_SIX};
 use crate::contact::ContactState;
