@@ -575,23 +575,22 @@ impl Cx<'_> {
     pub(super) fn wall(&self, i: usize, wi: usize, hist: &Vec3) -> Option<Touch> {
         let p = &self.p;
         let wall = &self.world.walls[wi];
-        let r = at!(p.radius, i);
         let (normal, h) = self.wall_geometry(i, wi)?;
-        let li = r - 0.5 * h;
         let a = |v: Vec3| [v.x, v.y, v.z];
         let n = a(normal);
-        let w = at!(p.angular_velocity, i);
-        let mo = lanes::Motion {
+        let inputs = lanes::PairInputs {
+            d: n,
+            ri: at!(p.radius, i),
+            rj: 0.0,
+            mi: at!(p.mass, i),
+            mj: 0.0,
             vrel: a(at!(p.velocity, i) - wall.velocity),
-            spin: [li * w.x, li * w.y, li * w.z],
+            wi: a(at!(p.angular_velocity, i)),
+            wj: [0.0; 3],
             hist: a(*hist),
+            law: self.law_of(at!(p.material, i) as usize, wall.material as usize),
         };
-        let law = self.law_of(at!(p.material, i) as usize, wall.material as usize);
-        let mut o = lanes::core(n, h, r, at!(p.mass, i), &mo, law, &self.walls);
-        if self.walls.mu_r > 0.0 {
-            // Lever R* = R_i, as a wall lane's (`lanes::Lanes::for_walls`).
-            o.rolling = lanes::cdt(self.walls.mu_r, o.elastic, r, a(w), n);
-        }
+        let (li, o) = lanes::wall(&inputs, h, &self.walls);
         Some(Self::touch(n, h, li, 0.0, &o))
     }
 

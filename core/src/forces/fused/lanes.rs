@@ -321,6 +321,28 @@ pub(crate) fn pair(p: &PairInputs, dist2: f64, c: &Consts) -> ([f64; 3], f64, f6
     (t.n, t.h, t.li, t.lj, o)
 }
 
+/// A particle–wall contact one at a time, as a lane of
+/// [`Lanes::for_walls`] computes it: `p.d` the unit normal n̂ from the wall
+/// to the particle, `h` the overlap (the wall's geometry is done), R* =
+/// R_i, m* = m_i, lever R' = R_i − h/2 and spin R' ω_i (the fields of body
+/// j unread). Returns the lever and the law's result (with μr > 0, its cdt
+/// torque, lever R_i).
+#[inline(always)]
+pub(crate) fn wall(p: &PairInputs, h: f64, c: &Consts) -> (f64, Out) {
+    let (n, r, w) = (p.d, p.ri, p.wi);
+    let li = r - 0.5 * h;
+    let mo = Motion {
+        vrel: p.vrel,
+        spin: [li * w[0], li * w[1], li * w[2]],
+        hist: p.hist,
+    };
+    let mut o = core(n, h, r, p.mi, &mo, p.law, c);
+    if c.mu_r > 0.0 {
+        o.rolling = cdt(c.mu_r, o.elastic, r, w, n);
+    }
+    (li, o)
+}
+
 /// The reduced value a b / (a + b) of two radii (R* = R_i R_j / (R_i +
 /// R_j)) or two masses (m*), as the law takes them
 /// (`contact::hertz_mindlin_liggghts`).
@@ -573,25 +595,10 @@ impl<const N: usize> Lanes<N> {
         pair(&p, dot(p.d, p.d), c)
     }
 
-    /// [`core`] on wall lane `l`'s inputs, as the scalar wall contact calls
-    /// it (`fused::Cx::wall`: lever R' = R − h/2, spin R' ω): the lever and
-    /// the result.
+    /// [`wall`] on wall lane `l`'s inputs: the lever and the result.
     #[cfg(test)]
     fn wall_of(&self, l: usize, c: &Consts) -> (f64, Out) {
-        let g3 = |v: &[[f64; N]; 3]| [v[0][l], v[1][l], v[2][l]];
-        let (h, r, w, n) = (self.overlap[l], self.ri[l], g3(&self.wi), g3(&self.d));
-        let li = r - 0.5 * h;
-        let law = [self.law[0][l], self.law[1][l], self.law[2][l], self.law[3][l]];
-        let mo = Motion {
-            vrel: g3(&self.vrel),
-            spin: [li * w[0], li * w[1], li * w[2]],
-            hist: g3(&self.hist),
-        };
-        let mut o = core(n, h, r, self.mi[l], &mo, law, c);
-        if c.mu_r > 0.0 {
-            o.rolling = cdt(c.mu_r, o.elastic, r, w, n);
-        }
-        (li, o)
+        wall(&self.inputs(l), self.overlap[l], c)
     }
 
     /// Every lane's [`Geometry`] into the scratch, in a loop of its own:
