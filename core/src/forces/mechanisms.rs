@@ -12,12 +12,10 @@ pub const SLIDING: usize = 3;
 pub const TWIST: usize = 4;
 pub const MECHANISMS: usize = 5;
 
-/// Ledger bucket of the tangential terms of a contact in state `s`.
+/// Ledger bucket of the tangential terms of a contact in state `s` (a
+/// table, not a branch: see `StateCounts::add`).
 #[inline]
 pub(crate) fn bucket(s: ContactState) -> usize {
-    match s {
-        ContactState::Static => STATIC,
-        ContactState::Rolling => ROLLING,
-        _ => SLIDING,
-    }
+    const OF_STATE: [usize; 4] = [SLIDING, STATIC, ROLLING, SLIDING];
+    OF_STATE[s as usize]
 }

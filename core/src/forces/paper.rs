@@ -89,6 +89,10 @@ pub struct Scratch {
     /// when they hold.
     near_pairs: Vec<u32>,
     near: NearPlan,
+    /// This evaluation's touching candidate pairs, and those that opened
+    /// since the last one, in pair order (`test_pairs`).
+    touching: Vec<u32>,
+    opened: Vec<u32>,
     /// Per wall: the particles that can touch it before the next neighbour
     /// build.
     near_walls: NearWalls,
@@ -207,61 +211,64 @@ pub(super) fn evaluate(
     // warm loads, which the tangential terms of every contact need (eq. 7).
     clear(&mut s.force, &mut s.torque, n);
     s.chunks_used = 0;
-    let mut m = 0;
     let pairs = &w.neighbours.pairs[..];
-    let mut candidate = |k: usize, s: &mut Scratch| {
+    // The candidates' touch test (that of `pair_normal`) first, apart: the
+    // touching pairs and the ones that opened since the last evaluation
+    // listed without a branch on the test, whose outcome no predictor
+    // guesses.
+    let mut near = std::mem::take(&mut s.near_pairs);
+    let (mut touching, mut opened) = (std::mem::take(&mut s.touching), std::mem::take(&mut s.opened));
+    if use_list {
+        test_pairs::<false>(p, pairs, ps, (&mut near, margin), &mut touching, &mut opened);
+    } else {
+        test_pairs::<true>(p, pairs, ps, (&mut near, margin), &mut touching, &mut opened);
+        s.near.listed(w, margin);
+    }
+    let open_record = || ContactResult {
+        overlap: -1.0,
+        ..Default::default()
+    };
+    if records && all_records {
+        // Every candidate's; the touching ones' are written again by the
+        // tangential pass.
+        if use_list {
+            near.iter().for_each(|&k| pair[k as usize] = open_record());
+        } else {
+            pair.iter_mut().for_each(|r| *r = open_record());
+        }
+    }
+    for &k in &opened {
+        let k = k as usize;
+        if records {
+            pair[k] = open_record();
+        }
+        // An open pair's history is zero.
+        ps[k] = ContactState::Open;
+        ph[k] = Vec3::zeros();
+        pm[k] = Vec3::zeros();
+    }
+    // Eq. 1 of the touching pairs in batches.
+    let mut m = 0;
+    for &k in &touching {
+        let k = k as usize;
         let [i, j] = pairs[k];
         let (iu, ju) = (i as usize, j as usize);
-        // The touch test of `pair_normal`; eq. 1 of the touching pairs in
-        // batches.
         let d = p.position[iu] - p.position[ju];
         let reach = p.radius[iu] + p.radius[ju];
         let dist2 = d.norm_squared();
-        if dist2 < reach * reach {
-            s.normal
-                .set(m, &PairNormalInput::of(w, iu, ju, d, dist2, reach), k as u32, [i, j]);
-            if friction {
-                put(&mut s.warm.force_before, m, &ph[k]);
-                put(&mut s.warm.moment_before, m, &pm[k]);
-            }
-            m += 1;
-            if m == LANES {
-                normal_loads(s, law, m, body, friction);
-                m = 0;
-            }
-        } else {
-            if records && (all_records || ps[k] != ContactState::Open) {
-                pair[k] = ContactResult {
-                    overlap: -1.0,
-                    ..Default::default()
-                };
-            }
-            // An open pair's history is already zero.
-            if ps[k] != ContactState::Open {
-                ps[k] = ContactState::Open;
-                ph[k] = Vec3::zeros();
-                pm[k] = Vec3::zeros();
-            }
+        s.normal
+            .set(m, &PairNormalInput::of(w, iu, ju, d, dist2, reach), k as u32, [i, j]);
+        if friction {
+            put(&mut s.warm.force_before, m, &ph[k]);
+            put(&mut s.warm.moment_before, m, &pm[k]);
         }
-        dist2
-    };
-    let mut near = std::mem::take(&mut s.near_pairs);
-    if use_list {
-        for &k in &near {
-            candidate(k as usize, s);
+        m += 1;
+        if m == LANES {
+            normal_loads(s, law, m, body, friction);
+            m = 0;
         }
-    } else {
-        near.clear();
-        for (k, &[i, j]) in pairs.iter().enumerate() {
-            let dist2 = candidate(k, s);
-            let wide = p.radius[i as usize] + p.radius[j as usize] + margin;
-            if dist2 < wide * wide {
-                near.push(k as u32);
-            }
-        }
-        s.near.listed(w, margin);
     }
-    s.near_pairs = near;
+    (s.near_pairs, s.touching, s.opened) = (near, touching, opened);
     normal_loads(s, law, m, body, friction);
     // Walls: only the particles that can touch one (`forces::near_walls`;
     // every other contact is open, and its state and record already are),
@@ -428,6 +435,55 @@ pub(super) fn evaluate(
     scratch.records_at = records.then_some(forces.evaluations + 1);
     scratch.walls_at = Some(forces.evaluations + 1);
     forces.finish(world, red.energy, red.counts, red.worst)
+}
+
+/// The touch test of `pair_normal` on the candidate pairs: the near ones
+/// (`near.0`), or with `ALL` every pair, which also lists in `near.0` the
+/// pairs whose gap is below the margin `near.1` (`forces::near_pairs`).
+/// Into `touching` the touching pairs, into `opened` those not touching
+/// whose state `ps` is not open, in pair order: each candidate's index
+/// written at both lists' ends and the ends advanced by the test, without
+/// a branch on it.
+fn test_pairs<const ALL: bool>(
+    p: &crate::particles::Particles,
+    pairs: &[[u32; 2]],
+    ps: &[ContactState],
+    (near, margin): (&mut Vec<u32>, f64),
+    touching: &mut Vec<u32>,
+    opened: &mut Vec<u32>,
+) {
+    let count = if ALL { pairs.len() } else { near.len() };
+    for v in [&mut *touching, &mut *opened] {
+        v.clear();
+        v.resize(count + 1, 0);
+    }
+    if ALL {
+        near.clear();
+        near.resize(count + 1, 0);
+    }
+    let (mut m, mut o, mut nl) = (0, 0, 0);
+    for q in 0..count {
+        let k = if ALL { q } else { near[q] as usize };
+        let [i, j] = pairs[k];
+        let (i, j) = (i as usize, j as usize);
+        let d = p.position[i] - p.position[j];
+        let reach = p.radius[i] + p.radius[j];
+        let dist2 = d.norm_squared();
+        let touches = dist2 < reach * reach;
+        (touching[m], opened[o]) = (k as u32, k as u32);
+        m += touches as usize;
+        o += (!touches & (ps[k] != ContactState::Open)) as usize;
+        if ALL {
+            let wide = reach + margin;
+            near[nl] = k as u32;
+            nl += (dist2 < wide * wide) as usize;
+        }
+    }
+    touching.truncate(m);
+    opened.truncate(o);
+    if ALL {
+        near.truncate(nl);
+    }
 }
 
 /// Zeroes the per-body sums.

@@ -160,15 +160,14 @@ pub struct StateCounts {
 }
 
 impl StateCounts {
-    /// Counts one touching contact in state `s` (open contacts are not counted).
+    /// Counts one touching contact in state `s` (open contacts are not
+    /// counted). Without a branch: a contact's state changes from one
+    /// contact to the next as no predictor can guess.
     #[inline]
     pub fn add(&mut self, s: ContactState) {
-        match s {
-            ContactState::Static => self.static_ += 1,
-            ContactState::Rolling => self.rolling += 1,
-            ContactState::Sliding => self.sliding += 1,
-            ContactState::Open => {}
-        }
+        self.static_ += (s == ContactState::Static) as usize;
+        self.rolling += (s == ContactState::Rolling) as usize;
+        self.sliding += (s == ContactState::Sliding) as usize;
     }
     pub fn total(&self) -> usize {
         self.static_ + self.rolling + self.sliding
