@@ -74,7 +74,7 @@ use super::near_walls::NearWalls;
 use super::paper_contact::{inputs_of, pair_normal_terms, solve, wall_normal, write, ContactBodies, PairNormalInput};
 use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, Taken, PARALLEL_MIN};
 use super::sums::{book, normal_load, onto_plane, tangential_contribution};
-use super::work_rates::{accelerations, Accel, ContactWorks, Rows, WorkRates};
+use super::work_rates::{accelerations, push_rows, Accel, ContactWorks, Rows, WorkRates};
 
 /// Scratch of the compact stage (reused every evaluation).
 #[derive(Debug, Clone, Default)]
@@ -347,11 +347,11 @@ pub(super) fn evaluate(
     for chunk in &s.chunks[..s.chunks_used] {
         for l in 0..chunk.len {
             let [i, j] = chunk.bodies(l);
-            lanes.set(l, &ContactBodies::pair(w, i, j, body), ps[chunk.pair[l] as usize]);
+            lanes.set_pair(l, (&w.particles, body), [i, j], ps[chunk.pair[l] as usize]);
         }
         run_tangential(lanes, chunk, law, kick);
         if hand_on {
-            work_pairs.push_rows(&lanes.works(chunk));
+            push_rows(work_pairs, &lanes.works(chunk));
         }
         for l in 0..chunk.len {
             let k = chunk.pair[l] as usize;
@@ -386,7 +386,7 @@ pub(super) fn evaluate(
         }
         run_tangential(lanes, chunk, law, kick);
         if hand_on {
-            work_walls.push_rows(&lanes.works(chunk));
+            push_rows(work_walls, &lanes.works(chunk));
         }
         for (l, &c) in cs.iter().enumerate() {
             let c = c as usize;
@@ -782,6 +782,30 @@ impl TangentialLanes {
         }
         put(&mut self.dv, l, &b.dv);
         self.wall[l] = b.wall;
+        self.previous[l] = previous;
+    }
+
+    /// [`Self::set`] of pair (i, j), written straight from the particles
+    /// and their loads `body` (the same numbers as
+    /// [`ContactBodies::pair`]'s, with no copy of them in between).
+    #[inline(always)]
+    fn set_pair(
+        &mut self,
+        l: usize,
+        (p, body): (&crate::particles::Particles, &[BodyScratch]),
+        ij: [usize; 2],
+        previous: ContactState,
+    ) {
+        for (s, a) in ij.into_iter().enumerate() {
+            put(&mut self.omega[s], l, &p.angular_velocity[a]);
+            (self.mass[s][l], self.radius[s][l]) = (p.mass[a], p.radius[a]);
+            let t = &body[a].derived;
+            (self.split_inv_mass[s][l], self.split_inv_inertia[s][l]) = (t.split_inv_mass, t.split_inv_inertia);
+            put(&mut self.accel[s], l, &t.accel);
+            put(&mut self.alpha[s], l, &t.alpha);
+        }
+        put(&mut self.dv, l, &(p.velocity[ij[0]] - p.velocity[ij[1]]));
+        self.wall[l] = false;
         self.previous[l] = previous;
     }
 

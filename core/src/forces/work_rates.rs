@@ -198,6 +198,20 @@ impl ContactWorks {
     }
 }
 
+/// [`ContactWorks::push_rows`] as a plain function, for [`push_rows`].
+#[inline(always)]
+fn push_rows_of(works: &mut ContactWorks, rows: &Rows) {
+    works.push_rows(rows)
+}
+
+crate::simd::simd_versions! {
+    /// [`ContactWorks::push_rows`] compiled for the CPU's widest SIMD width,
+    /// for a stage whose own loops are not (the fused stage's lanes inline
+    /// it into theirs): compiled for the baseline, its loops over the lanes
+    /// take two lanes an instruction.
+    pub(crate) fn push_rows, push_rows_versions(works: &mut ContactWorks, rows: &Rows) = push_rows_of;
+}
+
 /// A body's accelerations under the evaluated forces for [`WorkRates::of`]:
 /// a = F/m and α = T/I, each padded to four numbers (one 16-byte load).
 pub(crate) type Accel = [[f32; 4]; 2];
@@ -213,17 +227,38 @@ pub(crate) fn accelerations(
     inertia: &[f64],
     parallel: bool,
 ) {
-    let single = |v: &crate::particles::Vec3, m: f64| {
+    out.resize(force.len(), [[0.0; 4]; 2]);
+    if parallel {
+        const BLOCK: usize = 4096;
+        out.par_chunks_mut(BLOCK).enumerate().for_each(|(b, out)| {
+            let r = b * BLOCK..b * BLOCK + out.len();
+            accelerations_of(out, (&force[r.clone()], &torque[r.clone()]), (&mass[r.clone()], &inertia[r]));
+        });
+    } else {
+        accelerations_of(out, (force, torque), (mass, inertia));
+    }
+}
+
+/// [`accelerations`] of a block of bodies: a = F/m and α = T/I as F (1/m)
+/// and T (1/I), each body its own.
+#[inline(always)]
+fn accelerations_block(out: &mut [Accel], (force, torque): (&[Vec3], &[Vec3]), (mass, inertia): (&[f64], &[f64])) {
+    let single = |v: &Vec3, m: f64| {
         let q = 1.0 / m;
         [(v.x * q) as f32, (v.y * q) as f32, (v.z * q) as f32, 0.0]
     };
-    out.resize(force.len(), [[0.0; 4]; 2]);
-    let each = |(k, a): (usize, &mut Accel)| *a = [single(&force[k], mass[k]), single(&torque[k], inertia[k])];
-    if parallel {
-        out.par_iter_mut().enumerate().for_each(each);
-    } else {
-        out.iter_mut().enumerate().for_each(each);
+    for (k, a) in out.iter_mut().enumerate() {
+        *a = [single(&force[k], mass[k]), single(&torque[k], inertia[k])];
     }
+}
+
+crate::simd::simd_versions! {
+    /// [`accelerations_block`] at the CPU's widest SIMD width.
+    fn accelerations_of, accelerations_versions(
+        out: &mut [Accel],
+        loads: (&[Vec3], &[Vec3]),
+        bodies: (&[f64], &[f64]),
+    ) = accelerations_block;
 }
 
 /// The ledger's work of an evaluation's forces, by mechanism, booked
