@@ -232,7 +232,11 @@ pub(crate) fn accelerations(
         const BLOCK: usize = 4096;
         out.par_chunks_mut(BLOCK).enumerate().for_each(|(b, out)| {
             let r = b * BLOCK..b * BLOCK + out.len();
-            accelerations_of(out, (&force[r.clone()], &torque[r.clone()]), (&mass[r.clone()], &inertia[r]));
+            accelerations_of(
+                out,
+                (&force[r.clone()], &torque[r.clone()]),
+                (&mass[r.clone()], &inertia[r]),
+            );
         });
     } else {
         accelerations_of(out, (force, torque), (mass, inertia));
