@@ -35,11 +35,10 @@
 //! monomorphised routine and no pair pays for a dynamic dispatch; a law
 //! composed of terms (`contact::TermsLaw`) gets one for its combination,
 //! which takes the stage in one serial pass (`reference::evaluate_one_pass`,
-//! the same bits: its terms read no loads) where the passes would run
-//! serially. Two
-//! faster stages apply where they can: for the paper's law on one thread
-//! (or below 2048 particles), `forces/paper.rs` (the same passes over
-//! the touching contacts only; the same bits); for `hertz_history`, and a
+//! the same bits: its terms read no loads) at every thread count. Two
+//! faster stages apply where they can: for the paper's law,
+//! `forces/paper.rs` (the same passes over the touching contacts only, on
+//! one thread; the same bits); for `hertz_history`, and a
 //! composed law that is it (`TermsLaw::as_hertz_history`),
 //! [`crate::forces::fused`] (one pass, SIMD lanes; the same numbers to
 //! round-off; without records it books the ledger from its work rates,
@@ -80,7 +79,6 @@ use crate::error::Result;
 use crate::world::World;
 
 pub use mechanisms::{DAMPING, MECHANISMS, ROLLING, SLIDING, STATIC, TWIST};
-use records::PARALLEL_MIN;
 pub use records::{instability, BodyScratch, ContactResult, Evaluation, Path, StateCounts};
 
 /// The force pipeline's state between steps: what the last evaluation
@@ -117,7 +115,7 @@ impl Forces {
         self.evaluation.work_rates = None;
         self.evaluation.kicked = 0.0;
         match world.law {
-            ContactLaw::OquendoMunoz2008(law) if paper::applies(&self.evaluation, world) => {
+            ContactLaw::OquendoMunoz2008(law) if paper::applies(&self.evaluation) => {
                 paper::evaluate(&mut self.evaluation, &mut self.paper, world, kick, &law)
             }
             ContactLaw::OquendoMunoz2008(law) => reference::evaluate(&mut self.evaluation, world, kick, law),
@@ -161,9 +159,8 @@ impl LawVisitor for Reference<'_> {
     type Output = Result<()>;
     fn visit<N: NormalTerm, T: TangentialTerm, R: RollingTerm>(self, law: Terms<N, T, R>) -> Result<()> {
         // Its terms read no body loads: one serial pass gives the two
-        // passes' bits, where they would run serially.
-        let serial = self.world.particles.len() < PARALLEL_MIN || rayon::current_num_threads() == 1;
-        if self.ev.path.fast && serial {
+        // passes' bits, faster than the two passes on two threads.
+        if self.ev.path.fast {
             reference::evaluate_one_pass(self.ev, self.world, self.kick, law)
         } else {
             reference::evaluate(self.ev, self.world, self.kick, law)

@@ -1,6 +1,6 @@
 //! Compact force stage of the paper's law (Oquendo & Muñoz 2008, eqs. 1–7)
 //! — the fast path of [`crate::forces::Forces::evaluate`] for
-//! `oquendo_munoz_2008` on one thread.
+//! `oquendo_munoz_2008`, on one thread whatever the thread count.
 //!
 //! The reference stage ([`crate::forces`]) makes each of its passes over
 //! every candidate pair and particle–wall pair, and gathers each body's sums
@@ -57,9 +57,12 @@
 //! ([`crate::forces::book`], as the reference's); with the records off,
 //! each chunk of pairs and of wall contacts is handed on for the work
 //! rates instead (`forces::ContactWorks`, as the fused stage's lanes hand
-//! theirs on), and the kicks book the work from them. Used where the reference
-//! stage would run serially (fewer than [`crate::forces::PARALLEL_MIN`]
-//! particles, or one thread).
+//! theirs on), and the kicks book the work from them.
+//!
+//! Used at every thread count (`Path::fast`): on one thread it is several
+//! times faster than the reference stage on two (docs/performance.md), and
+//! its bits are the reference's, so the thread count changes neither the
+//! trajectory nor the speed.
 
 use crate::contact::oquendo_munoz_2008::OquendoMunoz2008;
 use crate::contact::ContactState;
@@ -72,7 +75,7 @@ use super::mechanisms::{bucket, DAMPING, MECHANISMS};
 use super::near_pairs::NearPlan;
 use super::near_walls::NearWalls;
 use super::paper_contact::{inputs_of, pair_normal_terms, solve, wall_normal, write, ContactBodies, PairNormalInput};
-use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, Taken, PARALLEL_MIN};
+use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, Taken};
 use super::sums::{book, normal_load, onto_plane, tangential_contribution};
 use super::work_rates::{accelerations, push_rows, Accel, ContactWorks, Rows, WorkRates};
 
@@ -122,8 +125,8 @@ pub struct Scratch {
 }
 
 /// Whether the compact stage computes this world's forces.
-pub(super) fn applies(forces: &Evaluation, world: &World) -> bool {
-    forces.path.fast && (world.particles.len() < PARALLEL_MIN || rayon::current_num_threads() == 1)
+pub(super) fn applies(forces: &Evaluation) -> bool {
+    forces.path.fast
 }
 
 /// The compact stage: forces and torques of all particles, states and
