@@ -119,14 +119,17 @@ fn angular_momentum_is_conserved_in_a_free_frictional_cluster() {
 
 #[test]
 fn results_are_bit_identical_for_any_thread_count() {
-    // Above the parallel threshold, so the parallel passes really run.
+    // Above the parallel threshold, so the reference stage's parallel
+    // passes really run (the compact stage, `Path::fast`, is serial at
+    // every thread count, and has the reference's bits).
     let scene = cloud(2500, 5);
-    let run = |threads: usize| {
+    let run = |threads: usize, fast: bool| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             let built = common::build(&scene);
             let mut world = built.world;
             let mut stepper = Stepper::new();
+            stepper.forces.path.fast = fast;
             stepper.prime(&mut world).unwrap();
             for _ in 0..300 {
                 stepper.step(&mut world).unwrap();
@@ -137,9 +140,14 @@ fn results_are_bit_identical_for_any_thread_count() {
             )
         })
     };
-    let (x1, w1) = run(1);
-    let (x2, w2) = run(2);
-    let (x3, w3) = run(3);
-    assert!(x1 == x2 && w1 == w2, "1 and 2 threads differ");
-    assert!(x1 == x3 && w1 == w3, "1 and 3 threads differ");
+    let (x1, w1) = run(1, false);
+    let (x2, w2) = run(2, false);
+    let (x3, w3) = run(3, false);
+    assert!(x1 == x2 && w1 == w2, "reference stage: 1 and 2 threads differ");
+    assert!(x1 == x3 && w1 == w3, "reference stage: 1 and 3 threads differ");
+    let (xc, wc) = run(2, true);
+    assert!(
+        x1 == xc && w1 == wc,
+        "compact stage on 2 threads and reference stage differ"
+    );
 }
