@@ -273,52 +273,58 @@ pub(super) fn evaluate(
     }
     (s.near_pairs, s.touching, s.opened) = (near, touching, opened);
     normal_loads(s, law, m, body, friction);
-    // Walls: only the particles that can touch one (`forces::near_walls`;
-    // every other contact is open, and its state and record already are),
-    // but every particle where each open record must be written.
+    // Walls: each wall against only the particles that can touch it
+    // (`forces::near_walls`; every other contact is open, and its state and
+    // record already are), but every particle where each open record must
+    // be written. A body adds its walls in wall order either way, and the
+    // touching contacts are then sorted (particle, then wall), the order of
+    // the later passes and reductions.
     s.near_walls.refresh(w);
     let (sum_f, sum_t) = (&mut s.force, &mut s.torque);
     s.walls.clear();
     let touched = &mut s.walls;
-    let mut walls_of = |i: usize, b: &mut BodyScratch| {
-        for wi in 0..nw {
-            let c = i * nw + wi;
-            let r = if w.walls[wi].surely_apart(&p.position[i], p.radius[i]) {
-                ContactResult {
-                    overlap: -1.0,
-                    ..Default::default()
-                }
-            } else {
-                wall_normal(w, law, i, wi)
-            };
-            if r.touching() {
-                b.load_force += normal_load(&r, 1.0);
-                b.count += 1;
-                wall[c] = r;
-                if friction {
-                    let r = &mut wall[c];
-                    r.tangential = onto_plane(&wh[c][0], &r.normal);
-                    r.moment = onto_plane(&wh[c][1], &r.normal);
-                    add(sum_f, sum_t, i, r, 1.0, r.lever_i, false);
-                }
-                touched.push(c as u32);
-            } else if ws[c] != ContactState::Open {
-                ws[c] = ContactState::Open;
-                wh[c] = [Vec3::zeros(); 2];
-                wall[c] = r;
-            } else if all_walls {
-                wall[c] = r;
+    let mut wall_of = |i: usize, wi: usize, b: &mut BodyScratch| {
+        let c = i * nw + wi;
+        let r = if w.walls[wi].surely_apart(&p.position[i], p.radius[i]) {
+            ContactResult {
+                overlap: -1.0,
+                ..Default::default()
             }
+        } else {
+            wall_normal(w, law, i, wi)
+        };
+        if r.touching() {
+            b.load_force += normal_load(&r, 1.0);
+            b.count += 1;
+            wall[c] = r;
+            if friction {
+                let r = &mut wall[c];
+                r.tangential = onto_plane(&wh[c][0], &r.normal);
+                r.moment = onto_plane(&wh[c][1], &r.normal);
+                add(sum_f, sum_t, i, r, 1.0, r.lever_i, false);
+            }
+            touched.push(c as u32);
+        } else if ws[c] != ContactState::Open {
+            ws[c] = ContactState::Open;
+            wh[c] = [Vec3::zeros(); 2];
+            wall[c] = r;
+        } else if all_walls {
+            wall[c] = r;
         }
     };
     if all_walls {
         for (i, b) in body.iter_mut().enumerate() {
-            walls_of(i, b);
+            for wi in 0..nw {
+                wall_of(i, wi, b);
+            }
         }
     } else {
-        for &i in &s.near_walls.any {
-            walls_of(i as usize, &mut body[i as usize]);
+        for (wi, near) in s.near_walls.lists.iter().enumerate() {
+            for &i in near {
+                wall_of(i as usize, wi, &mut body[i as usize]);
+            }
         }
+        touched.sort_unstable();
     }
     for (i, b) in body.iter_mut().enumerate() {
         // Every contact of body i has loaded it by now: pairs before walls.
