@@ -30,6 +30,18 @@ fn pour_on(
     fraction: f64,
     fast: bool,
 ) -> (Vec<[f64; 6]>, granudem::observe::Observation) {
+    pour_with(contact, duration, fraction, fast, true)
+}
+
+/// [`pour_on`], with the per-contact records at every step (`records`) or
+/// only at the last, as `run` takes them between two observations.
+fn pour_with(
+    contact: Value,
+    duration: f64,
+    fraction: f64,
+    fast: bool,
+    records: bool,
+) -> (Vec<[f64; 6]>, granudem::observe::Observation) {
     let mut scene = common::example("pour_cylinder");
     scene["contact"] = contact;
     scene["time"]["dt_fraction"] = fraction.into();
@@ -39,7 +51,8 @@ fn pour_on(
     let mut stepper = granudem::step::Stepper::new();
     stepper.forces.path.fast = fast;
     stepper.prime(&mut world).unwrap();
-    for _ in 0..built.timing.steps {
+    for k in 1..=built.timing.steps {
+        stepper.forces.path.records = records || k == built.timing.steps;
         stepper.step(&mut world).unwrap();
     }
     let p = &world.particles;
@@ -98,7 +111,15 @@ fn eq1_spring_sds() -> Value {
 fn one_pass_gives_the_two_passes_bits() {
     let contact = eq1_spring_sds();
     let (a, oa) = pour_on(contact.clone(), 0.04, DEFAULT_FRACTION, true);
-    let (b, ob) = pour_on(contact, 0.04, DEFAULT_FRACTION, false);
+    let (b, ob) = pour_on(contact.clone(), 0.04, DEFAULT_FRACTION, false);
+    // Without the records the one pass tests each wall only against the
+    // particles near it: the same bits.
+    let (c, oc) = pour_with(contact, 0.04, DEFAULT_FRACTION, true, false);
+    assert_eq!(oc.contacts, ob.contacts);
+    assert!(
+        c == b && oc.ledger == ob.ledger,
+        "records at the last step only: not the two passes' bits"
+    );
     assert!(
         oa.contacts.sliding + oa.contacts.static_ > 30,
         "the grains must have landed: {:?}",

@@ -91,6 +91,8 @@ pub struct Forces {
     pub fused: fused::Scratch,
     /// Scratch of the compact stage of the paper's law.
     paper: paper::Scratch,
+    /// Scratch of the composed laws' one pass.
+    one_pass: reference::OnePass,
 }
 
 impl std::ops::Deref for Forces {
@@ -125,6 +127,7 @@ impl Forces {
                 Some(h) => self.hertz_history(world, kick, &h),
                 None => law.visit(Reference {
                     ev: &mut self.evaluation,
+                    one_pass: &mut self.one_pass,
                     world,
                     kick,
                 }),
@@ -151,6 +154,7 @@ impl Forces {
 /// The reference stage of a composed law, for its combination.
 struct Reference<'a> {
     ev: &'a mut Evaluation,
+    one_pass: &'a mut reference::OnePass,
     world: &'a mut World,
     kick: f64,
 }
@@ -161,7 +165,7 @@ impl LawVisitor for Reference<'_> {
         // Its terms read no body loads: one serial pass gives the two
         // passes' bits, faster than the two passes on two threads.
         if self.ev.path.fast {
-            reference::evaluate_one_pass(self.ev, self.world, self.kick, law)
+            reference::evaluate_one_pass(self.ev, self.one_pass, self.world, self.kick, law)
         } else {
             reference::evaluate(self.ev, self.world, self.kick, law)
         }

@@ -15,6 +15,7 @@ use crate::world::World;
 
 use super::geometry;
 use super::mechanisms::{bucket, DAMPING, MECHANISMS, ROLLING, TWIST};
+use super::near_walls::NearWalls;
 use super::paper_contact::{pair_inputs, pair_normal, solve, wall_inputs, wall_normal, write};
 use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, StateCounts, Taken, PARALLEL_MIN};
 use super::sums::{book, each, each_chunk, normal_load, onto_plane, tangential_contribution};
@@ -250,8 +251,16 @@ pub(super) fn evaluate<L: StageLaw>(ev: &mut Evaluation, world: &mut World, kick
 /// same forces, torques, states, histories, ledger and records, bit for
 /// bit (`tests/composed_laws.rs`), without the passes over the records.
 /// The records are written only with `ev.path.records` (then all of them,
-/// as [`evaluate`] does).
-pub(super) fn evaluate_one_pass<L: StageLaw>(ev: &mut Evaluation, world: &mut World, kick: f64, law: L) -> Result<()> {
+/// as [`evaluate`] does); without them each wall is tested only against
+/// the particles that can touch it (`forces::near_walls`), its touching
+/// contacts then taken in the same (particle, wall) order.
+pub(super) fn evaluate_one_pass<L: StageLaw>(
+    ev: &mut Evaluation,
+    scratch: &mut OnePass,
+    world: &mut World,
+    kick: f64,
+    law: L,
+) -> Result<()> {
     assert!(
         !L::WARM_START,
         "a warm-started law needs every load before its tangential terms"
@@ -332,30 +341,56 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(ev: &mut Evaluation, world: &mut Wo
     ev.wall_mech.resize(nw, [Vec3::zeros(); MECHANISMS]);
     ev.wall_total.clear();
     ev.wall_total.resize(nw, Vec3::zeros());
-    for i in 0..n {
-        for wi in 0..nw {
-            let c = i * nw + wi;
-            let mut r = law.wall_normal(w, i, wi);
-            if r.touching() {
-                if tangential_pass {
-                    let kept = Kept {
-                        state: ws[c],
-                        history: &wh[c],
-                    };
-                    law.wall_tangential(w, i, wi, &mut r, kept, &cx);
+    // A particle–wall contact with its normal terms `r`: where it touches,
+    // its tangential terms, its share of its particle's sums, its state,
+    // history and reductions; else its state opens.
+    let mut settle = |c: usize, mut r: ContactResult, mech: &mut [_]| {
+        let (i, wi) = (c / nw, c % nw);
+        if r.touching() {
+            if tangential_pass {
+                let kept = Kept {
+                    state: ws[c],
+                    history: &wh[c],
+                };
+                law.wall_tangential(w, i, wi, &mut r, kept, &cx);
+            }
+            add(i, &r, 1.0, r.lever_i, mech);
+            ws[c] = r.state;
+            wh[c] = L::history(&r);
+            red.wall(&r, i, p.radius[i], wi, &mut ev.wall_total[wi]);
+            wall_mechanisms::<L>(&mut ev.wall_mech[wi], &r, r.state);
+        } else if ws[c] != ContactState::Open {
+            ws[c] = ContactState::Open;
+            wh[c] = [Vec3::zeros(); 2];
+        }
+        r
+    };
+    if records {
+        for i in 0..n {
+            for wi in 0..nw {
+                let c = i * nw + wi;
+                ev.wall[c] = settle(c, law.wall_normal(w, i, wi), &mut mech);
+            }
+        }
+    } else {
+        scratch.near_walls.refresh(w);
+        let touched = &mut scratch.walls;
+        touched.clear();
+        for (wi, near) in scratch.near_walls.lists.iter().enumerate() {
+            for &i in near {
+                let c = i as usize * nw + wi;
+                let r = law.wall_normal(w, i as usize, wi);
+                if r.touching() {
+                    touched.push(c as u32);
+                } else {
+                    settle(c, r, &mut mech);
                 }
-                add(i, &r, 1.0, r.lever_i, &mut mech);
-                ws[c] = r.state;
-                wh[c] = L::history(&r);
-                red.wall(&r, i, p.radius[i], wi, &mut ev.wall_total[wi]);
-                wall_mechanisms::<L>(&mut ev.wall_mech[wi], &r, r.state);
-            } else if ws[c] != ContactState::Open {
-                ws[c] = ContactState::Open;
-                wh[c] = [Vec3::zeros(); 2];
             }
-            if records {
-                ev.wall[c] = r;
-            }
+        }
+        touched.sort_unstable();
+        for &c in touched.iter() {
+            let c = c as usize;
+            settle(c, law.wall_normal(w, c / nw, c % nw), &mut mech);
         }
     }
     for (f, l) in force.iter_mut().zip(&load) {
@@ -368,6 +403,15 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(ev: &mut Evaluation, world: &mut Wo
     world.particles.torque = torque;
     taken.restore(world, red.on_walls);
     ev.finish(world, red.energy, red.counts, red.worst)
+}
+
+/// Scratch of [`evaluate_one_pass`] (reused every evaluation): the
+/// particles that can touch each wall before the next neighbour build, and
+/// the touching particle–wall contacts (`particle * walls + wall`).
+#[derive(Debug, Clone, Default)]
+pub struct OnePass {
+    near_walls: NearWalls,
+    walls: Vec<u32>,
 }
 
 /// Σ over particle i's contacts of the tangential forces and torques (lever
