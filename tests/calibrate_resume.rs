@@ -59,3 +59,56 @@ fn resumed_sweep_equals_straight_run() {
         assert!(straight.join(f).exists(), "missing {f}");
     }
 }
+
+/// A point whose simulation blows up (γn far too large for the time step)
+/// does not stop the sweep: the other points' tables, plots and report are
+/// written, the failed point is journaled, named on standard error and in
+/// the report, and the exit code says that not every point finished; a
+/// resumed sweep does not run it again and says the same.
+#[test]
+fn an_unstable_point_leaves_the_other_points_tables() {
+    let fixture = format!("{}/tests/fixtures/calibration_tiny.json", env!("CARGO_MANIFEST_DIR"));
+    let mut exp: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(fixture).unwrap()).unwrap();
+    exp["sweep"] = serde_json::json!({"design": "one_at_a_time", "parameters": {"gamma_n": [1e10]}, "seeds": [1]});
+    let root = std::env::temp_dir().join(format!("granudem-unstable-point-{}", std::process::id()));
+    std::fs::create_dir_all(&root).unwrap();
+    let path = root.join("experiment.json");
+    std::fs::write(&path, exp.to_string()).unwrap();
+    let out = root.join("out");
+    let (c, e) = calibrate(&[path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    println!("exit {c}: {e}");
+    assert_eq!(c, 1, "{e}");
+    assert!(
+        e.contains("p001-s1") && e.contains("gamma_n = 10000000000") && e.contains("unstable"),
+        "the failed point, its values and its error must be named: {e}"
+    );
+    assert!(e.contains("1 of 2 points failed"), "{e}");
+    let csv = table(&out);
+    assert!(csv.contains("\np000-s1,"), "the base point's row is missing: {csv}");
+    assert!(!csv.contains("p001-s1"), "the failed point has a row: {csv}");
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        report.contains("## Points that failed") && report.contains("p001-s1"),
+        "{report}"
+    );
+    for f in [
+        "sensitivity.csv",
+        "curves.csv",
+        "void_ratio.svg",
+        "sensitivity.svg",
+        "hs_n.svg",
+    ] {
+        assert!(out.join(f).exists(), "missing {f}");
+    }
+    let journal = std::fs::read_to_string(out.join("points.jsonl")).unwrap();
+    assert_eq!(journal.lines().count(), 2, "both points are journaled: {journal}");
+    let (c2, e2) = calibrate(&[
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--resume",
+    ]);
+    assert_eq!((c2, table(&out)), (1, csv), "a resumed sweep must give the same: {e2}");
+    let _ = std::fs::remove_dir_all(&root);
+}

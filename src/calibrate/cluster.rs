@@ -364,7 +364,12 @@ pub fn collect(out: &Path, quiet: bool) -> Result<bool> {
         ));
     }
     let point_seconds: f64 = f.done.iter().map(|r| r.wall_seconds).sum();
-    super::write_outputs(&exp, &f.done, out, super::Timing::Points(point_seconds), quiet)?;
+    let named: Vec<String> = f
+        .failed
+        .iter()
+        .map(|(k, msg)| format!("point {} (task {k}): {msg}", points[*k].id))
+        .collect();
+    super::write_outputs(&exp, &f.done, &named, out, super::Timing::Points(point_seconds), quiet)?;
     let rerun: Vec<usize> = {
         let mut v: Vec<usize> = f
             .failed

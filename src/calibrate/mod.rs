@@ -102,13 +102,45 @@ pub fn command(
         }
         return Ok(());
     }
+    // A point whose simulation failed (unstable, say) is kept in the
+    // journal as failed: the other points' tables, plots and report are
+    // written, and the failed ones named, as `--collect` does.
+    let (failed, done): (Vec<_>, Vec<_>) = results.into_iter().partition(|r| r.is_failure());
+    let name = |r: &sweep::PointResult| {
+        let values: Vec<String> = experiment::PARAMETERS
+            .iter()
+            .zip(r.values)
+            .map(|(p, v)| format!("{p} = {v}"))
+            .collect();
+        format!("point {} ({}): {}", r.id, values.join(", "), r.fit_message)
+    };
+    let named: Vec<String> = failed.iter().map(name).collect();
+    if done.is_empty() {
+        return Err(Error::Failed(format!(
+            "every point of the sweep failed, so no table is written: {}",
+            named.join("; ")
+        )));
+    }
     write_outputs(
         &exp,
-        &results,
+        &done,
+        &named,
         out,
         Timing::Wall(started.elapsed().as_secs_f64()),
         quiet,
-    )
+    )?;
+    if failed.is_empty() {
+        return Ok(());
+    }
+    for line in &named {
+        eprintln!("{line}");
+    }
+    Err(Error::Failed(format!(
+        "{} of {total} points failed (named above; a rerun fails again unless the experiment changes): the tables, plots and report in {} hold the other {}",
+        failed.len(),
+        out.display(),
+        done.len()
+    )))
 }
 
 /// How long a sweep took, as the report states it.
@@ -121,10 +153,13 @@ pub enum Timing {
     Points(f64),
 }
 
-/// Writes the tables, plots and report of a finished sweep.
+/// Writes the tables, plots and report of a finished sweep: of the points
+/// in `results`; the report also names those that `failed` (a line each,
+/// the point and its error).
 pub fn write_outputs(
     exp: &Experiment,
     results: &[sweep::PointResult],
+    failed: &[String],
     out: &Path,
     timing: Timing,
     quiet: bool,
@@ -148,7 +183,7 @@ pub fn write_outputs(
     report::void_ratio_svg(results, &out.join("void_ratio.svg"))?;
     report::sensitivity_svg(&rows, &out.join("sensitivity.svg"))?;
     report::hs_n_svg(results, &out.join("hs_n.svg"))?;
-    let text = report_md(exp, results, window, &md, timing);
+    let text = report_md(exp, results, failed, window, &md, timing);
     write_atomic(&out.join("report.md"), text.as_bytes())?;
     if !quiet {
         println!("{}", summary_table(results));
@@ -314,6 +349,7 @@ fn summary_table(results: &[sweep::PointResult]) -> String {
 fn report_md(
     exp: &Experiment,
     results: &[sweep::PointResult],
+    failed: &[String],
     window: Option<(f64, f64)>,
     md: &str,
     timing: Timing,
@@ -338,6 +374,17 @@ fn report_md(
         base.len(),
         results.first().map(|r| r.stress_scale).unwrap_or(1.0)
     ));
+    if !failed.is_empty() {
+        s.push_str(&format!(
+            "## Points that failed\n\n{} points failed and are in no table, plot or sensitivity below (a rerun \
+             fails again unless the experiment changes):\n\n",
+            failed.len()
+        ));
+        for f in failed {
+            s.push_str(&format!("- {f}\n"));
+        }
+        s.push('\n');
+    }
     s.push_str("## Bauer fit at the base point\n\n| seed | e0 [95%] | h_s MPa [95%] | n [95%] | rmse | h_s/E* | two-point n, h_s MPa |\n|---|---|---|---|---|---|---|\n");
     for r in &base {
         if let Some(f) = &r.fit {

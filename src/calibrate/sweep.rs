@@ -338,7 +338,7 @@ pub fn run(exp: &Experiment, journal: &Path, progress: bool, stop_after: Option<
         b.enable_steady_tick(std::time::Duration::from_millis(500));
         b
     });
-    let results = run_batch(exp, &todo, journal, false, || {
+    let results = run_batch(exp, &todo, journal, true, || {
         if let Some(b) = &bar {
             b.inc(1);
         }
