@@ -52,7 +52,8 @@ pub enum Command {
         out: Option<PathBuf>,
     },
     /// Sweep the micro-parameters, compress a packing at each point, fit Bauer's law:
-    /// calibration.csv, sensitivity.csv/.md, curves.csv, report.md, SVG plots.
+    /// calibration.csv, sensitivity.csv/.md, curves.csv, report.md, SVG plots; exit code 1
+    /// if a point's simulation failed (named in report.md, the other points' tables written).
     Calibrate {
         /// Experiment file (`"experiment": "calibration"`); default: the embedded one.
         experiment: Option<PathBuf>,
