@@ -388,6 +388,9 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(
             }
         }
         touched.sort_unstable();
+        // The touching contacts' normal terms again, in (particle, wall)
+        // order: a few hundred a step, cheaper than keeping and sorting
+        // their records.
         for &c in touched.iter() {
             let c = c as usize;
             settle(c, law.wall_normal(w, c / nw, c % nw), &mut mech);
