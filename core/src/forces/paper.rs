@@ -285,7 +285,12 @@ pub(super) fn evaluate(
     let touched = &mut s.walls;
     let mut wall_of = |i: usize, wi: usize, b: &mut BodyScratch| {
         let c = i * nw + wi;
-        let r = if w.walls[wi].surely_apart(&p.position[i], p.radius[i]) {
+        let apart = w.walls[wi].surely_apart(&p.position[i], p.radius[i]);
+        if apart && ws[c] == ContactState::Open && !all_walls {
+            // Open and still open: nothing to write.
+            return;
+        }
+        let r = if apart {
             ContactResult {
                 overlap: -1.0,
                 ..Default::default()
