@@ -40,6 +40,17 @@ impl Default for NearWalls {
 }
 
 impl NearWalls {
+    /// Each listed (particle, wall), wall by wall, each wall's particles in
+    /// order: a particle meets its walls in wall order, as in a walk over
+    /// (particle, wall); the stages sort what they keep of it back into
+    /// that walk's order.
+    pub(crate) fn each(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.lists
+            .iter()
+            .enumerate()
+            .flat_map(|(wi, near)| near.iter().map(move |&i| (i as usize, wi)))
+    }
+
     /// Makes the lists again where they may no longer hold.
     pub(crate) fn refresh(&mut self, world: &World) {
         let skin = world.neighbours.skin;

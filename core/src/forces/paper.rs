@@ -324,10 +324,8 @@ pub(super) fn evaluate(
             }
         }
     } else {
-        for (wi, near) in s.near_walls.lists.iter().enumerate() {
-            for &i in near {
-                wall_of(i as usize, wi, &mut body[i as usize]);
-            }
+        for (i, wi) in s.near_walls.each() {
+            wall_of(i, wi, &mut body[i]);
         }
         touched.sort_unstable();
     }

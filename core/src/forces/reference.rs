@@ -376,15 +376,13 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(
         scratch.near_walls.refresh(w);
         let touched = &mut scratch.walls;
         touched.clear();
-        for (wi, near) in scratch.near_walls.lists.iter().enumerate() {
-            for &i in near {
-                let c = i as usize * nw + wi;
-                let r = law.wall_normal(w, i as usize, wi);
-                if r.touching() {
-                    touched.push(c as u32);
-                } else {
-                    settle(c, r, &mut mech);
-                }
+        for (i, wi) in scratch.near_walls.each() {
+            let c = i * nw + wi;
+            let r = law.wall_normal(w, i, wi);
+            if r.touching() {
+                touched.push(c as u32);
+            } else {
+                settle(c, r, &mut mech);
             }
         }
         touched.sort_unstable();
