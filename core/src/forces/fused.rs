@@ -747,21 +747,21 @@ fn emit(
         ph[kl] = g(&b.history, l);
     }
     if let Some(work) = sums.work.as_deref_mut() {
-        ledger_of_lanes(work, &b.ledger, m, i, j, &b.sticks);
+        ledger_of_lanes(work, &b.ledger, (m, i, j), &b.sticks, cx.pairs.mu_r > 0.0);
     }
 }
 
 /// The first `m` lanes of a computed batch onto `work` as one
 /// [`WorkChunk`] (its lanes past `m` zero), and their powers to its sums,
-/// in order (`i`, `j`: their bodies).
+/// in order (`i`, `j`: their bodies); the couples (the cdt torques) only
+/// with `rolling` (without, the rates do not read them).
 #[inline(always)]
 fn ledger_of_lanes(
     work: &mut ContactWorks,
     b: &lanes::Ledger<LP>,
-    m: usize,
-    i: &[u32; LP],
-    j: &[u32; LP],
+    (m, i, j): (usize, &[u32; LP], &[u32; LP]),
     sticks: &[bool; LP],
+    rolling: bool,
 ) {
     const _: () = assert!(LP == WORK_LANES);
     for l in 0..LP {
@@ -786,7 +786,13 @@ fn ledger_of_lanes(
             let on = l < m;
             c.damping[q][l] = if on { b.damping[q][l] } else { 0.0 };
             c.spring[q][l] = if on { b.spring[q][l] } else { 0.0 };
-            c.couple[q][l] = if on { b.rolling[q][l] } else { 0.0 };
+        }
+    }
+    if rolling {
+        for q in 0..3 {
+            for l in 0..LP {
+                c.couple[q][l] = if l < m { b.rolling[q][l] } else { 0.0 };
+            }
         }
     }
 }
@@ -901,7 +907,7 @@ impl WallBatch {
         }
         if cx.walls.ledger {
             let wall = [wi as u32; LP];
-            ledger_of_lanes(&mut touched.work, &b.ledger, m, &self.i, &wall, &b.sticks);
+            ledger_of_lanes(&mut touched.work, &b.ledger, (m, &self.i, &wall), &b.sticks, cx.walls.mu_r > 0.0);
         }
         self.m = 0;
     }

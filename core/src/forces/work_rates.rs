@@ -310,16 +310,6 @@ impl WorkRates {
         // lane by lane at the end.
         let part = |&(works, wall, with): &(&ContactWorks, bool, [bool; 2])| {
             let mut acc = [[0.0f64; WORK_LANES]; MECHANISMS];
-            // Every body of the chunks has its accelerations (a wall's j
-            // is not read): `rates` gathers them unchecked.
-            let n = accel.len();
-            let fits = |c: &WorkChunk| {
-                c.i.iter().all(|&i| (i as usize) < n) && (wall || c.j.iter().all(|&j| (j as usize) < n))
-            };
-            assert!(
-                works.chunks().iter().all(fits),
-                "a chunk's body beyond the accelerations"
-            );
             chunks_rates(works.chunks(), accel, wall, with, &mut acc);
             acc
         };
@@ -351,13 +341,12 @@ impl WorkRates {
 /// The [`WorkChunk`]s' rates A into each lane's sums `acc` by mechanism
 /// (damping; each spring and, with `WITH_COUPLE`, each couple in its
 /// lane's mechanism; with `WITH_TWIST` the twisting torques): each chunk's bodies'
-/// accelerations gathered a lane at a time, the rest in loops over the
+/// accelerations copied a body at a time, the rest in loops over the
 /// lanes that compile to SIMD code (the same operations on each lane at
 /// any width, without fused multiply–adds: the same bits). A lane's
 /// spring and couple reach their mechanisms' rows through factors 1 and 0
 /// (a row that a lane does not book gets ±0, which leaves a sum that
-/// starts at +0 as it is). Every body index of the chunks (i, and j but
-/// against a wall) is below `accel.len()`.
+/// starts at +0 as it is).
 #[inline(always)]
 fn rates<const WITH_COUPLE: bool, const WITH_TWIST: bool>(
     chunks: &[WorkChunk],
@@ -369,15 +358,30 @@ fn rates<const WITH_COUPLE: bool, const WITH_TWIST: bool>(
     for c in chunks {
         // a_i − a_j, R'_i α_i + R'_j α_j and α_i − α_j of each lane.
         let (mut da, mut turn, mut dw) = ([[0.0f32; W]; 3], [[0.0f32; W]; 3], [[0.0f32; W]; 3]);
+        // Each body's accelerations copied whole, one 32-byte load, before
+        // the lanes read them (loaded a number at a time into the lanes,
+        // they compile to gathers, which take longer). A wall's j is not
+        // read.
+        let mut bi = [[[0.0f32; 4]; 2]; W];
+        let mut bj = [[[0.0f32; 4]; 2]; W];
+        // One test of the chunk's bodies (a loop over the lanes) instead of
+        // one a load.
+        let top = |b: &[u32; W]| b.iter().fold(0, |m, &x| m.max(x)) as usize;
+        assert!(
+            top(&c.i) < accel.len() && (wall || top(&c.j) < accel.len()),
+            "a chunk's body beyond the accelerations"
+        );
         for l in 0..W {
-            // SAFETY: every index is below accel.len() (asserted by the caller).
-            let [ai, wi] = unsafe { *accel.get_unchecked(c.i[l] as usize) };
-            let [aj, wj] = if wall {
-                [[0.0; 4]; 2]
-            } else {
+            // SAFETY: below accel.len(), asserted above.
+            bi[l] = unsafe { *accel.get_unchecked(c.i[l] as usize) };
+            if !wall {
                 // SAFETY: as i's.
-                unsafe { *accel.get_unchecked(c.j[l] as usize) }
-            };
+                bj[l] = unsafe { *accel.get_unchecked(c.j[l] as usize) };
+            }
+        }
+        for l in 0..W {
+            let [ai, wi] = bi[l];
+            let [aj, wj] = bj[l];
             for e in 0..3 {
                 da[e][l] = ai[e] - aj[e];
                 turn[e][l] = c.lever_i[l] * wi[e] + c.lever_j[l] * wj[e];
