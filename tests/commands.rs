@@ -224,6 +224,15 @@ fn validate_quick_and_bench_quick_write_their_files() {
             .any(|l| l.starts_with("settle_cylinder/run,granudem,4893,1,falling,")),
         "no `run` row: {throughput}"
     );
+    // The same `run` with the paper's law, against the peers' Hertz law.
+    let paper = throughput
+        .lines()
+        .find(|l| l.starts_with("settle_cylinder/paper,granudem,4893,1,falling,"))
+        .unwrap_or_else(|| panic!("no paper's law row: {throughput}"));
+    assert!(
+        paper.contains("the paper's law (gamma_n 1.030e6: e = 0.5 at 0.5 m/s") && paper.contains(" LIGGGHTS"),
+        "paper's law row: {paper}"
+    );
     assert_foreign_folder_refused(&["validate", "--quick"], &root);
     std::fs::remove_dir_all(&root).ok();
 }

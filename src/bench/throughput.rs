@@ -272,24 +272,56 @@ pub fn run_ours(
     })
 }
 
+/// The paper's law on the settle scene `s` (`oquendo_munoz_2008`, eqs.
+/// 1–7): γn for a restitution of 0.5 between two of its grains meeting at
+/// 0.5 m/s (Müller and Pöschel's approximant, m* = m/2, k = (4/3) E* √(R/2)
+/// of the grain material and the particles' radius), μk = μs = 0.5 and
+/// tan θr = 0.05 (against `hertz_history`'s e = 0.5, μ = 0.5).
+pub fn paper_law_contact(s: &Value, radius: f64) -> Value {
+    let grain = &s["materials"]["grain"];
+    let field = |k: &str| {
+        grain[k]
+            .as_f64()
+            .expect("the embedded scene.json gives the grain's E, nu, rho")
+    };
+    let (e, nu, rho) = (field("youngs_modulus"), field("poisson_ratio"), field("density"));
+    let mass = rho * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+    let stiffness = 4.0 / 3.0 * (e / (2.0 * (1.0 - nu * nu))) * (0.5 * radius).sqrt();
+    let gamma_n = crate::closed_form::restitution::gamma_n_for_restitution(0.5, 0.5 * mass, stiffness, 0.5);
+    json!({"law": "oquendo_munoz_2008", "gamma_n": gamma_n, "mu_k": 0.5, "mu_s": 0.5, "tan_theta_r": 0.05})
+}
+
 /// `granudem run` of the settle scene with the scene's own outputs (its
 /// rows, the energy ledger, orientations and interior sampling as the
 /// scene file leaves them to their defaults), one thread, through
 /// [`crate::run::run_scene`]: what a user's `granudem --threads 1 run`
 /// costs, the observations included and the set-up not (as the peers'
-/// "Loop time"). Its ratio to each peer's row of the same phase in `rows`
-/// is in its note and ratio columns.
-fn run_row(particles: &[[f64; 4]], steps: u64, rows: &[Row]) -> Result<Row> {
+/// "Loop time"). With `paper`, the scene's contact law is the paper's
+/// ([`paper_law_contact`]; row `settle_cylinder/paper`), else the scene's
+/// own (`settle_cylinder/run`). Its ratio to each peer's row of the same
+/// phase in `rows` (the peers' `hertz tangential history`) is in its note
+/// and ratio columns.
+fn run_row(particles: &[[f64; 4]], steps: u64, rows: &[Row], paper: bool) -> Result<Row> {
+    let radius = particles.first().map_or(1e-3, |p| p[3]);
+    let mut contact = Value::Null;
     let scene = scene_with(particles, steps, true, |s| {
         if let Some(o) = s["output"].as_object_mut() {
             o.remove("ledger");
             o.remove("orientation");
         }
+        if paper {
+            contact = paper_law_contact(s, radius);
+            s["contact"] = contact.clone();
+        }
     })?;
     let out = pool(1)?.install(|| crate::run::run_scene(&scene, false, None))?;
     let n = particles.len();
     let mut r = Row::new(
-        "settle_cylinder/run",
+        if paper {
+            "settle_cylinder/paper"
+        } else {
+            "settle_cylinder/run"
+        },
         "granudem",
         n,
         1,
@@ -321,8 +353,16 @@ fn run_row(particles: &[[f64; 4]], steps: u64, rows: &[Row]) -> Result<Row> {
             format!("x{x:.2} {peer}")
         }
     };
+    let law = if paper {
+        format!(
+            "the paper's law (gamma_n {:.3e}: e = 0.5 at 0.5 m/s; mu_k = mu_s = 0.5, tan_theta_r = 0.05) ",
+            contact["gamma_n"].as_f64().unwrap_or(f64::NAN)
+        )
+    } else {
+        String::new()
+    };
     r.note = format!(
-        "`run` with the scene's outputs ({} rows; ledger {}, orientations {}, interior samples {}): {}, {}",
+        "`run` {law}with the scene's outputs ({} rows; ledger {}, orientations {}, interior samples {}): {}, {}",
         scene.output.rows,
         scene.output.ledger,
         scene.output.orientation,
@@ -876,9 +916,16 @@ pub fn measure(quick: bool, work: &Path, log: impl Fn(&str), save: impl Fn(&[Row
     log(&format!(
         "granudem run, N = 4893, 1 thread, {falling} steps, the scene's default outputs"
     ));
-    let run = run_row(&positions(1, 21), falling, &rows)?;
+    let run = run_row(&positions(1, 21), falling, &rows, false)?;
     log(&run.note);
     rows.push(run);
+    partial(&rows)?;
+    log(&format!(
+        "granudem run, N = 4893, 1 thread, {falling} steps, the scene's default outputs, the paper's law"
+    ));
+    let paper = run_row(&positions(1, 21), falling, &rows, true)?;
+    log(&paper.note);
+    rows.push(paper);
     partial(&rows)?;
     rows.extend(p3_rows(quick, &log)?);
     partial(&rows)?;

@@ -34,6 +34,28 @@ pub fn pade_restitution(gamma_n: f64, reduced_mass: f64, stiffness: f64, v0: f64
     pade(beta(gamma_n, reduced_mass, stiffness).sqrt() * v0.powf(0.1))
 }
 
+/// The γn at which the Padé approximant gives the restitution `e` (0 < e <
+/// 1) at impact speed `v0`: the v* of e by bisection (e(v*) falls from 1
+/// at v* = 0 towards 0), then γn = v*² v0^{−1/5} (k/m*)^{3/5}, the inverse
+/// of [`pade_restitution`].
+pub fn gamma_n_for_restitution(e: f64, reduced_mass: f64, stiffness: f64, v0: f64) -> f64 {
+    assert!(e > 0.0 && e < 1.0, "a restitution strictly between 0 and 1, not {e}");
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    while pade(hi) > e {
+        hi *= 2.0;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if pade(mid) > e {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let v_star = 0.5 * (lo + hi);
+    v_star * v_star / v0.powf(0.2) / (reduced_mass / stiffness).powf(0.6)
+}
+
 /// e(v0) by integrating ḧ = −(k/m*) h^{3/2} − γn √h ḣ from h = 0, ḣ = v0 to
 /// separation (h = 0 again, or zero force when `clamp`). Dimensionless form:
 /// h = h0 x, t = (h0/v0) τ with h0 = (m* v0²/k)^{2/5}, so that
@@ -108,6 +130,24 @@ mod tests {
         assert!((pade(0.0) - 1.0).abs() < 1e-15);
         let e = ode_restitution(0.0, 1.0, 1.0, 1.0, true);
         assert!((e - 1.0).abs() < 1e-8, "{e}");
+    }
+
+    /// γn for a restitution gives that restitution back through the Padé
+    /// approximant, and more damping gives less restitution.
+    #[test]
+    fn gamma_n_for_restitution_inverts_the_pade() {
+        let (m, k) = (5.236e-6, 7.95e4);
+        let mut last = 0.0;
+        for &e in &[0.95, 0.8, 0.5, 0.2, 0.05] {
+            for &v0 in &[0.1, 0.5, 3.0] {
+                let g = gamma_n_for_restitution(e, m, k, v0);
+                let back = pade_restitution(g, m, k, v0);
+                assert!((back - e).abs() < 1e-12, "e = {e}, v0 = {v0}: {back}");
+            }
+            let g = gamma_n_for_restitution(e, m, k, 0.5);
+            assert!(g > last, "e = {e}: gamma_n {g} not above {last}");
+            last = g;
+        }
     }
 
     /// The Padé approximant and the ODE agree (clamped force) to the

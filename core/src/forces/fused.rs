@@ -907,7 +907,13 @@ impl WallBatch {
         }
         if cx.walls.ledger {
             let wall = [wi as u32; LP];
-            ledger_of_lanes(&mut touched.work, &b.ledger, (m, &self.i, &wall), &b.sticks, cx.walls.mu_r > 0.0);
+            ledger_of_lanes(
+                &mut touched.work,
+                &b.ledger,
+                (m, &self.i, &wall),
+                &b.sticks,
+                cx.walls.mu_r > 0.0,
+            );
         }
         self.m = 0;
     }
