@@ -106,19 +106,46 @@ fn eq1_spring_sds() -> Value {
 
 /// A composed law that is no named one runs, on the fast path, in one
 /// serial pass (`reference::evaluate_one_pass`): the reference stage's two
-/// passes' bits, the ledger's too.
+/// passes' bits, the ledger's too where the records are written; between
+/// records the ledger is booked from the contacts' work rates, which agree
+/// with the per-body booking to round-off.
 #[test]
 fn one_pass_gives_the_two_passes_bits() {
     let contact = eq1_spring_sds();
     let (a, oa) = pour_on(contact.clone(), 0.04, DEFAULT_FRACTION, true);
     let (b, ob) = pour_on(contact.clone(), 0.04, DEFAULT_FRACTION, false);
     // Without the records the one pass tests each wall only against the
-    // particles near it: the same bits.
+    // particles near it (the same bits), and hands its contacts on for
+    // the ledger's work rates.
     let (c, oc) = pour_with(contact, 0.04, DEFAULT_FRACTION, true, false);
     assert_eq!(oc.contacts, ob.contacts);
+    assert!(c == b, "records at the last step only: not the two passes' bits");
+    assert_ne!(oc.ledger, ob.ledger, "the work rates booked the ledger");
+    common::assert_ledgers_close(&oc.ledger, &ob.ledger, "work rates against the per-body booking");
+    // The same with a tangential damping (LIGGGHTS' Hertz, a damped
+    // Cundall–Strack spring, SDS rolling), which the work rates book as
+    // damping with the normal one.
+    let damped = json!({
+        "law": "terms",
+        "normal": {"term": "liggghts_hertz", "restitution": 0.5},
+        "tangential": {"term": "cundall_strack_1979", "mu": 0.4, "damping_restitution": 0.5},
+        "rolling": {"term": "sds_luding_2008", "k_roll": 500.0, "gamma_roll": 0.01, "mu_roll": 0.05},
+    });
+    let (d, od) = pour_with(damped.clone(), 0.04, DEFAULT_FRACTION, true, false);
+    let (e, oe) = pour_on(damped, 0.04, DEFAULT_FRACTION, false);
     assert!(
-        c == b && oc.ledger == ob.ledger,
-        "records at the last step only: not the two passes' bits"
+        d == e,
+        "damped spring, records at the last step only: not the two passes' bits"
+    );
+    assert!(
+        oe.ledger.rolling > 0.0 && oe.ledger.normal_damping > 0.0,
+        "{:?}",
+        oe.ledger
+    );
+    common::assert_ledgers_close(
+        &od.ledger,
+        &oe.ledger,
+        "damped spring: work rates against the per-body booking",
     );
     assert!(
         oa.contacts.sliding + oa.contacts.static_ > 30,

@@ -35,7 +35,8 @@
 //! monomorphised routine and no pair pays for a dynamic dispatch; a law
 //! composed of terms (`contact::TermsLaw`) gets one for its combination,
 //! which takes the stage in one serial pass (`reference::evaluate_one_pass`,
-//! the same bits: its terms read no loads) at every thread count. Two
+//! the same bits: its terms read no loads; without records it books the
+//! ledger from its contacts' work rates) at every thread count. Two
 //! faster stages apply where they can: for the paper's law,
 //! `forces/paper.rs` (the same passes over the touching contacts only, on
 //! one thread; the same bits); for `hertz_history`, and a

@@ -846,14 +846,17 @@ impl TangentialLanes {
     /// booking ([`book`]), and the twist.
     #[inline(always)]
     fn works<'a>(&'a self, c: &'a PairChunk) -> Rows<'a> {
+        let mech = self.state.map(|s| bucket(s) as u8);
         Rows {
             m: c.len,
             normal: &c.normal,
             damping: &c.damping,
+            tangential_damping: None,
             spring: &self.tangential,
             couple: &self.moment,
             twist: &self.twist,
-            mech: self.state.map(|s| bucket(s) as u8),
+            mech,
+            couple_mech: mech,
             lever: [&c.lever[0], &c.lever[1]],
             bodies: [&c.body[0], &c.body[1]],
             vrel: &self.dv,

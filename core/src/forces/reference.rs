@@ -19,6 +19,7 @@ use super::near_walls::NearWalls;
 use super::paper_contact::{pair_inputs, pair_normal, solve, wall_inputs, wall_normal, write};
 use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, StateCounts, Taken, PARALLEL_MIN};
 use super::sums::{book, each, each_chunk, normal_load, onto_plane, tangential_contribution};
+use super::work_rates::{accelerations, push_rows, Accel, ContactWorks, Rows, WorkRates, WORK_LANES};
 
 /// The reference stage: [`crate::forces::Forces::evaluate`] for one law,
 /// monomorphised, every pair and wall contact in two passes.
@@ -279,12 +280,21 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(
     let records = ev.path.records;
     ev.pair.resize(npairs, ContactResult::default());
     ev.wall.resize(n * nw, ContactResult::default());
+    // With the records each body books its contacts by mechanism, as the
+    // two passes; without, the contacts are handed on for the work rates
+    // (`forces::WorkRates`), as the other stages hand on theirs.
     let ledger = world.ledger_enabled;
-    let mut mech = if ledger {
-        vec![([Vec3::zeros(); MECHANISMS], [Vec3::zeros(); MECHANISMS]); n]
-    } else {
-        Vec::new()
-    };
+    let (by_body, hand_on) = (ledger && records, ledger && !records);
+    let (mut mech_f, mut mech_t) = (std::mem::take(&mut ev.mech_force), std::mem::take(&mut ev.mech_torque));
+    for m in [&mut mech_f, &mut mech_t] {
+        m.clear();
+        if by_body {
+            m.resize(n, [Vec3::zeros(); MECHANISMS]);
+        }
+    }
+    for w in &mut scratch.works {
+        w.clear();
+    }
     let advance = if ev.evaluations > 0 { ev.drifted } else { 0.0 };
     // The composed laws' tangential terms read no body loads.
     let cx = Tangential {
@@ -295,24 +305,30 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(
     let mut taken = Taken::take(world);
     let (ps, ph, pm) = (&mut taken.pair_state, &mut taken.pair_history, &mut taken.pair_moment);
     let (ws, wh) = (&mut taken.wall_state, &mut taken.wall_history);
-    let mut load: Vec<Vec3> = world.particles.mass.iter().map(|m| *m * world.gravity).collect();
-    let mut force = vec![Vec3::zeros(); n];
-    let mut torque = vec![Vec3::zeros(); n];
+    // The sums are the world's and the scratch's vectors, refilled.
+    let mut force = std::mem::take(&mut world.particles.force);
+    let mut torque = std::mem::take(&mut world.particles.torque);
+    for v in [&mut force, &mut torque] {
+        v.clear();
+        v.resize(n, Vec3::zeros());
+    }
+    let load = &mut scratch.load;
+    load.clear();
+    load.extend(world.particles.mass.iter().map(|m| *m * world.gravity));
     let mut red = Reductions::new(nw);
     let w: &World = world;
     let p = &w.particles;
     // A touching contact's share of body a's sums.
-    let mut add =
-        |a: usize, r: &ContactResult, sign: f64, lever: f64, mech: &mut [([Vec3; MECHANISMS], [Vec3; MECHANISMS])]| {
-            load[a] += normal_load(r, sign);
-            let c = tangential_contribution(r, sign, lever, true);
-            force[a] += c.0;
-            torque[a] += c.1 + c.2;
-            if ledger {
-                let (mf, mt) = &mut mech[a];
-                mechanisms_of::<L>(mf, mt, r, sign, lever, r.state, c);
-            }
-        };
+    let mut add = |a: usize, r: &ContactResult, sign: f64, lever: f64| {
+        load[a] += normal_load(r, sign);
+        let c = tangential_contribution(r, sign, lever, true);
+        force[a] += c.0;
+        torque[a] += c.1 + c.2;
+        if by_body {
+            mechanisms_of::<L>(&mut mech_f[a], &mut mech_t[a], r, sign, lever, r.state, c);
+        }
+    };
+    let (hand, [works_pairs, works_walls]) = (&mut scratch.hand, &mut scratch.works);
     for (k, &[i, j]) in w.neighbours.pairs.iter().enumerate() {
         let (i, j) = (i as usize, j as usize);
         let mut r = law.pair_normal(w, i, j);
@@ -324,8 +340,12 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(
                 };
                 law.pair_tangential(w, i, j, &mut r, kept, &cx);
             }
-            add(i, &r, 1.0, r.lever_i, &mut mech);
-            add(j, &r, -1.0, r.lever_j, &mut mech);
+            add(i, &r, 1.0, r.lever_i);
+            add(j, &r, -1.0, r.lever_j);
+            if hand_on {
+                let bodies = ([i as u32, j as u32], p.velocity[i] - p.velocity[j]);
+                hand.push(works_pairs, &r, bodies, [p.angular_velocity[i], p.angular_velocity[j]]);
+            }
             ps[k] = r.state;
             [ph[k], pm[k]] = L::history(&r);
             red.pair(r.energy, r.state, r.overlap / p.radius[i].min(p.radius[j]), i);
@@ -337,6 +357,7 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(
             ev.pair[k] = r;
         }
     }
+    hand.flush(works_pairs);
     ev.wall_mech.clear();
     ev.wall_mech.resize(nw, [Vec3::zeros(); MECHANISMS]);
     ev.wall_total.clear();
@@ -344,7 +365,7 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(
     // A particle–wall contact with its normal terms `r`: where it touches,
     // its tangential terms, its share of its particle's sums, its state,
     // history and reductions; else its state opens.
-    let mut settle = |c: usize, mut r: ContactResult, mech: &mut [_]| {
+    let mut settle = |c: usize, mut r: ContactResult| {
         let (i, wi) = (c / nw, c % nw);
         if r.touching() {
             if tangential_pass {
@@ -354,7 +375,11 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(
                 };
                 law.wall_tangential(w, i, wi, &mut r, kept, &cx);
             }
-            add(i, &r, 1.0, r.lever_i, mech);
+            add(i, &r, 1.0, r.lever_i);
+            if hand_on {
+                let bodies = ([i as u32, 0], p.velocity[i] - w.walls[wi].velocity);
+                hand.push(works_walls, &r, bodies, [p.angular_velocity[i], Vec3::zeros()]);
+            }
             ws[c] = r.state;
             wh[c] = L::history(&r);
             red.wall(&r, i, p.radius[i], wi, &mut ev.wall_total[wi]);
@@ -369,7 +394,7 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(
         for i in 0..n {
             for wi in 0..nw {
                 let c = i * nw + wi;
-                ev.wall[c] = settle(c, law.wall_normal(w, i, wi), &mut mech);
+                ev.wall[c] = settle(c, law.wall_normal(w, i, wi));
             }
         }
     } else {
@@ -382,7 +407,7 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(
             if r.touching() {
                 touched.push(c as u32);
             } else {
-                settle(c, r, &mut mech);
+                settle(c, r);
             }
         }
         touched.sort_unstable();
@@ -391,15 +416,30 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(
         // their records.
         for &c in touched.iter() {
             let c = c as usize;
-            settle(c, law.wall_normal(w, c / nw, c % nw), &mut mech);
+            settle(c, law.wall_normal(w, c / nw, c % nw));
         }
     }
-    for (f, l) in force.iter_mut().zip(&load) {
+    scratch.hand.flush(&mut scratch.works[1]);
+    for (f, l) in force.iter_mut().zip(&scratch.load) {
         *f = l + *f;
     }
-    if ledger {
-        (ev.mech_force, ev.mech_torque) = mech.into_iter().unzip();
+    if hand_on {
+        // The work rates of the contacts handed on, pairs then walls.
+        accelerations(&mut scratch.accel, &force, &torque, &p.mass, &p.inertia, false);
+        let none = ContactWorks::default();
+        let couples = law.has_torque();
+        ev.work_rates = Some(WorkRates::of(
+            [&scratch.works[0], &none],
+            [&scratch.works[1], &none],
+            &scratch.accel,
+            [couples; 2],
+            [false; 2],
+            false,
+        ));
+        ev.wall_velocity.clear();
+        ev.wall_velocity.extend(w.walls.iter().map(|w| w.velocity));
     }
+    (ev.mech_force, ev.mech_torque) = (mech_f, mech_t);
     world.particles.force = force;
     world.particles.torque = torque;
     taken.restore(world, red.on_walls);
@@ -407,12 +447,90 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(
 }
 
 /// Scratch of [`evaluate_one_pass`] (reused every evaluation): the
-/// particles that can touch each wall before the next neighbour build, and
-/// the touching particle–wall contacts (`particle * walls + wall`).
+/// particles that can touch each wall before the next neighbour build, the
+/// touching particle–wall contacts (`particle * walls + wall`), each body's
+/// normal load, and with the energy ledger kept between records the
+/// contacts handed on (pairs, walls) and the bodies' accelerations.
 #[derive(Debug, Clone, Default)]
 pub struct OnePass {
     near_walls: NearWalls,
     walls: Vec<u32>,
+    load: Vec<Vec3>,
+    hand: HandOn,
+    works: [ContactWorks; 2],
+    accel: Vec<Accel>,
+}
+
+/// Up to [`WORK_LANES`] touching contacts of [`evaluate_one_pass`], a row
+/// per quantity as a stage's lanes hold them, handed on as one chunk
+/// ([`push_rows`]) when full: the normal and tangential damping as
+/// damping, the rest of the tangential force in its state's mechanism
+/// ([`bucket`]) and the rolling moment as rolling, as
+/// [`mechanisms_of`] books them for a history law; no twist.
+#[derive(Debug, Clone, Default)]
+struct HandOn {
+    m: usize,
+    normal: [[f64; WORK_LANES]; 3],
+    damping: [f64; WORK_LANES],
+    tangential_damping: [[f64; WORK_LANES]; 3],
+    spring: [[f64; WORK_LANES]; 3],
+    couple: [[f64; WORK_LANES]; 3],
+    twist: [[f64; WORK_LANES]; 3],
+    mech: [u8; WORK_LANES],
+    lever: [[f64; WORK_LANES]; 2],
+    bodies: [[u32; WORK_LANES]; 2],
+    vrel: [[f64; WORK_LANES]; 3],
+    omega: [[[f64; WORK_LANES]; 3]; 2],
+}
+
+impl HandOn {
+    /// Contact `r` of bodies `ij` (j 0 for a wall) with v_i − v_j (or the
+    /// wall's velocity) `vrel` and the spins `omega` (zero for a wall) into
+    /// the next lane; a full chunk onto `works`.
+    fn push(&mut self, works: &mut ContactWorks, r: &ContactResult, (ij, vrel): ([u32; 2], Vec3), omega: [Vec3; 2]) {
+        let l = self.m;
+        let put = |row: &mut [[f64; WORK_LANES]; 3], v: Vec3| (row[0][l], row[1][l], row[2][l]) = (v.x, v.y, v.z);
+        put(&mut self.normal, r.normal);
+        self.damping[l] = r.damping;
+        put(&mut self.tangential_damping, r.tangential_damping);
+        put(&mut self.spring, r.tangential - r.tangential_damping);
+        put(&mut self.couple, r.moment);
+        put(&mut self.vrel, vrel);
+        for s in 0..2 {
+            put(&mut self.omega[s], omega[s]);
+            self.bodies[s][l] = ij[s];
+        }
+        (self.lever[0][l], self.lever[1][l]) = (r.lever_i, r.lever_j);
+        self.mech[l] = bucket(r.state) as u8;
+        self.m += 1;
+        if self.m == WORK_LANES {
+            self.flush(works);
+        }
+    }
+
+    /// The contacts held onto `works` as one chunk (nothing if none).
+    fn flush(&mut self, works: &mut ContactWorks) {
+        if self.m == 0 {
+            return;
+        }
+        let rows = Rows {
+            m: self.m,
+            normal: &self.normal,
+            damping: &self.damping,
+            tangential_damping: Some(&self.tangential_damping),
+            spring: &self.spring,
+            couple: &self.couple,
+            twist: &self.twist,
+            mech: self.mech,
+            couple_mech: [ROLLING as u8; WORK_LANES],
+            lever: [&self.lever[0], &self.lever[1]],
+            bodies: [&self.bodies[0], &self.bodies[1]],
+            vrel: &self.vrel,
+            omega: [&self.omega[0], &self.omega[1]],
+        };
+        push_rows(works, &rows);
+        self.m = 0;
+    }
 }
 
 /// Σ over particle i's contacts of the tangential forces and torques (lever

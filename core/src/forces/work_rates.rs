@@ -93,17 +93,21 @@ impl ContactWorks {
 /// Up to [`WORK_LANES`] touching contacts as a stage's lanes hold them, a
 /// row per quantity (the first `m` lanes are contacts), for
 /// [`ContactWorks::push_rows`]: the normal n̂ from j to i, the normal
-/// damping's magnitude, the tangential force and the couple on i (−on j),
-/// both booked in the lane's mechanism, the twisting torque, the levers,
+/// damping's magnitude and, for a law that has one, the tangential
+/// damping force on i (booked as damping with it), the rest of the
+/// tangential force on i booked in the lane's mechanism `mech`, the couple
+/// on i (−on j) booked in `couple_mech`, the twisting torque, the levers,
 /// the bodies, v_i − v_j and the two spins.
 pub(crate) struct Rows<'a> {
     pub(crate) m: usize,
     pub(crate) normal: &'a [[f64; WORK_LANES]; 3],
     pub(crate) damping: &'a [f64; WORK_LANES],
+    pub(crate) tangential_damping: Option<&'a [[f64; WORK_LANES]; 3]>,
     pub(crate) spring: &'a [[f64; WORK_LANES]; 3],
     pub(crate) couple: &'a [[f64; WORK_LANES]; 3],
     pub(crate) twist: &'a [[f64; WORK_LANES]; 3],
     pub(crate) mech: [u8; WORK_LANES],
+    pub(crate) couple_mech: [u8; WORK_LANES],
     pub(crate) lever: [&'a [f64; WORK_LANES]; 2],
     pub(crate) bodies: [&'a [u32; WORK_LANES]; 2],
     pub(crate) vrel: &'a [[f64; WORK_LANES]; 3],
@@ -136,7 +140,10 @@ impl ContactWorks {
             ];
             let dw = [wi[0] - wj[0], wi[1] - wj[1], wi[2] - wj[2]];
             let d = r.damping[l];
-            let damping = [d * n[0], d * n[1], d * n[2]];
+            let mut damping = [d * n[0], d * n[1], d * n[2]];
+            if let Some(t) = r.tangential_damping {
+                damping = [damping[0] + t[0][l], damping[1] + t[1][l], damping[2] + t[2][l]];
+            }
             let on = l < r.m;
             let at = |f: [f64; 3], x: [f64; 3]| {
                 if on {
@@ -153,9 +160,9 @@ impl ContactWorks {
         for l in 0..W {
             self.power[DAMPING][l] += dot[0][l];
             for k in [STATIC, ROLLING, SLIDING] {
-                let here = r.mech[l] as usize == k;
-                self.power[k][l] += if here { dot[1][l] } else { 0.0 };
-                self.power[k][l] += if here { dot[2][l] } else { 0.0 };
+                let (spring, couple) = (r.mech[l] as usize == k, r.couple_mech[l] as usize == k);
+                self.power[k][l] += if spring { dot[1][l] } else { 0.0 };
+                self.power[k][l] += if couple { dot[2][l] } else { 0.0 };
             }
             self.power[TWIST][l] += dot[3][l];
         }
@@ -164,7 +171,11 @@ impl ContactWorks {
             for l in 0..W {
                 let on = l < r.m;
                 let f = |v: f64| if on { v as f32 } else { 0.0 };
-                c.damping[q][l] = f(r.damping[l] * r.normal[q][l]);
+                let d = r.damping[l] * r.normal[q][l];
+                c.damping[q][l] = f(match r.tangential_damping {
+                    Some(t) => d + t[q][l],
+                    None => d,
+                });
                 c.spring[q][l] = f(r.spring[q][l]);
                 c.normal[q][l] = f(r.normal[q][l]);
                 c.couple[q][l] = f(r.couple[q][l]);
@@ -178,7 +189,7 @@ impl ContactWorks {
             c.i[l] = if on { r.bodies[0][l] } else { 0 };
             c.j[l] = if on { r.bodies[1][l] } else { 0 };
         }
-        (c.spring_mech, c.couple_mech) = (r.mech, r.mech);
+        (c.spring_mech, c.couple_mech) = (r.mech, r.couple_mech);
     }
 
     /// Adds the chunks' forces on their particles to each wall's sums by
