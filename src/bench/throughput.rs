@@ -92,13 +92,7 @@ pub fn scene_with(particles: &[[f64; 4]], steps: u64, ledger: bool, edit: impl F
     // scaling runs reach 0.02 m/s whatever their height), so that only more
     // than a physical impact stops the run.
     let top = particles.iter().map(|p| p[2]).fold(0.0f64, f64::max);
-    let grain = &s["materials"]["grain"];
-    let field = |k: &str| {
-        grain[k]
-            .as_f64()
-            .expect("the embedded scene.json gives the grain's E, nu, rho")
-    };
-    let (e, nu, rho) = (field("youngs_modulus"), field("poisson_ratio"), field("density"));
+    let (e, nu, rho) = grain(&s);
     let radius = particles.first().map_or(1e-3, |p| p[3]);
     let mass = rho * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
     let (h_max, _) = crate::timestep::hertz_impact(
@@ -272,19 +266,23 @@ pub fn run_ours(
     })
 }
 
+/// The grain material's E, ν and ρ in the settle scene `s`.
+fn grain(s: &Value) -> (f64, f64, f64) {
+    let field = |k: &str| {
+        s["materials"]["grain"][k]
+            .as_f64()
+            .expect("the embedded scene.json gives the grain's E, nu, rho")
+    };
+    (field("youngs_modulus"), field("poisson_ratio"), field("density"))
+}
+
 /// The paper's law on the settle scene `s` (`oquendo_munoz_2008`, eqs.
 /// 1–7): γn for a restitution of 0.5 between two of its grains meeting at
 /// 0.5 m/s (Müller and Pöschel's approximant, m* = m/2, k = (4/3) E* √(R/2)
 /// of the grain material and the particles' radius), μk = μs = 0.5 and
 /// tan θr = 0.05 (against `hertz_history`'s e = 0.5, μ = 0.5).
 pub fn paper_law_contact(s: &Value, radius: f64) -> Value {
-    let grain = &s["materials"]["grain"];
-    let field = |k: &str| {
-        grain[k]
-            .as_f64()
-            .expect("the embedded scene.json gives the grain's E, nu, rho")
-    };
-    let (e, nu, rho) = (field("youngs_modulus"), field("poisson_ratio"), field("density"));
+    let (e, nu, rho) = grain(s);
     let mass = rho * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
     let stiffness = 4.0 / 3.0 * (e / (2.0 * (1.0 - nu * nu))) * (0.5 * radius).sqrt();
     let gamma_n = crate::closed_form::restitution::gamma_n_for_restitution(0.5, 0.5 * mass, stiffness, 0.5);
@@ -913,20 +911,15 @@ pub fn measure(quick: bool, work: &Path, log: impl Fn(&str), save: impl Fn(&[Row
     }
     fill_ratios(&mut rows);
     partial(&rows)?;
-    log(&format!(
-        "granudem run, N = 4893, 1 thread, {falling} steps, the scene's default outputs"
-    ));
-    let run = run_row(&positions(1, 21), falling, &rows, false)?;
-    log(&run.note);
-    rows.push(run);
-    partial(&rows)?;
-    log(&format!(
-        "granudem run, N = 4893, 1 thread, {falling} steps, the scene's default outputs, the paper's law"
-    ));
-    let paper = run_row(&positions(1, 21), falling, &rows, true)?;
-    log(&paper.note);
-    rows.push(paper);
-    partial(&rows)?;
+    for (paper, law) in [(false, ""), (true, ", the paper's law")] {
+        log(&format!(
+            "granudem run, N = 4893, 1 thread, {falling} steps, the scene's default outputs{law}"
+        ));
+        let run = run_row(&positions(1, 21), falling, &rows, paper)?;
+        log(&run.note);
+        rows.push(run);
+        partial(&rows)?;
+    }
     rows.extend(p3_rows(quick, &log)?);
     partial(&rows)?;
     // Scaling in N: the first steps of taller lattices (O(N) neighbour

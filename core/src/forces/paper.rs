@@ -77,7 +77,7 @@ use super::near_walls::NearWalls;
 use super::paper_contact::{inputs_of, pair_normal_terms, solve, wall_normal, write, ContactBodies, PairNormalInput};
 use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, Taken};
 use super::sums::{book, normal_load, onto_plane, tangential_contribution};
-use super::work_rates::{accelerations, push_rows, Accel, ContactWorks, Rows, WorkRates};
+use super::work_rates::{book_serial, push_rows, Accel, ContactWorks, Rows};
 
 /// Scratch of the compact stage (reused every evaluation).
 #[derive(Debug, Clone, Default)]
@@ -425,24 +425,18 @@ pub(super) fn evaluate(
     force.extend(body.iter().zip(sum_f.iter()).map(|(b, f)| b.load_force + f));
     torque.clear();
     torque.extend_from_slice(sum_t);
-    if hand_on {
-        let p = &world.particles;
-        accelerations(&mut scratch.accel, &force, &torque, &p.mass, &p.inertia, false);
-        let none = ContactWorks::default();
-        let (couples, twist) = (friction, law.has_twist());
-        forces.work_rates = Some(WorkRates::of(
-            [&scratch.work[0], &none],
-            [&scratch.work[1], &none],
-            &scratch.accel,
-            [couples; 2],
-            [twist; 2],
-            false,
-        ));
-        forces.wall_velocity.clear();
-        forces.wall_velocity.extend(world.walls.iter().map(|w| w.velocity));
-    }
     world.particles.force = force;
     world.particles.torque = torque;
+    if hand_on {
+        let [pairs, walls] = &scratch.work;
+        book_serial(
+            forces,
+            world,
+            &mut scratch.accel,
+            [pairs, walls],
+            [friction, law.has_twist()],
+        );
+    }
     taken.restore(world, red.on_walls);
     scratch.records_at = records.then_some(forces.evaluations + 1);
     scratch.walls_at = Some(forces.evaluations + 1);

@@ -19,7 +19,7 @@ use super::near_walls::NearWalls;
 use super::paper_contact::{pair_inputs, pair_normal, solve, wall_inputs, wall_normal, write};
 use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, StateCounts, Taken, PARALLEL_MIN};
 use super::sums::{book, each, each_chunk, normal_load, onto_plane, tangential_contribution};
-use super::work_rates::{accelerations, push_rows, Accel, ContactWorks, Rows, WorkRates, WORK_LANES};
+use super::work_rates::{book_serial, push_rows, Accel, ContactWorks, Rows, WORK_LANES};
 
 /// The reference stage: [`crate::forces::Forces::evaluate`] for one law,
 /// monomorphised, every pair and wall contact in two passes.
@@ -423,25 +423,14 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(
     for (f, l) in force.iter_mut().zip(&scratch.load) {
         *f = l + *f;
     }
-    if hand_on {
-        // The work rates of the contacts handed on, pairs then walls.
-        accelerations(&mut scratch.accel, &force, &torque, &p.mass, &p.inertia, false);
-        let none = ContactWorks::default();
-        let couples = law.has_torque();
-        ev.work_rates = Some(WorkRates::of(
-            [&scratch.works[0], &none],
-            [&scratch.works[1], &none],
-            &scratch.accel,
-            [couples; 2],
-            [false; 2],
-            false,
-        ));
-        ev.wall_velocity.clear();
-        ev.wall_velocity.extend(w.walls.iter().map(|w| w.velocity));
-    }
     (ev.mech_force, ev.mech_torque) = (mech_f, mech_t);
     world.particles.force = force;
     world.particles.torque = torque;
+    if hand_on {
+        // The work rates of the contacts handed on, pairs then walls.
+        let [pairs, walls] = &scratch.works;
+        book_serial(ev, world, &mut scratch.accel, [pairs, walls], [law.has_torque(), false]);
+    }
     taken.restore(world, red.on_walls);
     ev.finish(world, red.energy, red.counts, red.worst)
 }
