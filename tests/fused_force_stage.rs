@@ -483,6 +483,30 @@ fn ledger_from_work_rates_with_a_moving_piston() {
     assert!(ledger.wall_work > 0.0, "the piston pushes on the grains: {ledger:?}");
 }
 
+/// A composed law (LIGGGHTS' Hertz force, a damped Cundall–Strack spring,
+/// SDS rolling resistance) takes the one pass (`reference::evaluate_one_pass`),
+/// which without the records hands its contacts on for the work rates too:
+/// the same trajectory and the same ledger to round-off as its per-body
+/// booking, with the piston's work and stop as above.
+#[test]
+fn ledger_from_work_rates_of_a_composed_law_with_a_moving_piston() {
+    let ledger = assert_ledgers_agree(
+        3000,
+        |s| {
+            s["contact"] = serde_json::json!({
+                "law": "terms",
+                "normal": {"term": "liggghts_hertz", "restitution": 0.5},
+                "tangential": {"term": "cundall_strack_1979", "mu": 0.5, "damping_restitution": 0.5},
+                "rolling": {"term": "sds_luding_2008", "k_roll": 100.0, "gamma_roll": 0.0, "mu_roll": 0.05},
+            });
+            s["container"]["piston"] = serde_json::json!({"z": 0.0445, "velocity": -0.1});
+        },
+        Some(900),
+    );
+    assert!(ledger.wall_work > 0.0, "the piston pushes on the grains: {ledger:?}");
+    assert!(ledger.rolling > 0.0, "the SDS torques dissipate: {ledger:?}");
+}
+
 /// A bed of eight layers thrown at the floor at 1 m/s: its lists are
 /// outrun within two evaluations while it flies (10 µm a step against
 /// an allowance of 9.8 µm at the narrowest margin), and last longer
