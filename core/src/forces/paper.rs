@@ -77,7 +77,7 @@ use super::near_walls::NearWalls;
 use super::paper_contact::{inputs_of, pair_normal_terms, solve, wall_normal, write, ContactBodies, PairNormalInput};
 use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, Taken};
 use super::sums::{book, normal_load, onto_plane, tangential_contribution};
-use super::work_rates::{book_serial, push_rows, Accel, ContactWorks, Rows};
+use super::work_rates::{push_rows, Accel, ContactWorks, Rows};
 
 /// Scratch of the compact stage (reused every evaluation).
 #[derive(Debug, Clone, Default)]
@@ -429,13 +429,7 @@ pub(super) fn evaluate(
     world.particles.torque = torque;
     if hand_on {
         let [pairs, walls] = &scratch.work;
-        book_serial(
-            forces,
-            world,
-            &mut scratch.accel,
-            [pairs, walls],
-            [friction, law.has_twist()],
-        );
+        forces.book_serial_rates(world, &mut scratch.accel, [pairs, walls], [friction, law.has_twist()]);
     }
     taken.restore(world, red.on_walls);
     scratch.records_at = records.then_some(forces.evaluations + 1);

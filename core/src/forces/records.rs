@@ -10,7 +10,7 @@ use crate::particles::Vec3;
 use crate::world::World;
 
 use super::mechanisms::MECHANISMS;
-use super::work_rates::WorkRates;
+use super::work_rates::{accelerations, Accel, ContactWorks, WorkRates};
 
 /// Below this many particles the passes run serially (threads cost more).
 pub(crate) const PARALLEL_MIN: usize = 2048;
@@ -292,6 +292,33 @@ impl Default for Path {
 }
 
 impl Evaluation {
+    /// The work rates of a serial stage's contacts handed on (`works` =
+    /// [the pairs', the walls'], with couples and twisting torques where
+    /// `with` = [couples, twist] says), with each wall's velocity at the
+    /// evaluation, from the world's evaluated forces (`accel`: the stage's
+    /// scratch for the bodies' accelerations).
+    pub(super) fn book_serial_rates(
+        &mut self,
+        world: &World,
+        accel: &mut Vec<Accel>,
+        works: [&ContactWorks; 2],
+        with: [bool; 2],
+    ) {
+        let p = &world.particles;
+        accelerations(accel, &p.force, &p.torque, &p.mass, &p.inertia, false);
+        let none = ContactWorks::default();
+        self.work_rates = Some(WorkRates::of(
+            [works[0], &none],
+            [works[1], &none],
+            accel,
+            [with[0]; 2],
+            [with[1]; 2],
+            false,
+        ));
+        self.wall_velocity.clear();
+        self.wall_velocity.extend(world.walls.iter().map(|w| w.velocity));
+    }
+
     /// Books an evaluation's totals (elastic energy, state counts, largest
     /// overlap), counts it, restarts the drifted time, and stops the run if
     /// the largest overlap exceeds `limits.max_overlap_fraction` (§S). Shared

@@ -19,7 +19,7 @@ use super::near_walls::NearWalls;
 use super::paper_contact::{pair_inputs, pair_normal, solve, wall_inputs, wall_normal, write};
 use super::records::{BodyScratch, BodyTerms, ContactResult, Evaluation, Reductions, StateCounts, Taken, PARALLEL_MIN};
 use super::sums::{book, each, each_chunk, normal_load, onto_plane, tangential_contribution};
-use super::work_rates::{book_serial, push_rows, Accel, ContactWorks, Rows, WORK_LANES};
+use super::work_rates::{push_rows, Accel, ContactWorks, Rows, WORK_LANES};
 
 /// The reference stage: [`crate::forces::Forces::evaluate`] for one law,
 /// monomorphised, every pair and wall contact in two passes.
@@ -429,7 +429,7 @@ pub(super) fn evaluate_one_pass<L: StageLaw>(
     if hand_on {
         // The work rates of the contacts handed on, pairs then walls.
         let [pairs, walls] = &scratch.works;
-        book_serial(ev, world, &mut scratch.accel, [pairs, walls], [law.has_torque(), false]);
+        ev.book_serial_rates(world, &mut scratch.accel, [pairs, walls], [law.has_torque(), false]);
     }
     taken.restore(world, red.on_walls);
     ev.finish(world, red.energy, red.counts, red.worst)

@@ -349,33 +349,6 @@ impl WorkRates {
     }
 }
 
-/// The work rates of a serial stage's contacts handed on (`works` = [the
-/// pairs', the walls'], with couples and twisting torques where `with` =
-/// [couples, twist] says) into `ev`, with each wall's velocity at the
-/// evaluation, from the world's evaluated forces (`accel`: the stage's
-/// scratch for the bodies' accelerations).
-pub(crate) fn book_serial(
-    ev: &mut super::records::Evaluation,
-    world: &crate::world::World,
-    accel: &mut Vec<Accel>,
-    works: [&ContactWorks; 2],
-    with: [bool; 2],
-) {
-    let p = &world.particles;
-    accelerations(accel, &p.force, &p.torque, &p.mass, &p.inertia, false);
-    let none = ContactWorks::default();
-    ev.work_rates = Some(WorkRates::of(
-        [works[0], &none],
-        [works[1], &none],
-        accel,
-        [with[0]; 2],
-        [with[1]; 2],
-        false,
-    ));
-    ev.wall_velocity.clear();
-    ev.wall_velocity.extend(world.walls.iter().map(|w| w.velocity));
-}
-
 /// The [`WorkChunk`]s' rates A into each lane's sums `acc` by mechanism
 /// (damping; each spring and, with `WITH_COUPLE`, each couple in its
 /// lane's mechanism; with `WITH_TWIST` the twisting torques): each chunk's bodies'
