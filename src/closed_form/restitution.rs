@@ -34,10 +34,10 @@ pub fn pade_restitution(gamma_n: f64, reduced_mass: f64, stiffness: f64, v0: f64
     pade(beta(gamma_n, reduced_mass, stiffness).sqrt() * v0.powf(0.1))
 }
 
-/// The γn at which the Padé approximant gives the restitution `e` (0 < e <
-/// 1) at impact speed `v0`: the v* of e by bisection (e(v*) falls from 1
-/// at v* = 0 towards 0), then γn = v*² v0^{−1/5} (k/m*)^{3/5}, the inverse
-/// of [`pade_restitution`].
+/// The γn at which the Padé approximant gives the restitution `e`, with
+/// 0 < e < 1, at impact speed `v0`: the v* of e by bisection (e(v*) falls
+/// from 1 at v* = 0 towards 0), then γn = v*² v0^{−1/5} (k/m*)^{3/5}, the
+/// inverse of [`pade_restitution`].
 pub fn gamma_n_for_restitution(e: f64, reduced_mass: f64, stiffness: f64, v0: f64) -> f64 {
     assert!(e > 0.0 && e < 1.0, "a restitution strictly between 0 and 1, not {e}");
     let (mut lo, mut hi) = (0.0f64, 1.0f64);
