@@ -122,6 +122,10 @@ impl ContactWorks {
     #[inline(always)]
     pub(crate) fn push_rows(&mut self, r: &Rows) {
         const W: usize = WORK_LANES;
+        // Without a tangential damping, zeros: d n̂ + 0 is d n̂ (but for the
+        // sign of a zero), and the loops stay free of a branch.
+        const NONE: [[f64; W]; 3] = [[0.0; W]; 3];
+        let td = r.tangential_damping.unwrap_or(&NONE);
         let mut dot = [[0.0f64; W]; 4];
         for l in 0..W {
             let g = |v: &[[f64; W]; 3]| [v[0][l], v[1][l], v[2][l]];
@@ -140,10 +144,7 @@ impl ContactWorks {
             ];
             let dw = [wi[0] - wj[0], wi[1] - wj[1], wi[2] - wj[2]];
             let d = r.damping[l];
-            let mut damping = [d * n[0], d * n[1], d * n[2]];
-            if let Some(t) = r.tangential_damping {
-                damping = [damping[0] + t[0][l], damping[1] + t[1][l], damping[2] + t[2][l]];
-            }
+            let damping = [d * n[0] + td[0][l], d * n[1] + td[1][l], d * n[2] + td[2][l]];
             let on = l < r.m;
             let at = |f: [f64; 3], x: [f64; 3]| {
                 if on {
@@ -171,11 +172,7 @@ impl ContactWorks {
             for l in 0..W {
                 let on = l < r.m;
                 let f = |v: f64| if on { v as f32 } else { 0.0 };
-                let d = r.damping[l] * r.normal[q][l];
-                c.damping[q][l] = f(match r.tangential_damping {
-                    Some(t) => d + t[q][l],
-                    None => d,
-                });
+                c.damping[q][l] = f(r.damping[l] * r.normal[q][l] + td[q][l]);
                 c.spring[q][l] = f(r.spring[q][l]);
                 c.normal[q][l] = f(r.normal[q][l]);
                 c.couple[q][l] = f(r.couple[q][l]);
