@@ -367,7 +367,7 @@ pub fn collect(out: &Path, quiet: bool) -> Result<bool> {
     let named: Vec<String> = f
         .failed
         .iter()
-        .map(|(k, msg)| format!("point {} (task {k}): {msg}", points[*k].id))
+        .map(|(k, msg)| super::failed_point(&points[*k].id, &points[*k].values, &format!("task {k}: {msg}")))
         .collect();
     super::write_outputs(&exp, &f.done, &named, out, super::Timing::Points(point_seconds), quiet)?;
     let rerun: Vec<usize> = {

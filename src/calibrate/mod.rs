@@ -106,15 +106,10 @@ pub fn command(
     // journal as failed: the other points' tables, plots and report are
     // written, and the failed ones named, as `--collect` does.
     let (failed, done): (Vec<_>, Vec<_>) = results.into_iter().partition(|r| r.is_failure());
-    let name = |r: &sweep::PointResult| {
-        let values: Vec<String> = experiment::PARAMETERS
-            .iter()
-            .zip(r.values)
-            .map(|(p, v)| format!("{p} = {v}"))
-            .collect();
-        format!("point {} ({}): {}", r.id, values.join(", "), r.fit_message)
-    };
-    let named: Vec<String> = failed.iter().map(name).collect();
+    let named: Vec<String> = failed
+        .iter()
+        .map(|r| failed_point(&r.id, &r.values, &r.fit_message))
+        .collect();
     if done.is_empty() {
         return Err(Error::Failed(format!(
             "every point of the sweep failed, so no table is written: {}",
@@ -141,6 +136,17 @@ pub fn command(
         out.display(),
         done.len()
     )))
+}
+
+/// A failed point as `report.md` and standard error name it: its id, its
+/// parameters' values and its error.
+pub fn failed_point(id: &str, values: &[f64; 4], error: &str) -> String {
+    let values: Vec<String> = experiment::PARAMETERS
+        .iter()
+        .zip(values)
+        .map(|(p, v)| format!("{p} = {v}"))
+        .collect();
+    format!("point {id} ({}): {error}", values.join(", "))
 }
 
 /// How long a sweep took, as the report states it.

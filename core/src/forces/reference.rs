@@ -249,12 +249,14 @@ pub(super) fn evaluate<L: StageLaw>(ev: &mut Evaluation, world: &mut World, kick
 /// passes add them (its load m g, its pairs' normal forces in pair order,
 /// its walls'; its tangential sums: its pairs, its walls; the incidence
 /// lists are in pair order), and the reductions run in the same order: the
-/// same forces, torques, states, histories, ledger and records, bit for
-/// bit (`tests/composed_laws.rs`), without the passes over the records.
+/// same forces, torques, states, histories and records, bit for bit
+/// (`tests/composed_laws.rs`), without the passes over the records.
 /// The records are written only with `ev.path.records` (then all of them,
-/// as [`evaluate`] does); without them each wall is tested only against
-/// the particles that can touch it (`forces::near_walls`), its touching
-/// contacts then taken in the same (particle, wall) order.
+/// as [`evaluate`] does, and the ledger booked per body, the same bits);
+/// without them each wall is tested only against the particles that can
+/// touch it (`forces::near_walls`), its touching contacts then taken in
+/// the same (particle, wall) order, and the ledger is booked from the
+/// contacts' work rates ([`HandOn`]; the same to round-off).
 pub(super) fn evaluate_one_pass<L: StageLaw>(
     ev: &mut Evaluation,
     scratch: &mut OnePass,
